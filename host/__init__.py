@@ -1,0 +1,1 @@
+"""ALEX's CPython side: serial link, console, twin and the `alex` CLI."""

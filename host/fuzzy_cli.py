@@ -1,0 +1,5 @@
+"""Command group placeholder: filled in by its owner."""
+
+
+def register(subparsers):
+    pass
