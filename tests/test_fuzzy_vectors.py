@@ -1,0 +1,66 @@
+"""Golden vectors of the fixed-point fuzzy engine: fresh, and bit-identical on
+CPython and under the real micropython binary, which also allocates nothing."""
+import json
+import subprocess
+import sys
+
+from conftest import REPO_ROOT, VECTORS_DIR, run_micropython
+from shared.fuzzy.engine_fixed import FixedEngine
+from shared.fuzzy_pid_rules import build_seed_system
+
+VECTORS = VECTORS_DIR / "fuzzy_seed_fixed.json"
+
+
+def test_vectors_are_not_stale():
+    result = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "gen_fuzzy_vectors.py"),
+                             "--check"], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+
+
+def test_cpython_replays_the_vectors():
+    data = json.loads(VECTORS.read_text())
+    assert len(data["cases"]) >= 250
+    system = build_seed_system()
+    for name in ("exact", "discrete"):
+        engine = FixedEngine(system, name)
+        out = [0, 0, 0]
+        for case in data["cases"]:
+            engine.evaluate_u(case["in_u"], out)
+            assert out == case[name], (name, case)
+
+
+REPLAY = """
+import json, gc
+from shared.fuzzy.engine_fixed import FixedEngine
+from shared.fuzzy_pid_rules import build_seed_system
+with open('tests/vectors/fuzzy_seed_fixed.json') as f:
+    data = json.load(f)
+system = build_seed_system()
+checked = 0
+mismatches = 0
+for name in ('exact', 'discrete'):
+    engine = FixedEngine(system, name)
+    out = [0, 0, 0]
+    for case in data['cases']:
+        engine.evaluate_u(case['in_u'], out)
+        checked += 1
+        if out != case[name]:
+            mismatches += 1
+            print('MISMATCH', name, case['in_u'], out, case[name])
+    # allocation after warm-up, over every case again
+    gc.collect()
+    before = gc.mem_alloc()
+    for case in data['cases']:
+        engine.evaluate_u(case['in_u'], out)
+    print('ALLOC', name, gc.mem_alloc() - before)
+print('CHECKED', checked, 'MISMATCHES', mismatches)
+"""
+
+
+def test_micropython_replays_the_vectors_bit_identically_without_allocating(micropython):
+    result = run_micropython(micropython, REPLAY)
+    assert result.returncode == 0, result.stdout + result.stderr
+    n_cases = len(json.loads(VECTORS.read_text())["cases"])
+    assert f"CHECKED {2 * n_cases} MISMATCHES 0" in result.stdout, result.stdout
+    assert "ALLOC exact 0" in result.stdout, result.stdout
+    assert "ALLOC discrete 0" in result.stdout, result.stdout
