@@ -1,0 +1,199 @@
+"""Fuzzy self-tuning PID (seed Ch. 3, Fig 3.1): a fuzzy system retunes the
+PID's gains every step from the error E and its change EC.
+
+    E  = Ke  * e                  e  = setpoint - measurement
+    EC = Kec * (e - e_previous)   the change per step, as the seed's discrete loop has it
+    (dKp, dKi, dKd) = fuzzy(E, EC)          E, EC clipped to their universes
+    Kp = clamp(Kp0 + dKp * kp_scale, kp_range)   likewise Ki and Kd
+and the PID runs one step with the clamped gains. Kp0, Ki0, Kd0 are the gains
+the PID had when the tuner was made (the seed's hand-tuned Tab 2-3 values).
+The first step has no previous error, so its EC is 0 rather than a spike.
+
+FuzzyPID drives the float PID with the float engine; FuzzyPIDFixed drives
+PIDFixed with the fixed-point engine and allocates nothing per step, so it is
+what MicroPython and the Uno run. Gains in FuzzyPIDFixed are Q16.16 per sample,
+as PIDFixed takes them.
+"""
+from shared.errors import ConfigError
+from shared.fixed import SPAN_U, saturate, shr_round, to_fixed
+from shared.fuzzy.engine_fixed import FixedEngine, value_to_u
+from shared.fuzzy.system import DEFAULT_POINTS, DEFUZZ_EXACT
+from shared.fuzzy_pid_rules import INPUT_NAMES, OUTPUT_NAMES, build_seed_system
+
+GAIN_NAMES = ("kp", "ki", "kd")
+MANTISSA_BITS = 17
+
+
+class FuzzyTuning:
+    """The scaling between a PID and its fuzzy tuner; the same for both paths.
+
+    ke, kec       quantization factors onto the E and EC universes; the common
+                  choice is ke = 3 / e_max and kec = 3 / de_max on [-3, 3];
+    scales        (kp_scale, ki_scale, kd_scale): gain change per unit of dK;
+    ranges        ((kp_min, kp_max), (ki_min, ki_max), (kd_min, kd_max)).
+    """
+
+    def __init__(self, ke, kec, scales, ranges):
+        if ke <= 0 or kec <= 0:
+            raise ConfigError(f"fuzzy-PID quantization factors must be > 0, got ke={ke}, "
+                              f"kec={kec}")
+        if len(scales) != 3 or len(ranges) != 3:
+            raise ConfigError("fuzzy-PID needs 3 scales and 3 ranges (kp, ki, kd)")
+        for name, (low, high) in zip(GAIN_NAMES, ranges):
+            if not low <= high:
+                raise ConfigError(f"fuzzy-PID {name} range [{low}, {high}] is empty")
+        self.ke = float(ke)
+        self.kec = float(kec)
+        self.scales = tuple(float(s) for s in scales)
+        self.ranges = tuple((float(lo), float(hi)) for lo, hi in ranges)
+
+    @classmethod
+    def around(cls, base_gains, error_max, error_step_max, spread=0.5):
+        """A tuner for errors up to error_max and changes up to error_step_max
+        per step, letting each gain move by +-spread of its base over the seed's
+        [-3, 3] output range (dKi only upward to 2x: Tab 3.2 is mostly NB at
+        large error, which then drives Ki to 0 rather than negative)."""
+        kp0, ki0, kd0 = base_gains
+        scales = (kp0 * spread / 3, ki0 / 3, kd0 * spread / 3)
+        ranges = ((kp0 * (1 - spread), kp0 * (1 + spread)), (0.0, 2 * ki0),
+                  (kd0 * (1 - spread), kd0 * (1 + spread)))
+        return cls(3.0 / error_max, 3.0 / error_step_max, scales, ranges)
+
+
+def _output_order(system):
+    names = [v.name for v in system.outputs]
+    inputs = [v.name for v in system.inputs]
+    if inputs != list(INPUT_NAMES):
+        raise ConfigError(f"a fuzzy-PID system takes inputs {', '.join(INPUT_NAMES)}, "
+                          f"'{system.name}' has {', '.join(inputs)}")
+    order = []
+    for name in OUTPUT_NAMES:
+        if name not in names:
+            raise ConfigError(f"a fuzzy-PID system needs outputs {', '.join(OUTPUT_NAMES)}; "
+                              f"'{system.name}' has {', '.join(names)}")
+        order.append(names.index(name))
+    return order
+
+
+class FuzzyPID:
+    def __init__(self, pid, tuning, system=None, defuzz=DEFUZZ_EXACT, points=DEFAULT_POINTS):
+        self.pid = pid
+        self.tuning = tuning
+        self.system = system or build_seed_system()
+        self.order = _output_order(self.system)
+        self.defuzz = defuzz
+        self.points = points
+        self.base_gains = (pid.kp, pid.ki, pid.kd)
+        self.last_error = None
+        self.deltas = [0.0, 0.0, 0.0]       # last dKp, dKi, dKd in universe units
+
+    def update(self, setpoint, measurement):
+        error = setpoint - measurement
+        change = 0.0 if self.last_error is None else error - self.last_error
+        self.last_error = error
+        outputs = self.system.evaluate([self.tuning.ke * error, self.tuning.kec * change],
+                                       self.defuzz, self.points)
+        gains = []
+        for g in range(3):
+            delta = outputs[self.order[g]]
+            self.deltas[g] = delta
+            low, high = self.tuning.ranges[g]
+            gains.append(saturate(self.base_gains[g] + delta * self.tuning.scales[g], low, high))
+        self.pid.set_gains(gains[0], gains[1], gains[2])
+        return self.pid.update(setpoint, measurement)
+
+    def reset(self, measurement=0.0):
+        self.last_error = None
+        self.pid.set_gains(*self.base_gains)
+        self.pid.reset(measurement)
+
+
+def _mantissa_shift(value):
+    """value ~= mantissa / 2**shift with |mantissa| < 2**17 (configuration time)."""
+    shift = 0
+    while shift < 48 and abs(value) * (1 << (shift + 1)) < (1 << MANTISSA_BITS) - 1:
+        shift += 1
+    mantissa = to_fixed(value, shift)
+    if abs(mantissa) >= 1 << MANTISSA_BITS:
+        raise ConfigError(f"fuzzy-PID scale {value} is too large for the fixed-point path")
+    return mantissa, shift
+
+
+def _mul_shift(a, mantissa, shift):
+    product = a * mantissa              # |a| <= 2**12 (a position), |mantissa| < 2**17
+    return product if shift == 0 else shr_round(product, shift)
+
+
+class FuzzyPIDFixed:
+    """The integer path: int setpoint and measurement, Q16 gains, _u positions.
+
+    Per step: E_u = zero_u + e * ke_u_q16 / 2**16 (e first clamped so that the
+    product stays below 2**28), the same for EC, then the fixed engine, then
+    gain_q16 = base_q16 + dK_u * scale (scale as a 17-bit mantissa and a shift,
+    so dK_u * mantissa < 2**29), clamped and handed to PIDFixed.set_gains_q16.
+    """
+
+    def __init__(self, pid_fixed, tuning, system=None, defuzz=DEFUZZ_EXACT,
+                 points=DEFAULT_POINTS):
+        self.pid = pid_fixed
+        self.tuning = tuning
+        self.system = system or build_seed_system()
+        self.order = _output_order(self.system)
+        self.engine = FixedEngine(self.system, defuzz, points)
+        self.base_gains_q16 = (pid_fixed.kp_q16, pid_fixed.ki_q16, pid_fixed.kd_q16)
+        e_var, ec_var = self.system.inputs
+        self.e_zero_u = value_to_u(e_var, 0.0)
+        self.ec_zero_u = value_to_u(ec_var, 0.0)
+        self.ke_u_q16 = to_fixed(tuning.ke * SPAN_U / (e_var.high - e_var.low), 16)
+        self.kec_u_q16 = to_fixed(tuning.kec * SPAN_U / (ec_var.high - ec_var.low), 16)
+        if not 0 < self.ke_u_q16 < 1 << 28 or not 0 < self.kec_u_q16 < 1 << 28:
+            raise ConfigError("fuzzy-PID ke/kec are out of the fixed-point range "
+                              "(errors of less than 1/64 unit reach the universe edge)")
+        # Beyond these the position is clamped anyway; clamping first keeps the product small.
+        self.e_limit = (SPAN_U << 16) // self.ke_u_q16 + 1
+        self.ec_limit = (SPAN_U << 16) // self.kec_u_q16 + 1
+        self.gain_base_q16 = [0, 0, 0]
+        self.gain_mantissa = [0, 0, 0]
+        self.gain_shift = [0, 0, 0]
+        self.gain_min_q16 = [0, 0, 0]
+        self.gain_max_q16 = [0, 0, 0]
+        for g in range(3):
+            var = self.system.outputs[self.order[g]]
+            scale = tuning.scales[g]
+            # gain = K0 + (low + u * span / SPAN_U) * scale
+            self.gain_base_q16[g] = self.base_gains_q16[g] + to_fixed(var.low * scale, 16)
+            mantissa, shift = _mantissa_shift(scale * (var.high - var.low) / SPAN_U * 65536)
+            self.gain_mantissa[g] = mantissa
+            self.gain_shift[g] = shift
+            self.gain_min_q16[g] = to_fixed(tuning.ranges[g][0], 16)
+            self.gain_max_q16[g] = to_fixed(tuning.ranges[g][1], 16)
+        self.inputs_u = [0, 0]
+        self.outputs_u = [0] * len(self.system.outputs)
+        self.gains_q16 = [0, 0, 0]
+        self.last_error = 0
+        self.started = False
+
+    def update(self, setpoint, measurement):
+        error = setpoint - measurement
+        change = error - self.last_error if self.started else 0
+        self.last_error = error
+        self.started = True
+        e = saturate(error, -self.e_limit, self.e_limit)
+        ec = saturate(change, -self.ec_limit, self.ec_limit)
+        self.inputs_u[0] = saturate(self.e_zero_u + shr_round(e * self.ke_u_q16, 16), 0, SPAN_U)
+        self.inputs_u[1] = saturate(self.ec_zero_u + shr_round(ec * self.kec_u_q16, 16),
+                                    0, SPAN_U)
+        self.engine.evaluate_u(self.inputs_u, self.outputs_u)
+        for g in range(3):
+            gain_q16 = self.gain_base_q16[g] + _mul_shift(
+                self.outputs_u[self.order[g]], self.gain_mantissa[g], self.gain_shift[g])
+            self.gains_q16[g] = saturate(gain_q16, self.gain_min_q16[g], self.gain_max_q16[g])
+        self.pid.set_gains_q16(self.gains_q16[0], self.gains_q16[1], self.gains_q16[2])
+        return self.pid.update(setpoint, measurement)
+
+    def reset(self, measurement=0):
+        self.started = False
+        self.last_error = 0
+        self.pid.set_gains_q16(self.base_gains_q16[0], self.base_gains_q16[1],
+                               self.base_gains_q16[2])
+        self.pid.reset(measurement)
