@@ -64,3 +64,27 @@ def test_micropython_replays_the_vectors_bit_identically_without_allocating(micr
     assert f"CHECKED {2 * n_cases} MISMATCHES 0" in result.stdout, result.stdout
     assert "ALLOC exact 0" in result.stdout, result.stdout
     assert "ALLOC discrete 0" in result.stdout, result.stdout
+
+
+FLOAT_PATH = """
+from shared.fuzzy_pid_rules import build_seed_system
+from shared.fuzzy.fis import read_fis, write_fis
+system = read_fis(write_fis(build_seed_system()))
+for i in range(50):
+    e = -3 + 6 * ((i * 37) % 50) / 49
+    ec = -3 + 6 * ((i * 11) % 50) / 49
+    print(repr(system.evaluate([e, ec], 'exact') + system.evaluate([e, ec], 'discrete')))
+"""
+
+
+def test_micropython_runs_the_float_engine_and_fis_parser_like_cpython(micropython):
+    result = run_micropython(micropython, FLOAT_PATH)
+    assert result.returncode == 0, result.stdout + result.stderr
+    rows = [eval(line) for line in result.stdout.splitlines()]
+    assert len(rows) == 50
+    system = build_seed_system()
+    for i, row in enumerate(rows):
+        e = -3 + 6 * ((i * 37) % 50) / 49
+        ec = -3 + 6 * ((i * 11) % 50) / 49
+        expected = system.evaluate([e, ec], "exact") + system.evaluate([e, ec], "discrete")
+        assert all(abs(a - b) <= 1e-12 for a, b in zip(row, expected)), (e, ec, row, expected)
