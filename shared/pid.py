@@ -1,0 +1,360 @@
+"""Discrete PID controllers: `PID` (float) and `PIDFixed` (integers only).
+
+Both run at a fixed rate: one update() is one step of dt, which is passed in
+(no clock reads). They carry the refinements of Brett Beauregard's "Improving
+the Beginner's PID", each marked below by its name in a comment:
+    derivative on measurement, integral as a sum of ki*e*dt, output limits with
+    anti-windup (integral clamp + conditional integration), derivative filter,
+    bumpless manual -> auto, controller direction, bumpless gain change.
+
+Anti-windup, exactly: the integral is clamped to [out_min, out_max], and a step
+never integrates further into saturation than the output limit needs (the new
+integral is at most max(old integral, out_max - P - D), symmetrically at
+out_min). So after any time at a limit, once the error changes sign the
+integral and the P term both pull back at once: with a constant measurement the
+very first such step leaves the limit (tests/test_pid_properties.py).
+
+PIDFixed's number format (the C++ firmware copies it operation for operation)
+---------------------------------------------------------------------------
+    error, measurement delta   plain ints (e.g. encoder ticks). The error is
+                               saturated to +-ERROR_LIMIT (2**14), the
+                               per-step measurement delta to +-DELTA_LIMIT
+                               (2**10); inputs to +-INPUT_LIMIT (2**29 - 1).
+    filtered delta  _q4        the low-pass filtered measurement delta, 4
+                               fraction bits, so |value| <= 2**14.
+    gains  _q16                Q16.16 per sample: kp_q16 = Kp * 2**16,
+                               ki_q16 = Ki*dt * 2**16, kd_q16 = Kd/dt * 2**16,
+                               saturated to +-GAIN_LIMIT_Q16 (2**29 - 1).
+    gain mantissas             inside, each gain is block floating point:
+                               gain_q16 ~= mantissa * 2**extra with
+                               |mantissa| < 2**15, so mantissa * signal
+                               < 2**15 * 2**14 = 2**29. Renormalised in
+                               set_gains_q16 (smallest extra >= 0 that fits).
+    terms, integral  _q8       P, I, D and the integral in output units * 2**8.
+                               Terms saturate at +-TERM_LIMIT_Q8 (2**28); the
+                               integral at [out_min, out_max] * 2**8; output
+                               limits must lie within +-OUTPUT_LIMIT (2**20),
+                               so P + I + D < 3 * 2**28 < 2**30.
+    filter alpha  _q15         d_filter_alpha_q15 = dt / (tau + dt) * 2**15;
+                               ONE_Q15 means no filter.
+    output                     shr_round(P + I + D, 8), saturated to the limits.
+Rounding is half away from zero (shared/fixed.py shr_round); a left shift of a
+negative value is written as a multiplication by a power of two, which is what
+C++ must do too. Every intermediate stays within +-2**30 (checked by a tracing
+test), so MicroPython keeps them small ints and update() allocates nothing.
+"""
+from shared.errors import ConfigError
+from shared.fixed import ONE_Q15, saturate, shr_round, to_fixed
+
+ERROR_LIMIT = 1 << 14
+DELTA_LIMIT = 1 << 10
+INPUT_LIMIT = (1 << 29) - 1
+DELTA_FRACTION_BITS = 4
+GAIN_LIMIT_Q16 = (1 << 29) - 1
+MANTISSA_LIMIT = 1 << 15
+TERM_LIMIT_Q8 = 1 << 28
+OUTPUT_LIMIT = 1 << 20
+OUTPUT_FRACTION_BITS = 8
+ONE_OUTPUT_Q8 = 1 << OUTPUT_FRACTION_BITS
+
+
+def _check_limits(out_min, out_max):
+    if not out_min < out_max:
+        raise ConfigError("PID output limits need out_min < out_max, got %r and %r"
+                          % (out_min, out_max))
+
+
+class PID:
+    """A float PID with gains in per-second units (ki in 1/s, kd in s)."""
+
+    def __init__(self, kp, ki, kd, dt_s, out_min, out_max, d_filter_tau_s=0.0,
+                 reverse=False):
+        if not dt_s > 0:
+            raise ConfigError("PID dt_s must be > 0, got %r" % (dt_s,))
+        if not d_filter_tau_s >= 0:
+            raise ConfigError("PID d_filter_tau_s must be >= 0, got %r" % (d_filter_tau_s,))
+        _check_limits(out_min, out_max)
+        self.dt_s = dt_s
+        self.out_min = out_min
+        self.out_max = out_max
+        self.d_filter_tau_s = d_filter_tau_s
+        # Derivative filter: first-order low-pass, backward Euler; tau 0 = off.
+        self.d_filter_alpha = dt_s / (d_filter_tau_s + dt_s)
+        # Controller direction: reverse acting (more output lowers the
+        # measurement) flips the sign of the error instead of the gains.
+        self.direction = -1.0 if reverse else 1.0
+        self.kp = kp
+        self.ki = ki
+        self.kd = kd
+        self.reset()
+
+    @classmethod
+    def from_per_sample_gains(cls, kp, ki_per_sample, kd_per_sample, dt_s, out_min,
+                              out_max, d_filter_tau_s=0.0, reverse=False):
+        """Arduino-style gains (u = kp*e + ki*sum(e) + kd*(e - e_prev), one
+        term per loop iteration, as in the seed's Tab 2-3) in per-second units."""
+        return cls(kp, ki_per_sample / dt_s, kd_per_sample * dt_s, dt_s, out_min,
+                   out_max, d_filter_tau_s, reverse)
+
+    def reset(self, measurement=0.0):
+        """Back to automatic mode with an empty integral and no derivative history."""
+        self.auto = True
+        self.integral = 0.0
+        self.p_term = 0.0
+        self.d_term = 0.0
+        self.error = 0.0
+        self.rate = 0.0              # filtered d(measurement)/dt, direction applied
+        self.last_measurement = measurement
+        self.output = saturate(0.0, self.out_min, self.out_max)
+
+    @property
+    def i_term(self):
+        return self.integral
+
+    def set_gains(self, kp, ki, kd, bumpless=False):
+        """New gains from the next step on. The integral already holds ki*e*dt
+        sums, so a ki change never bumps. With bumpless=True (an operator's edit)
+        the kp and kd change is folded into the integral as well, so the last
+        output is unchanged; the fuzzy-PID's every-step retuning must not do this."""
+        if bumpless and self.auto:
+            new_p = kp * self.error
+            new_d = -kd * self.rate
+            self.integral = saturate(self.integral + (self.p_term - new_p)
+                                     + (self.d_term - new_d), self.out_min, self.out_max)
+            self.p_term = new_p
+            self.d_term = new_d
+        self.kp = kp
+        self.ki = ki
+        self.kd = kd
+
+    def set_manual(self, output):
+        """Hold `output` (clamped); update() returns it and tracks the measurement."""
+        self.auto = False
+        self.output = saturate(output, self.out_min, self.out_max)
+
+    def set_auto(self, setpoint, measurement):
+        """Bumpless manual -> auto: the integral takes what the P term leaves of
+        the held output, so the first automatic step starts where manual ended."""
+        self.error = self.direction * (setpoint - measurement)
+        self.last_measurement = measurement
+        # The derivative restarts from rest: a rate seen in manual would be a kick.
+        self.rate = 0.0
+        self.d_term = 0.0
+        self.p_term = self.kp * self.error
+        self.integral = saturate(self.output - self.p_term, self.out_min, self.out_max)
+        self.auto = True
+
+    def update(self, setpoint, measurement):
+        """One step of dt_s; returns the output, within [out_min, out_max]."""
+        # Derivative on measurement: d(error)/dt = -d(measurement)/dt except at a
+        # setpoint step, where the error's derivative would be a spike (a kick).
+        raw_rate = self.direction * (measurement - self.last_measurement) / self.dt_s
+        self.last_measurement = measurement
+        self.rate += self.d_filter_alpha * (raw_rate - self.rate)
+        if not self.auto:
+            return self.output
+        error = self.direction * (setpoint - measurement)
+        self.error = error
+        p_term = self.kp * error
+        d_term = -self.kd * self.rate
+        # Integral as a sum of ki*e*dt: a new ki weights only new errors.
+        increment = self.ki * error * self.dt_s
+        integral = self.integral
+        # Anti-windup, conditional integration: never integrate further into
+        # saturation than the limit needs ...
+        if increment > 0:
+            ceiling = max(integral, self.out_max - p_term - d_term)
+            integral = min(integral + increment, ceiling)
+        elif increment < 0:
+            floor = min(integral, self.out_min - p_term - d_term)
+            integral = max(integral + increment, floor)
+        # ... and clamp it to the output range, so it can never hold more than
+        # one full swing of the output.
+        self.integral = saturate(integral, self.out_min, self.out_max)
+        self.p_term = p_term
+        self.d_term = d_term
+        self.output = saturate(p_term + self.integral + d_term, self.out_min, self.out_max)
+        return self.output
+
+
+def _shift_round(value, shift):
+    """value / 2**shift, half away from zero; shift 0 is allowed."""
+    if shift == 0:
+        return value
+    return shr_round(value, shift)
+
+
+def _gain_exponent(gain_q16):
+    """The smallest e >= 0 with |round(gain_q16 / 2**e)| < MANTISSA_LIMIT."""
+    magnitude = gain_q16 if gain_q16 >= 0 else -gain_q16
+    exponent = 0
+    while _shift_round(magnitude, exponent) >= MANTISSA_LIMIT:
+        exponent += 1
+    return exponent
+
+
+def _scaled_term_q8(mantissa, right_shift, signal):
+    """mantissa * signal / 2**right_shift, rounded, saturated to TERM_LIMIT_Q8.
+    A negative right_shift is a left shift, done as a multiplication."""
+    product = mantissa * signal                  # < 2**15 * 2**14
+    if right_shift > 0:
+        value = shr_round(product, right_shift)
+    elif right_shift == 0:
+        value = product
+    else:
+        left_shift = -right_shift
+        pre_limit = TERM_LIMIT_Q8 >> left_shift
+        value = saturate(product, -pre_limit, pre_limit) * (1 << left_shift)
+    return saturate(value, -TERM_LIMIT_Q8, TERM_LIMIT_Q8)
+
+
+class PIDFixed:
+    """The integer PID: integer setpoint and measurement in, integer output out.
+    update() and set_gains_q16() allocate nothing (checked under MicroPython)."""
+
+    def __init__(self, kp_q16, ki_q16, kd_q16, out_min, out_max,
+                 d_filter_alpha_q15=ONE_Q15, reverse=False):
+        _check_limits(out_min, out_max)
+        if out_min < -OUTPUT_LIMIT or out_max > OUTPUT_LIMIT:
+            raise ConfigError("PIDFixed output limits must lie within +-%d, got %r and %r"
+                              % (OUTPUT_LIMIT, out_min, out_max))
+        if not 0 < d_filter_alpha_q15 <= ONE_Q15:
+            raise ConfigError("PIDFixed d_filter_alpha_q15 must be in 1..%d, got %r"
+                              % (ONE_Q15, d_filter_alpha_q15))
+        self.out_min = out_min
+        self.out_max = out_max
+        self.out_min_q8 = out_min * ONE_OUTPUT_Q8
+        self.out_max_q8 = out_max * ONE_OUTPUT_Q8
+        self.d_filter_alpha_q15 = d_filter_alpha_q15
+        self.direction = -1 if reverse else 1
+        # Every attribute exists before the first step, so a step only
+        # rebinds attributes and never grows the instance's table.
+        self.kp_q16 = self.ki_q16 = self.kd_q16 = 0
+        self.kp_mantissa = self.ki_mantissa = self.kd_mantissa = 0
+        self.kp_shift = self.ki_shift = self.kd_shift = 0
+        self.set_gains_q16(kp_q16, ki_q16, kd_q16)
+        self.reset()
+
+    @classmethod
+    def from_float(cls, kp, ki, kd, dt_s, out_min, out_max, d_filter_tau_s=0.0,
+                   reverse=False):
+        """Per-second gains as for PID, converted once at configuration time."""
+        if not dt_s > 0:
+            raise ConfigError("PIDFixed dt_s must be > 0, got %r" % (dt_s,))
+        if not d_filter_tau_s >= 0:
+            raise ConfigError("PIDFixed d_filter_tau_s must be >= 0, got %r" % (d_filter_tau_s,))
+        alpha_q15 = max(1, to_fixed(dt_s / (d_filter_tau_s + dt_s), 15))
+        return cls(to_fixed(kp, 16), to_fixed(ki * dt_s, 16), to_fixed(kd / dt_s, 16),
+                   out_min, out_max, alpha_q15, reverse)
+
+    @classmethod
+    def from_per_sample_gains(cls, kp, ki_per_sample, kd_per_sample, out_min, out_max,
+                              d_filter_alpha_q15=ONE_Q15, reverse=False):
+        """The seed's Arduino gains (Tab 2-3) are already per sample."""
+        return cls(to_fixed(kp, 16), to_fixed(ki_per_sample, 16), to_fixed(kd_per_sample, 16),
+                   out_min, out_max, d_filter_alpha_q15, reverse)
+
+    def reset(self, measurement=0):
+        """Back to automatic mode with an empty integral and no derivative history."""
+        self.auto = True
+        self.integral_q8 = 0
+        self.p_q8 = 0
+        self.d_q8 = 0
+        self.error = 0
+        self.delta_q4 = 0            # filtered measurement delta, direction applied
+        self.last_measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
+        self.output = saturate(0, self.out_min, self.out_max)
+
+    def set_gains_q16(self, kp_q16, ki_q16, kd_q16, bumpless=False):
+        """New gains from the next step on; see PID.set_gains for bumpless."""
+        kp_q16 = saturate(kp_q16, -GAIN_LIMIT_Q16, GAIN_LIMIT_Q16)
+        ki_q16 = saturate(ki_q16, -GAIN_LIMIT_Q16, GAIN_LIMIT_Q16)
+        kd_q16 = saturate(kd_q16, -GAIN_LIMIT_Q16, GAIN_LIMIT_Q16)
+        self.kp_q16 = kp_q16
+        self.ki_q16 = ki_q16
+        self.kd_q16 = kd_q16
+        # Block floating point: a Q16 gain times a 15-bit signal would pass
+        # 2**30, so each gain keeps 15 significant bits and an exponent.
+        exponent = _gain_exponent(kp_q16)
+        self.kp_mantissa = _shift_round(kp_q16, exponent)
+        self.kp_shift = 16 - OUTPUT_FRACTION_BITS - exponent
+        exponent = _gain_exponent(ki_q16)
+        self.ki_mantissa = _shift_round(ki_q16, exponent)
+        self.ki_shift = 16 - OUTPUT_FRACTION_BITS - exponent
+        exponent = _gain_exponent(kd_q16)
+        self.kd_mantissa = _shift_round(kd_q16, exponent)
+        self.kd_shift = 16 + DELTA_FRACTION_BITS - OUTPUT_FRACTION_BITS - exponent
+        if bumpless and self.auto:
+            new_p_q8 = _scaled_term_q8(self.kp_mantissa, self.kp_shift, self.error)
+            new_d_q8 = -_scaled_term_q8(self.kd_mantissa, self.kd_shift, self.delta_q4)
+            integral_q8 = self.integral_q8 + (self.p_q8 - new_p_q8) + (self.d_q8 - new_d_q8)
+            self.integral_q8 = saturate(integral_q8, self.out_min_q8, self.out_max_q8)
+            self.p_q8 = new_p_q8
+            self.d_q8 = new_d_q8
+
+    def set_manual(self, output):
+        """Hold `output` (clamped); update() returns it and tracks the measurement."""
+        self.auto = False
+        self.output = saturate(output, self.out_min, self.out_max)
+
+    def set_auto(self, setpoint, measurement):
+        """Bumpless manual -> auto, as PID.set_auto."""
+        setpoint = saturate(setpoint, -INPUT_LIMIT, INPUT_LIMIT)
+        measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
+        self.error = saturate(self.direction * (setpoint - measurement),
+                              -ERROR_LIMIT, ERROR_LIMIT)
+        self.last_measurement = measurement
+        self.delta_q4 = 0
+        self.d_q8 = 0
+        self.p_q8 = _scaled_term_q8(self.kp_mantissa, self.kp_shift, self.error)
+        held_q8 = self.output * ONE_OUTPUT_Q8
+        self.integral_q8 = saturate(held_q8 - self.p_q8, self.out_min_q8, self.out_max_q8)
+        self.auto = True
+
+    def update(self, setpoint, measurement):
+        """One step; returns the integer output, within [out_min, out_max]."""
+        setpoint = saturate(setpoint, -INPUT_LIMIT, INPUT_LIMIT)
+        measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
+        # Derivative on measurement (no kick on a setpoint step), low-pass filtered.
+        delta = saturate(self.direction * (measurement - self.last_measurement),
+                         -DELTA_LIMIT, DELTA_LIMIT)
+        self.last_measurement = measurement
+        delta_q4 = delta * (1 << DELTA_FRACTION_BITS)
+        alpha_q15 = self.d_filter_alpha_q15
+        if alpha_q15 == ONE_Q15:
+            self.delta_q4 = delta_q4
+        else:
+            # |difference| <= 2**15 and alpha < 2**15 keep the product < 2**30.
+            difference_q4 = delta_q4 - self.delta_q4
+            self.delta_q4 = self.delta_q4 + shr_round(difference_q4 * alpha_q15, 15)
+        if not self.auto:
+            return self.output
+        error = saturate(self.direction * (setpoint - measurement), -ERROR_LIMIT, ERROR_LIMIT)
+        self.error = error
+        p_q8 = _scaled_term_q8(self.kp_mantissa, self.kp_shift, error)
+        d_q8 = -_scaled_term_q8(self.kd_mantissa, self.kd_shift, self.delta_q4)
+        # Integral as a sum of ki*e*dt, with the anti-windup of PID.update.
+        increment_q8 = _scaled_term_q8(self.ki_mantissa, self.ki_shift, error)
+        integral_q8 = self.integral_q8
+        if increment_q8 > 0:
+            ceiling_q8 = self.out_max_q8 - p_q8 - d_q8
+            if ceiling_q8 < integral_q8:
+                ceiling_q8 = integral_q8
+            integral_q8 = integral_q8 + increment_q8
+            if integral_q8 > ceiling_q8:
+                integral_q8 = ceiling_q8
+        elif increment_q8 < 0:
+            floor_q8 = self.out_min_q8 - p_q8 - d_q8
+            if floor_q8 > integral_q8:
+                floor_q8 = integral_q8
+            integral_q8 = integral_q8 + increment_q8
+            if integral_q8 < floor_q8:
+                integral_q8 = floor_q8
+        integral_q8 = saturate(integral_q8, self.out_min_q8, self.out_max_q8)
+        self.integral_q8 = integral_q8
+        self.p_q8 = p_q8
+        self.d_q8 = d_q8
+        total_q8 = p_q8 + integral_q8 + d_q8
+        self.output = saturate(shr_round(total_q8, OUTPUT_FRACTION_BITS),
+                               self.out_min, self.out_max)
+        return self.output
