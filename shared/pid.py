@@ -7,7 +7,8 @@ the Beginner's PID", each marked below by its name in a comment:
     anti-windup (integral clamp + conditional integration), derivative filter,
     bumpless manual -> auto, controller direction, bumpless gain change.
 
-Anti-windup, exactly: the integral is clamped to [out_min, out_max], and a step
+Anti-windup, exactly: the integral is clamped to [out_min, out_max] (widened
+to include 0), and a step
 never integrates further into saturation than the output limit needs (the new
 integral is at most max(old integral, out_max - P - D), symmetrically at
 out_min). So after any time at a limit, once the error changes sign the
@@ -32,7 +33,8 @@ PIDFixed's number format (the C++ firmware copies it operation for operation)
                                set_gains_q16 (smallest extra >= 0 that fits).
     terms, integral  _q8       P, I, D and the integral in output units * 2**8.
                                Terms saturate at +-TERM_LIMIT_Q8 (2**28); the
-                               integral at [out_min, out_max] * 2**8; output
+                               integral at [min(out_min, 0), max(out_max, 0)]
+                               * 2**8; output
                                limits must lie within +-OUTPUT_LIMIT (2**20),
                                so P + I + D < 3 * 2**28 < 2**30.
     filter alpha  _q15         d_filter_alpha_q15 = dt / (tau + dt) * 2**15;
@@ -77,6 +79,10 @@ class PID:
         self.dt_s = dt_s
         self.out_min = out_min
         self.out_max = out_max
+        # The integral never holds more than it takes to reach a limit from
+        # zero; zero stays inside, so a range like [50, 255] adds no bias.
+        self.integral_min = min(out_min, 0.0)
+        self.integral_max = max(out_max, 0.0)
         self.d_filter_tau_s = d_filter_tau_s
         # Derivative filter: first-order low-pass, backward Euler; tau 0 = off.
         self.d_filter_alpha = dt_s / (d_filter_tau_s + dt_s)
@@ -120,7 +126,8 @@ class PID:
             new_p = kp * self.error
             new_d = -kd * self.rate
             self.integral = saturate(self.integral + (self.p_term - new_p)
-                                     + (self.d_term - new_d), self.out_min, self.out_max)
+                                     + (self.d_term - new_d), self.integral_min,
+                                     self.integral_max)
             self.p_term = new_p
             self.d_term = new_d
         self.kp = kp
@@ -141,7 +148,8 @@ class PID:
         self.rate = 0.0
         self.d_term = 0.0
         self.p_term = self.kp * self.error
-        self.integral = saturate(self.output - self.p_term, self.out_min, self.out_max)
+        self.integral = saturate(self.output - self.p_term, self.integral_min,
+                                 self.integral_max)
         self.auto = True
 
     def update(self, setpoint, measurement):
@@ -168,9 +176,9 @@ class PID:
         elif increment < 0:
             floor = min(integral, self.out_min - p_term - d_term)
             integral = max(integral + increment, floor)
-        # ... and clamp it to the output range, so it can never hold more than
-        # one full swing of the output.
-        self.integral = saturate(integral, self.out_min, self.out_max)
+        # ... and clamp it (to the output range, widened to include zero), so it
+        # never holds more than one full swing of the output.
+        self.integral = saturate(integral, self.integral_min, self.integral_max)
         self.p_term = p_term
         self.d_term = d_term
         self.output = saturate(p_term + self.integral + d_term, self.out_min, self.out_max)
@@ -225,6 +233,8 @@ class PIDFixed:
         self.out_max = out_max
         self.out_min_q8 = out_min * ONE_OUTPUT_Q8
         self.out_max_q8 = out_max * ONE_OUTPUT_Q8
+        self.integral_min_q8 = min(out_min, 0) * ONE_OUTPUT_Q8
+        self.integral_max_q8 = max(out_max, 0) * ONE_OUTPUT_Q8
         self.d_filter_alpha_q15 = d_filter_alpha_q15
         self.direction = -1 if reverse else 1
         # Every attribute exists before the first step, so a step only
@@ -287,8 +297,12 @@ class PIDFixed:
         if bumpless and self.auto:
             new_p_q8 = _scaled_term_q8(self.kp_mantissa, self.kp_shift, self.error)
             new_d_q8 = -_scaled_term_q8(self.kd_mantissa, self.kd_shift, self.delta_q4)
-            integral_q8 = self.integral_q8 + (self.p_q8 - new_p_q8) + (self.d_q8 - new_d_q8)
-            self.integral_q8 = saturate(integral_q8, self.out_min_q8, self.out_max_q8)
+            # Two saturated steps: the sum of both changes could pass 2**30.
+            integral_q8 = saturate(self.integral_q8 + (self.p_q8 - new_p_q8),
+                                   self.integral_min_q8, self.integral_max_q8)
+            integral_q8 = saturate(integral_q8 + (self.d_q8 - new_d_q8),
+                                   self.integral_min_q8, self.integral_max_q8)
+            self.integral_q8 = integral_q8
             self.p_q8 = new_p_q8
             self.d_q8 = new_d_q8
 
@@ -308,7 +322,8 @@ class PIDFixed:
         self.d_q8 = 0
         self.p_q8 = _scaled_term_q8(self.kp_mantissa, self.kp_shift, self.error)
         held_q8 = self.output * ONE_OUTPUT_Q8
-        self.integral_q8 = saturate(held_q8 - self.p_q8, self.out_min_q8, self.out_max_q8)
+        self.integral_q8 = saturate(held_q8 - self.p_q8, self.integral_min_q8,
+                                    self.integral_max_q8)
         self.auto = True
 
     def update(self, setpoint, measurement):
@@ -326,7 +341,8 @@ class PIDFixed:
         else:
             # |difference| <= 2**15 and alpha < 2**15 keep the product < 2**30.
             difference_q4 = delta_q4 - self.delta_q4
-            self.delta_q4 = self.delta_q4 + shr_round(difference_q4 * alpha_q15, 15)
+            step_q19 = difference_q4 * alpha_q15
+            self.delta_q4 = self.delta_q4 + shr_round(step_q19, 15)
         if not self.auto:
             return self.output
         error = saturate(self.direction * (setpoint - measurement), -ERROR_LIMIT, ERROR_LIMIT)
@@ -350,7 +366,7 @@ class PIDFixed:
             integral_q8 = integral_q8 + increment_q8
             if integral_q8 < floor_q8:
                 integral_q8 = floor_q8
-        integral_q8 = saturate(integral_q8, self.out_min_q8, self.out_max_q8)
+        integral_q8 = saturate(integral_q8, self.integral_min_q8, self.integral_max_q8)
         self.integral_q8 = integral_q8
         self.p_q8 = p_q8
         self.d_q8 = d_q8
