@@ -8,12 +8,12 @@ the Beginner's PID", each marked below by its name in a comment:
     bumpless manual -> auto, controller direction, bumpless gain change.
 
 Anti-windup, exactly: the integral is clamped to [out_min, out_max] (widened
-to include 0), and a step
-never integrates further into saturation than the output limit needs (the new
-integral is at most max(old integral, out_max - P - D), symmetrically at
-out_min). So after any time at a limit, once the error changes sign the
-integral and the P term both pull back at once: with a constant measurement the
-very first such step leaves the limit (tests/test_pid_properties.py).
+to include 0), and a step never integrates further into saturation than the
+output limit needs (the new integral is at most max(old integral,
+out_max - P - D), symmetrically at out_min). So after any time at a limit,
+once the error changes sign the integral and the P term both pull back at
+once: with a constant measurement the very first such step leaves the limit
+(float; the fixed-point bound is in tests/test_pid_fixed.py).
 
 PIDFixed's number format (the C++ firmware copies it operation for operation)
 ---------------------------------------------------------------------------
@@ -27,19 +27,26 @@ PIDFixed's number format (the C++ firmware copies it operation for operation)
                                ki_q16 = Ki*dt * 2**16, kd_q16 = Kd/dt * 2**16,
                                saturated to +-GAIN_LIMIT_Q16 (2**29 - 1).
     gain mantissas             inside, each gain is block floating point:
-                               gain_q16 ~= mantissa * 2**extra with
+                               gain_q16 ~= mantissa * 2**exponent with
                                |mantissa| < 2**15, so mantissa * signal
                                < 2**15 * 2**14 = 2**29. Renormalised in
-                               set_gains_q16 (smallest extra >= 0 that fits).
-    terms, integral  _q8       P, I, D and the integral in output units * 2**8.
-                               Terms saturate at +-TERM_LIMIT_Q8 (2**28); the
-                               integral at [min(out_min, 0), max(out_max, 0)]
-                               * 2**8; output
-                               limits must lie within +-OUTPUT_LIMIT (2**20),
-                               so P + I + D < 3 * 2**28 < 2**30.
+                               set_gains_q16 (smallest exponent >= 0 that
+                               fits: gains below 0.5 are exact, larger ones
+                               keep 15 significant bits).
+    terms, integral  _q12      P, I, D and the integral in output units * 2**12.
+                               Q12 rather than Q8 because the integral adds a
+                               rounded increment every step: at Q8 the seed's
+                               forward loop drifted ~2 output units from the
+                               float PID over 2000 steps, at Q12 it stays
+                               within 0.5 + a few 1/4096.
+                               Terms saturate at +-TERM_LIMIT_Q12 (2**28, i.e.
+                               2**16 output units); the integral at
+                               [min(out_min, 0), max(out_max, 0)] * 2**12;
+                               output limits must lie within +-OUTPUT_LIMIT
+                               (2**16), so P + I + D < 3 * 2**28 < 2**30.
     filter alpha  _q15         d_filter_alpha_q15 = dt / (tau + dt) * 2**15;
                                ONE_Q15 means no filter.
-    output                     shr_round(P + I + D, 8), saturated to the limits.
+    output                     shr_round(P + I + D, 12), saturated to the limits.
 Rounding is half away from zero (shared/fixed.py shr_round); a left shift of a
 negative value is written as a multiplication by a power of two, which is what
 C++ must do too. Every intermediate stays within +-2**30 (checked by a tracing
@@ -54,10 +61,10 @@ INPUT_LIMIT = (1 << 29) - 1
 DELTA_FRACTION_BITS = 4
 GAIN_LIMIT_Q16 = (1 << 29) - 1
 MANTISSA_LIMIT = 1 << 15
-TERM_LIMIT_Q8 = 1 << 28
-OUTPUT_LIMIT = 1 << 20
-OUTPUT_FRACTION_BITS = 8
-ONE_OUTPUT_Q8 = 1 << OUTPUT_FRACTION_BITS
+TERM_LIMIT_Q12 = 1 << 28
+OUTPUT_LIMIT = 1 << 16
+OUTPUT_FRACTION_BITS = 12
+ONE_OUTPUT_Q12 = 1 << OUTPUT_FRACTION_BITS
 
 
 def _check_limits(out_min, out_max):
@@ -201,8 +208,8 @@ def _gain_exponent(gain_q16):
     return exponent
 
 
-def _scaled_term_q8(mantissa, right_shift, signal):
-    """mantissa * signal / 2**right_shift, rounded, saturated to TERM_LIMIT_Q8.
+def _scaled_term_q12(mantissa, right_shift, signal):
+    """mantissa * signal / 2**right_shift, rounded, saturated to TERM_LIMIT_Q12.
     A negative right_shift is a left shift, done as a multiplication."""
     product = mantissa * signal                  # < 2**15 * 2**14
     if right_shift > 0:
@@ -211,9 +218,9 @@ def _scaled_term_q8(mantissa, right_shift, signal):
         value = product
     else:
         left_shift = -right_shift
-        pre_limit = TERM_LIMIT_Q8 >> left_shift
+        pre_limit = TERM_LIMIT_Q12 >> left_shift
         value = saturate(product, -pre_limit, pre_limit) * (1 << left_shift)
-    return saturate(value, -TERM_LIMIT_Q8, TERM_LIMIT_Q8)
+    return saturate(value, -TERM_LIMIT_Q12, TERM_LIMIT_Q12)
 
 
 class PIDFixed:
@@ -231,10 +238,10 @@ class PIDFixed:
                               % (ONE_Q15, d_filter_alpha_q15))
         self.out_min = out_min
         self.out_max = out_max
-        self.out_min_q8 = out_min * ONE_OUTPUT_Q8
-        self.out_max_q8 = out_max * ONE_OUTPUT_Q8
-        self.integral_min_q8 = min(out_min, 0) * ONE_OUTPUT_Q8
-        self.integral_max_q8 = max(out_max, 0) * ONE_OUTPUT_Q8
+        self.out_min_q12 = out_min * ONE_OUTPUT_Q12
+        self.out_max_q12 = out_max * ONE_OUTPUT_Q12
+        self.integral_min_q12 = min(out_min, 0) * ONE_OUTPUT_Q12
+        self.integral_max_q12 = max(out_max, 0) * ONE_OUTPUT_Q12
         self.d_filter_alpha_q15 = d_filter_alpha_q15
         self.direction = -1 if reverse else 1
         # Every attribute exists before the first step, so a step only
@@ -267,9 +274,9 @@ class PIDFixed:
     def reset(self, measurement=0):
         """Back to automatic mode with an empty integral and no derivative history."""
         self.auto = True
-        self.integral_q8 = 0
-        self.p_q8 = 0
-        self.d_q8 = 0
+        self.integral_q12 = 0
+        self.p_q12 = 0
+        self.d_q12 = 0
         self.error = 0
         self.delta_q4 = 0            # filtered measurement delta, direction applied
         self.last_measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
@@ -295,16 +302,16 @@ class PIDFixed:
         self.kd_mantissa = _shift_round(kd_q16, exponent)
         self.kd_shift = 16 + DELTA_FRACTION_BITS - OUTPUT_FRACTION_BITS - exponent
         if bumpless and self.auto:
-            new_p_q8 = _scaled_term_q8(self.kp_mantissa, self.kp_shift, self.error)
-            new_d_q8 = -_scaled_term_q8(self.kd_mantissa, self.kd_shift, self.delta_q4)
+            new_p_q12 = _scaled_term_q12(self.kp_mantissa, self.kp_shift, self.error)
+            new_d_q12 = -_scaled_term_q12(self.kd_mantissa, self.kd_shift, self.delta_q4)
             # Two saturated steps: the sum of both changes could pass 2**30.
-            integral_q8 = saturate(self.integral_q8 + (self.p_q8 - new_p_q8),
-                                   self.integral_min_q8, self.integral_max_q8)
-            integral_q8 = saturate(integral_q8 + (self.d_q8 - new_d_q8),
-                                   self.integral_min_q8, self.integral_max_q8)
-            self.integral_q8 = integral_q8
-            self.p_q8 = new_p_q8
-            self.d_q8 = new_d_q8
+            integral_q12 = saturate(self.integral_q12 + (self.p_q12 - new_p_q12),
+                                   self.integral_min_q12, self.integral_max_q12)
+            integral_q12 = saturate(integral_q12 + (self.d_q12 - new_d_q12),
+                                   self.integral_min_q12, self.integral_max_q12)
+            self.integral_q12 = integral_q12
+            self.p_q12 = new_p_q12
+            self.d_q12 = new_d_q12
 
     def set_manual(self, output):
         """Hold `output` (clamped); update() returns it and tracks the measurement."""
@@ -319,11 +326,11 @@ class PIDFixed:
                               -ERROR_LIMIT, ERROR_LIMIT)
         self.last_measurement = measurement
         self.delta_q4 = 0
-        self.d_q8 = 0
-        self.p_q8 = _scaled_term_q8(self.kp_mantissa, self.kp_shift, self.error)
-        held_q8 = self.output * ONE_OUTPUT_Q8
-        self.integral_q8 = saturate(held_q8 - self.p_q8, self.integral_min_q8,
-                                    self.integral_max_q8)
+        self.d_q12 = 0
+        self.p_q12 = _scaled_term_q12(self.kp_mantissa, self.kp_shift, self.error)
+        held_q12 = self.output * ONE_OUTPUT_Q12
+        self.integral_q12 = saturate(held_q12 - self.p_q12, self.integral_min_q12,
+                                    self.integral_max_q12)
         self.auto = True
 
     def update(self, setpoint, measurement):
@@ -347,30 +354,30 @@ class PIDFixed:
             return self.output
         error = saturate(self.direction * (setpoint - measurement), -ERROR_LIMIT, ERROR_LIMIT)
         self.error = error
-        p_q8 = _scaled_term_q8(self.kp_mantissa, self.kp_shift, error)
-        d_q8 = -_scaled_term_q8(self.kd_mantissa, self.kd_shift, self.delta_q4)
+        p_q12 = _scaled_term_q12(self.kp_mantissa, self.kp_shift, error)
+        d_q12 = -_scaled_term_q12(self.kd_mantissa, self.kd_shift, self.delta_q4)
         # Integral as a sum of ki*e*dt, with the anti-windup of PID.update.
-        increment_q8 = _scaled_term_q8(self.ki_mantissa, self.ki_shift, error)
-        integral_q8 = self.integral_q8
-        if increment_q8 > 0:
-            ceiling_q8 = self.out_max_q8 - p_q8 - d_q8
-            if ceiling_q8 < integral_q8:
-                ceiling_q8 = integral_q8
-            integral_q8 = integral_q8 + increment_q8
-            if integral_q8 > ceiling_q8:
-                integral_q8 = ceiling_q8
-        elif increment_q8 < 0:
-            floor_q8 = self.out_min_q8 - p_q8 - d_q8
-            if floor_q8 > integral_q8:
-                floor_q8 = integral_q8
-            integral_q8 = integral_q8 + increment_q8
-            if integral_q8 < floor_q8:
-                integral_q8 = floor_q8
-        integral_q8 = saturate(integral_q8, self.integral_min_q8, self.integral_max_q8)
-        self.integral_q8 = integral_q8
-        self.p_q8 = p_q8
-        self.d_q8 = d_q8
-        total_q8 = p_q8 + integral_q8 + d_q8
-        self.output = saturate(shr_round(total_q8, OUTPUT_FRACTION_BITS),
+        increment_q12 = _scaled_term_q12(self.ki_mantissa, self.ki_shift, error)
+        integral_q12 = self.integral_q12
+        if increment_q12 > 0:
+            ceiling_q12 = self.out_max_q12 - p_q12 - d_q12
+            if ceiling_q12 < integral_q12:
+                ceiling_q12 = integral_q12
+            integral_q12 = integral_q12 + increment_q12
+            if integral_q12 > ceiling_q12:
+                integral_q12 = ceiling_q12
+        elif increment_q12 < 0:
+            floor_q12 = self.out_min_q12 - p_q12 - d_q12
+            if floor_q12 > integral_q12:
+                floor_q12 = integral_q12
+            integral_q12 = integral_q12 + increment_q12
+            if integral_q12 < floor_q12:
+                integral_q12 = floor_q12
+        integral_q12 = saturate(integral_q12, self.integral_min_q12, self.integral_max_q12)
+        self.integral_q12 = integral_q12
+        self.p_q12 = p_q12
+        self.d_q12 = d_q12
+        total_q12 = p_q12 + integral_q12 + d_q12
+        self.output = saturate(shr_round(total_q12, OUTPUT_FRACTION_BITS),
                                self.out_min, self.out_max)
         return self.output

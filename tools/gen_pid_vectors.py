@@ -10,11 +10,11 @@ random module), so the file depends only on this script and shared/pid.py.
     python tools/gen_pid_vectors.py --check  # exit 1 if the file is stale
 
 Operations (one JSON array per step):
-    ["update", setpoint, measurement, output, integral_q8, delta_q4]
-    ["gains", kp_q16, ki_q16, kd_q16, bumpless, output, integral_q8, delta_q4]
-    ["manual", output_held, output, integral_q8, delta_q4]
-    ["auto", setpoint, measurement, output, integral_q8, delta_q4]
-    ["reset", measurement, output, integral_q8, delta_q4]
+    ["update", setpoint, measurement, output, integral_q12, delta_q4]
+    ["gains", kp_q16, ki_q16, kd_q16, bumpless, output, integral_q12, delta_q4]
+    ["manual", output_held, output, integral_q12, delta_q4]
+    ["auto", setpoint, measurement, output, integral_q12, delta_q4]
+    ["reset", measurement, output, integral_q12, delta_q4]
 """
 import json
 import sys
@@ -46,7 +46,7 @@ class Lcg:
 
 
 def _state(pid):
-    return [pid.output, pid.integral_q8, pid.delta_q4]
+    return [pid.output, pid.integral_q12, pid.delta_q4]
 
 
 class Recorder:
@@ -82,13 +82,13 @@ def _config(kp_q16, ki_q16, kd_q16, out_min, out_max, alpha_q15=ONE_Q15, reverse
             "out_max": out_max, "d_filter_alpha_q15": alpha_q15, "reverse": reverse}
 
 
-def _track(recorder, rng, steps, target, plant_gain_q8, noise):
+def _track(recorder, rng, steps, target, plant_gain_q12, noise):
     """A crude first-order plant around the controller, so outputs and errors
     cover both the linear range and saturation."""
     measurement = recorder.pid.last_measurement
     for _ in range(steps):
         recorder.update(target, measurement)
-        measurement += (recorder.pid.output * plant_gain_q8) // 256 + rng.between(-noise, noise)
+        measurement += (recorder.pid.output * plant_gain_q12) // 256 + rng.between(-noise, noise)
 
 
 def build_vectors():
@@ -150,7 +150,7 @@ def build_vectors():
 
     # Extremes: the largest gains and inputs, saturation of error, delta and terms.
     extremes = Recorder("extremes", _config(
-        (1 << 29) - 1, (1 << 29) - 1, (1 << 29) - 1, -(1 << 20), 1 << 20, 1))
+        (1 << 29) - 1, (1 << 29) - 1, (1 << 29) - 1, -(1 << 16), 1 << 16, 1))
     for _ in range(60):
         extremes.update(rng.between(-(1 << 29), 1 << 29), rng.between(-(1 << 29), 1 << 29))
     extremes.gains(-(1 << 29), 1, (1 << 16) + 1, True)
