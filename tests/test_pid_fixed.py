@@ -199,7 +199,13 @@ def test_fixed_manual_to_auto_and_bumpless_gains(kp_q16, ki_q16, kd_q16, out_min
     increment = abs(ki_q16 * error) / ONE_Q16
     assert abs(pid.update(measurement + error, measurement) - held) <= 1 + increment
     before = pid.output
-    pid.set_gains_q16(kp_q16 * 2 + ONE_Q16, ki_q16, kd_q16 + 7, True)
+    new_kp_q16 = kp_q16 * 2 + ONE_Q16
+    probe = PIDFixed(new_kp_q16, 0, 0, out_min, out_max)
+    new_p_q12 = pid_module._scaled_term_q12(probe.kp_mantissa, probe.kp_shift, pid.error)
+    # The fold is exact while the integral it needs stays inside its clamp.
+    needed_q12 = pid.integral_q12 + pid.p_q12 - new_p_q12
+    assume(abs(needed_q12) < (min(-out_min, out_max) - 2) * 4096 - abs(ki_q16 * error) // 16)
+    pid.set_gains_q16(new_kp_q16, ki_q16, kd_q16 + 7, True)
     after = pid.update(measurement + error, measurement)
     assert abs(after - before) <= 1 + increment
 

@@ -1,0 +1,104 @@
+"""PIDFixed under the real micropython binary: the golden vectors replay
+bit-identically, and update() + set_gains_q16() allocate nothing after warm-up.
+Without the binary these skip on a laptop and fail under CI=true (conftest)."""
+from conftest import run_micropython
+
+REPLAY_SCRIPT = r"""
+import json
+from shared.pid import PIDFixed
+
+def replay(case):
+    c = case["config"]
+    pid = PIDFixed(c["kp_q16"], c["ki_q16"], c["kd_q16"], c["out_min"], c["out_max"],
+                   c["d_filter_alpha_q15"], c["reverse"])
+    for index, step in enumerate(case["steps"]):
+        op = step[0]
+        if op == "update":
+            pid.update(step[1], step[2])
+        elif op == "gains":
+            pid.set_gains_q16(step[1], step[2], step[3], step[4])
+        elif op == "manual":
+            pid.set_manual(step[1])
+        elif op == "auto":
+            pid.set_auto(step[1], step[2])
+        elif op == "reset":
+            pid.reset(step[1])
+        else:
+            return "unknown op %r" % op
+        state = [pid.output, pid.integral_q12, pid.delta_q4]
+        if state != step[-3:]:
+            return "step %d %r gave %r" % (index, step, state)
+    return None
+
+with open("tests/vectors/pid_fixed.json") as f:
+    vectors = json.load(f)
+steps = 0
+for case in vectors["cases"]:
+    problem = replay(case)
+    if problem:
+        print("MISMATCH", case["name"], problem)
+    steps += len(case["steps"])
+print("REPLAYED", len(vectors["cases"]), steps)
+"""
+
+ALLOCATION_SCRIPT = r"""
+import gc
+from shared.pid import PIDFixed
+
+def allocated_bytes(step, calls):
+    for i in range(50):          # warm-up
+        step(i)
+    gc.collect()
+    gc.disable()
+    before = gc.mem_alloc()
+    for i in range(calls):
+        step(i)
+    after = gc.mem_alloc()
+    gc.enable()
+    return after - before
+
+pid = PIDFixed.from_float(8.0, 0.1, 0.01, 0.01, -255, 255, 0.05)
+big = PIDFixed((1 << 29) - 1, (1 << 29) - 1, (1 << 29) - 1, -(1 << 16), 1 << 16, 1234)
+
+def control_step(i):
+    # what the fuzzy-PID does every step: new gains, then one update
+    pid.set_gains_q16(300000 + 97 * (i & 1023), 66 + (i & 255), 65536 - (i & 4095))
+    pid.update(2000 + (i & 63), (i * 37) & 4095)
+
+def extreme_step(i):
+    big.set_gains_q16((1 << 29) - 1 - i, -(i << 10), 1 + i, (i & 1) == 1)
+    big.update((i * 1000003) & 0xFFFFFFF, -((i * 7919) & 0xFFFFFFF))
+    if i % 100 == 0:
+        big.set_manual(i)
+        big.update(0, i)
+        big.set_auto(i, -i)
+
+def allocating_step(i):
+    return (i, i + 1)            # a tuple: the measurement must see it
+
+print("CONTROL", allocated_bytes(control_step, 1000))
+print("EXTREME", allocated_bytes(extreme_step, 1000))
+print("TUPLE", allocated_bytes(allocating_step, 1000))
+print("OUTPUT", pid.output, big.output)
+"""
+
+
+def output_lines(result):
+    assert result.returncode == 0, result.stdout + result.stderr
+    return dict(line.split(" ", 1) for line in result.stdout.splitlines() if " " in line)
+
+
+def test_micropython_replays_the_golden_vectors_bit_identically(micropython):
+    result = run_micropython(micropython, REPLAY_SCRIPT)
+    assert "MISMATCH" not in result.stdout, result.stdout
+    lines = output_lines(result)
+    cases, steps = lines["REPLAYED"].split()
+    assert int(cases) >= 8 and int(steps) > 1500
+
+
+def test_micropython_pid_step_allocates_nothing_after_warm_up(micropython):
+    lines = output_lines(run_micropython(micropython, ALLOCATION_SCRIPT))
+    assert int(lines["CONTROL"]) == 0
+    assert int(lines["EXTREME"]) == 0
+    # The measurement itself can see an allocation (so the zeros above mean something).
+    assert int(lines["TUPLE"]) > 0
