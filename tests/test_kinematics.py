@@ -10,8 +10,8 @@ from shared.kinematics import (INT_INPUT_LIMIT, SETPOINT_HEADINGS_DEG, SETPOINT_
                                DriveGeometry, Odometry, SetpointPlans, UnknownSetpointError,
                                wrap_angle_rad)
 
-settings.register_profile("kinematics", deadline=None, max_examples=150)
-settings.load_profile("kinematics")
+# Per-test settings (a global profile would change other modules' tests too).
+PROPERTY = settings(deadline=None, max_examples=150)
 
 diameters = st.floats(20.0, 200.0)
 tracks = st.floats(50.0, 500.0)
@@ -49,6 +49,7 @@ def test_inverse_is_eq_10():
     assert ALEX.inverse(0.0, 1.0) == (-75.0, 75.0)
 
 
+@PROPERTY
 @given(geometries(), speeds, omegas)
 def test_forward_of_inverse_is_the_identity(geometry, v, omega):
     back_v, back_omega = geometry.forward(*geometry.inverse(v, omega))
@@ -56,6 +57,7 @@ def test_forward_of_inverse_is_the_identity(geometry, v, omega):
     assert close(back_omega, omega, 1.0 + abs(v) / geometry.track_mm)
 
 
+@PROPERTY
 @given(geometries(), speeds, speeds)
 def test_inverse_of_forward_is_the_identity(geometry, v_left, v_right):
     back_left, back_right = geometry.inverse(*geometry.forward(v_left, v_right))
@@ -71,6 +73,7 @@ def test_one_revolution_is_one_circumference_and_a_spin_is_pi_times_track():
     assert ALEX.ticks_to_turn_deg(ALEX.turn_deg_to_ticks(90.0)) == pytest.approx(90.0)
 
 
+@PROPERTY
 @given(geometries(), st.floats(-1e5, 1e5, allow_nan=False))
 def test_ticks_mm_round_trip(geometry, distance_mm):
     assert close(geometry.ticks_to_mm(geometry.mm_to_ticks(distance_mm)), distance_mm)
@@ -82,6 +85,7 @@ def integer_bound(value, shift):
     return 0.5 + abs(value) * 0.5 / 2 ** shift + 1e-9
 
 
+@PROPERTY
 @given(geometries(), st.integers(-INT_INPUT_LIMIT, INT_INPUT_LIMIT))
 def test_integer_conversions_are_within_the_stated_bound(geometry, value):
     ticks = geometry.mm_to_ticks_int(value)
@@ -98,6 +102,7 @@ def test_integer_conversions_are_within_the_stated_bound(geometry, value):
     assert geometry.mm_to_ticks_int(-value) == -ticks
 
 
+@PROPERTY
 @given(geometries(), st.integers(-INT_INPUT_LIMIT, INT_INPUT_LIMIT))
 def test_integer_ticks_round_trip_within_half_a_tick(geometry, ticks):
     mm = geometry.ticks_to_mm_int(ticks)
@@ -128,6 +133,7 @@ def drive_square(odometry, geometry, side_ticks, steps_per_side, turn_ticks):
         odometry.update(-turn_ticks, turn_ticks)
 
 
+@PROPERTY
 @given(geometries(), st.floats(100.0, 5000.0), st.integers(1, 50), st.booleans())
 def test_a_closed_square_returns_to_the_origin(geometry, side_ticks, steps, left_turns):
     odometry = Odometry(geometry)
@@ -139,6 +145,7 @@ def test_a_closed_square_returns_to_the_origin(geometry, side_ticks, steps, left
     assert odometry.distance_mm == pytest.approx(4 * side_mm)
 
 
+@PROPERTY
 @given(geometries(), st.integers(100, 5000))
 def test_a_square_with_whole_ticks_closes_within_the_rounding_bound(geometry, side_ticks):
     # With turns rounded to whole ticks each corner is off by at most half a
@@ -152,6 +159,7 @@ def test_a_square_with_whole_ticks_closes_within_the_rounding_bound(geometry, si
     assert math.hypot(odometry.x_mm, odometry.y_mm) <= bound
 
 
+@PROPERTY
 @given(geometries(), st.floats(-50.0, 50.0), st.floats(-50.0, 50.0), st.integers(1, 200))
 def test_odometry_is_exact_on_arcs(geometry, left_ticks, right_ticks, steps):
     # Constant wheel deltas trace a circle; n small steps must land where one
@@ -201,6 +209,7 @@ def test_setpoint_headings_are_the_seeds():
     assert custom.plan("LF") == (45, 400.0) and custom.plan("B") == (180, 250.0)
 
 
+@PROPERTY
 @given(geometries(), st.floats(50.0, 3000.0), st.floats(50.0, 3000.0),
        st.sampled_from(SETPOINT_NAMES))
 def test_driving_a_plan_in_ticks_arrives_at_the_setpoint(geometry, straight, diagonal, name):

@@ -8,8 +8,8 @@ from shared.errors import AlexError, ConfigError
 from shared.pid import PID
 
 EPS = 1e-9
-settings.register_profile("pid", deadline=None, max_examples=150)
-settings.load_profile("pid")
+# Per-test settings (a global profile would change other modules' tests too).
+PROPERTY = settings(deadline=None, max_examples=150)
 
 gains = st.floats(0.0, 50.0, allow_nan=False)
 positive_gains = st.floats(0.01, 50.0, allow_nan=False)
@@ -101,6 +101,7 @@ def test_per_sample_gains_match_the_arduino_loop_of_the_seed():
         assert pid.update(100.0, measurement) == pytest.approx(arduino, rel=1e-9, abs=1e-9)
 
 
+@PROPERTY
 @given(gains, gains, gains, dts, limits(), taus, histories)
 def test_reverse_acting_mirrors_direct_acting(kp, ki, kd, dt, out_limits, tau, history):
     low, high = out_limits
@@ -111,6 +112,7 @@ def test_reverse_acting_mirrors_direct_acting(kp, ki, kd, dt, out_limits, tau, h
             -direct.update(setpoint, measurement), abs=1e-9 * (1 + abs(direct.output)))
 
 
+@PROPERTY
 @given(gains, gains, gains, dts, limits(), taus, histories)
 def test_output_always_within_limits(kp, ki, kd, dt, out_limits, tau, history):
     pid = make_pid(kp, ki, kd, dt, out_limits, tau)
@@ -129,6 +131,7 @@ def test_output_always_within_limits(kp, ki, kd, dt, out_limits, tau, history):
 ANTI_WINDUP_STEPS = 1
 
 
+@PROPERTY
 @given(gains, positive_gains, gains, dts, zero_limits(), taus,
        st.floats(1.0, 1000.0), st.floats(1.0, 1000.0), st.integers(1, 3000),
        signals, st.booleans())
@@ -175,6 +178,7 @@ def test_anti_windup_contrast_with_windup_and_with_a_clamp_alone():
 
 # ---- gain changes ------------------------------------------------------------
 
+@PROPERTY
 @given(gains, gains, gains, gains, dts, limits(), taus, histories, signals, signals)
 def test_a_ki_change_causes_no_bump(kp, ki, kd, new_ki, dt, out_limits, tau, history,
                                     setpoint, measurement):
@@ -189,6 +193,7 @@ def test_a_ki_change_causes_no_bump(kp, ki, kd, new_ki, dt, out_limits, tau, his
     assert abs(difference) <= bound + EPS * (1 + abs(twin.output))
 
 
+@PROPERTY
 @given(small_gains, small_gains, small_gains, small_gains, small_gains, small_gains, dts,
        wide_limits, taus, small_histories)
 def test_any_gain_change_with_bumpless_causes_no_bump(kp, ki, kd, new_kp, new_ki, new_kd,
@@ -233,6 +238,7 @@ def test_plain_set_gains_does_not_fold_a_kp_change():
 
 # ---- derivative ----------------------------------------------------------------
 
+@PROPERTY
 @given(gains, positive_gains, dts, limits(), taus, signals, signals, signals,
        st.integers(1, 20))
 def test_a_setpoint_step_gives_no_derivative_kick(kp, kd, dt, out_limits, tau, measurement,
@@ -250,6 +256,7 @@ def test_a_setpoint_step_gives_no_derivative_kick(kp, kd, dt, out_limits, tau, m
     assert pid.d_term == 0.0
 
 
+@PROPERTY
 @given(positive_gains, dts, st.floats(0.0, 0.5), st.floats(1.0, 100.0))
 def test_d_filter_gain_at_nyquist_is_alpha_over_two_minus_alpha(kd, dt, tau, amplitude):
     pid = PID(0.0, 0.0, kd, dt, -1e12, 1e12, d_filter_tau_s=tau)
@@ -264,6 +271,7 @@ def test_d_filter_gain_at_nyquist_is_alpha_over_two_minus_alpha(kd, dt, tau, amp
         assert filtered_amplitude <= unfiltered_amplitude / 3 * (1 + 1e-9)
 
 
+@PROPERTY
 @given(positive_gains, dts, st.floats(0.001, 0.5), st.lists(signals, min_size=2, max_size=80))
 def test_d_filter_never_adds_energy_to_noise(kd, dt, tau, noise):
     filtered = PID(0.0, 0.0, kd, dt, -1e12, 1e12, d_filter_tau_s=tau)
@@ -281,6 +289,7 @@ def test_d_filter_never_adds_energy_to_noise(kd, dt, tau, noise):
 
 # ---- manual and automatic ------------------------------------------------------
 
+@PROPERTY
 @given(small_gains, small_gains, small_gains, dts, wide_limits, taus, small_histories,
        st.floats(-1.2, 1.2), st.lists(signals, min_size=1, max_size=20), small_signals,
        small_signals)

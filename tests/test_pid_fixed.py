@@ -15,8 +15,8 @@ import shared.pid as pid_module
 from shared.pid import (DELTA_LIMIT, ERROR_LIMIT, GAIN_LIMIT_Q16, INPUT_LIMIT, OUTPUT_LIMIT,
                         PID, PIDFixed)
 
-settings.register_profile("pid-fixed", deadline=None, max_examples=120)
-settings.load_profile("pid-fixed")
+# Per-test settings (a global profile would change other modules' tests too).
+PROPERTY = settings(deadline=None, max_examples=120)
 DT_S = 0.01
 Q12 = 4096.0
 
@@ -84,6 +84,7 @@ def input_runs(draw):
     return steps
 
 
+@PROPERTY
 @given(fixed_setups(), input_runs())
 def test_fixed_output_is_within_the_stated_bound_of_the_float_pid(setup, run):
     fixed, reverse = setup
@@ -160,6 +161,7 @@ def test_bad_configuration_is_a_named_error():
 # steps of the reversed error (2049 Q12 LSB is what shr_round needs to move
 # off the limit by one unit); whenever kp*|e| >= 2049/4096 output units, n = 1.
 
+@PROPERTY
 @given(st.integers(0, 40 * ONE_Q16), st.integers(1, ONE_Q16), st.integers(0, 20 * ONE_Q16),
        st.integers(-4095, 0), st.integers(1, 4095), st.integers(1, ERROR_LIMIT),
        st.integers(1, ERROR_LIMIT), st.integers(1, 2000), st.booleans(),
@@ -184,6 +186,7 @@ def test_fixed_anti_windup_bound(kp_q16, ki_q16, kd_q16, out_min, out_max, error
     assert pid.output != limit, "still at the limit after %d steps" % bound
 
 
+@PROPERTY
 @given(st.integers(0, 5 * ONE_Q16), st.integers(0, ONE_Q16 // 4), st.integers(0, ONE_Q16),
        st.integers(-4095, -500), st.integers(500, 4095), st.integers(-400, 400),
        st.lists(st.integers(-100, 100), min_size=1, max_size=20), st.integers(-50, 50))
@@ -236,7 +239,7 @@ big_inputs = st.integers(-(1 << 30) + 1, (1 << 30) - 1)
 big_gains = st.integers(-(1 << 30) + 1, (1 << 30) - 1)
 
 
-@settings(max_examples=40)
+@settings(deadline=None, max_examples=40)
 @given(big_gains, big_gains, big_gains, st.integers(-OUTPUT_LIMIT, 0),
        st.integers(1, OUTPUT_LIMIT), st.integers(1, ONE_Q15), st.booleans(),
        st.lists(st.tuples(big_inputs, big_inputs, st.one_of(st.none(), st.tuples(
