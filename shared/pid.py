@@ -20,9 +20,10 @@ PIDFixed's number format (the C++ firmware copies it operation for operation)
     error, measurement delta   plain ints (e.g. encoder ticks). The error is
                                saturated to +-ERROR_LIMIT (2**14), the
                                per-step measurement delta to +-DELTA_LIMIT
-                               (2**10); inputs to +-INPUT_LIMIT (2**29 - 1).
+                               (2**10 - 1); inputs to +-INPUT_LIMIT (2**29 - 1).
     filtered delta  _q4        the low-pass filtered measurement delta, 4
-                               fraction bits, so |value| <= 2**14.
+                               fraction bits, so |value| < 2**14; its rounding
+                               remainder (_q19, |r| <= 2**14) is fed back.
     gains  _q16                Q16.16 per sample: kp_q16 = Kp * 2**16,
                                ki_q16 = Ki*dt * 2**16, kd_q16 = Kd/dt * 2**16,
                                saturated to +-GAIN_LIMIT_Q16 (2**29 - 1).
@@ -56,7 +57,7 @@ from shared.errors import ConfigError
 from shared.fixed import ONE_Q15, saturate, shr_round, to_fixed
 
 ERROR_LIMIT = 1 << 14
-DELTA_LIMIT = 1 << 10
+DELTA_LIMIT = (1 << 10) - 1
 INPUT_LIMIT = (1 << 29) - 1
 DELTA_FRACTION_BITS = 4
 GAIN_LIMIT_Q16 = (1 << 29) - 1
@@ -279,6 +280,7 @@ class PIDFixed:
         self.d_q12 = 0
         self.error = 0
         self.delta_q4 = 0            # filtered measurement delta, direction applied
+        self.delta_residual_q19 = 0  # the filter's rounding remainder, 2**-15 LSB
         self.last_measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
         self.output = saturate(0, self.out_min, self.out_max)
 
@@ -326,6 +328,7 @@ class PIDFixed:
                               -ERROR_LIMIT, ERROR_LIMIT)
         self.last_measurement = measurement
         self.delta_q4 = 0
+        self.delta_residual_q19 = 0
         self.d_q12 = 0
         self.p_q12 = _scaled_term_q12(self.kp_mantissa, self.kp_shift, self.error)
         held_q12 = self.output * ONE_OUTPUT_Q12
@@ -346,10 +349,15 @@ class PIDFixed:
         if alpha_q15 == ONE_Q15:
             self.delta_q4 = delta_q4
         else:
-            # |difference| <= 2**15 and alpha < 2**15 keep the product < 2**30.
+            # Error feedback: each step's rounding remainder is carried into the
+            # next, so the filter has no dead band and stays within 1 LSB of
+            # the float filter for any alpha (without it: 0.5 / alpha LSB).
+            # |difference| < 2**15 - 31 and alpha < 2**15 keep this below 2**30.
             difference_q4 = delta_q4 - self.delta_q4
-            step_q19 = difference_q4 * alpha_q15
-            self.delta_q4 = self.delta_q4 + shr_round(step_q19, 15)
+            step_q19 = difference_q4 * alpha_q15 + self.delta_residual_q19
+            step_q4 = shr_round(step_q19, 15)
+            self.delta_residual_q19 = step_q19 - step_q4 * ONE_Q15
+            self.delta_q4 = self.delta_q4 + step_q4
         if not self.auto:
             return self.output
         error = saturate(self.direction * (setpoint - measurement), -ERROR_LIMIT, ERROR_LIMIT)

@@ -45,13 +45,14 @@ def set_float_gains(float_pid, fixed):
 
 # Stated bound, output units, k = automatic steps so far (derivation in the
 # module's comments and here): the output's own rounding 0.5; the P and D terms
-# each round to 1/8192; the filtered delta carries at most 0.5/alpha LSB of Q4,
-# times kd per sample; every integral increment rounds to 1/8192 and the
+# each round to 1/8192; the filtered delta (with its error feedback) is within
+# 1 LSB of Q4 (1/16 tick) of the float filter, times kd per sample; every integral increment rounds to 1/8192 and the
 # anti-windup min/max and the clamps are 1-Lipschitz, so the integral's error
 # is at most k/8192 plus the P and D errors it is compared against.
 def fixed_vs_float_bound(kd_q16, alpha_q15, steps):
     e_p = 0.5 / Q12
-    e_d = 0.5 / Q12 + (kd_q16 / ONE_Q16) * (0.5 / 16) / (alpha_q15 / ONE_Q15)
+    filter_error_ticks = 0.0 if alpha_q15 == ONE_Q15 else 1.0 / 16
+    e_d = 0.5 / Q12 + (kd_q16 / ONE_Q16) * filter_error_ticks
     return 0.5 + 2 * (e_p + e_d) + steps * (0.5 / Q12) + 1e-6
 
 
