@@ -36,7 +36,10 @@ def _factor_mantissa_shift(factor, what):
     shift = 0
     while to_fixed(factor, shift + 1) < MANTISSA_LIMIT and shift < 15:
         shift += 1
-    return to_fixed(factor, shift), shift
+    mantissa = to_fixed(factor, shift)
+    if mantissa < 64:
+        raise ConfigError("%s = %r is too small for the integer path" % (what, factor))
+    return mantissa, shift
 
 
 def _scale_int(value, mantissa, shift, what):

@@ -105,8 +105,9 @@ class PID:
     @classmethod
     def from_per_sample_gains(cls, kp, ki_per_sample, kd_per_sample, dt_s, out_min,
                               out_max, d_filter_tau_s=0.0, reverse=False):
-        """Arduino-style gains (u = kp*e + ki*sum(e) + kd*(e - e_prev), one
-        term per loop iteration, as in the seed's Tab 2-3) in per-second units."""
+        """Arduino-style gains, one term per loop iteration (u = kp*e +
+        ki*sum(e) + kd*(e - e_prev), here with the derivative on measurement),
+        as in the seed's Tab 2-3, turned into per-second units."""
         return cls(kp, ki_per_sample / dt_s, kd_per_sample * dt_s, dt_s, out_min,
                    out_max, d_filter_tau_s, reverse)
 

@@ -102,3 +102,33 @@ def test_micropython_pid_step_allocates_nothing_after_warm_up(micropython):
     assert int(lines["EXTREME"]) == 0
     # The measurement itself can see an allocation (so the zeros above mean something).
     assert int(lines["TUPLE"]) > 0
+
+
+FLOAT_SCRIPT = r"""
+from shared.pid import PID
+pid = PID.from_per_sample_gains(8.0, 0.001, 1.0, 0.01, -255.0, 255.0, 0.02, False)
+outputs = []
+measurement = 0.0
+for k in range(300):
+    if k == 100:
+        pid.set_gains(4.0, 0.5, 0.02, True)
+    if k == 150:
+        pid.set_manual(40.0)
+    if k == 170:
+        pid.set_auto(700.0, measurement)
+    outputs.append(pid.update(700.0 if k < 200 else -300.0, measurement))
+    measurement += outputs[-1] * 0.05
+print("FLOAT " + " ".join(repr(o) for o in outputs))
+"""
+
+
+def test_micropython_float_pid_matches_cpython(micropython):
+    result = run_micropython(micropython, FLOAT_SCRIPT)
+    line = output_lines(result)["FLOAT"]
+    theirs = [float(value) for value in line.split()]
+    namespace = {}
+    exec(FLOAT_SCRIPT.replace('print("FLOAT "', 'result = ("FLOAT "'), namespace)
+    ours = namespace["outputs"]
+    assert len(theirs) == len(ours) == 300
+    assert all(abs(a - b) <= 1e-9 * (1 + abs(b)) for a, b in zip(theirs, ours))
+    assert max(ours) == 255.0 and min(ours) < 0     # it saturates and reverses
