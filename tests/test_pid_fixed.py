@@ -10,7 +10,7 @@ from hypothesis import assume, given, settings, strategies as st
 
 from conftest import REPO_ROOT, VECTORS_DIR
 from shared.errors import ConfigError
-from shared.fixed import ONE_Q15, ONE_Q16, to_fixed
+from shared.fixed import ONE_Q15, ONE_Q16, shr_round, to_fixed
 import shared.pid as pid_module
 from shared.pid import (DELTA_LIMIT, ERROR_LIMIT, GAIN_LIMIT_Q16, INPUT_LIMIT, OUTPUT_LIMIT,
                         PID, PIDFixed)
@@ -153,6 +153,21 @@ def test_bad_configuration_is_a_named_error():
         PIDFixed(1, 1, 1, -255, 255, d_filter_alpha_q15=0)
     with pytest.raises(ConfigError, match="dt_s"):
         PIDFixed.from_float(1, 1, 1, 0, -255, 255)
+
+
+@PROPERTY
+@given(st.integers(0, 40 * ONE_Q16), st.integers(1, 20 * ONE_Q16), st.integers(1, ONE_Q15),
+       st.integers(-100000, 100000), st.integers(-ERROR_LIMIT, ERROR_LIMIT),
+       st.integers(-ERROR_LIMIT, ERROR_LIMIT))
+def test_fixed_setpoint_step_gives_no_derivative_kick(kp_q16, kd_q16, alpha_q15, measurement,
+                                                      error, new_error):
+    pid = PIDFixed(kp_q16, 0, kd_q16, -4095, 4095, alpha_q15)
+    pid.reset(measurement)
+    pid.update(measurement + error, measurement)
+    output = pid.update(measurement + new_error, measurement)
+    assert pid.d_q12 == 0
+    p_q12 = pid_module._scaled_term_q12(pid.kp_mantissa, pid.kp_shift, new_error)
+    assert output == max(-4095, min(4095, shr_round(p_q12, 12)))
 
 
 # ---- anti-windup, fixed point ------------------------------------------------
