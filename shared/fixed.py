@@ -64,3 +64,25 @@ def to_fixed(value, fraction_bits):
 
 def from_fixed(value, fraction_bits):
     return value / (1 << fraction_bits)
+
+
+def mantissa_shift(factor, mantissa_bits, max_shift):
+    """factor ~= mantissa / 2**shift, with the largest shift <= max_shift that
+    keeps |mantissa| < 2**mantissa_bits. Configuration time only: a constant
+    factor becomes an integer multiply and a rounding shift (mul_shift)."""
+    limit = 1 << mantissa_bits
+    shift = 0
+    while shift < max_shift and abs(to_fixed(factor, shift + 1)) < limit:
+        shift += 1
+    mantissa = to_fixed(factor, shift)
+    if abs(mantissa) >= limit:
+        raise ValueError("factor %r does not fit a %d-bit mantissa" % (factor, mantissa_bits))
+    return mantissa, shift
+
+
+def mul_shift(value, mantissa, shift):
+    """value * mantissa / 2**shift, rounded half away from zero."""
+    product = value * mantissa
+    if shift == 0:
+        return product
+    return shr_round(product, shift)

@@ -15,7 +15,7 @@ what MicroPython and the Uno run. Gains in FuzzyPIDFixed are Q16.16 per sample,
 as PIDFixed takes them.
 """
 from shared.errors import ConfigError
-from shared.fixed import SPAN_U, saturate, shr_round, to_fixed
+from shared.fixed import SPAN_U, mantissa_shift, mul_shift, saturate, shr_round, to_fixed
 from shared.fuzzy.engine_fixed import FixedEngine, value_to_u
 from shared.fuzzy.system import DEFAULT_POINTS, DEFUZZ_EXACT
 from shared.fuzzy_pid_rules import INPUT_NAMES, OUTPUT_NAMES, build_seed_system
@@ -108,22 +108,6 @@ class FuzzyPID:
         self.pid.reset(measurement)
 
 
-def _mantissa_shift(value):
-    """value ~= mantissa / 2**shift with |mantissa| < 2**17 (configuration time)."""
-    shift = 0
-    while shift < 48 and abs(value) * (1 << (shift + 1)) < (1 << MANTISSA_BITS) - 1:
-        shift += 1
-    mantissa = to_fixed(value, shift)
-    if abs(mantissa) >= 1 << MANTISSA_BITS:
-        raise ConfigError(f"fuzzy-PID scale {value} is too large for the fixed-point path")
-    return mantissa, shift
-
-
-def _mul_shift(a, mantissa, shift):
-    product = a * mantissa              # |a| <= 2**12 (a position), |mantissa| < 2**17
-    return product if shift == 0 else shr_round(product, shift)
-
-
 class FuzzyPIDFixed:
     """The integer path: int setpoint and measurement, Q16 gains, _u positions.
 
@@ -162,7 +146,13 @@ class FuzzyPIDFixed:
             scale = tuning.scales[g]
             # gain = K0 + (low + u * span / SPAN_U) * scale
             self.gain_base_q16[g] = self.base_gains_q16[g] + to_fixed(var.low * scale, 16)
-            mantissa, shift = _mantissa_shift(scale * (var.high - var.low) / SPAN_U * 65536)
+            try:
+                # dK_u < 2**12 and |mantissa| < 2**17 keep the product below 2**29.
+                mantissa, shift = mantissa_shift(scale * (var.high - var.low) / SPAN_U * 65536,
+                                                 MANTISSA_BITS, 48)
+            except ValueError:
+                raise ConfigError(f"fuzzy-PID {GAIN_NAMES[g]} scale {scale} is too large "
+                                  f"for the fixed-point path")
             self.gain_mantissa[g] = mantissa
             self.gain_shift[g] = shift
             self.gain_min_q16[g] = to_fixed(tuning.ranges[g][0], 16)
@@ -185,7 +175,7 @@ class FuzzyPIDFixed:
                                     0, SPAN_U)
         self.engine.evaluate_u(self.inputs_u, self.outputs_u)
         for g in range(3):
-            gain_q16 = self.gain_base_q16[g] + _mul_shift(
+            gain_q16 = self.gain_base_q16[g] + mul_shift(
                 self.outputs_u[self.order[g]], self.gain_mantissa[g], self.gain_shift[g])
             self.gains_q16[g] = saturate(gain_q16, self.gain_min_q16[g], self.gain_max_q16[g])
         self.pid.set_gains_q16(self.gains_q16[0], self.gains_q16[1], self.gains_q16[2])
@@ -197,3 +187,34 @@ class FuzzyPIDFixed:
         self.pid.set_gains_q16(self.base_gains_q16[0], self.base_gains_q16[1],
                                self.base_gains_q16[2])
         self.pid.reset(measurement)
+
+
+# The seed's hand-tuned gains (Tab 2-3), per control-loop iteration.
+SEED_FORWARD_GAINS = (8.0, 0.001, 1.0)
+SEED_STEERING_GAINS = (20.0, 0.0, 1.35)
+SEED_AXES = {"forward": SEED_FORWARD_GAINS, "steering": SEED_STEERING_GAINS}
+
+
+def seed_fuzzy_pid_fixed(axis="forward", pwm_limit=255, error_max_ticks=100,
+                         error_step_max_ticks=20):
+    """The built-in `seed-fuzzy-pid` controller for one axis, integer path:
+    encoder-tick error in, signed PWM out, the seed's gains as the base."""
+    if axis not in SEED_AXES:
+        raise ConfigError(f"unknown axis '{axis}' (use {' or '.join(sorted(SEED_AXES))})")
+    # Imported here: shared.pid is only needed by whoever builds a controller.
+    from shared.pid import PIDFixed
+    gains = SEED_AXES[axis]
+    pid = PIDFixed.from_per_sample_gains(gains[0], gains[1], gains[2], -pwm_limit, pwm_limit)
+    return FuzzyPIDFixed(pid, FuzzyTuning.around(gains, error_max_ticks, error_step_max_ticks))
+
+
+def seed_fuzzy_pid(axis="forward", dt_s=0.01, pwm_limit=255, error_max_ticks=100,
+                   error_step_max_ticks=20):
+    """The same controller on the float path (per-second PID gains)."""
+    if axis not in SEED_AXES:
+        raise ConfigError(f"unknown axis '{axis}' (use {' or '.join(sorted(SEED_AXES))})")
+    from shared.pid import PID
+    kp, ki, kd = SEED_AXES[axis]
+    pid = PID.from_per_sample_gains(kp, ki, kd, dt_s, -pwm_limit, pwm_limit)
+    tuning = FuzzyTuning.around((pid.kp, pid.ki, pid.kd), error_max_ticks, error_step_max_ticks)
+    return FuzzyPID(pid, tuning)

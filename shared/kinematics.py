@@ -16,7 +16,7 @@ at most 0.5 + |input| * 0.5 / 2**shift (tests/test_kinematics.py).
 import math
 
 from shared.errors import AlexError, ConfigError
-from shared.fixed import shr_round, to_fixed
+from shared.fixed import mantissa_shift, mul_shift, to_fixed
 
 INT_INPUT_LIMIT = (1 << 15) - 1
 MANTISSA_LIMIT = 1 << 15
@@ -33,10 +33,7 @@ def _factor_mantissa_shift(factor, what):
     product below 2**30 - 2**16 + 1 within 2**30."""
     if not 0 < factor < MANTISSA_LIMIT:
         raise ConfigError("%s = %r cannot be held as a 15-bit integer factor" % (what, factor))
-    shift = 0
-    while to_fixed(factor, shift + 1) < MANTISSA_LIMIT and shift < 15:
-        shift += 1
-    mantissa = to_fixed(factor, shift)
+    mantissa, shift = mantissa_shift(factor, 15, 15)
     if mantissa < 64:
         raise ConfigError("%s = %r is too small for the integer path" % (what, factor))
     return mantissa, shift
@@ -47,10 +44,7 @@ def _scale_int(value, mantissa, shift, what):
     if not -INT_INPUT_LIMIT <= value <= INT_INPUT_LIMIT:
         raise ConfigError("%s %r is outside +-%d for the integer path"
                           % (what, value, INT_INPUT_LIMIT))
-    product = value * mantissa                   # < 2**15 * 2**15
-    if shift == 0:
-        return product
-    return shr_round(product, shift)
+    return mul_shift(value, mantissa, shift)     # product < 2**15 * 2**15
 
 
 class DriveGeometry:

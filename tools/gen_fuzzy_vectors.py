@@ -3,8 +3,11 @@
 
 tests/vectors/fuzzy_seed_fixed.json holds inputs (_u positions) and the
 exact integers the seed system's fixed-point engine gives for them, with both
-defuzzifiers. CPython, MicroPython and the C++ firmware replay the same file;
-tests/test_fuzzy_vectors.py fails when this file is stale.
+defuzzifiers. tests/vectors/fuzzy_pid_fixed.json holds closed sequences of
+(setpoint, measurement) steps through the built-in seed-fuzzy-pid controller
+(forward and steering) and the output and Q16 gains after each step.
+CPython, MicroPython and the C++ firmware replay the same files;
+tests/test_fuzzy_vectors.py fails when they are stale.
 
     python tools/gen_fuzzy_vectors.py          # rewrite the file
     python tools/gen_fuzzy_vectors.py --check  # exit 1 if it is stale
@@ -19,9 +22,11 @@ sys.path.insert(0, str(ROOT))
 
 from shared.fixed import SPAN_U  # noqa: E402
 from shared.fuzzy.engine_fixed import FixedEngine  # noqa: E402
+from shared.fuzzy_pid import seed_fuzzy_pid_fixed  # noqa: E402
 from shared.fuzzy_pid_rules import BUILTIN_NAME, build_seed_system  # noqa: E402
 
 VECTORS = ROOT / "tests" / "vectors" / "fuzzy_seed_fixed.json"
+PID_VECTORS = ROOT / "tests" / "vectors" / "fuzzy_pid_fixed.json"
 
 
 def vector_inputs():
@@ -54,20 +59,44 @@ def build():
     }
 
 
-def render():
-    return json.dumps(build(), indent=None, separators=(",", ":")) + "\n"
+def pid_sequences():
+    runs = []
+    for run, axis in enumerate(("forward", "forward", "forward", "steering", "steering")):
+        rng = random.Random(1000 + run)
+        controller = seed_fuzzy_pid_fixed(axis)
+        measurement = 0
+        setpoint = 0
+        steps = []
+        for k in range(150):
+            if k % 40 == 0:
+                setpoint = rng.choice([0, 60, 150, -90, 400])
+            # A plant-like walk: the measurement follows the last output, with noise.
+            out = controller.pid.output
+            measurement += out // 16 + rng.randint(-3, 3)
+            output = controller.update(setpoint, measurement)
+            steps.append([setpoint, measurement, output] + list(controller.gains_q16))
+        runs.append({"axis": axis, "steps": steps})
+    return {"controller": BUILTIN_NAME, "step_fields": ["setpoint", "measurement", "output",
+                                                         "kp_q16", "ki_q16", "kd_q16"],
+            "runs": runs}
+
+
+def render_all():
+    dump = lambda data: json.dumps(data, indent=None, separators=(",", ":")) + "\n"  # noqa: E731
+    return {VECTORS: dump(build()), PID_VECTORS: dump(pid_sequences())}
 
 
 def main(argv):
-    text = render()
+    files = render_all()
     if "--check" in argv:
-        if not VECTORS.exists() or VECTORS.read_text() != text:
-            print(f"{VECTORS} is stale: run python tools/gen_fuzzy_vectors.py", file=sys.stderr)
-            return 1
-        return 0
-    VECTORS.parent.mkdir(parents=True, exist_ok=True)
-    VECTORS.write_text(text)
-    print(f"wrote {VECTORS} ({len(build()['cases'])} cases)")
+        stale = [p for p, text in files.items() if not p.exists() or p.read_text() != text]
+        for path in stale:
+            print(f"{path} is stale: run python tools/gen_fuzzy_vectors.py", file=sys.stderr)
+        return 1 if stale else 0
+    for path, text in files.items():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+        print(f"wrote {path}")
     return 0
 
 

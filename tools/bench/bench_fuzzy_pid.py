@@ -161,14 +161,19 @@ ctl = FuzzyPIDFixed(pid, FuzzyTuning.around((8.0, 0.001, 1.0), 100, 20))
 def run(n):
     for i in range(n):
         ctl.update(100, (i * 37) % 241 - 20)
+def measure(n):
+    # Locals only: a new global would grow the globals dict and count as allocation.
+    gc.collect()
+    before = gc.mem_alloc()
+    t0 = time.ticks_us()
+    run(n)
+    t1 = time.ticks_us()
+    after = gc.mem_alloc()
+    return time.ticks_diff(t1, t0), after - before
 run(100)
-gc.collect()
-before = gc.mem_alloc()
-t0 = time.ticks_us()
-run(2000)
-t1 = time.ticks_us()
-after = gc.mem_alloc()
-print(time.ticks_diff(t1, t0) / 2000, (after - before) / 2000)
+measure(10)
+elapsed_us, allocated = measure(2000)
+print(elapsed_us / 2000, allocated / 2000)
 """
 
 
@@ -206,7 +211,7 @@ def main():
     print(f"# fuzzy-PID full update (3 outputs + PID step), {platform.python_implementation()} "
           f"{platform.python_version()}, {platform.machine()}, {rounds} interleaved rounds")
     print()
-    print("| implementation | median us / update | ours is faster by |")
+    print("| implementation | median us / update | time / ALEX float exact |")
     print("|---|---:|---:|")
     for name, us in medians.items():
         ratio = us / ours
