@@ -9,6 +9,7 @@ import pytest
 from hypothesis import assume, given, settings, strategies as st
 
 from conftest import REPO_ROOT, VECTORS_DIR
+from pid_vector_replay import replay
 from shared.errors import ConfigError
 from shared.fixed import ONE_Q15, ONE_Q16, shr_round, to_fixed
 import shared.pid as pid_module
@@ -302,37 +303,12 @@ def test_stored_vectors_are_not_stale():
         "tests/vectors/pid_fixed.json is stale: run python tools/gen_pid_vectors.py")
 
 
-def replay_case(case):
-    """Replays one stored case; returns the first mismatch or None."""
-    config = case["config"]
-    pid = PIDFixed(config["kp_q16"], config["ki_q16"], config["kd_q16"], config["out_min"],
-                   config["out_max"], config["d_filter_alpha_q15"], config["reverse"])
-    for index, step in enumerate(case["steps"]):
-        op = step[0]
-        if op == "update":
-            pid.update(step[1], step[2])
-        elif op == "gains":
-            pid.set_gains_q16(step[1], step[2], step[3], step[4])
-        elif op == "manual":
-            pid.set_manual(step[1])
-        elif op == "auto":
-            pid.set_auto(step[1], step[2])
-        elif op == "reset":
-            pid.reset(step[1])
-        else:
-            raise AssertionError("unknown op %r" % op)
-        state = [pid.output, pid.integral_q12, pid.delta_q4]
-        if state != step[-3:]:
-            return index, step, state
-    return None
-
-
 def test_cpython_replays_the_golden_vectors_bit_identically():
     vectors = json.loads((VECTORS_DIR / "pid_fixed.json").read_text())
     assert vectors["format"] == 1 and len(vectors["cases"]) >= 8
     total = 0
     for case in vectors["cases"]:
-        assert replay_case(case) is None, case["name"]
+        assert replay(case) is None, case["name"]
         total += len(case["steps"])
     assert total > 1500
     # The vectors exercise saturation on both sides and the linear range.

@@ -4,31 +4,9 @@ Without the binary these skip on a laptop and fail under CI=true (conftest)."""
 from conftest import run_micropython
 
 REPLAY_SCRIPT = r"""
-import json
-from shared.pid import PIDFixed
-
-def replay(case):
-    c = case["config"]
-    pid = PIDFixed(c["kp_q16"], c["ki_q16"], c["kd_q16"], c["out_min"], c["out_max"],
-                   c["d_filter_alpha_q15"], c["reverse"])
-    for index, step in enumerate(case["steps"]):
-        op = step[0]
-        if op == "update":
-            pid.update(step[1], step[2])
-        elif op == "gains":
-            pid.set_gains_q16(step[1], step[2], step[3], step[4])
-        elif op == "manual":
-            pid.set_manual(step[1])
-        elif op == "auto":
-            pid.set_auto(step[1], step[2])
-        elif op == "reset":
-            pid.reset(step[1])
-        else:
-            return "unknown op %r" % op
-        state = [pid.output, pid.integral_q12, pid.delta_q4]
-        if state != step[-3:]:
-            return "step %d %r gave %r" % (index, step, state)
-    return None
+import json, sys
+sys.path.append("tests")
+from pid_vector_replay import replay
 
 with open("tests/vectors/pid_fixed.json") as f:
     vectors = json.load(f)
