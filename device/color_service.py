@@ -1,0 +1,167 @@
+"""The colour service: an asyncio task that reads the TCS3200, classifies the
+reading and publishes the result, on request or periodically. The same code
+runs on the Pi (lgpio), on a MicroPython board and in the twin (sim HAL).
+
+    service = ColorService(sensor, classifier, calibration)
+    result = await service.read()                  # on request
+    subscription = service.subscribe()
+    task = asyncio.create_task(service.run(period_ms=200))
+    result = await subscription.next(timeout_ms=1000)
+
+A ColorResult carries the colour, confidence and memberships, the raw
+reading (Hz and µs per channel), the normalised intensities when calibrated,
+and how long the reading took. A sensor fault is published too (result.error)
+rather than killing the task: the mission runner decides what to do.
+
+The console (`alex console`, command `color`) and the mission runner call
+read() or subscribe(); neither needs to know which HAL is underneath.
+"""
+try:
+    import asyncio
+except ImportError:      # very old MicroPython ports
+    import uasyncio as asyncio
+
+from collections import namedtuple
+
+from shared.errors import AlexError
+
+from device.tcs3200 import hz_tuple
+
+ServiceResult = namedtuple("ServiceResult", (
+    "color", "confidence", "memberships", "reading", "normalised", "error", "sequence"))
+
+
+class ColorServiceTimeout(AlexError):
+    """No result was published within the wait."""
+
+
+class Subscription:
+    """The latest results for one subscriber, oldest dropped beyond `depth`."""
+
+    def __init__(self, service, depth=8):
+        self._service = service
+        self._depth = depth
+        self._pending = []
+        self._event = asyncio.Event()
+
+    def _put(self, result):
+        self._pending.append(result)
+        if len(self._pending) > self._depth:
+            self._pending.pop(0)
+        self._event.set()
+
+    def pending(self):
+        return len(self._pending)
+
+    async def next(self, timeout_ms=None):
+        if not self._pending:
+            self._event.clear()
+            if timeout_ms is None:
+                await self._event.wait()
+            else:
+                try:
+                    await asyncio.wait_for(self._event.wait(), timeout_ms / 1000)
+                except asyncio.TimeoutError:
+                    raise ColorServiceTimeout("no colour result within %d ms" % timeout_ms)
+        return self._pending.pop(0)
+
+    def close(self):
+        self._service.unsubscribe(self)
+
+
+class ColorService:
+    def __init__(self, sensor, classifier, calibration=None, offload=None):
+        """offload: run the blocking sensor read in a worker thread (default: on
+        CPython, where asyncio.to_thread exists), so other tasks keep running."""
+        self.sensor = sensor
+        self.classifier = classifier
+        self.calibration = calibration
+        if offload is None:
+            offload = hasattr(asyncio, "to_thread")
+        self.offload = offload
+        self._subscribers = []
+        self._callbacks = []
+        self._lock = asyncio.Lock()
+        self._sequence = 0
+        self.running = False
+        self.last = None
+
+    def subscribe(self, depth=8):
+        subscription = Subscription(self, depth)
+        self._subscribers.append(subscription)
+        return subscription
+
+    def unsubscribe(self, subscription):
+        if subscription in self._subscribers:
+            self._subscribers.remove(subscription)
+
+    def on_result(self, callback):
+        """callback(result), called for every published result."""
+        self._callbacks.append(callback)
+
+    def classify_reading(self, reading):
+        hz = hz_tuple(reading)
+        normalised = self.calibration.normalised(hz) if self.calibration else None
+        verdict = self.classifier.classify_hz(hz[0], hz[1], hz[2])
+        return verdict, normalised
+
+    async def _read_sensor(self):
+        if self.offload:
+            return await asyncio.to_thread(self.sensor.read)
+        return self.sensor.read()
+
+    async def read(self, publish=True):
+        """One reading, classified; published to subscribers unless publish=False.
+        Sensor faults come back as a result with .error set, colour 'unknown'."""
+        async with self._lock:
+            self._sequence += 1
+            try:
+                reading = await self._read_sensor()
+            except AlexError as error:
+                result = ServiceResult("unknown", 0.0, {}, None, None, str(error), self._sequence)
+            else:
+                verdict, normalised = self.classify_reading(reading)
+                result = ServiceResult(verdict.color, verdict.confidence, verdict.memberships,
+                                       reading, normalised, None, self._sequence)
+        self.last = result
+        if publish:
+            self._publish(result)
+        return result
+
+    def _publish(self, result):
+        for subscription in self._subscribers:
+            subscription._put(result)
+        for callback in self._callbacks:
+            callback(result)
+
+    async def run(self, period_ms=200, count=None):
+        """Read every period_ms (count readings, or until stop())."""
+        self.running = True
+        done = 0
+        try:
+            while self.running and (count is None or done < count):
+                await self.read()
+                done += 1
+                await asyncio.sleep(period_ms / 1000)
+        finally:
+            self.running = False
+
+    def stop(self):
+        self.running = False
+
+
+def result_to_dict(result, digits=3):
+    """A ServiceResult as plain data (for JSON, the console, logs)."""
+    out = {"color": result.color, "confidence": round(result.confidence, digits),
+           "memberships": dict((k, round(v, digits)) for k, v in result.memberships.items()),
+           "sequence": result.sequence}
+    if result.error:
+        out["error"] = result.error
+    if result.reading is not None:
+        reading = result.reading
+        out["hz"] = dict((c.channel, round(c.frequency_hz, 1)) for c in reading[:4])
+        out["period_us"] = dict((c.channel, round(c.period_us, 2)) for c in reading[:4])
+        out["reading_us"] = reading.time_us
+    if result.normalised is not None:
+        out["normalised"] = [round(x, digits) for x in result.normalised]
+    return out

@@ -1,0 +1,92 @@
+"""A small HAL shaped like MicroPython's `machine`, so the TCS3200 driver is the
+same code on a Raspberry Pi (CPython), a MicroPython board and the desktop twin.
+
+    from device.hal import open_hal
+    hal = open_hal()                  # ALEX_HAL=lgpio|rpigpio|machine|sim, or the default
+    s2 = hal.Pin(22, hal.Pin.OUT)
+    s2.value(1)
+    t0 = hal.ticks_us(); ...; hal.ticks_diff(hal.ticks_us(), t0)
+    edges = hal.edge_times_us(out_pin, 10, timeout_us=20000)
+
+Every back-end offers the same methods:
+    Pin(id, mode, value=None) -> pin with value([level])    (Pin.IN, Pin.OUT)
+    ticks_us(), ticks_diff(a, b), ticks_add(a, us)          (wrap at 2**30, as MicroPython)
+    sleep_us(us)
+    edge_times_us(pin, count, timeout_us)
+        the timestamps (ticks_us) of the next `count` rising edges on `pin`,
+        fewer if `timeout_us` passes first: it never waits longer than that.
+        lgpio takes them from the kernel's edge events, not Python's clock.
+    close()
+
+Back-ends: lgpio (default on a Pi; the only one that works on a Pi 5),
+rpigpio (RPi.GPIO, older Pis), machine (a MicroPython board), sim (waveforms
+from a model and a clock the caller controls).
+"""
+from shared.errors import AlexError
+
+BACKENDS = ("lgpio", "rpigpio", "machine", "sim")
+ENV_VAR = "ALEX_HAL"
+
+# what each back-end imports, and how a user gets it
+REQUIREMENTS = {
+    "lgpio": ("lgpio", "on Raspberry Pi OS: sudo apt install python3-lgpio (and make the venv "
+                       "with --system-site-packages, as tools/deploy_pi.sh does)"),
+    "rpigpio": ("RPi.GPIO", "on Raspberry Pi OS: sudo apt install python3-rpi.gpio "
+                            "(it does not work on a Pi 5: use ALEX_HAL=lgpio there)"),
+    "machine": ("machine", "it exists only on a MicroPython board"),
+}
+
+
+class HalUnavailable(AlexError):
+    """The chosen HAL back-end cannot run here (its package is missing)."""
+
+
+def _environment(name):
+    try:
+        import os
+        return os.getenv(name)
+    except (ImportError, AttributeError):
+        return None
+
+
+def default_backend():
+    import sys
+    if sys.implementation.name == "micropython":
+        return "machine"
+    return "lgpio"
+
+
+def backend_name(name=None):
+    """The back-end to use: the argument (from config), else $ALEX_HAL, else the default."""
+    chosen = name or _environment(ENV_VAR) or default_backend()
+    chosen = chosen.strip().lower().replace(".", "").replace("-", "")
+    if chosen not in BACKENDS:
+        raise HalUnavailable("unknown HAL back-end %r: choose one of %s (config or %s)"
+                             % (chosen, ", ".join(BACKENDS), ENV_VAR))
+    return chosen
+
+
+def require_module(backend, module_name=None):
+    """Imports a back-end's package, or says which package is missing and how to get it."""
+    module_name = module_name or REQUIREMENTS[backend][0]
+    try:
+        return __import__(module_name)
+    except ImportError:
+        raise HalUnavailable(
+            "the %s HAL back-end needs the Python package '%s', which is not installed: %s; "
+            "on a desktop use %s=sim" % (backend, module_name, REQUIREMENTS[backend][1], ENV_VAR))
+
+
+def open_hal(name=None, **options):
+    backend = backend_name(name)
+    if backend == "sim":
+        from device.hal.sim import SimHal
+        return SimHal(**options)
+    if backend == "lgpio":
+        from device.hal.lgpio_backend import LgpioHal
+        return LgpioHal(**options)
+    if backend == "rpigpio":
+        from device.hal.rpigpio_backend import RpiGpioHal
+        return RpiGpioHal(**options)
+    from device.hal.machine_backend import MachineHal
+    return MachineHal(**options)
