@@ -1,5 +1,277 @@
-"""Command group placeholder: filled in by its owner."""
+"""`alex color ...`: classify readings, calibrate the sensor, learn colours, read it.
+
+    alex color classify [--classifier default|seed|seed-rules] [--calibration FILE] [--units us|hz]
+        JSON lines in, {"r": 252, "g": 399, "b": 258} (periods in µs as Tab 4.1, or
+        --units hz), one {"color", "confidence", "memberships"} line out per line.
+    alex color calibrate [--hal sim] [--output FILE]
+        walks through the dark and white references and writes them, dated.
+    alex color learn NAME [--calibration FILE] [--distances 2,5,8]
+        records the card NAME at each distance into the calibration file.
+    alex color read [--count N] [--calibration FILE]
+        reads the sensor and prints classified readings as JSON lines.
+
+On the sim back-end (--hal sim), calibrate and learn put the card they ask
+for in front of the simulated sensor, so they run without hardware.
+"""
+import json
+import math
+import sys
+
+from shared.color import CLASSIFIER_NAMES, make_classifier
+from shared.color.features import reexpress, tab41_references
+from shared.color.result import UNKNOWN, result_to_dict
+from shared.errors import AlexError, ConfigError
+
+DEFAULT_DISTANCES_CM = "2,5,8"
 
 
 def register(subparsers):
-    pass
+    color = subparsers.add_parser("color", help="TCS3200 colour sensing: classify, calibrate, learn, read")
+    commands = color.add_subparsers(dest="color_command", metavar="SUBCOMMAND")
+    color.set_defaults(func=lambda args: _usage(color))
+
+    classify = commands.add_parser("classify", help="classify JSON-line readings from stdin")
+    classify.add_argument("--classifier", choices=CLASSIFIER_NAMES, default="default",
+                          help="default: calibrated fuzzy sets; seed: Tab 4.1 triangles; "
+                               "seed-rules: Tab 4.2 LOW/MED/HIGH rules")
+    classify.add_argument("--calibration", metavar="FILE",
+                          help="the readings were taken under this calibration (alex color calibrate)")
+    classify.add_argument("--units", choices=("us", "hz"), default="us",
+                          help="r, g, b are periods in µs (Tab 4.1's unit, the default) or frequencies in Hz")
+    classify.set_defaults(func=cmd_classify)
+
+    for name, helptext, func in (
+            ("calibrate", "record the dark and white references", cmd_calibrate),
+            ("learn", "record a colour card into the calibration table", cmd_learn),
+            ("read", "read and classify the sensor", cmd_read)):
+        sub = commands.add_parser(name, help=helptext)
+        if name == "learn":
+            sub.add_argument("name", metavar="NAME", help="the colour's name, e.g. red")
+        sub.add_argument("--hal", help="HAL back-end: lgpio, rpigpio, machine or sim "
+                                       "(default: $ALEX_HAL, else lgpio)")
+        sub.add_argument("--pins", help="s0,s1,s2,s3,out BCM numbers (default 17,27,22,23,24)")
+        sub.add_argument("--samples", type=int, default=5, help="readings per reference (median)")
+        if name == "calibrate":
+            sub.add_argument("--output", metavar="FILE", help="where to write (default: "
+                             "$ALEX_COLOR_CALIBRATION or ~/.config/alex/color_calibration.toml)")
+        else:
+            sub.add_argument("--calibration", metavar="FILE", help="calibration file to use")
+        if name == "learn":
+            sub.add_argument("--distances", default=DEFAULT_DISTANCES_CM,
+                             help="distances in cm to record at (default %s)" % DEFAULT_DISTANCES_CM)
+        if name == "read":
+            sub.add_argument("--count", type=int, default=1, help="readings to take (default 1)")
+            sub.add_argument("--classifier", choices=CLASSIFIER_NAMES, default="default")
+        sub.add_argument("--sim-color", default="red", help=argparse_hidden())
+        sub.add_argument("--sim-distance-cm", type=float, default=4.0, help=argparse_hidden())
+        sub.add_argument("--sim-gain", type=float, default=1.0,
+                         help="sim only: illumination gain of the simulated scene")
+        sub.add_argument("--sim-noise", type=float, default=0.0,
+                         help="sim only: relative noise per channel")
+        sub.set_defaults(func=func)
+
+
+def argparse_hidden():
+    import argparse
+    return argparse.SUPPRESS
+
+
+def _usage(parser):
+    parser.print_help(sys.stderr)
+    return 2
+
+
+# --- classify --------------------------------------------------------------
+
+def parse_reading(line, line_number, units):
+    try:
+        data = json.loads(line)
+    except ValueError as error:
+        raise AlexError("line %d: not JSON (%s): expected {\"r\": 252, \"g\": 399, \"b\": 258}"
+                        % (line_number, error))
+    if not isinstance(data, dict):
+        raise AlexError("line %d: expected a JSON object with r, g and b, got %s"
+                        % (line_number, type(data).__name__))
+    values = []
+    unit = "µs" if units == "us" else "Hz"
+    for key in ("r", "g", "b"):
+        if key not in data:
+            raise AlexError("line %d: no \"%s\" key: each line needs r, g and b (%s)"
+                            % (line_number, key, unit))
+        value = data[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                not math.isfinite(value) or value <= 0:
+            raise AlexError("line %d: \"%s\" must be a positive number of %s, got %s"
+                            % (line_number, key, unit, json.dumps(value)))
+        values.append(float(value))
+    if units == "us":
+        return tuple(1e6 / v for v in values)
+    return tuple(values)
+
+
+def build_classifier(name, calibration_path):
+    """(classifier, function mapping a reading in Hz to what the classifier takes)."""
+    if not calibration_path:
+        return make_classifier(name), lambda hz: hz
+    from device.calibration import load_calibration
+    calibration = load_calibration(calibration_path)
+    if name == "default":
+        return calibration.classifier("default"), lambda hz: hz
+    # The seed's triangles live in the seed lab's units: carry a calibrated
+    # reading over to Tab 4.1's references first.
+    references, seed_references = calibration.references(), tab41_references()
+    return make_classifier(name), lambda hz: reexpress(hz, references, seed_references)
+
+
+def cmd_classify(args):
+    classifier, convert = build_classifier(args.classifier, args.calibration)
+    out = sys.stdout
+    for line_number, line in enumerate(sys.stdin, 1):
+        if not line.strip():
+            continue
+        hz = convert(parse_reading(line, line_number, args.units))
+        result = classifier.classify_hz(hz[0], hz[1], hz[2])
+        out.write(json.dumps(result_to_dict(result)) + "\n")
+        out.flush()
+    return 0
+
+
+# --- the sensor commands ---------------------------------------------------
+
+def _open(args, scene_color=None):
+    from device.hal.sim_tcs3200 import SimScene
+    from device.sensor_setup import open_sensor
+    scene = SimScene(scene_color or args.sim_color, args.sim_distance_cm, args.sim_gain,
+                     noise=args.sim_noise)
+    hal_options = {"edge_jitter_us": 2.0, "seed": 1} if (args.hal or "").lower() == "sim" else None
+    return open_sensor(args.hal, args.pins, scene, hal_options=hal_options)
+
+
+def _ask(prompt, step):
+    print(prompt + " [Enter to read, q to quit] ", end="", flush=True)
+    answer = sys.stdin.readline()
+    print()
+    if not answer:
+        raise AlexError("calibration stopped: no answer at the %s step (end of input)" % step)
+    if answer.strip().lower() in ("q", "quit"):
+        raise AlexError("stopped at the %s step; nothing was written" % step)
+
+
+def _measure(sensor, samples):
+    from device.calibration import measure_reference
+    if samples < 1:
+        raise AlexError("--samples must be at least 1")
+    return measure_reference(sensor, samples)
+
+
+def _show(label, hz):
+    def one(channel, frequency_hz):
+        if frequency_hz <= 0:
+            return "%s no edges (0 Hz)" % channel
+        return "%s %.0f Hz (%.1f µs)" % (channel, frequency_hz, 1e6 / frequency_hz)
+    print("  %s: " % label + "  ".join(one(c, f) for c, f in zip(("R", "G", "B", "clear"), hz)))
+
+
+def cmd_calibrate(args):
+    from device.calibration import Calibration, default_path, load_calibration, save_calibration
+    from device.tcs3200 import SensorTimeout
+    path = args.output or default_path()
+    hal, sensor, sim = _open(args)
+    print("TCS3200 calibration (%s back-end, %d %% scaling), %d readings per step."
+          % (hal.name, sensor.scaling_percent, args.samples))
+    _ask("1/2 Dark: cover the sensor (LEDs' light must not come back: press a black card "
+         "against it).", "dark")
+    if sim:
+        sim.scene.color = None
+        sim.refresh()
+    try:
+        dark = _measure(sensor, args.samples)
+    except SensorTimeout:
+        # Fully dark, the TCS3200 may give no edge at all: that is a dark reading of ~0 Hz.
+        dark = (0.0, 0.0, 0.0, 0.0)
+    _show("dark", dark)
+    _ask("2/2 White: hold a white card 2 cm in front of the sensor.", "white")
+    if sim:
+        sim.scene.color, sim.scene.distance_cm = "white", 2.0
+        sim.refresh()
+    white = _measure(sensor, args.samples)
+    _show("white", white)
+    try:
+        calibration = Calibration(dark, white, scaling_percent=sensor.scaling_percent,
+                                  white_distance_cm=2.0)
+    except ValueError as error:
+        raise AlexError("calibration not saved: %s" % error)
+    try:
+        dropped = len(load_calibration(path).learnt)
+    except ConfigError:
+        dropped = 0
+    save_calibration(calibration, path)
+    hal.close()
+    print("Saved to %s (%s)." % (path, calibration.date))
+    if dropped:
+        print("The old file's %d learnt colour(s) were recorded under the old references and are "
+              "not kept: record them again with `alex color learn NAME`." % dropped)
+    return 0
+
+
+def _distances(text):
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        values = []
+    if not values or any(not 0 < v <= 50 for v in values):
+        raise AlexError("--distances must be a comma-separated list of cm, such as 2,5,8, not %r" % text)
+    return values
+
+
+def cmd_learn(args):
+    from device.calibration import load_calibration, save_calibration
+    from device import tomlite
+    name = args.name.strip().lower()
+    if not name or name == UNKNOWN or any(c not in tomlite.BARE_KEY_CHARS for c in name):
+        raise AlexError("a colour name is letters, digits, _ or - (and not 'unknown'), not %r" % args.name)
+    distances = _distances(args.distances)
+    calibration = load_calibration(args.calibration)
+    hal, sensor, sim = _open(args, scene_color=name)
+    if sim and name not in sim.model.colors:
+        raise AlexError("the sim back-end can only show the cards of its model (%s), not %r"
+                        % (", ".join(sim.model.colors), name))
+    before = len(calibration.learnt.get(name, []))
+    for distance_cm in distances:
+        _ask("Hold the %s card %g cm in front of the sensor." % (name, distance_cm), "%g cm" % distance_cm)
+        if sim:
+            sim.scene.distance_cm = distance_cm
+            sim.refresh()
+        hz = _measure(sensor, args.samples)
+        _show("%s at %g cm" % (name, distance_cm), hz)
+        calibration.learn(name, hz[:3], distance_cm)
+    path = save_calibration(calibration)
+    hal.close()
+    print("Learnt %s: %d reading(s) added (%d in all) to %s." % (
+        name, len(distances), before + len(distances), path))
+    return 0
+
+
+def cmd_read(args):
+    from device.calibration import load_calibration
+    from device.color_service import ColorService, result_to_dict as service_dict
+    import asyncio
+    if args.count < 1:
+        raise AlexError("--count must be at least 1")
+    calibration = load_calibration(args.calibration) if args.calibration else None
+    classifier = calibration.classifier(args.classifier) if calibration else make_classifier(args.classifier)
+    hal, sensor, sim = _open(args)
+    service = ColorService(sensor, classifier, calibration, offload=False)
+
+    async def read_all():
+        for _ in range(args.count):
+            result = await service.read()
+            if result.error:
+                raise AlexError(result.error)
+            print(json.dumps(service_dict(result)), flush=True)
+
+    try:
+        asyncio.run(read_all())
+    finally:
+        hal.close()
+    return 0
