@@ -36,6 +36,7 @@ MAX_PERIODS = 64                   # enough to average jitter; bounds CPU on bri
 # A dark card at 20 % is ~1.7 kHz; below MIN_FREQUENCY_HZ we stop waiting.
 MIN_FREQUENCY_HZ_AT_20 = 100
 OUTLIER_FRACTION = 0.25            # periods beyond +-25 % of the median: missed or extra edges
+TICK_SLACK_US = 2                  # plus the tick's 1 µs and a little jitter either way
 RANGE_MARGIN = 1.2                 # above 1.2 x full scale it is not this sensor's signal
 
 ChannelReading = namedtuple("ChannelReading", ("channel", "frequency_hz", "period_us", "periods",
@@ -143,15 +144,27 @@ class TCS3200:
         estimate_us = max(median(first_periods), 1)
         wanted = int(self.budget_us // estimate_us)
         wanted = MIN_PERIODS if wanted < MIN_PERIODS else MAX_PERIODS if wanted > MAX_PERIODS else wanted
-        more = self._edges(wanted, 2 * wanted * estimate_us + longest_period_us, channel)
+        more = self._edges(wanted - 1, 2 * wanted * estimate_us + longest_period_us, channel)
         stamps = first[SETTLE_EDGES:] + more
         periods = [hal.ticks_diff(stamps[i + 1], stamps[i]) for i in range(len(stamps) - 1)]
-        # Median first: a missed edge doubles a period, a glitch splits one;
-        # then the mean of the rest, which resolves better than 1 µs.
+        # Median first: a missed edge doubles a period, a glitch splits one
+        # (the window is widened by the 1 µs tick and the edge jitter). Then
+        # the span of the longest run of good periods over their number: that
+        # resolves far better than the 1 µs tick.
         middle_us = median(periods)
-        low_us, high_us = middle_us * (1 - OUTLIER_FRACTION), middle_us * (1 + OUTLIER_FRACTION)
-        kept = [p for p in periods if low_us <= p <= high_us]
-        period_us = sum(kept) / len(kept) if kept else float(middle_us)
+        low_us = middle_us * (1 - OUTLIER_FRACTION) - TICK_SLACK_US
+        high_us = middle_us * (1 + OUTLIER_FRACTION) + TICK_SLACK_US
+        best_sum, best_count, run_sum, run_count, kept = 0, 0, 0, 0, 0
+        for p in periods:
+            if low_us <= p <= high_us:
+                kept += 1
+                run_sum += p
+                run_count += 1
+                if run_count > best_count:
+                    best_sum, best_count = run_sum, run_count
+            else:
+                run_sum, run_count = 0, 0
+        period_us = best_sum / best_count if best_count else float(middle_us)
         if period_us <= 0:
             period_us = 0.5        # edges closer than the clock resolves
         frequency_hz = 1e6 / period_us
@@ -161,7 +174,7 @@ class TCS3200:
                 "that is interference on GPIO%d (check the wiring and ground) or the scaling pins "
                 "are not wired as configured" % (channel, frequency_hz, self.full_scale_hz,
                                                  self.scaling_percent, self.pin_numbers["out"]))
-        return ChannelReading(channel, frequency_hz, period_us, len(kept), len(periods) - len(kept))
+        return ChannelReading(channel, frequency_hz, period_us, kept, len(periods) - kept)
 
     def read(self):
         """R, G, B and clear, and how long the whole reading took (µs)."""

@@ -9,6 +9,7 @@ benchmark include what a real Pi spends outside the waveform.
     edge_jitter_us     1-sigma noise on each edge timestamp (IRQ latency)
     pin_write_us       cost of one Pin.value(x) on an output
     call_overhead_us   cost of setting up one edge_times_us() call
+    edge_drop_probability  chance that an edge is lost (an event queue overrun)
 """
 from shared.color.rng import Rng
 
@@ -39,11 +40,12 @@ class SimHal:
     OUT = OUT
 
     def __init__(self, start_us=0, edge_jitter_us=0.0, pin_write_us=0.0,
-                 call_overhead_us=0.0, seed=1):
+                 call_overhead_us=0.0, seed=1, edge_drop_probability=0.0):
         self.now_us = float(start_us)
         self.edge_jitter_us = edge_jitter_us
         self.pin_write_us = pin_write_us
         self.call_overhead_us = call_overhead_us
+        self.edge_drop_probability = edge_drop_probability
         self.rng = Rng(seed)
         self.Pin = PinFactory(self._make_pin)
         self._levels = {}
@@ -107,6 +109,8 @@ class SimHal:
                 self.now_us = deadline_us
                 break
             self.now_us = edge_us
+            if self.edge_drop_probability and self.rng.uniform() < self.edge_drop_probability:
+                continue
             stamp_us = edge_us
             if self.edge_jitter_us:
                 stamp_us += self.rng.gauss(0.0, self.edge_jitter_us)

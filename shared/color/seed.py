@@ -148,7 +148,8 @@ def tab42_inconsistencies(periods_table_us=None, rules=None):
     """What Tab 4.2 says that Tab 4.1 (its own data) contradicts. Returns a
     dict of findings, each computed from the two tables:
 
-    rank                 rank of the 7 x 9 matrix (7 would separate 7 colours)
+    rank                 rank of the 7 x 9 matrix (the seed's 4.3 says 6)
+    distinct_rules       how many different rows it has (6: what 4.3 counted)
     identical_rules      pairs of colours no rule can tell apart
     unused_levels        (channel, level) that no colour uses
     order_violations     (channel, dimmer colour, its level, brighter colour,
@@ -182,6 +183,8 @@ def tab42_inconsistencies(periods_table_us=None, rules=None):
                 if (colors.index(a) < colors.index(b) and rules[a][ch] == rules[b][ch]
                         and (hi_a < lo_b or hi_b < lo_a)):
                     disjoint.append((CHANNELS[ch], LEVEL_NAMES[rules[a][ch]], a, b))
-    return {"rank": matrix_rank(tab42_matrix(rules)), "identical_rules": identical,
+    distinct = len(set(tuple(rules[c]) for c in colors))
+    return {"rank": matrix_rank(tab42_matrix(rules)), "distinct_rules": distinct,
+            "identical_rules": identical,
             "unused_levels": unused, "order_violations": order,
             "same_level_disjoint": disjoint}

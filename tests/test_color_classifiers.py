@@ -1,0 +1,171 @@
+"""The colour classifiers against the seed's Tab 4.1 and the sensor model.
+
+Thresholds sit a little below the figures of tools/bench/bench_color.py
+(docs/results.md), on a smaller seeded sample so the test is fast."""
+import pytest
+
+from conftest import run_micropython
+from shared.color import COLORS, UNKNOWN, VICTIMS, make_classifier
+from shared.color.color_table import ColorTable, builtin_table
+from shared.color.features import References, periods_to_hz, reexpress, tab41_references
+from shared.color.rng import Rng
+from shared.color.seed import SeedRuleClassifier, matrix_rank, tab42_inconsistencies, tab42_matrix
+from shared.color.sensor_model import SensorModel
+from shared.color.table41 import TAB41_PERIODS_US, tab41_readings
+
+
+def score(classifier, samples):
+    counts = {"n": 0, "correct": 0, "unknown": 0, "victim_as_known": 0, "false_victim": 0,
+              "distractors": 0}
+    for color, hz in samples:
+        got = classifier.classify_hz(*hz[:3]).color
+        counts["n"] += 1
+        counts["correct"] += got == color
+        counts["unknown"] += got == UNKNOWN
+        if color in VICTIMS:
+            counts["victim_as_known"] += got not in (color, UNKNOWN)
+        else:
+            counts["distractors"] += 1
+            counts["false_victim"] += got in VICTIMS
+    return counts
+
+
+def model_samples(per_color, seed, noise=0.03):
+    """Distance uniform 2-8 cm, illumination gain 0.6-1.4, relative noise."""
+    model, rng, out = SensorModel(), Rng(seed), []
+    for _ in range(per_color):
+        for color in COLORS:
+            hz = model.channels_hz(color, rng.uniform(2, 8), rng.uniform(0.6, 1.4), noise=noise, rng=rng)
+            out.append((color, hz))
+    return out
+
+
+def test_default_classifier_gets_all_14_tab41_readings():
+    classifier = make_classifier("default")
+    for color, distance_cm, periods in tab41_readings():
+        result = classifier.classify_periods_us(*periods)
+        assert result.color == color, (color, distance_cm, result)
+        assert result.memberships[color] == 1.0 and result.confidence > 0.4
+
+
+def test_seed_classifier_fails_where_the_benchmark_says():
+    seed = make_classifier("seed")
+    wrong = [(c, d) for c, d, p in tab41_readings() if seed.classify_periods_us(*p).color != c]
+    # Its triangles overlap: green and red at 2 cm, orange at 8 cm (docs/results.md).
+    assert wrong == [("green", 2), ("red", 2), ("orange", 8)]
+
+
+def test_seed_rules_cannot_tell_green_from_white():
+    rules = make_classifier("seed-rules")
+    for color, distance_cm, periods in tab41_readings():
+        memberships = rules.classify_periods_us(*periods).memberships
+        assert memberships["green"] == memberships["white"]
+    white_near = rules.classify_periods_us(*TAB41_PERIODS_US["white"][1])
+    assert white_near.color != "white"
+
+
+def test_tab42_rank_and_inconsistencies_are_computed():
+    assert matrix_rank([[1, 0], [0, 1]]) == 2 and matrix_rank([[1, 2], [2, 4]]) == 1
+    found = tab42_inconsistencies()
+    # 4.3 says rank 6; the matrix's rank is 4 (each channel's three columns
+    # sum to 1 and HIGH is never used); 6 is the number of distinct rules.
+    assert found["rank"] == matrix_rank(tab42_matrix()) == 4
+    assert found["distinct_rules"] == 6
+    assert found["identical_rules"] == [("green", "white")]
+    assert ("r", "LOW", "black", "red") in found["same_level_disjoint"]
+    assert ("g", "MED", "green", "white") in found["same_level_disjoint"]
+    assert found["unused_levels"] == [("r", "HIGH"), ("g", "HIGH"), ("b", "HIGH")]
+    # green is dimmer than orange under the red filter at every distance, yet ranks higher
+    assert ("r", "green", "MED", "orange", "LOW") in found["order_violations"]
+
+
+def test_default_on_the_sensor_model_meets_the_targets_on_a_small_sample():
+    counts = score(make_classifier("default"), model_samples(150, seed=11))
+    assert counts["correct"] / counts["n"] >= 0.96
+    assert counts["victim_as_known"] == 0
+    assert counts["false_victim"] / counts["distractors"] <= 0.005
+
+
+def test_seed_is_far_worse_on_the_same_samples():
+    samples = model_samples(60, seed=12)
+    seed, default = score(make_classifier("seed"), samples), score(make_classifier("default"), samples)
+    assert seed["correct"] < default["correct"] - 0.2 * default["n"]
+    assert seed["victim_as_known"] > 0
+
+
+def test_lighting_cancels_in_the_features():
+    classifier = make_classifier("default")
+    hz = periods_to_hz(TAB41_PERIODS_US["green"][0])
+    for gain in (0.65, 1.0, 1.35):
+        assert classifier.classify_hz(*(gain * f for f in hz)).color == "green"
+
+
+def test_unknown_when_nothing_fires():
+    # a saturated yellow: lots of red and green, almost no blue; no table colour
+    result = make_classifier("default").classify_hz(15000.0, 14000.0, 2000.0)
+    assert result.color == UNKNOWN
+    assert max(result.memberships.values()) < 0.3
+
+
+def test_unknown_when_two_colours_tie():
+    # two names learnt from the same card: nothing can tell them apart
+    table = ColorTable(tab41_references())
+    for name in ("twin_a", "twin_b"):
+        table.add(name, periods_to_hz(TAB41_PERIODS_US["red"][1]))
+    result = make_classifier("default", tables=[table]).classify_periods_us(
+        *TAB41_PERIODS_US["red"][1])
+    assert result.memberships["twin_a"] == result.memberships["twin_b"] > 0.9
+    assert result.color == UNKNOWN
+
+
+def test_a_victim_is_never_ruled_out_while_it_still_fires():
+    from shared.color.default_classifier import VICTIM_VETO
+    classifier = make_classifier("default")
+    orange = periods_to_hz(TAB41_PERIODS_US["orange"][0])
+    red = periods_to_hz(TAB41_PERIODS_US["red"][0])
+    vetoed = 0
+    for step in range(41):       # from the orange card towards the red one
+        t = step / 40
+        hz = [o ** (1 - t) * r ** t for o, r in zip(orange, red)]
+        result = classifier.classify_hz(*hz)
+        m = result.memberships
+        if m["orange"] > m["red"] >= VICTIM_VETO:
+            assert result.color == UNKNOWN
+            vetoed += 1
+        assert result.color in ("orange", "red", UNKNOWN)
+    assert vetoed > 0
+
+
+def test_learnt_colour_from_a_user_table_under_other_references():
+    # A sensor twice as sensitive, with 300 Hz of stray light, learns yellow.
+    user_refs = References((300.0, 300.0, 300.0),
+                           tuple(300 + 2 * f for f in tab41_references().white_hz))
+    table = ColorTable(user_refs)
+    for distance_scale in (1.0, 0.6, 0.35):
+        table.add("yellow", [300 + 2 * distance_scale * f for f in (15000.0, 14000.0, 2000.0)])
+    classifier = make_classifier("default", tables=[builtin_table(), table], references=user_refs)
+    assert classifier.classify_hz(300 + 2 * 0.8 * 15000, 300 + 2 * 0.8 * 14000,
+                                  300 + 2 * 0.8 * 2000).color == "yellow"
+    # and a Tab 4.1 card seen through that sensor is still itself
+    red_there = reexpress(periods_to_hz(TAB41_PERIODS_US["red"][1]), tab41_references(), user_refs)
+    assert classifier.classify_hz(*red_there).color == "red"
+
+
+def test_unknown_classifier_name():
+    with pytest.raises(ValueError):
+        make_classifier("neural")
+
+
+def test_same_answers_under_micropython(micropython):
+    script = ("from shared.color import make_classifier\n"
+              "from shared.color.table41 import tab41_readings\n"
+              "for name in ('default', 'seed', 'seed-rules'):\n"
+              "    c = make_classifier(name)\n"
+              "    print(name, [c.classify_periods_us(*p).color for _, _, p in tab41_readings()])\n")
+    result = run_micropython(micropython, script)
+    assert result.returncode == 0, result.stderr
+    for line in result.stdout.strip().split("\n"):
+        name = line.split(" ")[0]
+        classifier = make_classifier(name)
+        expected = [classifier.classify_periods_us(*p).color for _, _, p in tab41_readings()]
+        assert line == "%s %r" % (name, expected)

@@ -1,0 +1,104 @@
+"""`alex color ...` through the real CLI (python -m host), with the sim
+back-end where a sensor is needed."""
+import json
+
+from conftest import run_alex
+from shared.color.table41 import TAB41_PERIODS_US, tab41_readings
+
+
+def lines_of(table):
+    return "".join(json.dumps({"r": p[0], "g": p[1], "b": p[2]}) + "\n" for _, _, p in table)
+
+
+def test_classify_tab41_json_lines():
+    result = run_alex(["color", "classify"], stdin=lines_of(tab41_readings()))
+    assert result.returncode == 0, result.stderr
+    out = [json.loads(line) for line in result.stdout.splitlines()]
+    assert [o["color"] for o in out] == [c for c, _, _ in tab41_readings()]
+    assert set(out[0]) == {"color", "confidence", "memberships"}
+    assert 0 <= out[0]["confidence"] <= 1 and len(out[0]["memberships"]) == 7
+
+
+def test_classify_hz_and_the_seed_classifiers():
+    hz = {k: 1e6 / v for k, v in zip("rgb", TAB41_PERIODS_US["red"][0])}
+    result = run_alex(["color", "classify", "--units", "hz"], stdin=json.dumps(hz) + "\n")
+    assert json.loads(result.stdout)["color"] == "red"
+    green_near = json.dumps(dict(zip("rgb", TAB41_PERIODS_US["green"][1]))) + "\n"
+    seed = run_alex(["color", "classify", "--classifier", "seed"], stdin=green_near)
+    assert seed.returncode == 0 and json.loads(seed.stdout)["color"] == "blue"   # the seed's miss
+    rules = run_alex(["color", "classify", "--classifier", "seed-rules"], stdin=green_near)
+    assert rules.returncode == 0 and "memberships" in json.loads(rules.stdout)
+
+
+def test_bad_line_names_its_number_and_exits_2_without_traceback():
+    stdin = '{"r": 252, "g": 399, "b": 258}\n\n{"r": 252, "g": -1, "b": 258}\n{"r": 1, "g": 1, "b": 1}\n'
+    result = run_alex(["color", "classify"], stdin=stdin)
+    assert result.returncode == 2
+    assert len(result.stdout.splitlines()) == 1                 # the good line was answered
+    assert "line 3" in result.stderr and '"g"' in result.stderr
+    assert "Traceback" not in result.stderr
+    for bad, clue in (("not json\n", "not JSON"), ("[1, 2, 3]\n", "JSON object"),
+                      ('{"r": 1, "g": 2}\n', '"b"'), ('{"r": true, "g": 2, "b": 3}\n', '"r"')):
+        result = run_alex(["color", "classify"], stdin=bad)
+        assert result.returncode == 2 and "line 1" in result.stderr and clue in result.stderr
+        assert "Traceback" not in result.stderr
+
+
+def test_calibrate_learn_read_on_the_sim_back_end(tmp_path):
+    path = str(tmp_path / "cal.toml")
+    calibrate = run_alex(["color", "calibrate", "--hal", "sim", "--output", path, "--samples", "3"],
+                         stdin="\n\n")
+    assert calibrate.returncode == 0, calibrate.stderr
+    assert "Dark" in calibrate.stdout and "White" in calibrate.stdout and path in calibrate.stdout
+    text = open(path).read()
+    assert "[dark]" in text and "[white]" in text and 'date = "' in text
+
+    learn = run_alex(["color", "learn", "orange", "--hal", "sim", "--calibration", path,
+                      "--distances", "2,8", "--samples", "3"], stdin="\n\n")
+    assert learn.returncode == 0, learn.stderr
+    assert "[colors.orange]" in open(path).read()
+
+    read = run_alex(["color", "read", "--hal", "sim", "--calibration", path, "--count", "2",
+                     "--sim-color", "orange", "--sim-distance-cm", "5"])
+    assert read.returncode == 0, read.stderr
+    results = [json.loads(line) for line in read.stdout.splitlines()]
+    assert [r["color"] for r in results] == ["orange", "orange"]
+    assert results[0]["reading_us"] <= 30000 and len(results[0]["normalised"]) == 4
+
+    classify = run_alex(["color", "classify", "--calibration", path],
+                        stdin=json.dumps(dict(zip("rgb", TAB41_PERIODS_US["red"][1]))) + "\n")
+    assert json.loads(classify.stdout)["color"] == "red"
+
+
+def test_calibrate_stops_cleanly_when_input_ends(tmp_path):
+    path = tmp_path / "cal.toml"
+    result = run_alex(["color", "calibrate", "--hal", "sim", "--output", str(path)], stdin="\n")
+    assert result.returncode == 2 and "white step" in result.stderr
+    assert not path.exists() and "Traceback" not in result.stderr
+    quit_early = run_alex(["color", "calibrate", "--hal", "sim", "--output", str(path)], stdin="q\n")
+    assert quit_early.returncode == 2 and "nothing was written" in quit_early.stderr
+
+
+def test_missing_and_corrupt_calibration_files_are_named(tmp_path):
+    missing = str(tmp_path / "missing.toml")
+    result = run_alex(["color", "classify", "--calibration", missing], stdin="")
+    assert result.returncode == 2 and missing in result.stderr and "Traceback" not in result.stderr
+    corrupt = tmp_path / "corrupt.toml"
+    corrupt.write_text("[dark\n")
+    result = run_alex(["color", "learn", "red", "--hal", "sim", "--calibration", str(corrupt)], stdin="")
+    assert result.returncode == 2 and str(corrupt) in result.stderr and "corrupt" in result.stderr
+
+
+def test_read_without_a_sensor_package_says_which_is_missing():
+    import importlib.util
+    import pytest
+    if importlib.util.find_spec("lgpio") is not None:
+        pytest.skip("lgpio is installed here: this is a Pi")
+    result = run_alex(["color", "read", "--hal", "lgpio"])
+    assert result.returncode == 2 and "'lgpio'" in result.stderr and "python3-lgpio" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_learn_rejects_bad_names(tmp_path):
+    result = run_alex(["color", "learn", "unknown", "--hal", "sim"])
+    assert result.returncode == 2 and "not 'unknown'" in result.stderr

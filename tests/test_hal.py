@@ -1,0 +1,184 @@
+"""The machine-style HAL: back-end choice, clear errors for missing packages,
+the sim back-end's clock and edge timing, and the lgpio back-end driven by a
+fake lgpio module (GPIO is the one thing we may fake)."""
+import sys
+import threading
+import types
+
+import pytest
+
+from device.hal import BACKENDS, HalUnavailable, backend_name, open_hal
+from device.hal.sim import SimHal
+from device.hal.ticks import TICKS_PERIOD, ticks_add, ticks_diff
+
+
+def test_backend_from_argument_then_environment_then_default(monkeypatch):
+    monkeypatch.setenv("ALEX_HAL", "sim")
+    assert backend_name() == "sim"
+    assert backend_name("rpigpio") == "rpigpio"       # config beats the environment
+    monkeypatch.setenv("ALEX_HAL", "RPi.GPIO")
+    assert backend_name() == "rpigpio"
+    monkeypatch.delenv("ALEX_HAL")
+    assert backend_name() == "lgpio"                   # CPython's default: the Pi's
+
+
+def test_unknown_backend_lists_the_choices():
+    with pytest.raises(HalUnavailable) as info:
+        backend_name("pigpio")
+    for name in BACKENDS:
+        assert name in str(info.value)
+
+
+@pytest.mark.parametrize("backend, package", [("lgpio", "lgpio"), ("rpigpio", "RPi.GPIO"),
+                                              ("machine", "machine")])
+def test_missing_package_is_named(backend, package, monkeypatch):
+    monkeypatch.setitem(sys.modules, package, None)     # import fails, as on a desktop
+    if "." in package:
+        monkeypatch.setitem(sys.modules, package.split(".")[0], None)
+    with pytest.raises(HalUnavailable) as info:
+        open_hal(backend)
+    message = str(info.value)
+    assert "'%s'" % package in message and "ALEX_HAL=sim" in message
+
+
+def test_ticks_wrap_like_micropython():
+    near_wrap = TICKS_PERIOD - 10
+    later = ticks_add(near_wrap, 25)
+    assert later == 15
+    assert ticks_diff(later, near_wrap) == 25
+    assert ticks_diff(near_wrap, later) == -25
+
+
+def test_sim_pins_and_clock():
+    hal = SimHal(start_us=1000)
+    pin = hal.Pin(5, hal.Pin.OUT, 1)
+    assert pin.value() == 1
+    pin.value(0)
+    assert pin.value() == 0
+    t0 = hal.ticks_us()
+    hal.sleep_us(250)
+    assert hal.ticks_diff(hal.ticks_us(), t0) == 250
+
+
+class SteadyWave:
+    def __init__(self, period_us, first_us=10.0):
+        self.period_us = period_us
+        self.next_us = first_us
+
+    def next_edge_us(self, now_us):
+        while self.next_us < now_us:
+            self.next_us += self.period_us
+        edge, self.next_us = self.next_us, self.next_us + self.period_us
+        return edge
+
+    def level(self, now_us):
+        return 0
+
+
+def test_sim_edge_times_are_the_waveform_edges():
+    hal = SimHal()
+    hal.attach(7, SteadyWave(100.0))
+    stamps = hal.edge_times_us(hal.Pin(7), 5, timeout_us=10000)
+    assert [ticks_diff(b, a) for a, b in zip(stamps, stamps[1:])] == [100] * 4
+    assert hal.now_us == pytest.approx(410.0)          # the clock stops at the last edge
+
+
+def test_sim_edge_timeout_returns_what_came_and_stops_at_the_deadline():
+    hal = SimHal(start_us=500)
+    hal.attach(7, SteadyWave(3000.0, first_us=600.0))
+    stamps = hal.edge_times_us(7, 10, timeout_us=5000)
+    assert len(stamps) == 2                            # 600 and 3600, then the deadline
+    assert hal.now_us == pytest.approx(5500.0)
+    assert hal.edge_times_us(99, 3, timeout_us=1000) == []   # nothing attached: no edges
+    assert hal.now_us == pytest.approx(6500.0)
+
+
+class FakeLgpio(types.ModuleType):
+    """Just enough of lgpio: claims, reads/writes, and callbacks that deliver
+    kernel-style ns timestamps from another thread, as lgpio's do."""
+    RISING_EDGE = 1
+
+    class error(Exception):
+        pass
+
+    def __init__(self, period_ns=250_000, edges=True):
+        super().__init__("lgpio")
+        self.period_ns, self.edges = period_ns, edges
+        self.levels, self.claimed, self.freed, self.cancelled = {}, [], [], 0
+
+    def gpiochip_open(self, chip):
+        return 3
+
+    def gpio_get_chip_info(self, handle):
+        return (0, 54, "gpiochip0", "pinctrl-bcm2711")
+
+    def gpiochip_close(self, handle):
+        pass
+
+    def gpio_claim_output(self, handle, gpio, level=0, flags=0):
+        self.claimed.append(("out", gpio))
+        self.levels[gpio] = level
+        return 0
+
+    def gpio_claim_input(self, handle, gpio, flags=0):
+        self.claimed.append(("in", gpio))
+        return 0
+
+    def gpio_claim_alert(self, handle, gpio, edge, flags=0, notify=None):
+        self.claimed.append(("alert", gpio))
+        return 0
+
+    def gpio_write(self, handle, gpio, level):
+        self.levels[gpio] = level
+
+    def gpio_read(self, handle, gpio):
+        return self.levels.get(gpio, 0)
+
+    def gpio_free(self, handle, gpio):
+        self.freed.append(gpio)
+
+    def callback(self, handle, gpio, edge, func):
+        fake = self
+        stop = threading.Event()
+
+        def deliver():
+            t_ns = 7_000_000_123
+            while fake.edges and not stop.is_set():
+                func(0, gpio, 1, t_ns)
+                func(0, gpio, 2, t_ns + 5)      # a watchdog report: not an edge
+                t_ns += fake.period_ns
+                stop.wait(0.0001)
+
+        thread = threading.Thread(target=deliver, daemon=True)
+        thread.start()
+
+        class Callback:
+            def cancel(self_inner):
+                stop.set()
+                thread.join(1)
+                fake.cancelled += 1
+        return Callback()
+
+
+def test_lgpio_backend_times_edges_from_kernel_timestamps(monkeypatch):
+    fake = FakeLgpio(period_ns=250_000)
+    monkeypatch.setitem(sys.modules, "lgpio", fake)
+    hal = open_hal("lgpio")
+    out = hal.Pin(24, hal.Pin.IN)
+    s2 = hal.Pin(22, hal.Pin.OUT)
+    s2.value(1)
+    assert fake.levels[22] == 1
+    stamps = hal.edge_times_us(out, 6, timeout_us=2_000_000)
+    assert [hal.ticks_diff(b, a) for a, b in zip(stamps, stamps[1:])] == [250] * 5
+    assert fake.cancelled == 1
+    hal.close()
+    assert sorted(fake.freed) == [22, 24]
+
+
+def test_lgpio_backend_times_out_without_edges(monkeypatch):
+    import time
+    monkeypatch.setitem(sys.modules, "lgpio", FakeLgpio(edges=False))
+    hal = open_hal("lgpio")
+    start = time.monotonic()
+    assert hal.edge_times_us(hal.Pin(24, hal.Pin.IN), 3, timeout_us=50_000) == []
+    assert 0.04 < time.monotonic() - start < 1.0
