@@ -1,0 +1,107 @@
+"""The colour service as an asyncio task on the sim back-end, on CPython and
+under the real MicroPython binary."""
+import asyncio
+
+import pytest
+
+from conftest import run_micropython
+from device.color_service import ColorService, ColorServiceTimeout, result_to_dict
+from device.hal.sim import SimHal
+from device.hal.sim_tcs3200 import SimScene, SimTCS3200
+from device.tcs3200 import TCS3200
+from shared.color import make_classifier
+
+PINS = {"s0": 17, "s1": 27, "s2": 22, "s3": 23, "out": 24}
+
+
+def service_on(scene, offload=False):
+    hal = SimHal(edge_jitter_us=2.0, seed=5)
+    sim = SimTCS3200(hal, scene=scene, **PINS)
+    return sim, ColorService(TCS3200(hal, **PINS), make_classifier("default"), offload=offload)
+
+
+@pytest.mark.parametrize("offload", [False, True])
+def test_read_on_request_classifies_and_publishes(offload):
+    sim, service = service_on(SimScene("green", 3.0, noise=0.03), offload)
+    seen = []
+    service.on_result(seen.append)
+
+    async def scenario():
+        subscription = service.subscribe()
+        result = await service.read()
+        assert (await subscription.next(timeout_ms=100)) is result
+        return result
+
+    result = asyncio.run(scenario())
+    assert result.color == "green" and result.error is None and seen == [result]
+    data = result_to_dict(result)
+    assert data["color"] == "green" and set(data["hz"]) == {"r", "g", "b", "clear"}
+    assert data["reading_us"] <= 30000
+
+
+def test_periodic_run_follows_the_scene_and_keeps_other_tasks_running():
+    sim, service = service_on(SimScene("red", 5.0))
+
+    async def scenario():
+        subscription = service.subscribe()
+        ticks = []
+
+        async def other_task():
+            for _ in range(5):
+                ticks.append(1)
+                await asyncio.sleep(0.001)
+
+        runner = asyncio.create_task(service.run(period_ms=1, count=4))
+        other = asyncio.create_task(other_task())
+        colors = [(await subscription.next(timeout_ms=1000)).color for _ in range(2)]
+        sim.scene.color = "blue"
+        colors += [(await subscription.next(timeout_ms=1000)).color for _ in range(2)]
+        await runner
+        await other
+        return colors, ticks
+
+    colors, ticks = asyncio.run(scenario())
+    assert colors[:2] == ["red", "red"] and colors[-1] == "blue"
+    assert len(ticks) == 5 and not service.running
+
+
+def test_sensor_fault_is_published_not_raised():
+    sim, service = service_on(SimScene("red", 5.0, fault="no_signal"))
+    result = asyncio.run(service.read())
+    assert result.color == "unknown" and "no signal" in result.error
+
+
+def test_subscription_times_out():
+    sim, service = service_on(SimScene("red", 5.0))
+
+    async def scenario():
+        await service.subscribe().next(timeout_ms=20)
+
+    with pytest.raises(ColorServiceTimeout):
+        asyncio.run(scenario())
+
+
+def test_same_task_under_micropython(micropython):
+    script = """
+import asyncio
+from device.color_service import ColorService
+from device.hal.sim import SimHal
+from device.hal.sim_tcs3200 import SimScene, SimTCS3200
+from device.tcs3200 import TCS3200
+from shared.color import make_classifier
+pins = {"s0": 17, "s1": 27, "s2": 22, "s3": 23, "out": 24}
+hal = SimHal(edge_jitter_us=2.0, seed=5)
+sim = SimTCS3200(hal, scene=SimScene("white", 4.0, noise=0.03), **pins)
+service = ColorService(TCS3200(hal, **pins), make_classifier("default"))
+async def main():
+    sub = service.subscribe()
+    task = asyncio.create_task(service.run(period_ms=1, count=2))
+    a = await sub.next(timeout_ms=2000)
+    b = await sub.next(timeout_ms=2000)
+    await task
+    print(service.offload, a.color, b.color, a.reading.time_us <= 30000)
+asyncio.run(main())
+"""
+    result = run_micropython(micropython, script)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert result.stdout.strip() == "False white white True"
