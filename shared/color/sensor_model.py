@@ -69,8 +69,10 @@ class SensorModel:
         return out
 
     def channels_hz(self, color, distance_cm, gain=1.0, ambient_hz=0.0,
-                    scaling_percent=TABLE_SCALING_PERCENT, noise=0.0, rng=None):
-        """(r, g, b, clear) output frequencies, with noise drawn from rng.
+                    scaling_percent=TABLE_SCALING_PERCENT, noise=0.0, rng=None,
+                    uniform_noise=False):
+        """(r, g, b, clear) output frequencies, with noise drawn from rng:
+        Gaussian with sigma `noise`, or uniform within +-noise if uniform_noise.
 
         color None is the covered sensor (nothing reflected): the dark reading.
         """
@@ -87,7 +89,7 @@ class SensorModel:
             ambient = ambient_hz[i] if isinstance(ambient_hz, (tuple, list)) else ambient_hz
             value = (rgbc[i] + ambient) * scale
             if noise and rng is not None:
-                value *= 1.0 + rng.gauss(0.0, noise)
+                value *= 1.0 + (rng.uniform(-noise, noise) if uniform_noise else rng.gauss(0.0, noise))
             value += dark_hz
             if value < dark_hz:
                 value = dark_hz
