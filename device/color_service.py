@@ -150,6 +150,29 @@ class ColorService:
         self.running = False
 
 
+def make_color_service(hal_name=None, pins=None, calibration_path=None, classifier="default",
+                       scene=None, hal_options=None, offload=None):
+    """Everything wired: (service, sim). The HAL is hal_name or $ALEX_HAL;
+    the calibration file is calibration_path or the default one, and when
+    there is none yet the readings are compared with Tab 4.1 as they are.
+    sim is the SimTCS3200 on the sim back-end (move sim.scene), else None.
+    This is what `alex console`'s `color` command and the mission runner call."""
+    from shared.color import make_classifier
+    from shared.errors import ConfigError
+
+    from device.calibration import load_calibration
+    from device.sensor_setup import open_sensor
+    hal, sensor, sim = open_sensor(hal_name, pins, scene, hal_options=hal_options)
+    try:
+        calibration = load_calibration(calibration_path)
+    except ConfigError:
+        if calibration_path:
+            raise                       # asked for by name: say it is missing or corrupt
+        calibration = None
+    chosen = calibration.classifier(classifier) if calibration else make_classifier(classifier)
+    return ColorService(sensor, chosen, calibration, offload), sim
+
+
 def result_to_dict(result, digits=3):
     """A ServiceResult as plain data (for JSON, the console, logs)."""
     out = {"color": result.color, "confidence": round(result.confidence, digits),

@@ -1,8 +1,8 @@
 """The Pi's colour service as a program (what alex.service runs):
 
-    python -m device.run [--period-ms 200] [--count N]
+    python -m device.run [--period-ms 200] [--count N] [--hal NAME]
 
-It reads the TCS3200 on the HAL that $ALEX_HAL names (lgpio by default),
+It reads the TCS3200 on the HAL that --hal or $ALEX_HAL names (lgpio by default),
 classifies with the calibration at $ALEX_COLOR_CALIBRATION (or Tab 4.1's
 references when there is none yet) and prints one JSON line per result, which
 systemd's journal keeps: `journalctl -u alex -f`.
@@ -23,11 +23,11 @@ from device.color_service import ColorService, result_to_dict
 from device.sensor_setup import open_sensor
 
 
-def _option(argv, name, default):
+def _option(argv, name, default, kind=int):
     if name in argv:
         index = argv.index(name)
         if index + 1 < len(argv):
-            return int(argv[index + 1])
+            return kind(argv[index + 1])
     return default
 
 
@@ -35,8 +35,9 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     period_ms = _option(argv, "--period-ms", 200)
     count = _option(argv, "--count", None)
+    hal_name = _option(argv, "--hal", None, str)
     try:
-        hal, sensor, sim = open_sensor()
+        hal, sensor, sim = open_sensor(hal_name)
         try:
             calibration = load_calibration()
             classifier = calibration.classifier("default")

@@ -105,3 +105,37 @@ asyncio.run(main())
     result = run_micropython(micropython, script)
     assert result.returncode == 0, result.stdout + result.stderr
     assert result.stdout.strip() == "False white white True"
+
+
+def test_make_color_service_wires_hal_calibration_and_classifier(tmp_path, monkeypatch):
+    from device.calibration import Calibration, save_calibration
+    from device.color_service import make_color_service
+    from shared.errors import ConfigError
+    monkeypatch.setenv("ALEX_COLOR_CALIBRATION", str(tmp_path / "none.toml"))
+    service, sim = make_color_service("sim", scene=SimScene("orange", 4.0), offload=False)
+    assert service.calibration is None and asyncio.run(service.read()).color == "orange"
+    with pytest.raises(ConfigError):
+        make_color_service("sim", calibration_path=str(tmp_path / "missing.toml"))
+    path = str(tmp_path / "cal.toml")
+    model_white = SimTCS3200(SimHal(), scene=SimScene("white", 2.0), **PINS).model.channels_hz("white", 2.0)
+    save_calibration(Calibration((0.0, 0.0, 0.0, 0.0), model_white), path)
+    service, sim = make_color_service("sim", calibration_path=path, scene=SimScene("blue", 6.0),
+                                      offload=False)
+    result = asyncio.run(service.read())
+    assert result.color == "blue" and result.normalised is not None
+
+
+def test_device_run_prints_json_lines_on_the_sim(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from conftest import REPO_ROOT
+    env = {"PATH": "/usr/bin:/bin", "ALEX_COLOR_CALIBRATION": str(tmp_path / "none.toml"),
+           "PYTHONPATH": str(REPO_ROOT)}
+    result = subprocess.run([sys.executable, "-m", "device.run", "--hal", "sim", "--count", "2",
+                             "--period-ms", "1"], capture_output=True, text=True, timeout=60,
+                            env=env, cwd=str(REPO_ROOT))
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert "Tab 4.1" in lines[0]
+    assert [json.loads(line)["sequence"] for line in lines[1:]] == [1, 2]
