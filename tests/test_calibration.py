@@ -1,6 +1,9 @@
 """Calibration files: the TOML subset, round trips, and clear errors that name
 the file when it is missing or corrupt."""
-import tomllib
+try:
+    import tomllib
+except ImportError:          # Python 3.10: the tomli backport (a project dependency)
+    import tomli as tomllib
 
 import pytest
 from hypothesis import given, settings, strategies as st

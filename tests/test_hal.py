@@ -182,3 +182,28 @@ def test_lgpio_backend_times_out_without_edges(monkeypatch):
     start = time.monotonic()
     assert hal.edge_times_us(hal.Pin(24, hal.Pin.IN), 3, timeout_us=50_000) == []
     assert 0.04 < time.monotonic() - start < 1.0
+
+
+def test_lgpio_finds_the_header_chip_on_an_old_kernel_pi5(monkeypatch):
+    class Pi5OldKernel(FakeLgpio):
+        labels = {0: "gpio-brcmstb@107d508500", 4: "pinctrl-rp1"}
+
+        def __init__(self):
+            super().__init__()
+            self.closed = []
+
+        def gpiochip_open(self, chip):
+            return 100 + chip
+
+        def gpio_get_chip_info(self, handle):
+            return (0, 54, "gpiochip%d" % (handle - 100), self.labels[handle - 100])
+
+        def gpiochip_close(self, handle):
+            self.closed.append(handle)
+
+    fake = Pi5OldKernel()
+    monkeypatch.setitem(sys.modules, "lgpio", fake)
+    monkeypatch.delenv("ALEX_GPIOCHIP", raising=False)
+    assert open_hal("lgpio").handle == 104 and fake.closed == [100]
+    monkeypatch.setenv("ALEX_GPIOCHIP", "0")               # the user's choice wins
+    assert open_hal("lgpio").handle == 100

@@ -10,8 +10,9 @@ from device.hal import require_module
 from device.hal.ticks import IN, OUT, PinFactory, ticks_add, ticks_diff, us_to_ticks
 
 # The 40-pin header's gpiochip: 0 on Pi 1-4 and on a Pi 5 with kernel >= 6.6.45,
-# 4 on a Pi 5 with an older kernel. Labels tell them apart.
-HEADER_CHIP_LABELS = ("pinctrl-rp1", "pinctrl-bcm2711", "pinctrl-bcm2835", "pinctrl-bcm2712")
+# 4 on a Pi 5 with an older kernel (where chip 0 is the SoC's gpio-brcmstb).
+# Labels tell them apart.
+HEADER_CHIP_LABELS = ("pinctrl-rp1", "pinctrl-bcm2711", "pinctrl-bcm2835")
 
 
 class LgpioPin:
