@@ -69,7 +69,6 @@ run() {
 remote_script="$project_root/tools/deploy_pi_remote.sh"
 [ -f "$remote_script" ] || die "missing $remote_script"
 
-
 printf 'Deploying %s to %s:~/%s\n' "$project_root" "$host" "$remote_dir"
 run rsync -az --delete \
     --filter=':- .gitignore' \
