@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""Runs every tools/bench/bench_*.py in turn; each prints its own markdown table.
+"""Runs every tools/bench/bench_*.py in turn with its defaults; each prints its
+own markdown table. Run a script alone for its options (--help).
 
-    python tools/bench/run_all.py [--quick]
+    python tools/bench/run_all.py
 """
 import subprocess
 import sys
@@ -10,11 +11,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
-def main(argv):
+def main():
     failed = []
     for script in sorted(HERE.glob("bench_*.py")):
         print(f"\n## {script.name}\n", flush=True)
-        if subprocess.run([sys.executable, str(script), *argv]).returncode != 0:
+        if subprocess.run([sys.executable, str(script)]).returncode != 0:
             failed.append(script.name)
     if failed:
         print("failed: " + ", ".join(failed), file=sys.stderr)
@@ -23,4 +24,4 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main())
