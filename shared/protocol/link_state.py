@@ -1,0 +1,348 @@
+"""The robot's side of the protocol: what each command means.
+
+This is the reference the firmware follows, and the heart of the stand-in
+peer. Bytes in (receive), bytes out; time is passed in as now_ms.
+
+Rules (docs/protocol.md, "Semantics"):
+  * every COMMAND frame gets exactly one REPLY with its sequence number;
+  * a retransmit (same seq, id and CRC as one of the last HISTORY commands)
+    gets the reply it got the first time and is not executed again;
+  * an out-of-range field is NACKed (detail = its index), nothing changes;
+  * motion commands are refused while DISCONNECTED, until CLEAR;
+  * if a heartbeat timeout is armed and no valid frame arrives for that
+    long, the motors stop (state STOPPED).
+"""
+from shared.protocol import frame as framing
+from shared.protocol import messages as m
+from shared.fixed import ONE_Q16, to_fixed
+
+HISTORY = 4
+
+# Seed Tab 2-3 gains, Q16.16; fuzzy off; Ke = Kec = 1, output scales 1.
+DEFAULT_GAINS = (
+    8 * ONE_Q16, to_fixed(0.001, 16), 1 * ONE_Q16,      # forward  Kp_f, Ki_f, Kd_f
+    20 * ONE_Q16, 0, to_fixed(1.35, 16),               # steering Kp_a, Ki_a, Kd_a
+    0,                                                  # fuzzy-PID off
+    ONE_Q16, ONE_Q16, ONE_Q16, ONE_Q16, ONE_Q16,        # Ke, Kec, ΔKp/ΔKi/ΔKd scales
+)
+# 65 mm wheels, 140 mm track, 192 ticks per wheel turn, disconnect beyond
+# 40 ticks of left/right disagreement, PWM deadband 30.
+DEFAULT_PARAMS = (65000, 140000, 192, 40, 30)
+
+# The 8 seed setpoints as turn-then-straight plans: (angle_deg, distance_mm)
+# for a 300 mm grid, in messages.SETPOINTS order (LF, L, LB, F, B, RF, R, RB).
+SETPOINT_PLANS = (
+    (45, 424), (90, 300), (135, 424), (0, 300),
+    (180, 300), (-45, 424), (-90, 300), (-135, 424),
+)
+DEFAULT_CAPABILITIES = (m.CAP_TELEMETRY | m.CAP_OPEN_LOOP | m.CAP_WATCHDOG
+                        | m.CAP_SETPOINTS)
+
+MOTION_STATES = (m.STATE_TURNING, m.STATE_MOVING, m.STATE_DRIVING)
+
+_REJECT_ERROR = {
+    framing.REJECT_CRC: m.ERR_BAD_CRC,
+    framing.REJECT_SHORT: m.ERR_BAD_LENGTH,
+    framing.REJECT_LENGTH: m.ERR_BAD_LENGTH,
+    framing.REJECT_UNKNOWN_ID: m.ERR_UNKNOWN_ID,
+    framing.REJECT_KIND: m.ERR_UNKNOWN_ID,
+}
+
+_ID = {}
+for _spec in m.SPECS:
+    _ID[_spec.name] = _spec.msg_id
+del _spec
+
+
+class Responder:
+    def __init__(self, drive, build_id=0, capabilities=DEFAULT_CAPABILITIES, boot_ms=0):
+        self.drive = drive
+        self.build_id = build_id
+        self.capabilities = capabilities
+        self.decoder = framing.FrameDecoder()
+        self.encoder = framing.FrameEncoder()
+        self.boot_ms = boot_ms
+        self.power_on(boot_ms)
+
+    def power_on(self, now_ms):
+        """Everything a reset forgets (the test hook for 'the board reset')."""
+        self.boot_ms = now_ms
+        self.state = m.STATE_IDLE
+        self.last_error = m.ERR_NONE
+        self.gains = list(DEFAULT_GAINS)
+        self.params = list(DEFAULT_PARAMS)
+        self.session_id = 0
+        self.watchdog_ms = 0
+        self.last_rx_ms = now_ms
+        self.telemetry_rate_hz = 0
+        self.telemetry_seq = 0
+        self._telemetry_base_ms = now_ms
+        self._telemetry_count = 0
+        self.history = []  # [seq, msg_id, crc, reply bytes], newest last
+        self.nacks_sent = 0
+        self.duplicates = 0
+        self.watchdog_stops = 0
+        self.executed = {}  # command name -> times executed (for tests and logs)
+        self._plan_distance_mm = None
+        self._plan_speed_mm_s = 0
+        self._motion_start = (0, 0)
+        self.decoder.reset()
+        for i in range(len(self.decoder.counts)):
+            self.decoder.counts[i] = 0
+        self.drive.stop()
+        self.drive.clear()
+        self._configure_drive()
+
+    # -- bytes in, bytes out ----------------------------------------------
+    def receive(self, data, now_ms):
+        """Feeds received bytes; returns the bytes to send back."""
+        out = []
+        decoder = self.decoder
+        for byte in data:
+            result = decoder.feed_byte(byte)
+            if result == framing.EMPTY:
+                continue
+            if result == framing.FRAME:
+                self.last_rx_ms = now_ms
+                if decoder.kind == m.COMMAND:
+                    out.append(self._command(now_ms))
+            elif (decoder.header_valid and decoder.version == m.PROTOCOL_VERSION
+                  and decoder.kind == m.COMMAND and result in _REJECT_ERROR):
+                # Advisory: the host retransmits at once instead of timing out.
+                error = _REJECT_ERROR[result]
+                out.append(self._nack(decoder.seq, decoder.msg_id, error))
+        return b"".join(out)
+
+    def tick(self, now_ms):
+        """Runs the autopilot and the watchdog; returns telemetry bytes, if due."""
+        self._run_autopilot(now_ms)
+        if (self.watchdog_ms and self.state in MOTION_STATES
+                and now_ms - self.last_rx_ms > self.watchdog_ms):
+            self.drive.stop()
+            self.state = m.STATE_STOPPED
+            self._plan_distance_mm = None
+            self.watchdog_stops += 1
+        return self._telemetry(now_ms)
+
+    # -- commands -----------------------------------------------------------
+    def _command(self, now_ms):
+        decoder = self.decoder
+        seq = decoder.seq
+        msg_id = decoder.msg_id
+        crc = decoder.crc
+        for entry in self.history:
+            if entry[0] == seq and entry[1] == msg_id and entry[2] == crc:
+                self.duplicates += 1
+                return entry[3]
+        spec = m.BY_ID[msg_id]
+        values = spec.unpack(decoder.payload)
+        reply = self._execute(spec, values, seq, now_ms)
+        if spec.name == "HELLO":
+            self.history = []
+        self.history.append([seq, msg_id, crc, reply])
+        if len(self.history) > HISTORY:
+            self.history.pop(0)
+        return reply
+
+    def _execute(self, spec, values, seq, now_ms):
+        name = spec.name
+        msg_id = spec.msg_id
+        bad_field = spec.out_of_range(values)
+        if bad_field >= 0:
+            return self._nack(seq, msg_id, m.ERR_OUT_OF_RANGE, bad_field)
+        if name in m.MOTION_COMMANDS:
+            if self.state == m.STATE_DISCONNECTED:
+                return self._nack(seq, msg_id, m.ERR_DISCONNECTED)
+            if self.state in (m.STATE_TURNING, m.STATE_MOVING) or (
+                    self.state == m.STATE_DRIVING and name != "DRIVE_OPEN_LOOP"):
+                return self._nack(seq, msg_id, m.ERR_BUSY)
+        elif name in ("SET_PARAMS", "CLEAR") and self.state in MOTION_STATES:
+            return self._nack(seq, msg_id, m.ERR_NOT_ALLOWED)
+        elif name == "HEARTBEAT" and values[0] != self.session_id:
+            # No HELLO since this board booted: the host must say HELLO again.
+            return self._nack(seq, msg_id, m.ERR_NOT_ALLOWED)
+        self.executed[name] = self.executed.get(name, 0) + 1
+        handler = getattr(self, "_do_" + name.lower())
+        return handler(seq, values, now_ms)
+
+    def _do_hello(self, seq, values, now_ms):
+        self.session_id = values[0]
+        return self._reply(seq, "VERSION", (
+            m.PROTOCOL_VERSION, self.build_id, self.capabilities, m.MAX_FRAME_BYTES,
+            self.session_id))
+
+    def _do_ping(self, seq, values, now_ms):
+        return self._ack(seq, "PING")
+
+    def _do_stop(self, seq, values, now_ms):
+        self.drive.stop()
+        self._plan_distance_mm = None
+        if self.state in MOTION_STATES:
+            self.state = m.STATE_STOPPED
+        return self._ack(seq, "STOP")
+
+    def _do_drive_open_loop(self, seq, values, now_ms):
+        left_pwm, right_pwm, duration_ms = values
+        self.drive.start_open_loop(left_pwm, right_pwm, duration_ms, now_ms)
+        self.state = m.STATE_DRIVING
+        return self._ack(seq, "DRIVE_OPEN_LOOP")
+
+    def _do_move(self, seq, values, now_ms):
+        self._start_move(values[0], values[1], now_ms)
+        return self._ack(seq, "MOVE")
+
+    def _do_turn(self, seq, values, now_ms):
+        self._start_turn(values[0], values[1], now_ms)
+        return self._ack(seq, "TURN")
+
+    def _do_goto_setpoint(self, seq, values, now_ms):
+        angle_deg, distance_mm = SETPOINT_PLANS[values[0]]
+        self._plan_distance_mm = distance_mm
+        self._plan_speed_mm_s = values[1]
+        if angle_deg:
+            self._start_turn(angle_deg, 90, now_ms)
+        else:
+            self._start_planned_move(now_ms)
+        return self._ack(seq, "GOTO_SETPOINT")
+
+    def _do_set_gains(self, seq, values, now_ms):
+        self.gains = list(values)
+        return self._ack(seq, "SET_GAINS")
+
+    def _do_get_gains(self, seq, values, now_ms):
+        return self._reply(seq, "GAINS", self.gains)
+
+    def _do_set_params(self, seq, values, now_ms):
+        self.params = list(values)
+        self._configure_drive()
+        return self._ack(seq, "SET_PARAMS")
+
+    def _do_get_params(self, seq, values, now_ms):
+        return self._reply(seq, "PARAMS", self.params)
+
+    def _do_get_status(self, seq, values, now_ms):
+        drive = self.drive
+        counts = self.decoder.counts
+        crc_errors = counts[framing.REJECT_CRC]
+        other_errors = self.decoder.rejects - crc_errors
+        return self._reply(seq, "STATUS", (
+            self.state, self.last_error, drive.left_ticks, drive.right_ticks,
+            _clamp32(int(drive.x_mm)), _clamp32(int(drive.y_mm)),
+            _clamp32(int(drive.heading_rad * 180000.0 / 3.141592653589793)),
+            (now_ms - self.boot_ms) & 0xFFFFFFFF,
+            _u16(counts[framing.FRAME]), _u16(crc_errors), _u16(other_errors),
+            _u16(self.nacks_sent), _u16(self.duplicates), self.telemetry_rate_hz,
+            _u16(self.watchdog_stops)))
+
+    def _do_clear(self, seq, values, now_ms):
+        self.drive.clear()
+        self.state = m.STATE_IDLE
+        self.last_error = m.ERR_NONE
+        self.nacks_sent = 0
+        self.duplicates = 0
+        self.watchdog_stops = 0
+        for i in range(len(self.decoder.counts)):
+            self.decoder.counts[i] = 0
+        return self._ack(seq, "CLEAR")
+
+    def _do_heartbeat(self, seq, values, now_ms):
+        self.watchdog_ms = values[1]
+        return self._ack(seq, "HEARTBEAT")
+
+    def _do_set_telemetry(self, seq, values, now_ms):
+        self.telemetry_rate_hz = values[0]
+        self._telemetry_base_ms = now_ms
+        self._telemetry_count = 0
+        return self._ack(seq, "SET_TELEMETRY")
+
+    # -- autopilot (the seed's Ch. 2.4, without physics) --------------------
+    def force_disconnect(self):
+        """Test hook: as if the encoders had disagreed beyond the limit."""
+        self.drive.stop()
+        self._plan_distance_mm = None
+        self.state = m.STATE_DISCONNECTED
+
+    def _configure_drive(self):
+        p = self.params
+        self.drive.configure(p[0], p[1], p[2], p[4])
+
+    def _start_move(self, distance_mm, speed_mm_s, now_ms):
+        self._motion_start = (self.drive.left_ticks, self.drive.right_ticks)
+        self.drive.start_move(distance_mm, speed_mm_s, now_ms)
+        self.state = m.STATE_MOVING
+
+    def _start_turn(self, angle_deg, speed_deg_s, now_ms):
+        self._motion_start = (self.drive.left_ticks, self.drive.right_ticks)
+        self.drive.start_turn(angle_deg, speed_deg_s, now_ms)
+        self.state = m.STATE_TURNING
+
+    def _start_planned_move(self, now_ms):
+        distance_mm = self._plan_distance_mm
+        self._plan_distance_mm = None
+        self._start_move(distance_mm, self._plan_speed_mm_s, now_ms)
+
+    def _run_autopilot(self, now_ms):
+        finished = self.drive.update(now_ms)
+        state = self.state
+        if state in (m.STATE_MOVING, m.STATE_TURNING):
+            left = self.drive.left_ticks - self._motion_start[0]
+            right = self.drive.right_ticks - self._motion_start[1]
+            # Straight: both wheels count alike; turning: they count opposite.
+            discrepancy = left - right if state == m.STATE_MOVING else left + right
+            if abs(discrepancy) > self.params[3]:
+                self.force_disconnect()
+                return
+        if not finished:
+            return
+        if state == m.STATE_TURNING and self._plan_distance_mm is not None:
+            self._start_planned_move(now_ms)
+        elif state in MOTION_STATES:
+            self.state = m.STATE_IDLE
+
+    # -- telemetry ----------------------------------------------------------
+    def _telemetry(self, now_ms):
+        rate = self.telemetry_rate_hz
+        if not rate:
+            return b""
+        due = (now_ms - self._telemetry_base_ms) * rate // 1000
+        if due < self._telemetry_count:
+            return b""
+        if due > self._telemetry_count + 1:  # fell behind: skip, never burst
+            self._telemetry_count = due
+        self._telemetry_count += 1
+        drive = self.drive
+        g = self.gains
+        in_use = (g[3], g[4], g[5]) if self.state == m.STATE_TURNING else (g[0], g[1], g[2])
+        payload = m.BY_NAME["TELEMETRY"].pack((
+            (now_ms - self.boot_ms) & 0xFFFFFFFF, self.state,
+            drive.left_ticks, drive.right_ticks,
+            _clamp16(drive.left_speed_tps), _clamp16(drive.right_speed_tps),
+            drive.left_pwm, drive.right_pwm, in_use[0], in_use[1], in_use[2]))
+        seq = self.telemetry_seq
+        self.telemetry_seq = (seq + 1) & 0xFF
+        return bytes(self.encoder.encode(m.TELEMETRY, seq, _ID["TELEMETRY"], payload))
+
+    # -- replies ------------------------------------------------------------
+    def _reply(self, seq, name, values):
+        spec = m.BY_NAME[name]
+        return bytes(self.encoder.encode(m.REPLY, seq, spec.msg_id, spec.pack(values)))
+
+    def _ack(self, seq, command_name):
+        return self._reply(seq, "ACK", (_ID[command_name],))
+
+    def _nack(self, seq, command_id, error, detail=m.NO_DETAIL):
+        self.nacks_sent += 1
+        self.last_error = error
+        return self._reply(seq, "NACK", (command_id, error, detail, self.state))
+
+
+def _u16(value):
+    return value if value < 0xFFFF else 0xFFFF
+
+
+def _clamp16(value):
+    return -0x8000 if value < -0x8000 else (0x7FFF if value > 0x7FFF else value)
+
+
+def _clamp32(value):
+    return -0x80000000 if value < -0x80000000 else (0x7FFFFFFF if value > 0x7FFFFFFF else value)
