@@ -38,6 +38,8 @@ SETPOINT_PLANS = (
 DEFAULT_CAPABILITIES = (m.CAP_TELEMETRY | m.CAP_OPEN_LOOP | m.CAP_WATCHDOG
                         | m.CAP_SETPOINTS)
 
+TELEMETRY_FRAME_BYTES = framing.frame_length(m.BY_NAME["TELEMETRY"].size)
+
 MOTION_STATES = (m.STATE_TURNING, m.STATE_MOVING, m.STATE_DRIVING)
 
 _REJECT_ERROR = {
@@ -62,6 +64,7 @@ class Responder:
         self.decoder = framing.FrameDecoder()
         self.encoder = framing.FrameEncoder()
         self.boot_ms = boot_ms
+        self.on_command = None  # optional log hook: on_command(name, values, reply_name)
         self.power_on(boot_ms)
 
     def power_on(self, now_ms):
@@ -82,6 +85,7 @@ class Responder:
         self.nacks_sent = 0
         self.duplicates = 0
         self.watchdog_stops = 0
+        self.telemetry_skipped = 0
         self.executed = {}  # command name -> times executed (for tests and logs)
         self._plan_distance_mm = None
         self._plan_speed_mm_s = 0
@@ -113,8 +117,11 @@ class Responder:
                 out.append(self._nack(decoder.seq, decoder.msg_id, error))
         return b"".join(out)
 
-    def tick(self, now_ms):
-        """Runs the autopilot and the watchdog; returns telemetry bytes, if due."""
+    def tick(self, now_ms, tx_room=None):
+        """Runs the autopilot and the watchdog; returns telemetry bytes, if due.
+        tx_room: free bytes in the transmit buffer; a telemetry frame that does
+        not fit is skipped (and counted) without using a sequence number, as
+        the firmware does when Serial.availableForWrite() is too small."""
         self._run_autopilot(now_ms)
         if (self.watchdog_ms and self.state in MOTION_STATES
                 and now_ms - self.last_rx_ms > self.watchdog_ms):
@@ -122,7 +129,7 @@ class Responder:
             self.state = m.STATE_STOPPED
             self._plan_distance_mm = None
             self.watchdog_stops += 1
-        return self._telemetry(now_ms)
+        return self._telemetry(now_ms, tx_room)
 
     # -- commands -----------------------------------------------------------
     def _command(self, now_ms):
@@ -137,6 +144,8 @@ class Responder:
         spec = m.BY_ID[msg_id]
         values = spec.unpack(decoder.payload)
         reply = self._execute(spec, values, seq, now_ms)
+        if self.on_command is not None:
+            self.on_command(spec.name, values, reply)
         if spec.name == "HELLO":
             self.history = []
         self.history.append([seq, msg_id, crc, reply])
@@ -300,7 +309,7 @@ class Responder:
             self.state = m.STATE_IDLE
 
     # -- telemetry ----------------------------------------------------------
-    def _telemetry(self, now_ms):
+    def _telemetry(self, now_ms, tx_room):
         rate = self.telemetry_rate_hz
         if not rate:
             return b""
@@ -310,6 +319,9 @@ class Responder:
         if due > self._telemetry_count + 1:  # fell behind: skip, never burst
             self._telemetry_count = due
         self._telemetry_count += 1
+        if tx_room is not None and tx_room < TELEMETRY_FRAME_BYTES:
+            self.telemetry_skipped += 1
+            return b""
         drive = self.drive
         g = self.gains
         in_use = (g[3], g[4], g[5]) if self.state == m.STATE_TURNING else (g[0], g[1], g[2])
