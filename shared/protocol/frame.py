@@ -127,8 +127,8 @@ class FrameDecoder:
     it for longer than up to the next 0x00, and nothing raises.
 
     After feed_byte() returns FRAME, the frame is in .version, .kind, .seq,
-    .msg_id and .payload (a memoryview into the buffer, valid until the next
-    byte). After a reject with a readable header, .header_valid is True and
+    .msg_id, .payload_length and .payload (the bytes self.raw[4:4 + length],
+    valid until the next byte). After a reject with a readable header, .header_valid is True and
     the same fields describe the rejected frame (a responder NACKs it).
     """
 
@@ -141,9 +141,15 @@ class FrameDecoder:
         self.counts = array("I", [0] * len(RESULT_NAMES))
         self.bytes_in = 0
         self.version = self.kind = self.seq = self.msg_id = 0
-        self.payload = self.raw_view[HEADER_BYTES:HEADER_BYTES]
+        self.payload_length = 0
         self.header_valid = False
         self.crc = 0  # the last frame's CRC: with seq and id, what identifies a retransmit
+
+    @property
+    def payload(self):
+        """The last frame's payload: a view into the buffer (creating it allocates,
+        so allocation-free code reads self.raw[4:4 + self.payload_length])."""
+        return self.raw_view[HEADER_BYTES:HEADER_BYTES + self.payload_length]
 
     # -- statistics -------------------------------------------------------
     @property
@@ -254,7 +260,7 @@ class FrameDecoder:
         self.kind = raw[1]
         self.seq = raw[2]
         self.msg_id = raw[3]
-        self.payload = self.raw_view[HEADER_BYTES:raw_n]
+        self.payload_length = raw_n - HEADER_BYTES
         self.header_valid = True
 
     def _read_header(self, end):

@@ -1,0 +1,434 @@
+"""`alex console PORT`: the operator's prompt.
+
+Short commands (type `help` for the list): f 200, b 100, l 90, r 90, goto LF,
+stop, status, gains, gains set kp_f=8 ..., params, params set track_um=140000,
+telemetry on 20 / off, clear, wait, ping, drive L R [MS], stats, quit.
+A bad line gets one line saying what is wrong and the console goes on; a
+NACK prints its error name. --script FILE (or commands piped on stdin) runs
+them without a prompt; the exit code is 1 if any line failed. Ctrl-C sends
+STOP before it exits.
+"""
+import cmd
+import csv
+import os
+import sys
+import threading
+import time
+
+from shared.protocol import messages as m
+
+from host.link.session import (GAIN_NAMES, LinkError, LinkTimeout, NackError, OutOfRange,
+                               Session)
+
+HISTORY_FILE = os.path.expanduser("~/.alex_console_history")
+MOTION_STATES = ("TURNING", "MOVING", "DRIVING")
+
+
+class UsageError(Exception):
+    """A line the console cannot turn into a command."""
+
+
+def _int(text, what, example):
+    try:
+        return int(text, 10)
+    except (TypeError, ValueError):
+        raise UsageError("%s must be a whole number, e.g. '%s'" % (what, example)) from None
+
+
+def _args(line, low, high, usage):
+    words = line.split()
+    if not low <= len(words) <= high:
+        raise UsageError("usage: " + usage)
+    return words
+
+
+class Recorder:
+    """Telemetry to CSV, one row per sample, header first."""
+
+    def __init__(self, path):
+        self.file = open(path, "w", newline="")
+        self.columns = ["host_time_s", "seq"] + list(m.BY_NAME["TELEMETRY"].field_names)
+        self.writer = csv.writer(self.file)
+        self.writer.writerow(self.columns)
+        self.lock = threading.Lock()
+        self.rows = 0
+
+    def __call__(self, sample):
+        with self.lock:
+            if self.file.closed:
+                return
+            self.writer.writerow(["%.6f" % sample["host_time_s"]] +
+                                 [sample[c] for c in self.columns[1:]])
+            self.rows += 1
+
+    def close(self):
+        with self.lock:
+            self.file.close()
+
+
+class Console(cmd.Cmd):
+    intro = "ALEX console: type help for the commands, Ctrl-D to quit, Ctrl-C stops the robot."
+    prompt = "alex> "
+
+    def __init__(self, session, speed_mm_s=150, turn_speed_deg_s=90, echo=False,
+                 stdin=None, stdout=None):
+        super().__init__(stdin=stdin, stdout=stdout)
+        self.session = session
+        self.speed_mm_s = speed_mm_s
+        self.turn_speed_deg_s = turn_speed_deg_s
+        self.echo = echo
+        self.failures = 0
+        self.last_sample = None
+        if stdin is not None:
+            self.use_rawinput = False
+
+    # -- plumbing -----------------------------------------------------------
+    def say(self, text):
+        self.stdout.write(text + "\n")
+        self.stdout.flush()
+
+    def fail(self, text):
+        self.failures += 1
+        self.stdout.flush()
+        sys.stderr.write(text + "\n")
+        sys.stderr.flush()
+
+    def precmd(self, line):
+        stripped = line.strip()
+        if self.echo and stripped and stripped != "EOF" and not stripped.startswith("#"):
+            self.say("> " + stripped)
+        return line
+
+    def onecmd(self, line):
+        stripped = line.strip()
+        if not stripped or stripped.startswith("#"):
+            return False
+        try:
+            return super().onecmd(stripped)
+        except UsageError as error:
+            word = stripped.split()[0]
+            self.fail("%s: %s" % (word, error))
+        except NackError as error:
+            self.fail(str(error))
+        except LinkTimeout as error:
+            self.fail("timeout: %s" % error)
+        except OutOfRange as error:
+            self.fail("out of range: %s" % error)
+        except LinkError as error:
+            self.fail("link: %s" % error)
+        return False
+
+    def emptyline(self):
+        return False
+
+    def default(self, line):
+        word = line.split()[0]
+        self.fail("unknown command %r: type help for the list" % word)
+
+    def do_EOF(self, line):
+        if self.use_rawinput:
+            self.say("")
+        return True
+
+    def do_quit(self, line):
+        """quit: leave the console (the robot is stopped)."""
+        return True
+
+    do_exit = do_quit
+
+    # -- motion ---------------------------------------------------------------
+    def _move(self, line, sign, name):
+        usage = "%s MM [SPEED_MM_S]   e.g. '%s 200'" % (name, name)
+        words = _args(line, 1, 2, usage)
+        distance = _int(words[0], "the distance in mm", "%s 200" % name)
+        speed = _int(words[1], "the speed in mm/s", "%s 200 150" % name) if len(words) > 1 \
+            else self.speed_mm_s
+        if distance < 0:
+            raise UsageError("the distance must be positive (use %s for the other way)" % (
+                "b" if name == "f" else "f"))
+        self.session.move(sign * distance, speed)
+        self.say("ok")
+
+    def do_f(self, line):
+        """f MM [SPEED_MM_S]: forward by MM millimetres."""
+        self._move(line, 1, "f")
+
+    def do_b(self, line):
+        """b MM [SPEED_MM_S]: backward by MM millimetres."""
+        self._move(line, -1, "b")
+
+    def _turn(self, line, sign, name):
+        words = _args(line, 1, 2, "%s DEG [SPEED_DEG_S]   e.g. '%s 90'" % (name, name))
+        angle = _int(words[0], "the angle in degrees", "%s 90" % name)
+        speed = _int(words[1], "the speed in deg/s", "%s 90 60" % name) if len(words) > 1 \
+            else self.turn_speed_deg_s
+        if angle < 0:
+            raise UsageError("the angle must be positive (use %s for the other way)" % (
+                "r" if name == "l" else "l"))
+        self.session.turn(sign * angle, speed)
+        self.say("ok")
+
+    def do_l(self, line):
+        """l DEG [SPEED_DEG_S]: turn left (counter-clockwise) by DEG degrees."""
+        self._turn(line, 1, "l")
+
+    def do_r(self, line):
+        """r DEG [SPEED_DEG_S]: turn right (clockwise) by DEG degrees."""
+        self._turn(line, -1, "r")
+
+    def do_goto(self, line):
+        """goto SETPOINT [SPEED_MM_S]: turn, then drive to one of LF L LB F B RF R RB."""
+        words = _args(line, 1, 2, "goto SETPOINT [SPEED_MM_S]   e.g. 'goto LF' (one of %s)"
+                      % " ".join(m.SETPOINTS))
+        name = words[0].upper()
+        if name not in m.SETPOINTS:
+            raise UsageError("no setpoint %r: use one of %s" % (words[0], " ".join(m.SETPOINTS)))
+        speed = _int(words[1], "the speed in mm/s", "goto LF 150") if len(words) > 1 \
+            else self.speed_mm_s
+        self.session.goto(name, speed)
+        self.say("ok")
+
+    def complete_goto(self, text, line, begidx, endidx):
+        return [s for s in m.SETPOINTS if s.startswith(text.upper())]
+
+    def do_drive(self, line):
+        """drive LEFT_PWM RIGHT_PWM [MS]: open-loop PWM (-255..255), for MS ms (0 = until stop)."""
+        words = _args(line, 2, 3, "drive LEFT_PWM RIGHT_PWM [MS]   e.g. 'drive 120 120 500'")
+        left = _int(words[0], "the left PWM", "drive 120 120")
+        right = _int(words[1], "the right PWM", "drive 120 120")
+        duration = _int(words[2], "the duration in ms", "drive 120 120 500") if len(words) > 2 else 0
+        self.session.drive(left, right, duration)
+        self.say("ok")
+
+    def do_stop(self, line):
+        """stop: emergency stop, in any state."""
+        _args(line, 0, 0, "stop")
+        self.session.stop()
+        self.say("ok")
+
+    def do_clear(self, line):
+        """clear: reset odometry and counters; leaves DISCONNECTED."""
+        _args(line, 0, 0, "clear")
+        self.session.clear()
+        self.say("ok")
+
+    def do_wait(self, line):
+        """wait [TIMEOUT_S]: wait until the robot is no longer moving (default 30 s)."""
+        words = _args(line, 0, 1, "wait [TIMEOUT_S]")
+        try:
+            timeout_s = float(words[0]) if words else 30.0
+        except ValueError:
+            raise UsageError("the timeout must be a number of seconds, e.g. 'wait 10'") from None
+        deadline = time.monotonic() + timeout_s
+        while True:
+            state = self.session.status()["state_name"]
+            if state not in MOTION_STATES:
+                self.say(state)
+                return
+            if time.monotonic() >= deadline:
+                raise LinkTimeout("still %s after %.1f s" % (state, timeout_s))
+            time.sleep(0.05)
+
+    def do_sleep(self, line):
+        """sleep S: pause the script for S seconds."""
+        words = _args(line, 1, 1, "sleep S")
+        try:
+            time.sleep(max(0.0, float(words[0])))
+        except ValueError:
+            raise UsageError("sleep takes seconds, e.g. 'sleep 0.5'") from None
+
+    # -- queries and settings ------------------------------------------------
+    def do_ping(self, line):
+        """ping: round trip to the robot."""
+        start = time.perf_counter()
+        self.session.ping()
+        self.say("pong in %.1f ms" % ((time.perf_counter() - start) * 1000))
+
+    def do_status(self, line):
+        """status: autopilot state, encoders, odometry, last error, link statistics."""
+        s = self.session.status()
+        self.say("state %s  last_error %s  ticks L %d R %d  odometry x %d mm y %d mm "
+                 "heading %.1f deg  uptime %.1f s" % (
+                     s["state_name"], s["last_error_name"], s["left_ticks"], s["right_ticks"],
+                     s["x_mm"], s["y_mm"], s["heading_mdeg"] / 1000.0, s["uptime_ms"] / 1000.0))
+        self.say("robot link: frames %d  crc errors %d  other errors %d  nacks %d  "
+                 "duplicates %d  telemetry %d Hz  watchdog stops %d" % (
+                     s["frames_ok"], s["crc_errors"], s["other_errors"], s["nacks_sent"],
+                     s["duplicates"], s["telemetry_rate_hz"], s["watchdog_stops"]))
+
+    def do_stats(self, line):
+        """stats: the host side's link statistics."""
+        st = self.session.link_stats()
+        self.say("host link: sent %d  retries %d  timeouts %d  nacks %d  crc errors %d  "
+                 "resyncs %d  telemetry %d  lost telemetry %d  reconnects %d  resets %d" % (
+                     st["sent"], st["retries"], st["timeouts"], st["nacks"], st["crc_errors"],
+                     st["resyncs"], st["telemetry"], st["lost_telemetry"], st["reconnects"],
+                     st["resets_detected"]))
+
+    def do_version(self, line):
+        """version: what the robot said at HELLO."""
+        v = self.session.version
+        caps = [name for bit, name in sorted(m.CAPABILITY_NAMES.items()) if v["capabilities"] & bit]
+        self.say("protocol %d  build 0x%08X  capabilities %s  max frame %d bytes" % (
+            v["protocol_version"], v["build_id"], ",".join(caps) or "-", v["max_frame_bytes"]))
+
+    def do_gains(self, line):
+        """gains | gains set NAME=VALUE ...: show or change PID and fuzzy gains."""
+        words = line.split()
+        if not words:
+            self._show_gains(self.session.gains())
+            return
+        if words[0] != "set" or len(words) < 2:
+            raise UsageError("usage: gains | gains set kp_f=8 ki_f=0.001 ... (names: %s)"
+                             % " ".join(GAIN_NAMES))
+        changes = {}
+        for word in words[1:]:
+            name, _, text = word.partition("=")
+            if name not in GAIN_NAMES:
+                raise UsageError("unknown gain %r: known are %s" % (name, " ".join(GAIN_NAMES)))
+            if name == "fuzzy":
+                if text.lower() not in ("0", "1", "on", "off", "true", "false"):
+                    raise UsageError("fuzzy takes on or off, e.g. 'gains set fuzzy=on'")
+                changes[name] = text.lower() in ("1", "on", "true")
+                continue
+            try:
+                changes[name] = float(text)
+            except ValueError:
+                raise UsageError("%s needs a number, e.g. '%s=8'" % (name, name)) from None
+        self._show_gains(self.session.set_gains(**changes))
+
+    def complete_gains(self, text, line, begidx, endidx):
+        if len(line.split()) <= 1 or (len(line.split()) == 2 and not line.endswith(" ")):
+            return [w for w in ("set",) if w.startswith(text)]
+        return [n + "=" for n in GAIN_NAMES if n.startswith(text)]
+
+    def _show_gains(self, g):
+        self.say("forward  kp_f %g  ki_f %g  kd_f %g" % (g["kp_f"], g["ki_f"], g["kd_f"]))
+        self.say("steering kp_a %g  ki_a %g  kd_a %g" % (g["kp_a"], g["ki_a"], g["kd_a"]))
+        self.say("fuzzy %s  ke %g  kec %g  kp_scale %g  ki_scale %g  kd_scale %g" % (
+            "on" if g["fuzzy"] else "off", g["ke"], g["kec"], g["kp_scale"], g["ki_scale"],
+            g["kd_scale"]))
+
+    def do_params(self, line):
+        """params | params set NAME=VALUE ...: show or change the robot's parameters."""
+        words = line.split()
+        names = m.BY_NAME["SET_PARAMS"].field_names
+        if not words:
+            p = self.session.params()
+            self.say("  ".join("%s %d" % (n, p[n]) for n in names))
+            return
+        if words[0] != "set" or len(words) < 2:
+            raise UsageError("usage: params | params set track_um=140000 ... (names: %s)"
+                             % " ".join(names))
+        changes = {}
+        for word in words[1:]:
+            name, _, text = word.partition("=")
+            if name not in names:
+                raise UsageError("unknown parameter %r: known are %s" % (name, " ".join(names)))
+            changes[name] = _int(text, name, "%s=100" % name)
+        p = self.session.set_params(**changes)
+        self.say("  ".join("%s %d" % (n, p[n]) for n in names))
+
+    def complete_params(self, text, line, begidx, endidx):
+        return [n + "=" for n in m.BY_NAME["SET_PARAMS"].field_names if n.startswith(text)]
+
+    def do_telemetry(self, line):
+        """telemetry on HZ | telemetry off | telemetry: stream, stop, or show the latest sample."""
+        words = line.split()
+        if not words:
+            samples = self.session.drain_telemetry()
+            if samples:
+                self.last_sample = samples[-1]
+            if self.last_sample is None:
+                self.say("no telemetry yet (telemetry on 20)")
+            else:
+                s = self.last_sample
+                self.say("seq %d  t %d ms  state %s  ticks L %d R %d  speed L %d R %d tps  "
+                         "pwm L %d R %d  kp %g ki %g kd %g" % (
+                             s["seq"], s["time_ms"], m.STATE_NAMES.get(s["state"], s["state"]),
+                             s["left_ticks"], s["right_ticks"], s["left_speed_tps"],
+                             s["right_speed_tps"], s["left_pwm"], s["right_pwm"],
+                             s["kp_q16"] / 65536.0, s["ki_q16"] / 65536.0, s["kd_q16"] / 65536.0))
+            return
+        if words[0] == "off" and len(words) == 1:
+            self.session.set_telemetry(0)
+            self.say("ok")
+            return
+        if words[0] == "on" and len(words) == 2:
+            rate = _int(words[1], "the rate in Hz", "telemetry on 20")
+            if rate <= 0:
+                raise UsageError("the rate must be at least 1 Hz (telemetry off stops it)")
+            self.session.set_telemetry(rate)
+            self.say("ok")
+            return
+        raise UsageError("usage: telemetry on HZ | telemetry off | telemetry")
+
+    def complete_telemetry(self, text, line, begidx, endidx):
+        return [w for w in ("on", "off") if w.startswith(text)]
+
+
+def run_console(args):
+    recorder = Recorder(args.record) if args.record else None
+    session = Session(args.port, baudrate=args.baud, timeout_s=args.timeout,
+                      retries=args.retries, boot_wait_s=args.boot_wait, on_telemetry=recorder)
+    script = None
+    if args.script:
+        if args.script == "-":
+            script = sys.stdin
+        else:
+            try:
+                script = open(args.script)
+            except OSError as error:
+                from shared.errors import AlexError
+                raise AlexError("cannot read the script %s: %s" % (args.script, error.strerror))
+    elif not sys.stdin.isatty():
+        script = sys.stdin
+    session.open()
+    console = Console(session, speed_mm_s=args.speed, turn_speed_deg_s=args.turn_speed,
+                      echo=script is not None, stdin=script)
+    interrupted = False
+    history = None
+    try:
+        if script is None:
+            history = _load_history()
+            console.cmdloop()
+        else:
+            console.prompt = ""
+            console.cmdloop(intro="")
+    except KeyboardInterrupt:
+        interrupted = True
+        try:
+            session.request("STOP", retries=2, timeout_s=0.25)
+            print("\ninterrupted: STOP sent and acknowledged", file=sys.stderr)
+        except LinkError as error:
+            print("\ninterrupted: STOP could not be confirmed (%s)" % error, file=sys.stderr)
+    finally:
+        if history:
+            history()
+        session.close()
+        if recorder:
+            recorder.close()
+        if script not in (None, sys.stdin):
+            script.close()
+    if interrupted:
+        return 130
+    return 1 if console.failures else 0
+
+
+def _load_history():
+    try:
+        import readline
+    except ImportError:
+        return None
+    try:
+        readline.read_history_file(HISTORY_FILE)
+    except OSError:
+        pass
+    readline.set_history_length(1000)
+
+    def save():
+        try:
+            readline.write_history_file(HISTORY_FILE)
+        except OSError:
+            pass
+    return save
