@@ -1,0 +1,277 @@
+"""The command semantics of shared/protocol/link_state.py, frame in, frame out."""
+import struct
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from shared.protocol import frame as fr
+from shared.protocol import messages as m
+from shared.protocol.ideal_drive import IdealDrive
+from shared.protocol.link_state import DEFAULT_GAINS, DEFAULT_PARAMS, Responder
+
+
+class Robot:
+    """A Responder with a decoder for its replies and a clock."""
+
+    def __init__(self, slip=0):
+        self.now_ms = 0
+        self.responder = Responder(IdealDrive(slip))
+        self.decoder = fr.FrameDecoder()
+        self.seq = 0
+        self.telemetry = []
+
+    def send_raw(self, wire):
+        frames = self.decoder.feed(self.responder.receive(wire, self.now_ms))
+        return [(m.BY_ID[f.msg_id].name, f.seq, m.BY_ID[f.msg_id].unpack(f.payload)) for f in frames]
+
+    def wire(self, name, values=(), seq=None):
+        spec = m.BY_NAME[name]
+        if seq is None:
+            self.seq = (self.seq + 1) & 0xFF
+            seq = self.seq
+        return fr.encode_frame(m.COMMAND, seq, spec.msg_id, spec.pack(values))
+
+    def send(self, name, values=(), seq=None):
+        replies = self.send_raw(self.wire(name, values, seq))
+        assert len(replies) == 1
+        return replies[0]
+
+    def run(self, ms, step=10):
+        for _ in range(ms // step):
+            self.now_ms += step
+            for f in self.decoder.feed(self.responder.tick(self.now_ms)):
+                self.telemetry.append((f.seq, m.BY_ID[f.msg_id].unpack(f.payload)))
+
+    def state(self):
+        return self.send("GET_STATUS")[2][0]
+
+
+def nack(reply):
+    name, _, values = reply
+    assert name == "NACK", reply
+    return values[1]
+
+
+def test_hello_returns_version_and_capabilities():
+    robot = Robot()
+    name, seq, values = robot.send("HELLO", (0x1234,), seq=77)
+    assert (name, seq) == ("VERSION", 77)
+    assert values[0] == m.PROTOCOL_VERSION and values[3] == 62 and values[4] == 0x1234
+    assert values[2] & m.CAP_TELEMETRY
+
+
+def test_every_command_gets_exactly_one_reply_with_its_sequence_number():
+    robot = Robot()
+    robot.send("HELLO", (1,))
+    for spec in m.SPECS:
+        if spec.kind != m.COMMAND:
+            continue
+        values = tuple(f[2] for f in spec.fields)
+        if spec.name == "HEARTBEAT":
+            values = (1, 1000)
+        name, seq, reply = robot.send(spec.name, values, seq=0x40 + spec.msg_id)
+        assert seq == 0x40 + spec.msg_id
+        assert name in ("ACK", "NACK", spec.reply)
+        if name in ("ACK", "NACK"):
+            assert reply[0] == spec.msg_id
+        robot.send("STOP")
+
+
+def test_a_retransmit_is_re_acked_and_not_executed_twice():
+    robot = Robot()
+    move = robot.wire("MOVE", (300, 100), seq=9)
+    first = robot.send_raw(move)
+    again = robot.send_raw(move)
+    assert first == again == [("ACK", 9, (m.BY_NAME["MOVE"].msg_id,))]
+    assert robot.responder.executed["MOVE"] == 1
+    assert robot.responder.duplicates == 1
+    # A different command with the same seq is new, not a duplicate.
+    assert nack(robot.send("MOVE", (100, 100), seq=9)) == m.ERR_BUSY
+
+
+def test_a_late_retransmit_after_stop_is_still_recognised():
+    robot = Robot()
+    move = robot.wire("MOVE", (300, 100), seq=20)
+    robot.send_raw(move)
+    robot.send("STOP", seq=21)
+    assert robot.send_raw(move)[0][0] == "ACK"
+    assert robot.responder.executed["MOVE"] == 1
+    assert robot.state() == m.STATE_STOPPED
+
+
+@given(st.sampled_from([s for s in m.SPECS if s.kind == m.COMMAND and s.fields]), st.data())
+@settings(max_examples=150, deadline=None)
+def test_out_of_range_is_nacked_with_the_field_and_changes_nothing(spec, data):
+    robot = Robot()
+    robot.send("HELLO", (1,))
+    before = (robot.send("GET_STATUS")[2][0], robot.send("GET_GAINS")[2],
+              robot.send("GET_PARAMS")[2])
+    index = data.draw(st.integers(0, len(spec.fields) - 1))
+    values = [f[2] for f in spec.fields]
+    if spec.name == "HEARTBEAT":
+        values[0] = 1
+    name, low, high = spec.fields[index][0], spec.fields[index][2], spec.fields[index][3]
+    limits = {"B": (0, 255), "b": (-128, 127), "H": (0, 65535), "h": (-32768, 32767),
+              "I": (0, 2 ** 32 - 1), "i": (-2 ** 31, 2 ** 31 - 1)}[spec.fields[index][1]]
+    choices = []
+    if low > limits[0]:
+        choices.append(st.integers(limits[0], low - 1))
+    if high < limits[1]:
+        choices.append(st.integers(high + 1, limits[1]))
+    if not choices:
+        return  # the field's range is its whole type
+    values[index] = data.draw(st.one_of(choices))
+    reply = robot.send(spec.name, tuple(values))
+    assert reply[0] == "NACK" and reply[2][1] == m.ERR_OUT_OF_RANGE and reply[2][2] == index, name
+    after = (robot.send("GET_STATUS")[2][0], robot.send("GET_GAINS")[2],
+             robot.send("GET_PARAMS")[2])
+    assert after == before
+
+
+def test_motion_runs_to_completion_and_busy_meanwhile():
+    robot = Robot()
+    assert robot.send("MOVE", (150, 150))[0] == "ACK"
+    assert robot.state() == m.STATE_MOVING
+    assert nack(robot.send("TURN", (90, 90))) == m.ERR_BUSY
+    assert nack(robot.send("SET_PARAMS", DEFAULT_PARAMS)) == m.ERR_NOT_ALLOWED
+    assert nack(robot.send("CLEAR")) == m.ERR_NOT_ALLOWED
+    robot.run(1100)
+    status = robot.send("GET_STATUS")[2]
+    assert status[0] == m.STATE_IDLE
+    ticks = round(150 * 192 / (3.141592653589793 * 65))
+    assert abs(status[2] - ticks) <= 1 and abs(status[3] - ticks) <= 1
+    assert abs(status[4] - 150) <= 2  # x_mm
+
+
+def test_goto_turns_then_drives():
+    robot = Robot()
+    assert robot.send("GOTO_SETPOINT", (m.SETPOINTS.index("L"), 200))[0] == "ACK"
+    assert robot.state() == m.STATE_TURNING
+    robot.run(1100)
+    assert robot.state() == m.STATE_MOVING
+    robot.run(1600)
+    status = robot.send("GET_STATUS")[2]
+    assert status[0] == m.STATE_IDLE
+    assert abs(status[6] - 90000) < 1500  # heading_mdeg
+    assert abs(status[5] - 300) < 10       # y_mm: it went left
+
+
+def test_stop_stops_in_any_state():
+    robot = Robot()
+    robot.send("DRIVE_OPEN_LOOP", (120, 120, 0))
+    assert robot.state() == m.STATE_DRIVING
+    assert robot.send("DRIVE_OPEN_LOOP", (100, -100, 0))[0] == "ACK"  # manual updates are fine
+    assert nack(robot.send("MOVE", (100, 100))) == m.ERR_BUSY
+    assert robot.send("STOP")[0] == "ACK"
+    assert robot.state() == m.STATE_STOPPED
+    assert robot.send("MOVE", (100, 100))[0] == "ACK"
+
+
+def test_encoder_discrepancy_disconnects_and_only_clear_reconnects():
+    robot = Robot(slip=400)  # the right encoder loses 400 ticks/s
+    robot.send("MOVE", (1000, 200))
+    robot.run(500)
+    assert robot.state() == m.STATE_DISCONNECTED
+    for name, values in (("MOVE", (100, 100)), ("TURN", (90, 90)), ("GOTO_SETPOINT", (0, 100)),
+                         ("DRIVE_OPEN_LOOP", (100, 100, 0))):
+        reply = robot.send(name, values)
+        assert nack(reply) == m.ERR_DISCONNECTED and reply[2][3] == m.STATE_DISCONNECTED
+    assert robot.send("STOP")[0] == "ACK"
+    assert robot.state() == m.STATE_DISCONNECTED  # STOP is not CLEAR
+    assert robot.send("SET_GAINS", DEFAULT_GAINS)[0] == "ACK"  # tuning is still allowed
+    assert robot.send("CLEAR")[0] == "ACK"
+    status = robot.send("GET_STATUS")[2]
+    assert status[0] == m.STATE_IDLE and status[2] == status[3] == 0 and status[1] == 0
+    assert robot.send("MOVE", (100, 100))[0] == "ACK"
+
+
+def test_heartbeat_needs_the_session_of_the_last_hello():
+    robot = Robot()
+    assert nack(robot.send("HEARTBEAT", (5, 1000))) == m.ERR_NOT_ALLOWED  # no HELLO since boot
+    robot.send("HELLO", (5,))
+    assert robot.send("HEARTBEAT", (5, 1000))[0] == "ACK"
+    robot.responder.power_on(robot.now_ms)  # the board resets
+    assert nack(robot.send("HEARTBEAT", (5, 1000))) == m.ERR_NOT_ALLOWED
+
+
+def test_watchdog_stops_the_motors_when_the_host_goes_quiet():
+    robot = Robot()
+    robot.send("HELLO", (5,))
+    robot.send("HEARTBEAT", (5, 300))
+    robot.send("MOVE", (2000, 100))
+    robot.run(200)
+    robot.send("HEARTBEAT", (5, 300))  # fed in time: still moving
+    robot.run(250)
+    assert robot.responder.state == m.STATE_MOVING
+    robot.run(100)
+    assert robot.responder.state == m.STATE_STOPPED
+    assert robot.send("GET_STATUS")[2][14] == 1  # watchdog_stops
+
+
+def test_telemetry_at_the_set_rate_with_consecutive_sequence_numbers():
+    robot = Robot()
+    robot.send("SET_TELEMETRY", (50,))
+    robot.send("MOVE", (500, 100))
+    robot.run(1000, step=2)
+    assert 49 <= len(robot.telemetry) <= 51
+    seqs = [s for s, _ in robot.telemetry]
+    assert seqs == list(range(len(seqs)))
+    assert robot.telemetry[-1][1][1] == m.STATE_MOVING
+    assert robot.telemetry[-1][1][8] == 8 << 16  # forward Kp in use
+    robot.send("SET_TELEMETRY", (0,))
+    robot.telemetry.clear()
+    robot.run(200)
+    assert robot.telemetry == []
+
+
+def test_corrupted_command_gets_an_advisory_nack_and_nothing_runs():
+    robot = Robot()
+    wire = bytearray(robot.wire("MOVE", (100, 100), seq=33))
+    wire[5] ^= 0x10  # a payload byte (wire[6] is a COBS code byte)
+    replies = robot.send_raw(bytes(wire))
+    assert replies and replies[0][0] == "NACK" and replies[0][2][1] == m.ERR_BAD_CRC
+    assert "MOVE" not in robot.responder.executed
+
+
+def test_unknown_id_and_bad_length_with_good_crc_are_nacked():
+    from shared.protocol.cobs import cobs_encode
+    from shared.protocol.crc16 import crc16
+
+    def reframe(raw):
+        body = cobs_encode(raw)
+        return body + bytes(fr.trailer_bytes(crc16(body))) + b"\x00"
+    robot = Robot()
+    replies = robot.send_raw(reframe(bytes([1, m.COMMAND, 50, 0x30])))
+    assert replies[0][1] == 50 and replies[0][2][:2] == (0x30, m.ERR_UNKNOWN_ID)
+    move_id = m.BY_NAME["MOVE"].msg_id
+    replies = robot.send_raw(reframe(bytes([1, m.COMMAND, 51, move_id, 1, 2])))
+    assert replies[0][2][:2] == (move_id, m.ERR_BAD_LENGTH)
+    status = robot.send("GET_STATUS")[2]
+    assert status[1] == m.ERR_BAD_LENGTH and status[11] == 2  # last_error, nacks_sent
+
+
+def test_noise_gets_no_reply():
+    robot = Robot()
+    assert robot.send_raw(bytes(range(1, 200)) + b"\x00\x00\x07\x00") == []
+
+
+def test_set_and_get_gains_and_params_round_trip():
+    robot = Robot()
+    gains = (9 << 16, 70, 2 << 16, 21 << 16, 5, 90000, 1, 1 << 15, 1 << 14, 3 << 16, 1, 2)
+    assert robot.send("SET_GAINS", gains)[0] == "ACK"
+    assert robot.send("GET_GAINS")[2] == gains
+    params = (66000, 150000, 390, 60, 25)
+    assert robot.send("SET_PARAMS", params)[0] == "ACK"
+    assert robot.send("GET_PARAMS")[2] == params
+
+
+def test_clear_resets_odometry_and_counters():
+    robot = Robot()
+    robot.send_raw(b"\x05\x05\x05\x05\x05\x05\x05\x05\x05\x00")
+    robot.send("MOVE", (100, 200))
+    robot.run(600)
+    status = robot.send("GET_STATUS")[2]
+    assert status[2] > 0 and status[9] + status[10] > 0
+    robot.send("CLEAR")
+    status = robot.send("GET_STATUS")[2]
+    assert status[2:7] == (0, 0, 0, 0, 0) and status[9] == status[10] == 0
