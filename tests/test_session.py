@@ -1,0 +1,254 @@
+"""Session over the in-process peer (pyserial loop:// with the peer behind it)."""
+import threading
+import time
+
+import pytest
+import serial
+
+from host.link import (LinkLost, LinkTimeout, NackError, OutOfRange, ProtocolVersionError,
+                       Session)
+from host.link.loop_peer import attach_loop_peer, open_loop_peer
+from shared.protocol import messages as m
+
+
+@pytest.fixture
+def port():
+    port = open_loop_peer()
+    yield port
+    port.alex_peer.close()
+    port.close()
+
+
+def session_on(port, **options):
+    options.setdefault("heartbeat_s", 0.1)
+    return Session(port=port, timeout_s=0.2, **options)
+
+
+def test_connect_over_a_pyserial_loop_port(port):
+    assert isinstance(port, serial.urlhandler.protocol_loop.Serial)
+    with session_on(port) as robot:
+        assert robot.connected
+        assert robot.version["protocol_version"] == m.PROTOCOL_VERSION
+        assert robot.version["session_id"] == robot.session_id
+        assert robot.ping().name == "ACK"
+
+
+def test_the_alexpeer_url_works_anywhere_a_port_name_does():
+    with Session("alexpeer://", heartbeat_s=0) as robot:
+        assert robot.move(100, 200).name == "ACK"
+        assert robot.status()["state_name"] == "MOVING"
+
+
+def test_version_mismatch_is_refused_with_a_clear_message(port):
+    responder = port.alex_peer.responder
+    original = responder._do_hello
+
+    def newer_robot(seq, values, now_ms):
+        responder.session_id = values[0]
+        return responder._reply(seq, "VERSION", (2, 1, 0, 62, values[0]))
+    responder._do_hello = newer_robot
+    with pytest.raises(ProtocolVersionError, match="robot speaks protocol version 2.*version 1"):
+        session_on(port).open()
+    responder._do_hello = original
+
+
+def test_no_robot_times_out_with_a_clear_message():
+    silent = serial.serial_for_url("loop://", timeout=0.02)
+    silent.write = lambda data: len(data)  # nothing answers, nothing echoes
+    robot = Session(port=silent, timeout_s=0.05, connect_timeout_s=0.3, heartbeat_s=0)
+    started = time.monotonic()
+    with pytest.raises(LinkTimeout, match="no answer to HELLO"):
+        robot.open()
+    assert time.monotonic() - started < 2
+
+
+def test_nack_carries_the_error_name_and_state_is_unchanged(port):
+    with session_on(port) as robot:
+        robot.move(1000, 100)
+        with pytest.raises(NackError) as caught:
+            robot.turn(90)
+        assert caught.value.error == m.ERR_BUSY and "busy" in str(caught.value)
+        assert robot.status()["state_name"] == "MOVING"
+        with pytest.raises(NackError, match="value out of range.*distance_mm must be -5000..5000"):
+            robot.request("MOVE", (9000, 100), validate=False)
+        with pytest.raises(OutOfRange, match="distance_mm=9000"):
+            robot.move(9000, 100)
+
+
+def test_lost_replies_are_retransmitted_with_the_same_seq_and_not_re_executed(port):
+    peer = port.alex_peer
+    deliver = peer.deliver
+    dropped = []
+
+    def lossy(data):  # the first reply to MOVE vanishes
+        if not dropped and is_ack_of(data, "MOVE"):
+            dropped.append(data)
+            return
+        deliver(data)
+    with session_on(port, heartbeat_s=0) as robot:
+        peer.deliver = lossy
+        assert robot.move(200, 100).name == "ACK"
+        assert dropped
+        assert robot.stats.retries == 1
+        assert peer.responder.executed["MOVE"] == 1
+        assert peer.responder.duplicates == 1
+
+
+def is_ack_of(data, command):
+    from shared.protocol.frame import FrameDecoder
+    ack = m.BY_NAME["ACK"].msg_id
+    return any(f.msg_id == ack and f.payload[0] == m.BY_NAME[command].msg_id
+               for f in FrameDecoder().feed(data))
+
+
+def test_retransmit_is_bounded(port):
+    with session_on(port, heartbeat_s=0, retries=2) as robot:
+        port.alex_peer.deliver = lambda data: None  # the robot's replies never arrive
+        started = time.monotonic()
+        with pytest.raises(LinkTimeout, match="after 3 attempts"):
+            robot.ping()
+        assert 0.5 <= time.monotonic() - started < 1.5
+        assert robot.stats.timeouts == 1 and robot.stats.retries == 2
+
+
+def test_telemetry_by_callback_and_iterator_while_commands_run(port):
+    received = []
+    with session_on(port, on_telemetry=received.append) as robot:
+        robot.set_telemetry(100)
+        robot.move(300, 300)
+        samples = []
+        for sample in robot.telemetry(timeout_s=1):
+            samples.append(sample)
+            robot.ping()  # commands are not blocked by the stream
+            if len(samples) == 30:
+                break
+        assert len(samples) == 30
+        assert any(s["state"] == m.STATE_MOVING for s in samples)
+        assert len(received) >= 30
+        assert robot.stats.lost_telemetry == 0
+
+
+def test_telemetry_gaps_count_as_lost(port):
+    peer = port.alex_peer
+    deliver = peer.deliver
+    count = [0]
+
+    def drop_every_fifth_telemetry(data):
+        if data[-1] == 0 and len(data) == 42:
+            count[0] += 1
+            if count[0] % 5 == 0:
+                return
+        deliver(data)
+    with session_on(port) as robot:
+        peer.deliver = drop_every_fifth_telemetry
+        robot.set_telemetry(200)
+        time.sleep(0.6)
+        robot.set_telemetry(0)
+        time.sleep(0.05)
+        stats = robot.link_stats()
+        assert stats["telemetry"] > 50
+        assert abs(stats["lost_telemetry"] - count[0] // 5) <= 1
+
+
+def test_clean_close_sends_stop(port):
+    with session_on(port) as robot:
+        robot.move(2000, 100)
+    responder = port.alex_peer.responder
+    assert responder.executed.get("STOP") == 1
+    assert responder.state == m.STATE_STOPPED
+
+
+def test_heartbeat_keeps_a_long_motion_alive_and_silence_stops_it(port):
+    responder = port.alex_peer.responder
+    with session_on(port, heartbeat_s=0.1, watchdog_ms=300) as robot:
+        robot.move(3000, 100)
+        time.sleep(0.8)
+        assert responder.state == m.STATE_MOVING
+        assert responder.executed["HEARTBEAT"] >= 4
+        robot._closing = True  # the host process hangs: no more heartbeats
+        time.sleep(0.6)
+        assert responder.state == m.STATE_STOPPED and responder.watchdog_stops == 1
+        robot._closing = False
+
+
+def test_board_reset_is_detected_and_the_session_restored(port):
+    with session_on(port, heartbeat_s=0.05) as robot:
+        robot.set_telemetry(50)
+        port.alex_peer.reset_board()
+        deadline = time.monotonic() + 3
+        while robot.stats.resets_detected == 0 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert robot.stats.resets_detected == 1
+        time.sleep(0.2)
+        responder = port.alex_peer.responder
+        assert responder.session_id == robot.session_id
+        assert responder.telemetry_rate_hz == 50
+        assert robot.ping().name == "ACK"
+
+
+def test_a_vanished_port_is_reopened(tmp_path):
+    import host.link.loop_peer as lp
+    robot = Session("alexpeer://", timeout_s=0.1, heartbeat_s=0.05, reconnect_timeout_s=3)
+    with robot:
+        old_port = robot._port
+        old_port.close()  # like a USB cable pulled and plugged back
+        deadline = time.monotonic() + 3
+        while robot.stats.reconnects == 0 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert robot.stats.reconnects == 1
+        assert robot._port is not old_port
+        assert robot.ping().name == "ACK"
+
+
+def test_commands_from_two_threads_are_serialised(port):
+    with session_on(port) as robot:
+        errors = []
+
+        def pinger():
+            try:
+                for _ in range(100):
+                    robot.ping()
+            except Exception as error:  # pragma: no cover - the assertion shows it
+                errors.append(error)
+        threads = [threading.Thread(target=pinger) for _ in range(3)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert not errors
+        assert robot.stats.retries == 0 and robot.stats.unmatched == 0
+
+
+def test_gains_travel_as_q16_and_come_back(port):
+    with session_on(port) as robot:
+        gains = robot.gains()
+        assert gains["kp_f"] == 8 and gains["kp_a"] == 20 and gains["fuzzy"] is False
+        assert abs(gains["ki_f"] - 0.001) < 1 / 65536 and abs(gains["kd_a"] - 1.35) < 1 / 65536
+        robot.set_gains(kp_f=9.5, fuzzy=True, ke=0.5)
+        again = robot.gains()
+        assert again["kp_f"] == 9.5 and again["fuzzy"] is True and again["ke"] == 0.5
+        with pytest.raises(OutOfRange, match="unknown gain"):
+            robot.set_gains(kp=1)
+        with pytest.raises(OutOfRange, match="out of range"):
+            robot.set_gains(kp_f=-1)
+
+
+def test_disconnected_refuses_motion_until_clear():
+    with Session("alexpeer://?slip=500", timeout_s=0.2, heartbeat_s=0) as robot:
+        robot.move(1000, 200)
+        deadline = time.monotonic() + 3
+        while robot.status()["state_name"] != "DISCONNECTED" and time.monotonic() < deadline:
+            time.sleep(0.02)
+        with pytest.raises(NackError, match="disconnected.*send CLEAR first") as caught:
+            robot.move(100)
+        assert caught.value.error == m.ERR_DISCONNECTED
+        robot.clear()
+        assert robot.move(100).name == "ACK"
+
+
+def test_closed_session_refuses_commands(port):
+    robot = session_on(port, heartbeat_s=0)
+    robot.open()
+    robot.close()
+    with pytest.raises(LinkLost):
+        robot.ping()
