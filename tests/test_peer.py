@@ -1,0 +1,110 @@
+"""`alex peer --pty` as a user runs it: a real pty, pyserial on the other end."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import serial
+
+from conftest import REPO_ROOT
+from host.link import NackError, Session
+from shared.protocol import frame as fr
+from shared.protocol import messages as m
+
+
+def start_peer(*extra):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    proc = subprocess.Popen([sys.executable, "-m", "host", "peer", "--pty", *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=str(REPO_ROOT), env=env)
+    path = proc.stdout.readline().rstrip("\n")
+    return proc, path
+
+
+def stop_peer(proc, sig=signal.SIGTERM):
+    proc.send_signal(sig)
+    try:
+        return proc.wait(timeout=5)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_first_line_is_the_pty_path_alone_and_sigterm_ends_it_cleanly():
+    proc, path = start_peer()
+    try:
+        assert path.startswith("/dev/") and " " not in path and os.path.exists(path)
+        port = serial.Serial(path, 115200, timeout=1)
+        ping = m.BY_NAME["PING"]
+        port.write(b"\x00" + fr.encode_frame(m.COMMAND, 42, ping.msg_id))
+        reply = b""
+        deadline = time.monotonic() + 3
+        while not reply.endswith(b"\x00") and time.monotonic() < deadline:
+            reply += port.read(1)
+        frames = fr.FrameDecoder().feed(reply)
+        assert [(f.seq, m.BY_ID[f.msg_id].name) for f in frames] == [(42, "ACK")]
+        port.close()
+    finally:
+        code = stop_peer(proc)
+    assert code == 0
+    assert proc.stderr.read() == ""
+
+
+def test_sigint_ends_it_cleanly_too():
+    proc, path = start_peer("--verbose")
+    assert os.path.exists(path)
+    assert stop_peer(proc, signal.SIGINT) == 0
+    assert "peer: stopped" in proc.stderr.read()
+
+
+def test_session_over_the_pty_and_a_second_client_after_the_first(tmp_path):
+    link = str(tmp_path / "alex-tty")
+    proc, path = start_peer("--link", link)
+    try:
+        assert os.path.realpath(link) == os.path.realpath(path)
+        with Session(link, timeout_s=0.3) as robot:
+            assert robot.ping().name == "ACK"
+            robot.move(100, 200)
+        with Session(path, timeout_s=0.3) as robot:  # the peer serves the next client
+            assert robot.status()["state_name"] == "STOPPED"  # the first close sent STOP
+    finally:
+        assert stop_peer(proc) == 0
+    assert not os.path.exists(link)
+
+
+def test_slip_option_drives_the_autopilot_into_disconnected():
+    proc, path = start_peer("--slip-ticks-per-s", "600")
+    try:
+        with Session(path, timeout_s=0.3) as robot:
+            robot.move(1000, 200)
+            deadline = time.monotonic() + 3
+            while robot.status()["state_name"] != "DISCONNECTED" and time.monotonic() < deadline:
+                time.sleep(0.02)
+            with pytest.raises(NackError, match="disconnected"):
+                robot.turn(90)
+            robot.clear()
+            assert robot.status()["state_name"] == "IDLE"
+    finally:
+        stop_peer(proc)
+
+
+def test_reconnects_when_the_board_goes_away_and_comes_back(tmp_path):
+    link = str(tmp_path / "alex-tty")
+    proc, _ = start_peer("--link", link)
+    robot = Session(link, timeout_s=0.2, heartbeat_s=0.1, reconnect_timeout_s=8)
+    try:
+        robot.open()
+        assert robot.ping().name == "ACK"
+        stop_peer(proc)                       # unplugged
+        proc, _ = start_peer("--link", link)  # plugged back (a new pty, the same link)
+        deadline = time.monotonic() + 8
+        while robot.stats.reconnects == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert robot.stats.reconnects >= 1
+        assert robot.ping().name == "ACK"
+    finally:
+        robot.close()
+        stop_peer(proc)
