@@ -9,9 +9,13 @@
 Why the CRC covers the COBS bytes rather than the decoded ones: a flipped bit
 in a COBS code byte moves the zeros it stands for, which turns one bit error
 on the wire into a many-bit error in the decoded frame, beyond what a CRC-16
-guarantees to catch (measured: 7.5 % of 1-3-bit wire errors become such
-errors, about one undetected frame per million). Over the wire bytes, every
-error of up to 3 bits and every burst of up to 16 bits is caught for sure.
+guarantees to catch. Measured (tools/bench/bench_link_faults.py --classic):
+with the textbook COBS(header|payload|CRC) layout, 1,110 of 10^6 frames with
+1-3 flipped bits or a <= 16-bit burst got past every check but the CRC with
+an error beyond its guarantee (each then slips through with odds 2^-16). Over
+the wire bytes, every error of up to 3 bits and every burst of up to 16 bits
+is caught for sure (Hamming distance 4 of this CRC at these lengths), and the
+trailer's 7-bits-per-byte code keeps that true for the CRC bytes themselves.
 """
 from shared.protocol.cobs import cobs_decode_into, cobs_encode_into, encoded_length
 from shared.protocol.crc16 import crc16, crc16_update, INIT, XOR_OUT
