@@ -80,14 +80,18 @@ class PtyPeer:
                         raise
                     data = b""
                 if data:
-                    self.backlog += self.responder.receive(data, now)
-            self.backlog += self.responder.tick(now, self.tx_room())
+                    self._queue(self.responder.receive(data, now))
+            self._queue(self.responder.tick(now, self.tx_room()))
             self._flush()
+
+    def _queue(self, data):
+        if data and not self.backlog:  # the UART starts sending now, not earlier
+            self._pace_start = time.monotonic()
+            self._sent_bytes = 0
+        self.backlog += data
 
     def _flush(self):
         if not self.backlog:
-            self._pace_start = time.monotonic()
-            self._sent_bytes = 0
             return
         count = len(self.backlog)
         if self.baud is not None:

@@ -120,18 +120,24 @@ from shared.protocol import messages as m
 spec = m.BY_NAME["TELEMETRY"]
 wire = bytes(fr.FrameEncoder().encode(m.TELEMETRY, 1, spec.msg_id, spec.pack(tuple(range(11)))))
 data = wire * 2000
-d = fr.FrameDecoder()
-feed_byte = d.feed_byte
-for b in wire:
-    feed_byte(b)
-gc.collect()
-a = gc.mem_alloc()
-t = time.ticks_us()
-for b in data:
-    feed_byte(b)
-dt = time.ticks_diff(time.ticks_us(), t)
-alloc = gc.mem_alloc() - a
-print("bytes", len(data), "us", dt, "frames", d.frames, "alloc", alloc)
+
+def measure():
+    d = fr.FrameDecoder()
+    feed_byte = d.feed_byte
+    for b in data:  # warm-up
+        feed_byte(b)
+    gc.collect()
+    before = gc.mem_alloc()
+    for b in data:  # allocation, measured without the clock (ticks_us itself allocates)
+        feed_byte(b)
+    alloc = gc.mem_alloc() - before
+    t = time.ticks_us()
+    for b in data:
+        feed_byte(b)
+    dt = time.ticks_diff(time.ticks_us(), t)
+    print("bytes", len(data), "us", dt, "frames", (d.frames - 2000) // 2, "alloc", alloc)
+
+measure()
 """
 
 
