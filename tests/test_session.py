@@ -252,3 +252,42 @@ def test_closed_session_refuses_commands(port):
     robot.close()
     with pytest.raises(LinkLost):
         robot.ping()
+
+
+def test_socket_urls_work_too():
+    """pyserial's socket:// (a robot behind a TCP serial bridge), on loopback."""
+    import socket
+    from host.link.loop_peer import PeerLink
+    server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    server.bind(("127.0.0.1", 0))
+    server.listen(1)
+    server.settimeout(5)
+    done = threading.Event()
+
+    def bridge():
+        conn, _ = server.accept()
+        conn.settimeout(0.05)
+        peer = PeerLink(conn.sendall)
+        while not done.is_set():
+            try:
+                data = conn.recv(4096)
+            except socket.timeout:
+                continue
+            except OSError:
+                break
+            if not data:
+                break
+            peer.from_host(data)
+        peer.close()
+        conn.close()
+    thread = threading.Thread(target=bridge, daemon=True)
+    thread.start()
+    url = "socket://127.0.0.1:%d" % server.getsockname()[1]
+    try:
+        with Session(url, timeout_s=0.3, heartbeat_s=0) as robot:
+            assert robot.ping().name == "ACK"
+            assert robot.params()["ticks_per_rev"] == 192
+    finally:
+        done.set()
+        thread.join(timeout=3)
+        server.close()
