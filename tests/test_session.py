@@ -291,3 +291,28 @@ def test_socket_urls_work_too():
         done.set()
         thread.join(timeout=3)
         server.close()
+
+
+def test_a_slow_telemetry_callback_does_not_delay_commands(port):
+    def slow(sample):
+        time.sleep(0.05)
+    with session_on(port, on_telemetry=slow) as robot:
+        robot.set_telemetry(200)
+        time.sleep(0.2)
+        started = time.perf_counter()
+        for _ in range(20):
+            robot.ping()
+        assert (time.perf_counter() - started) / 20 < 0.02
+        assert robot.stats.retries == 0
+        robot.set_telemetry(0)
+
+
+def test_a_failing_callback_is_counted_not_fatal(port):
+    def broken(sample):
+        raise RuntimeError("user bug")
+    with session_on(port, on_telemetry=broken) as robot:
+        robot.set_telemetry(100)
+        time.sleep(0.2)
+        robot.set_telemetry(0)
+        assert robot.stats.callback_errors > 5
+        assert robot.ping().name == "ACK"

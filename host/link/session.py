@@ -24,6 +24,7 @@ What it does for a flaky USB cable:
 """
 import collections
 import os
+import queue
 import random
 import threading
 import time
@@ -149,6 +150,10 @@ class Session:
         self.version = None
         self.telemetry_rate_hz = 0
         self._queue = collections.deque(maxlen=telemetry_queue)
+        # The callback runs on its own thread, so a slow one never delays replies.
+        self._callback_queue = queue.Queue(maxsize=telemetry_queue)
+        self._dispatcher = None
+        self.loss_reason = None
         self._queue_cond = threading.Condition()
         self._lock = threading.RLock()
         self._pending = None  # [seq, command spec, event, reply frame]
@@ -172,6 +177,10 @@ class Session:
             except Exception:
                 self._close_port()
                 raise
+            if self.on_telemetry is not None and not self._dispatcher:
+                self._dispatcher = threading.Thread(target=self._dispatch_loop,
+                                                    name="alex-telemetry", daemon=True)
+                self._dispatcher.start()
             if self.heartbeat_s and not self._heartbeat:
                 self._heartbeat = threading.Thread(target=self._heartbeat_loop,
                                                    name="alex-heartbeat", daemon=True)
@@ -192,6 +201,10 @@ class Session:
         if heartbeat and heartbeat is not threading.current_thread():
             heartbeat.join(timeout=2)
         self._heartbeat = None
+        dispatcher = self._dispatcher
+        if dispatcher:
+            dispatcher.join(timeout=2)
+        self._dispatcher = None
         with self._lock:
             self._close_port()
 
@@ -380,6 +393,7 @@ class Session:
             self.url, timeout_s, last_error))
 
     def _lost(self, why):
+        self.loss_reason = why
         self._connected = False
 
     # -- the reader thread ------------------------------------------------
@@ -437,14 +451,30 @@ class Session:
         sample["host_time_s"] = time.time()
         if self.on_telemetry is not None:
             try:
-                self.on_telemetry(sample)
-            except Exception:
-                stats.callback_errors += 1
+                self._callback_queue.put_nowait(sample)
+            except queue.Full:
+                stats.dropped_telemetry += 1
         with self._queue_cond:
             if len(self._queue) == self._queue.maxlen:
                 stats.dropped_telemetry += 1
             self._queue.append(sample)
             self._queue_cond.notify_all()
+
+    def _dispatch_loop(self):
+        while True:
+            try:
+                sample = self._callback_queue.get(timeout=0.05)
+            except queue.Empty:
+                if self._closing:
+                    return
+                continue
+            callback = self.on_telemetry
+            if callback is None:
+                continue
+            try:
+                callback(sample)
+            except Exception:
+                self.stats.callback_errors += 1
 
     # -- the heartbeat thread ------------------------------------------------
     def _heartbeat_loop(self):
