@@ -102,7 +102,7 @@ I32 = (-0x80000000, 0x7FFFFFFF)
 MESSAGES = (
     # id 0x01 and 0x41 are frozen for every protocol version, so that any
     # host and any robot can at least learn each other's version.
-    ("HELLO", 0x01, COMMAND, (("session_id", "H") + U16,), "VERSION"),
+    ("HELLO", 0x01, COMMAND, (("session_id", "H", 1, 0xFFFF),), "VERSION"),
     ("PING", 0x02, COMMAND, (), "ACK"),
     ("STOP", 0x03, COMMAND, (), "ACK"),
     ("DRIVE_OPEN_LOOP", 0x04, COMMAND, (
@@ -129,7 +129,7 @@ MESSAGES = (
     ("GET_STATUS", 0x0C, COMMAND, (), "STATUS"),
     ("CLEAR", 0x0D, COMMAND, (), "ACK"),
     ("HEARTBEAT", 0x0E, COMMAND, (
-        ("session_id", "H") + U16,
+        ("session_id", "H", 1, 0xFFFF),  # 0 is what a robot holds before any HELLO
         ("timeout_ms", "H", 0, 60000),
     ), "ACK"),
     ("SET_TELEMETRY", 0x0F, COMMAND, (("rate_hz", "H", 0, 500),), "ACK"),
