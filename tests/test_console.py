@@ -4,7 +4,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 from conftest import REPO_ROOT, run_alex
 from test_peer import start_peer, stop_peer

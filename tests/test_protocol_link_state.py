@@ -1,7 +1,4 @@
 """The command semantics of shared/protocol/link_state.py, frame in, frame out."""
-import struct
-
-import pytest
 from hypothesis import given, settings, strategies as st
 
 from shared.protocol import frame as fr

@@ -24,13 +24,16 @@ def session_on(port, **options):
     return Session(port=port, timeout_s=0.2, **options)
 
 
-def test_connect_over_a_pyserial_loop_port(port):
-    assert isinstance(port, serial.urlhandler.protocol_loop.Serial)
+def test_connect_over_a_pyserial_loop_port():
+    port = serial.serial_for_url("loop://", timeout=0.02)  # pyserial's own loop://
+    peer = attach_loop_peer(port)                          # ...with the peer behind it
     with session_on(port) as robot:
         assert robot.connected
         assert robot.version["protocol_version"] == m.PROTOCOL_VERSION
         assert robot.version["session_id"] == robot.session_id
         assert robot.ping().name == "ACK"
+    peer.close()
+    port.close()
 
 
 def test_the_alexpeer_url_works_anywhere_a_port_name_does():
@@ -187,7 +190,6 @@ def test_board_reset_is_detected_and_the_session_restored(port):
 
 
 def test_a_vanished_port_is_reopened(tmp_path):
-    import host.link.loop_peer as lp
     robot = Session("alexpeer://", timeout_s=0.1, heartbeat_s=0.05, reconnect_timeout_s=3)
     with robot:
         old_port = robot._port

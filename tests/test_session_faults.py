@@ -11,7 +11,6 @@ from conftest import REPO_ROOT
 from host.link import LinkTimeout, NackError, Session
 from host.link.faults import FaultInjector
 from host.link.loop_peer import open_loop_peer
-from shared.protocol import messages as m
 
 
 def faulty_session(seed, rate, **options):
