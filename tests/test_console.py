@@ -111,3 +111,10 @@ def test_ctrl_c_sends_stop_before_exiting():
     moves = [i for i, line in enumerate(log) if line.startswith("peer: MOVE")]
     stops = [i for i, line in enumerate(log) if line.startswith("peer: STOP")]
     assert moves and stops and stops[0] > moves[0]
+
+
+def test_the_cli_lists_console_and_peer():
+    result = run_alex(["--help"])
+    assert "console" in result.stdout and "peer" in result.stdout
+    result = run_alex(["peer"])
+    assert result.returncode == 2 and "--pty" in result.stderr

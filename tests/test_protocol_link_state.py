@@ -272,3 +272,33 @@ def test_clear_resets_odometry_and_counters():
     robot.send("CLEAR")
     status = robot.send("GET_STATUS")[2]
     assert status[2:7] == (0, 0, 0, 0, 0) and status[9] == status[10] == 0
+
+
+TYPE_RANGES = {"B": (0, 255), "b": (-128, 127), "H": (0, 65535), "h": (-32768, 32767),
+               "I": (0, 2 ** 32 - 1), "i": (-2 ** 31, 2 ** 31 - 1)}
+any_command = st.sampled_from([s for s in m.SPECS if s.kind == m.COMMAND]).flatmap(
+    lambda spec: st.tuples(st.just(spec), st.integers(0, 255), st.tuples(
+        *[st.integers(*TYPE_RANGES[f[1]]) for f in spec.fields])))
+
+
+@given(st.lists(st.one_of(st.binary(max_size=80), any_command), max_size=25),
+       st.lists(st.integers(0, 300), max_size=25))
+@settings(max_examples=300, deadline=None)
+def test_the_robot_side_never_raises_and_only_sends_valid_replies(items, steps_ms):
+    responder = Responder(IdealDrive(slip_ticks_per_s=100))
+    decoder = fr.FrameDecoder()
+    now = 0
+    for i, item in enumerate(items):
+        if isinstance(item, bytes):
+            wire = item
+        else:
+            spec, seq, values = item
+            wire = fr.encode_frame(m.COMMAND, seq, spec.msg_id, spec.pack(values))
+        out = responder.receive(wire, now)
+        if i < len(steps_ms):
+            now += steps_ms[i]
+        out += responder.tick(now)
+        for frame in decoder.feed(out):
+            assert frame.kind in (m.REPLY, m.TELEMETRY)
+        assert decoder.rejects == 0
+        assert responder.state in m.STATE_NAMES
