@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 from conftest import REPO_ROOT, run_alex
-from test_peer import start_peer, stop_peer
+from test_peer import readline_within, start_peer, stop_peer
 
 
 def script(tmp_path, text):
@@ -98,8 +98,8 @@ def test_ctrl_c_sends_stop_before_exiting():
                                    stderr=subprocess.PIPE, text=True, cwd=str(REPO_ROOT), env=env)
         console.stdin.write("f 3000 100\n")
         console.stdin.flush()
-        assert console.stdout.readline().strip() == "> f 3000 100"
-        assert console.stdout.readline().strip() == "ok"
+        assert readline_within(console.stdout, 10).strip() == "> f 3000 100"
+        assert readline_within(console.stdout, 10).strip() == "ok"
         console.send_signal(signal.SIGINT)  # the operator hits Ctrl-C
         code = console.wait(timeout=10)
         err = console.stderr.read()

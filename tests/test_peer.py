@@ -1,5 +1,6 @@
 """`alex peer --pty` as a user runs it: a real pty, pyserial on the other end."""
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -20,8 +21,15 @@ def start_peer(*extra):
     proc = subprocess.Popen([sys.executable, "-m", "host", "peer", "--pty", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=str(REPO_ROOT), env=env)
-    path = proc.stdout.readline().rstrip("\n")
+    path = readline_within(proc.stdout, 10)
     return proc, path
+
+
+def readline_within(stream, timeout_s):
+    """One line, or a failure after timeout_s: a test never hangs on a pipe."""
+    ready, _, _ = select.select([stream], [], [], timeout_s)
+    assert ready, "no output within %.0f s" % timeout_s
+    return stream.readline().rstrip("\n")
 
 
 def stop_peer(proc, sig=signal.SIGTERM):

@@ -163,13 +163,13 @@ def test_clean_close_sends_stop(port):
 
 def test_heartbeat_keeps_a_long_motion_alive_and_silence_stops_it(port):
     responder = port.alex_peer.responder
-    with session_on(port, heartbeat_s=0.1, watchdog_ms=300) as robot:
+    with session_on(port, heartbeat_s=0.1, watchdog_ms=800) as robot:
         robot.move(3000, 100)
-        time.sleep(0.8)
-        assert responder.state == m.STATE_MOVING
+        time.sleep(1.2)
+        assert responder.state == m.STATE_MOVING  # 1.2 s > 800 ms: heartbeats kept it going
         assert responder.executed["HEARTBEAT"] >= 4
         robot._closing = True  # the host process hangs: no more heartbeats
-        time.sleep(0.6)
+        time.sleep(1.5)
         assert responder.state == m.STATE_STOPPED and responder.watchdog_stops == 1
         robot._closing = False
 

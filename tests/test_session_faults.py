@@ -49,8 +49,8 @@ def test_commands_get_through_faults_and_none_runs_twice(seed):
         robot.request("SET_TELEMETRY", (0,))
         time.sleep(0.05)
         retries = robot.stats.retries
-        for _ in range(20):
-            robot.ping()
+        for _ in range(20):  # a generous timeout: this checks faults, not latency
+            robot.request("PING", timeout_s=1.0)
         assert robot.stats.retries == retries
     port.alex_peer.close()
 
