@@ -2,12 +2,14 @@
 
 Short commands (type `help` for the list): f 200, b 100, l 90, r 90, goto LF,
 stop, status, gains, gains set kp_f=8 ..., params, params set track_um=140000,
-telemetry on 20 / off, clear, wait, ping, drive L R [MS], stats, quit.
+telemetry on 20 / off, clear, wait, ping, drive L R [MS], stats, color [N],
+quit.
 A bad line gets one line saying what is wrong and the console goes on; a
 NACK prints its error name. --script FILE (or commands piped on stdin) runs
 them without a prompt; the exit code is 1 if any line failed. Ctrl-C sends
 STOP before it exits.
 """
+import asyncio
 import cmd
 import csv
 import os
@@ -15,6 +17,7 @@ import sys
 import threading
 import time
 
+from shared.errors import AlexError
 from shared.protocol import messages as m
 
 from host.link.session import (GAIN_NAMES, LinkError, LinkTimeout, NackError, OutOfRange,
@@ -71,9 +74,14 @@ class Console(cmd.Cmd):
     prompt = "alex> "
 
     def __init__(self, session, speed_mm_s=150, turn_speed_deg_s=90, echo=False,
-                 stdin=None, stdout=None):
+                 stdin=None, stdout=None, color_service_factory=None):
         super().__init__(stdin=stdin, stdout=stdout)
         self.session = session
+        # The colour sensor is on the Pi, not behind the serial link: its
+        # service is opened on the first `color` command, so a console without
+        # a sensor works until someone asks for a colour.
+        self.color_service_factory = color_service_factory
+        self.color_service = None
         self.speed_mm_s = speed_mm_s
         self.turn_speed_deg_s = turn_speed_deg_s
         self.echo = echo
@@ -116,6 +124,8 @@ class Console(cmd.Cmd):
             self.fail("out of range: %s" % error)
         except LinkError as error:
             self.fail("link: %s" % error)
+        except AlexError as error:
+            self.fail("%s: %s" % (stripped.split()[0], error))
         return False
 
     def emptyline(self):
@@ -366,6 +376,27 @@ class Console(cmd.Cmd):
     def complete_telemetry(self, text, line, begidx, endidx):
         return [w for w in ("on", "off") if w.startswith(text)]
 
+    # -- colour sensor (on the Pi, device/color_service.py) -------------------
+    def do_color(self, line):
+        """color [N]: read the TCS3200 N times (default 1) and classify each reading."""
+        words = _args(line, 0, 1, "color [COUNT]")
+        count = _int(words[0], "COUNT", "color 3") if words else 1
+        if not 1 <= count <= 100:
+            raise UsageError("COUNT must be 1..100, got %d" % count)
+        if self.color_service is None:
+            if self.color_service_factory is None:
+                raise UsageError("no colour sensor configured for this console")
+            self.color_service = self.color_service_factory()
+        for _ in range(count):
+            result = asyncio.run(self.color_service.read())
+            if result.error:
+                self.fail("color: %s" % result.error)
+                continue
+            ranked = sorted(result.memberships.items(), key=lambda kv: -kv[1])[:3]
+            self.say("color %s  confidence %.2f  (%s)" % (
+                result.color, result.confidence,
+                ", ".join("%s %.2f" % kv for kv in ranked)))
+
 
 def run_console(args):
     recorder = Recorder(args.record) if args.record else None
@@ -385,7 +416,8 @@ def run_console(args):
         script = sys.stdin
     session.open()
     console = Console(session, speed_mm_s=args.speed, turn_speed_deg_s=args.turn_speed,
-                      echo=script is not None, stdin=script)
+                      echo=script is not None, stdin=script,
+                      color_service_factory=lambda: _open_color_service(args))
     interrupted = False
     history = None
     try:
@@ -413,6 +445,13 @@ def run_console(args):
     if interrupted:
         return 130
     return 1 if console.failures else 0
+
+
+def _open_color_service(args):
+    from device.color_service import make_color_service
+    service, _sim = make_color_service(hal_name=getattr(args, "color_hal", None),
+                                       calibration_path=getattr(args, "calibration", None))
+    return service
 
 
 def _load_history():

@@ -23,6 +23,12 @@ def register(subparsers):
     console.add_argument("--retries", type=int, default=3)
     console.add_argument("--boot-wait", type=float, default=None, metavar="S",
                          help="wait after opening (default: 2 s for a real port, 0 for a pty/URL)")
+    console.add_argument("--color-hal", metavar="HAL", default=None,
+                         help="HAL of the colour sensor for the `color` command: lgpio, "
+                              "rpigpio, machine or sim (default: $ALEX_HAL, else lgpio)")
+    console.add_argument("--calibration", metavar="FILE", default=None,
+                         help="colour calibration file (default: the one `alex color "
+                              "calibrate` wrote)")
     console.set_defaults(func=_console)
 
     peer = subparsers.add_parser(

@@ -15,6 +15,7 @@ Rules (docs/protocol.md, "Semantics"):
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
 from shared.fixed import ONE_Q16, to_fixed
+from shared.kinematics import SetpointPlans
 
 HISTORY = 4
 
@@ -29,12 +30,12 @@ DEFAULT_GAINS = (
 # 40 ticks of left/right disagreement, PWM deadband 30.
 DEFAULT_PARAMS = (65000, 140000, 192, 40, 30)
 
-# The 8 seed setpoints as turn-then-straight plans: (angle_deg, distance_mm)
-# for a 300 mm grid, in messages.SETPOINTS order (LF, L, LB, F, B, RF, R, RB).
-SETPOINT_PLANS = (
-    (45, 424), (90, 300), (135, 424), (0, 300),
-    (180, 300), (-45, 424), (-90, 300), (-135, 424),
-)
+# The 8 seed setpoints as turn-then-straight plans (shared/kinematics.py) on a
+# 300 mm grid, as whole (angle_deg, distance_mm) in messages.SETPOINTS order.
+SETPOINT_GRID_MM = 300
+_GRID = SetpointPlans(None, SETPOINT_GRID_MM)      # plan() needs no wheel geometry
+SETPOINT_PLANS = tuple((to_fixed(_GRID.plan(name)[0], 0), to_fixed(_GRID.plan(name)[1], 0))
+                       for name in m.SETPOINTS)
 DEFAULT_CAPABILITIES = (m.CAP_TELEMETRY | m.CAP_OPEN_LOOP | m.CAP_WATCHDOG
                         | m.CAP_SETPOINTS)
 

@@ -8,6 +8,7 @@ padding; struct codes: B u8, b i8, H u16, h i16, I u32, i i32.
 Gains and fuzzy scale factors are Q16.16 signed int32 (1.0 == 65536),
 the _q16 format of shared/fixed.py.
 """
+from shared.kinematics import SETPOINT_NAMES
 import struct
 
 PROTOCOL_VERSION = 1
@@ -53,7 +54,8 @@ STATE_NAMES = {
 }
 
 # The seed's 8 setpoints (Fig 2.3), GOTO_SETPOINT.setpoint.
-SETPOINTS = ("LF", "L", "LB", "F", "B", "RF", "R", "RB")
+# The seed's 8 setpoints; GOTO_SETPOINT carries an index into this tuple.
+SETPOINTS = SETPOINT_NAMES
 
 # Capability bits (VERSION.capabilities).
 CAP_FUZZY_PID = 0x0001
