@@ -7,7 +7,7 @@ Debian's python3-lgpio provides the module; the venv must see it
 (--system-site-packages).
 """
 from device.hal import require_module
-from device.hal.ticks import IN, OUT, PinFactory, ticks_add, ticks_diff, us_to_ticks
+from device.hal.ticks import IN, OUT, HostClock, PinFactory, us_to_ticks
 
 # The 40-pin header's gpiochip: 0 on Pi 1-4 and on a Pi 5 with kernel >= 6.6.45,
 # 4 on a Pi 5 with an older kernel (where chip 0 is the SoC's gpio-brcmstb).
@@ -35,15 +35,14 @@ class LgpioPin:
         return None
 
 
-class LgpioHal:
+class LgpioHal(HostClock):
     name = "lgpio"
     IN = IN
     OUT = OUT
 
     def __init__(self, chip=None):
         import os
-        import time
-        self._time = time
+        HostClock.__init__(self)
         self.lgpio = require_module("lgpio")
         if chip is None and os.getenv("ALEX_GPIOCHIP"):
             chip = int(os.getenv("ALEX_GPIOCHIP"))
@@ -80,18 +79,6 @@ class LgpioHal:
         from device.hal import HalUnavailable
         raise HalUnavailable("lgpio could not open a gpiochip (%s): is this a Raspberry Pi, and is "
                              "the user in the 'gpio' group? Set ALEX_GPIOCHIP to choose one." % last_error)
-
-    def ticks_us(self):
-        return us_to_ticks(self._time.monotonic_ns() // 1000)
-
-    def ticks_diff(self, end, start):
-        return ticks_diff(end, start)
-
-    def ticks_add(self, ticks, delta_us):
-        return ticks_add(ticks, delta_us)
-
-    def sleep_us(self, delta_us):
-        self._time.sleep(delta_us / 1e6)
 
     def edge_times_us(self, pin, count, timeout_us):
         import threading

@@ -3,7 +3,7 @@ gives no kernel timestamps, so edges are stamped with time.monotonic_ns() in
 its callback thread: expect tens of µs of jitter, which the driver's median
 and averaging over many periods absorb."""
 from device.hal import require_module
-from device.hal.ticks import IN, OUT, PinFactory, ticks_add, ticks_diff, us_to_ticks
+from device.hal.ticks import IN, OUT, HostClock, PinFactory, us_to_ticks
 
 
 class RpiGpioPin:
@@ -23,32 +23,19 @@ class RpiGpioPin:
         return None
 
 
-class RpiGpioHal:
+class RpiGpioHal(HostClock):
     name = "rpigpio"
     IN = IN
     OUT = OUT
 
     def __init__(self):
-        import time
-        self._time = time
+        HostClock.__init__(self)
         require_module("rpigpio", "RPi.GPIO")
         import RPi.GPIO as GPIO
         self.gpio = GPIO
         self.gpio.setwarnings(False)
         self.gpio.setmode(self.gpio.BCM)
         self.Pin = PinFactory(lambda pin_id, mode, value: RpiGpioPin(self, pin_id, mode, value))
-
-    def ticks_us(self):
-        return us_to_ticks(self._time.monotonic_ns() // 1000)
-
-    def ticks_diff(self, end, start):
-        return ticks_diff(end, start)
-
-    def ticks_add(self, ticks, delta_us):
-        return ticks_add(ticks, delta_us)
-
-    def sleep_us(self, delta_us):
-        self._time.sleep(delta_us / 1e6)
 
     def edge_times_us(self, pin, count, timeout_us):
         import threading

@@ -32,3 +32,24 @@ class PinFactory:
 
     def __call__(self, pin_id, mode=IN, value=None):
         return self._make_pin(pin_id, mode, value)
+
+
+class HostClock:
+    """ticks_us/ticks_diff/ticks_add/sleep_us from the host's monotonic clock,
+    for the CPython back-ends (lgpio, RPi.GPIO); MicroPython has its own."""
+
+    def __init__(self):
+        import time
+        self._time = time
+
+    def ticks_us(self):
+        return us_to_ticks(self._time.monotonic_ns() // 1000)
+
+    def ticks_diff(self, end, start):
+        return ticks_diff(end, start)
+
+    def ticks_add(self, ticks, delta_us):
+        return ticks_add(ticks, delta_us)
+
+    def sleep_us(self, delta_us):
+        self._time.sleep(delta_us / 1e6)
