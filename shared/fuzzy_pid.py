@@ -193,10 +193,21 @@ class FuzzyPIDFixed:
 SEED_FORWARD_GAINS = (8.0, 0.001, 1.0)
 SEED_STEERING_GAINS = (20.0, 0.0, 1.35)
 SEED_AXES = {"forward": SEED_FORWARD_GAINS, "steering": SEED_STEERING_GAINS}
+# The default quantization: errors up to 100 ticks and changes up to 20 ticks
+# per step fill the [-3, 3] universes (a guess for a 192-tick wheel; tune it).
+SEED_ERROR_MAX_TICKS = 100
+SEED_ERROR_STEP_MAX_TICKS = 20
 
 
-def seed_fuzzy_pid_fixed(axis="forward", pwm_limit=255, error_max_ticks=100,
-                         error_step_max_ticks=20):
+def seed_tuning(axis="forward"):
+    """The FuzzyTuning of the built-in controller for one axis (per-sample gains)."""
+    if axis not in SEED_AXES:
+        raise ConfigError(f"unknown axis '{axis}' (use {' or '.join(sorted(SEED_AXES))})")
+    return FuzzyTuning.around(SEED_AXES[axis], SEED_ERROR_MAX_TICKS, SEED_ERROR_STEP_MAX_TICKS)
+
+
+def seed_fuzzy_pid_fixed(axis="forward", pwm_limit=255, error_max_ticks=SEED_ERROR_MAX_TICKS,
+                         error_step_max_ticks=SEED_ERROR_STEP_MAX_TICKS):
     """The built-in `seed-fuzzy-pid` controller for one axis, integer path:
     encoder-tick error in, signed PWM out, the seed's gains as the base."""
     if axis not in SEED_AXES:
@@ -208,8 +219,9 @@ def seed_fuzzy_pid_fixed(axis="forward", pwm_limit=255, error_max_ticks=100,
     return FuzzyPIDFixed(pid, FuzzyTuning.around(gains, error_max_ticks, error_step_max_ticks))
 
 
-def seed_fuzzy_pid(axis="forward", dt_s=0.01, pwm_limit=255, error_max_ticks=100,
-                   error_step_max_ticks=20):
+def seed_fuzzy_pid(axis="forward", dt_s=0.01, pwm_limit=255,
+                   error_max_ticks=SEED_ERROR_MAX_TICKS,
+                   error_step_max_ticks=SEED_ERROR_STEP_MAX_TICKS):
     """The same controller on the float path (per-second PID gains)."""
     if axis not in SEED_AXES:
         raise ConfigError(f"unknown axis '{axis}' (use {' or '.join(sorted(SEED_AXES))})")

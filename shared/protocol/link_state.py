@@ -14,18 +14,18 @@ Rules (docs/protocol.md, "Semantics"):
 """
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
-from shared.fixed import ONE_Q16, to_fixed
+from shared.fixed import to_fixed
+from shared.fuzzy_pid import SEED_FORWARD_GAINS, SEED_STEERING_GAINS, seed_tuning
 from shared.kinematics import SetpointPlans
 
 HISTORY = 4
 
-# Seed Tab 2-3 gains, Q16.16; fuzzy off; Ke = Kec = 1, output scales 1.
-DEFAULT_GAINS = (
-    8 * ONE_Q16, to_fixed(0.001, 16), 1 * ONE_Q16,      # forward  Kp_f, Ki_f, Kd_f
-    20 * ONE_Q16, 0, to_fixed(1.35, 16),               # steering Kp_a, Ki_a, Kd_a
-    0,                                                  # fuzzy-PID off
-    ONE_Q16, ONE_Q16, ONE_Q16, ONE_Q16, ONE_Q16,        # Ke, Kec, ΔKp/ΔKi/ΔKd scales
-)
+# Seed Tab 2-3 gains and the built-in fuzzy-PID's forward tuning
+# (shared/fuzzy_pid.py), Q16.16; fuzzy self-tuning off until asked for.
+_TUNING = seed_tuning("forward")
+DEFAULT_GAINS = tuple(
+    [to_fixed(g, 16) for g in SEED_FORWARD_GAINS + SEED_STEERING_GAINS] + [0]
+    + [to_fixed(g, 16) for g in (_TUNING.ke, _TUNING.kec) + _TUNING.scales])
 # 65 mm wheels, 140 mm track, 192 ticks per wheel turn, disconnect beyond
 # 40 ticks of left/right disagreement, PWM deadband 30.
 DEFAULT_PARAMS = (65000, 140000, 192, 40, 30)
