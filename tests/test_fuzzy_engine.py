@@ -178,3 +178,11 @@ def test_positions_round_trip_and_clamp():
         assert value_to_u(var, u_to_value(var, u)) == u
     assert value_to_u(var, -7.0) == 0 and value_to_u(var, 7.0) == 4096
     assert not math.isnan(u_to_value(var, 0))
+
+
+def test_the_fixed_path_refuses_a_set_reaching_far_outside_the_range():
+    x = Variable("x", 0, 1, [Term("wide", "trimf", (-10, 0.5, 1))])
+    system = FuzzySystem("wide", [x], [x], [Rule([1], [1])])
+    assert 0 <= system.evaluate([0.5])[0] <= 1            # the float path takes it
+    with pytest.raises(FuzzyError, match="set 'wide' of 'x' reaches"):
+        FixedEngine(system)

@@ -21,6 +21,9 @@ from shared.fuzzy.terms import FuzzyError
 MAX_DISCRETE_POINTS = 181
 AREA_SHIFT = 11
 MAX_CANDIDATES = 64
+# Breakpoints may lie outside the range (MATLAB's end sets do), but within
+# +-BREAKPOINT_LIMIT_U, so that (u - a) << 15 in grade_q15 stays below 2**30.
+BREAKPOINT_LIMIT_U = 1 << 14
 
 
 def value_to_u(var, x):
@@ -35,7 +38,13 @@ def u_to_value(var, u):
 
 def _term_u(var, term):
     span = var.high - var.low
-    return [to_fixed((p - var.low) / span, 12) for p in (term.a, term.b, term.c, term.d)]
+    points_u = [to_fixed((p - var.low) / span, 12) for p in (term.a, term.b, term.c, term.d)]
+    for p in points_u:
+        if not -BREAKPOINT_LIMIT_U <= p <= BREAKPOINT_LIMIT_U:
+            raise FuzzyError(f"set '{term.name}' of '{var.name}' reaches {term.params} far outside "
+                             f"the range [{var.low}, {var.high}]: the fixed-point path holds sets "
+                             f"within 3 range-widths of it (trim the set; the float path is fine)")
+    return points_u
 
 
 def grade_q15(a, b, c, d, u):

@@ -13,7 +13,7 @@ Rules use MATLAB's .fis encoding so that a rule line maps one to one:
 antecedent[i] is the 1-based term of input i, 0 for "don't care" and -k for
 "NOT term k"; consequent[j] is the 1-based term of output j or 0 for none.
 """
-from shared.fuzzy.terms import FuzzyError, Term
+from shared.fuzzy.terms import FuzzyError
 
 DEFUZZ_EXACT = "exact"
 DEFUZZ_DISCRETE = "discrete"
@@ -36,13 +36,6 @@ class Variable:
         self.terms = list(terms)
         self.default = (self.low + self.high) / 2 if default is None else float(default)
         self._prepare_intervals()
-
-    def term_index(self, term_name):
-        for i, term in enumerate(self.terms):
-            if term.name == term_name:
-                return i
-        raise FuzzyError(f"variable '{self.name}' has no set named '{term_name}' "
-                         f"(it has {', '.join(t.name for t in self.terms)})")
 
     def clip(self, x):
         return self.low if x < self.low else self.high if x > self.high else x
@@ -108,12 +101,6 @@ class FuzzySystem:
             else:
                 self.rules_always.append(i)
 
-    def input_index(self, name):
-        for i, v in enumerate(self.inputs):
-            if v.name == name:
-                return i
-        raise FuzzyError(f"system '{self.name}' has no input '{name}'")
-
     # -- inference --------------------------------------------------------------
     def fire(self, values):
         """Aggregated strength of every output set: strengths[j][k] for output j, set k."""
@@ -165,14 +152,6 @@ class FuzzySystem:
             return [discrete_centroid(v, s, points) for v, s in zip(self.outputs, strengths)]
         raise FuzzyError(f"unknown defuzzifier '{defuzz}' (use exact or discrete)")
 
-    def evaluate_named(self, named_inputs, defuzz=DEFUZZ_EXACT, points=DEFAULT_POINTS):
-        values = []
-        for var in self.inputs:
-            if var.name not in named_inputs:
-                raise FuzzyError(f"missing input '{var.name}'")
-            values.append(float(named_inputs[var.name]))
-        outputs = self.evaluate(values, defuzz, points)
-        return {v.name: y for v, y in zip(self.outputs, outputs)}
 
 
 def check_rule(rule, inputs, outputs):
