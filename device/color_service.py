@@ -25,7 +25,13 @@ from collections import namedtuple
 
 from shared.errors import AlexError
 
-from device.tcs3200 import hz_tuple
+from device.tcs3200 import hz_tuple, mean_reading
+
+# Readings averaged into one result. One reading carries ~3 % noise per
+# channel, at which black and purple cards at 8 cm under a dim lamp overlap
+# (docs/results.md); the mean of two halves that noise's variance and costs
+# one more ~22 ms reading.
+DEFAULT_READINGS_PER_RESULT = 2
 
 ServiceResult = namedtuple("ServiceResult", (
     "color", "confidence", "memberships", "reading", "normalised", "error", "sequence"))
@@ -70,9 +76,14 @@ class Subscription:
 
 
 class ColorService:
-    def __init__(self, sensor, classifier, calibration=None, offload=None):
+    def __init__(self, sensor, classifier, calibration=None, offload=None,
+                 readings_per_result=DEFAULT_READINGS_PER_RESULT):
         """offload: run the blocking sensor read in a worker thread (default: on
-        CPython, where asyncio.to_thread exists), so other tasks keep running."""
+        CPython, where asyncio.to_thread exists), so other tasks keep running.
+        readings_per_result: readings averaged per published result."""
+        if readings_per_result < 1:
+            raise ValueError("readings_per_result must be >= 1, got %r" % (readings_per_result,))
+        self.readings_per_result = readings_per_result
         self.sensor = sensor
         self.classifier = classifier
         self.calibration = calibration
@@ -105,10 +116,15 @@ class ColorService:
         verdict = self.classifier.classify_hz(hz[0], hz[1], hz[2])
         return verdict, normalised
 
+    def _read_averaged(self):
+        if self.readings_per_result == 1:
+            return self.sensor.read()
+        return mean_reading([self.sensor.read() for _ in range(self.readings_per_result)])
+
     async def _read_sensor(self):
         if self.offload:
-            return await asyncio.to_thread(self.sensor.read)
-        return self.sensor.read()
+            return await asyncio.to_thread(self._read_averaged)
+        return self._read_averaged()
 
     async def read(self, publish=True):
         """One reading, classified; published to subscribers unless publish=False.

@@ -61,6 +61,21 @@ def median(values):
     return (ordered[middle - 1] + ordered[middle]) / 2
 
 
+def mean_reading(readings):
+    """One ColorReading from several: each channel's frequency is the mean of
+    theirs (independent noise falls by sqrt(n)), periods and time add up."""
+    n = len(readings)
+    channels = []
+    for index in range(4):
+        parts = [r[index] for r in readings]
+        frequency_hz = sum(p.frequency_hz for p in parts) / n
+        channels.append(ChannelReading(parts[0].channel, frequency_hz, 1e6 / frequency_hz,
+                                       sum(p.periods for p in parts),
+                                       sum(p.rejected for p in parts)))
+    return ColorReading(channels[0], channels[1], channels[2], channels[3],
+                        sum(r.time_us for r in readings))
+
+
 def hz_tuple(reading):
     """(r, g, b, clear) frequencies of a ColorReading."""
     return (reading.r.frequency_hz, reading.g.frequency_hz, reading.b.frequency_hz,

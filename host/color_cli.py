@@ -22,6 +22,8 @@ from shared.color.features import reexpress, tab41_references
 from shared.color.result import UNKNOWN, result_to_dict
 from shared.errors import AlexError, ConfigError
 
+from device.color_service import DEFAULT_READINGS_PER_RESULT
+
 DEFAULT_DISTANCES_CM = "2,5,8"
 
 
@@ -60,7 +62,11 @@ def register(subparsers):
             sub.add_argument("--distances", default=DEFAULT_DISTANCES_CM,
                              help="distances in cm to record at (default %s)" % DEFAULT_DISTANCES_CM)
         if name == "read":
-            sub.add_argument("--count", type=int, default=1, help="readings to take (default 1)")
+            sub.add_argument("--count", type=int, default=1, help="results to print (default 1)")
+            sub.add_argument("--average", type=int, default=DEFAULT_READINGS_PER_RESULT,
+                             metavar="N", help="readings averaged into each result (default "
+                             "%d: halves the noise variance, see docs/results.md)"
+                             % DEFAULT_READINGS_PER_RESULT)
             sub.add_argument("--classifier", choices=CLASSIFIER_NAMES, default="default")
         sub.add_argument("--sim-color", default="red", help=argparse_hidden())
         sub.add_argument("--sim-distance-cm", type=float, default=4.0, help=argparse_hidden())
@@ -258,10 +264,13 @@ def cmd_read(args):
     import asyncio
     if args.count < 1:
         raise AlexError("--count must be at least 1")
+    if not 1 <= args.average <= 50:
+        raise AlexError("--average must be 1..50")
     calibration = load_calibration(args.calibration) if args.calibration else None
     classifier = calibration.classifier(args.classifier) if calibration else make_classifier(args.classifier)
     hal, sensor, sim = _open(args)
-    service = ColorService(sensor, classifier, calibration, offload=False)
+    service = ColorService(sensor, classifier, calibration, offload=False,
+                           readings_per_result=args.average)
 
     async def read_all():
         for _ in range(args.count):

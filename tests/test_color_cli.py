@@ -63,7 +63,8 @@ def test_calibrate_learn_read_on_the_sim_back_end(tmp_path):
     assert read.returncode == 0, read.stderr
     results = [json.loads(line) for line in read.stdout.splitlines()]
     assert [r["color"] for r in results] == ["orange", "orange"]
-    assert results[0]["reading_us"] <= 30000 and len(results[0]["normalised"]) == 4
+    # the default result averages 2 readings, each within the 30 ms budget
+    assert results[0]["reading_us"] <= 2 * 30000 and len(results[0]["normalised"]) == 4
 
     classify = run_alex(["color", "classify", "--calibration", path],
                         stdin=json.dumps(dict(zip("rgb", TAB41_PERIODS_US["red"][1]))) + "\n")

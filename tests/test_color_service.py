@@ -36,7 +36,8 @@ def test_read_on_request_classifies_and_publishes(offload):
     assert result.color == "green" and result.error is None and seen == [result]
     data = result_to_dict(result)
     assert data["color"] == "green" and set(data["hz"]) == {"r", "g", "b", "clear"}
-    assert data["reading_us"] <= 30000
+    # each of the readings averaged into one result meets the 30 ms budget
+    assert data["reading_us"] <= 30000 * service.readings_per_result
 
 
 def test_periodic_run_follows_the_scene_and_keeps_other_tasks_running():
@@ -99,7 +100,7 @@ async def main():
     a = await sub.next(timeout_ms=2000)
     b = await sub.next(timeout_ms=2000)
     await task
-    print(service.offload, a.color, b.color, a.reading.time_us <= 30000)
+    print(service.offload, a.color, b.color, a.reading.time_us <= 30000 * service.readings_per_result)
 asyncio.run(main())
 """
     result = run_micropython(micropython, script)
@@ -139,3 +140,22 @@ def test_device_run_prints_json_lines_on_the_sim(tmp_path):
     lines = result.stdout.splitlines()
     assert "Tab 4.1" in lines[0]
     assert [json.loads(line)["sequence"] for line in lines[1:]] == [1, 2]
+
+
+def test_a_result_is_the_mean_of_its_readings():
+    from device.tcs3200 import mean_reading
+    sim, single = service_on(SimScene("red", 5.0, noise=0.03), offload=False)
+    single.readings_per_result = 1
+    first, second = single.sensor.read(), single.sensor.read()
+    mean = mean_reading([first, second])
+    for index in range(4):
+        expected = (first[index].frequency_hz + second[index].frequency_hz) / 2
+        assert mean[index].frequency_hz == pytest.approx(expected)
+        assert mean[index].period_us == pytest.approx(1e6 / expected)
+    assert mean.time_us == first.time_us + second.time_us
+
+
+def test_readings_per_result_must_be_positive():
+    sim, service = service_on(SimScene("red", 5.0), offload=False)
+    with pytest.raises(ValueError, match="readings_per_result"):
+        ColorService(service.sensor, service.classifier, readings_per_result=0)

@@ -42,6 +42,20 @@ def model_samples(per_color, seed, noise, gain_range=(0.6, 1.4), distance_range=
     return samples
 
 
+def averaged_samples(per_color, seed, noise, readings):
+    """What the colour service classifies: the mean of `readings` readings of
+    one card at one distance and gain, each with its own noise."""
+    model, rng, samples = SensorModel(), Rng(seed), []
+    for _ in range(per_color):
+        for color in COLORS:
+            distance_cm = rng.uniform(2.0, 8.0)
+            gain = rng.uniform(0.6, 1.4)
+            parts = [model.channels_hz(color, distance_cm, gain, noise=noise, rng=rng)
+                     for _ in range(readings)]
+            samples.append((color, tuple(sum(p[i] for p in parts) / readings for i in range(4))))
+    return samples
+
+
 def evaluate(classifier, samples):
     confusion = {}
     for color, hz in samples:
@@ -207,6 +221,15 @@ def main(argv=None):
         label = "uniform +-%s" % pct(noise, 0) if uniform else "Gaussian %s" % pct(noise, 0)
         out.append("| %s | %s | %d | %d | %s |" % (label, pct(r["accuracy"]), r["victim_as_known"],
                                                    r["victims_unknown"], pct(r["false_victim_rate"])))
+    out += ["", "## The colour service: readings averaged per result (3 % noise per reading)", "",
+            "| readings per result | accuracy | victims → known | victims → unknown "
+            "| false victims |", "|---|---|---|---|---|"]
+    for readings in (1, 2, 3):
+        r = evaluate(make_classifier("default"),
+                     averaged_samples(args.per_color // 2, args.seed + 3, 0.03, readings))
+        out.append("| %d | %s | %d | %d | %s |" % (
+            readings, pct(r["accuracy"]), r["victim_as_known"],
+            r["victims_unknown"], pct(r["false_victim_rate"])))
     if args.oracle:
         accuracy, victims, n = oracle_accuracy(300, args.seed + 2, 0.03)
         out += ["", "Bayes bound (a classifier that knows the model exactly, %d samples): accuracy %s, "
