@@ -7,6 +7,7 @@
     alex fuzzy surface [--out DIR] [--builtin NAME | --fis FILE] [--steps N]
 """
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -103,8 +104,9 @@ def parse_input_line(line, line_no, names):
             raise AlexError(f"stdin line {line_no}: missing input '{name}' "
                             f"(the system's inputs are {', '.join(names)})")
         value = record[name]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
-            raise AlexError(f"stdin line {line_no}: input '{name}' must be a number, "
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            raise AlexError(f"stdin line {line_no}: input '{name}' must be a finite number, "
                             f"got {json.dumps(value)}")
         values.append(float(value))
     unknown = sorted(set(record) - set(names))

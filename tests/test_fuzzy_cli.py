@@ -35,7 +35,9 @@ def test_eval_points_option_changes_the_discrete_centroid():
 @pytest.mark.parametrize("bad, fragment", [
     ("not json", "line 2: not JSON"),
     ('{"E": 1}', "line 2: missing input 'EC'"),
-    ('{"E": "x", "EC": 0}', "line 2: input 'E' must be a number"),
+    ('{"E": "x", "EC": 0}', "line 2: input 'E' must be a finite number"),
+    ('{"E": Infinity, "EC": 0}', "line 2: input 'E' must be a finite number"),
+    ('{"E": 0, "EC": NaN}', "line 2: input 'EC' must be a finite number"),
     ('[1, 2]', "line 2: expected a JSON object"),
     ('{"E": 0, "EC": 0, "X": 1}', "line 2: unknown input(s) X"),
 ])

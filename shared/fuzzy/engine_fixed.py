@@ -28,8 +28,7 @@ BREAKPOINT_LIMIT_U = 1 << 14
 
 def value_to_u(var, x):
     """A value in universe units to a clamped _u position (configuration/boundary use)."""
-    u = to_fixed((x - var.low) / (var.high - var.low), 12)
-    return 0 if u < 0 else SPAN_U if u > SPAN_U else u
+    return to_fixed((var.clip(x) - var.low) / (var.high - var.low), 12)
 
 
 def u_to_value(var, u):
