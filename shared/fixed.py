@@ -70,6 +70,8 @@ def mantissa_shift(factor, mantissa_bits, max_shift):
     """factor ~= mantissa / 2**shift, with the largest shift <= max_shift that
     keeps |mantissa| < 2**mantissa_bits. Configuration time only: a constant
     factor becomes an integer multiply and a rounding shift (mul_shift)."""
+    if factor == 0:
+        return 0, 0
     limit = 1 << mantissa_bits
     shift = 0
     while shift < max_shift and abs(to_fixed(factor, shift + 1)) < limit:

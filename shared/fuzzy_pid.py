@@ -148,8 +148,9 @@ class FuzzyPIDFixed:
             self.gain_base_q16[g] = self.base_gains_q16[g] + to_fixed(var.low * scale, 16)
             try:
                 # dK_u < 2**12 and |mantissa| < 2**17 keep the product below 2**29.
+                # A shift of at most 30 keeps shr_round's half below 2**30.
                 mantissa, shift = mantissa_shift(scale * (var.high - var.low) / SPAN_U * 65536,
-                                                 MANTISSA_BITS, 48)
+                                                 MANTISSA_BITS, 30)
             except ValueError:
                 raise ConfigError(f"fuzzy-PID {GAIN_NAMES[g]} scale {scale} is too large "
                                   f"for the fixed-point path")

@@ -162,3 +162,30 @@ def test_micropython_replays_the_controller_bit_identically_without_allocating(m
     result = run_micropython(micropython, MICROPYTHON_REPLAY)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "STEPS 750 MISMATCHES 0 ALLOC 0" in result.stdout, result.stdout
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from(["forward", "steering"]),
+       st.lists(st.tuples(st.integers(-(1 << 29), 1 << 29), st.integers(-(1 << 29), 1 << 29)),
+                min_size=1, max_size=25))
+def test_every_intermediate_of_the_fixed_fuzzy_pid_stays_within_2_pow_30(axis, run):
+    # Extreme setpoints and measurements (saturated inside): every int local of
+    # fuzzy_pid.py, the fixed engine, pid.py and fixed.py stays inside +-2**30.
+    from int_range import IntsWithin2Pow30, assert_int_attributes_within
+    controller = seed_fuzzy_pid_fixed(axis)
+    with IntsWithin2Pow30(("fuzzy_pid.py", "engine_fixed.py", "pid.py", "fixed.py")):
+        for setpoint, measurement in run:
+            controller.update(setpoint, measurement)
+    assert_int_attributes_within(controller)
+    assert_int_attributes_within(controller.pid)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 4096), st.integers(0, 4096), st.sampled_from(["exact", "discrete"]))
+def test_every_intermediate_of_the_fixed_engine_stays_within_2_pow_30(e_u, ec_u, defuzz):
+    from int_range import IntsWithin2Pow30
+    from shared.fuzzy.engine_fixed import FixedEngine
+    engine = FixedEngine(SEED, defuzz, 181 if defuzz == "discrete" else 101)
+    out = [0, 0, 0]
+    with IntsWithin2Pow30(("engine_fixed.py", "fixed.py")):
+        engine.evaluate_u([e_u, ec_u], out)

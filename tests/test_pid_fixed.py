@@ -9,6 +9,7 @@ import pytest
 from hypothesis import assume, given, settings, strategies as st
 
 from conftest import REPO_ROOT, VECTORS_DIR
+from int_range import IntsWithin2Pow30, assert_int_attributes_within
 from pid_vector_replay import replay
 from shared.errors import ConfigError
 from shared.fixed import ONE_Q15, ONE_Q16, shr_round, to_fixed
@@ -232,26 +233,6 @@ def test_fixed_manual_to_auto_and_bumpless_gains(kp_q16, ki_q16, kd_q16, out_min
 
 # ---- every intermediate within +-2**30 --------------------------------------
 
-def _check_frame_ints(frame, event, arg):
-    for name, value in frame.f_locals.items():
-        if isinstance(value, int) and not isinstance(value, bool):
-            assert -(1 << 30) < value < (1 << 30), (frame.f_code.co_name, name, value)
-    if event == "return" and isinstance(arg, int):
-        assert -(1 << 30) < arg < (1 << 30), (frame.f_code.co_name, "return", arg)
-
-
-def _tracer(frame, event, arg):
-    if frame.f_code.co_filename.endswith(("pid.py", "fixed.py")):
-        _check_frame_ints(frame, event, arg)
-        return _local_tracer
-    return None
-
-
-def _local_tracer(frame, event, arg):
-    _check_frame_ints(frame, event, arg)
-    return _local_tracer
-
-
 big_inputs = st.integers(-(1 << 30) + 1, (1 << 30) - 1)
 big_gains = st.integers(-(1 << 30) + 1, (1 << 30) - 1)
 
@@ -266,9 +247,7 @@ def test_every_intermediate_stays_within_2_pow_30(kp, ki, kd, out_min, out_max, 
     # Extreme gains and inputs (beyond the limits, which saturate them): every
     # int local of every line of pid.py and fixed.py, every return value and
     # every int attribute stays inside +-2**30, as MicroPython and C++ need.
-    old = sys.gettrace()
-    sys.settrace(_tracer)
-    try:
+    with IntsWithin2Pow30(("pid.py", "fixed.py")):
         pid = PIDFixed(kp, ki, kd, out_min, out_max, alpha_q15, reverse)
         for setpoint, measurement, new_gains in run:
             if new_gains is not None:
@@ -278,11 +257,7 @@ def test_every_intermediate_stays_within_2_pow_30(kp, ki, kd, out_min, out_max, 
         pid.update(run[0][0], run[0][1])
         pid.set_auto(run[-1][0], run[-1][1])
         pid.update(run[-1][0], run[-1][1])
-    finally:
-        sys.settrace(old)
-    for name, value in vars(pid).items():
-        if isinstance(value, int) and not isinstance(value, bool):
-            assert -(1 << 30) < value < (1 << 30), (name, value)
+    assert_int_attributes_within(pid)
     assert abs(pid.kp_q16) <= GAIN_LIMIT_Q16 and abs(pid.last_measurement) <= INPUT_LIMIT
 
 
