@@ -6,7 +6,7 @@ PID's gains every step from the error E and its change EC.
     (dKp, dKi, dKd) = fuzzy(E, EC)          E, EC clipped to their universes
     Kp = clamp(Kp0 + dKp * kp_scale, kp_range)   likewise Ki and Kd
 and the PID runs one step with the clamped gains. Kp0, Ki0, Kd0 are the gains
-the PID had when the tuner was made (the seed's hand-tuned Tab 2-3 values).
+the PID had when the tuner was made (the seed's hand-tuned values from its §2.5.2 tuning tables).
 The first step has no previous error, so its EC is 0 rather than a spike.
 
 FuzzyPID drives the float PID with the float engine; FuzzyPIDFixed drives
@@ -14,14 +14,19 @@ PIDFixed with the fixed-point engine and allocates nothing per step, so it is
 what MicroPython and the Uno run. Gains in FuzzyPIDFixed are Q16.16 per sample,
 as PIDFixed takes them.
 """
+import math
+
 from shared.errors import ConfigError
 from shared.fixed import SPAN_U, mantissa_shift, mul_shift, saturate, shr_round, to_fixed
-from shared.fuzzy.engine_fixed import FixedEngine, value_to_u
+from shared.fuzzy.engine_fixed import FixedEngine
 from shared.fuzzy.system import DEFAULT_POINTS, DEFUZZ_EXACT
 from shared.fuzzy_pid_rules import INPUT_NAMES, OUTPUT_NAMES, build_seed_system
 
 GAIN_NAMES = ("kp", "ki", "kd")
 MANTISSA_BITS = 17
+ERROR_CLAMP = 1 << 28          # beyond any e_limit; keeps the change per step within 2**29
+GAIN_LIMIT_Q16 = (1 << 29) - 1
+INPUT_LIMIT = (1 << 29) - 1    # as PIDFixed's
 
 
 class FuzzyTuning:
@@ -34,12 +39,17 @@ class FuzzyTuning:
     """
 
     def __init__(self, ke, kec, scales, ranges):
-        if ke <= 0 or kec <= 0:
-            raise ConfigError(f"fuzzy-PID quantization factors must be > 0, got ke={ke}, "
-                              f"kec={kec}")
+        if not (_finite(ke) and _finite(kec) and ke > 0 and kec > 0):
+            raise ConfigError(f"fuzzy-PID quantization factors must be finite and > 0, "
+                              f"got ke={ke}, kec={kec}")
         if len(scales) != 3 or len(ranges) != 3:
             raise ConfigError("fuzzy-PID needs 3 scales and 3 ranges (kp, ki, kd)")
+        for name, scale in zip(GAIN_NAMES, scales):
+            if not _finite(scale):
+                raise ConfigError(f"fuzzy-PID {name} scale must be finite, got {scale}")
         for name, (low, high) in zip(GAIN_NAMES, ranges):
+            if not (_finite(low) and _finite(high)):
+                raise ConfigError(f"fuzzy-PID {name} range [{low}, {high}] must be finite")
             if not low <= high:
                 raise ConfigError(f"fuzzy-PID {name} range [{low}, {high}] is empty")
         self.ke = float(ke)
@@ -53,11 +63,19 @@ class FuzzyTuning:
         per step, letting each gain move by +-spread of its base over the seed's
         [-3, 3] output range (dKi only upward to 2x: Tab 3.2 is mostly NB at
         large error, which then drives Ki to 0 rather than negative)."""
+        if not (_finite(error_max) and _finite(error_step_max)
+                and error_max > 0 and error_step_max > 0):
+            raise ConfigError(f"fuzzy-PID error_max and error_step_max must be finite and "
+                              f"> 0, got {error_max} and {error_step_max}")
         kp0, ki0, kd0 = base_gains
         scales = (kp0 * spread / 3, ki0 / 3, kd0 * spread / 3)
         ranges = ((kp0 * (1 - spread), kp0 * (1 + spread)), (0.0, 2 * ki0),
                   (kd0 * (1 - spread), kd0 * (1 + spread)))
         return cls(3.0 / error_max, 3.0 / error_step_max, scales, ranges)
+
+
+def _finite(x):
+    return isinstance(x, (int, float)) and math.isfinite(x)
 
 
 def _output_order(system):
@@ -108,6 +126,14 @@ class FuzzyPID:
         self.pid.reset(measurement)
 
 
+def _zero_u(var):
+    zero_u = to_fixed((0.0 - var.low) / (var.high - var.low), 12)
+    if not -SPAN_U <= zero_u <= 2 * SPAN_U:
+        raise ConfigError(f"fuzzy-PID input '{var.name}': 0 lies more than one range-width "
+                          f"outside [{var.low}, {var.high}], beyond the fixed-point path")
+    return zero_u
+
+
 class FuzzyPIDFixed:
     """The integer path: int setpoint and measurement, Q16 gains, _u positions.
 
@@ -126,16 +152,18 @@ class FuzzyPIDFixed:
         self.engine = FixedEngine(self.system, defuzz, points)
         self.base_gains_q16 = (pid_fixed.kp_q16, pid_fixed.ki_q16, pid_fixed.kd_q16)
         e_var, ec_var = self.system.inputs
-        self.e_zero_u = value_to_u(e_var, 0.0)
-        self.ec_zero_u = value_to_u(ec_var, 0.0)
+        # Where E = 0 and EC = 0 sit, unclipped: a universe need not contain 0.
+        self.e_zero_u = _zero_u(e_var)
+        self.ec_zero_u = _zero_u(ec_var)
         self.ke_u_q16 = to_fixed(tuning.ke * SPAN_U / (e_var.high - e_var.low), 16)
         self.kec_u_q16 = to_fixed(tuning.kec * SPAN_U / (ec_var.high - ec_var.low), 16)
         if not 0 < self.ke_u_q16 < 1 << 28 or not 0 < self.kec_u_q16 < 1 << 28:
             raise ConfigError("fuzzy-PID ke/kec are out of the fixed-point range "
                               "(errors of less than 1/64 unit reach the universe edge)")
-        # Beyond these the position is clamped anyway; clamping first keeps the product small.
-        self.e_limit = (SPAN_U << 16) // self.ke_u_q16 + 1
-        self.ec_limit = (SPAN_U << 16) // self.kec_u_q16 + 1
+        # Beyond these the position is clamped anyway; clamping first keeps the
+        # product below (2 * SPAN_U) * 2**16 + ke_u_q16 < 2**30.
+        self.e_limit = ((abs(self.e_zero_u) + SPAN_U) << 16) // self.ke_u_q16 + 1
+        self.ec_limit = ((abs(self.ec_zero_u) + SPAN_U) << 16) // self.kec_u_q16 + 1
         self.gain_base_q16 = [0, 0, 0]
         self.gain_mantissa = [0, 0, 0]
         self.gain_shift = [0, 0, 0]
@@ -158,6 +186,11 @@ class FuzzyPIDFixed:
             self.gain_shift[g] = shift
             self.gain_min_q16[g] = to_fixed(tuning.ranges[g][0], 16)
             self.gain_max_q16[g] = to_fixed(tuning.ranges[g][1], 16)
+            for value in (self.gain_base_q16[g], self.gain_min_q16[g], self.gain_max_q16[g]):
+                if not -GAIN_LIMIT_Q16 <= value <= GAIN_LIMIT_Q16:
+                    raise ConfigError(f"fuzzy-PID {GAIN_NAMES[g]}: a gain of {value / 65536:g} "
+                                      f"is beyond the fixed-point limit of "
+                                      f"+-{GAIN_LIMIT_Q16 / 65536:g}")
         self.inputs_u = [0, 0]
         self.outputs_u = [0] * len(self.system.outputs)
         self.gains_q16 = [0, 0, 0]
@@ -165,7 +198,10 @@ class FuzzyPIDFixed:
         self.started = False
 
     def update(self, setpoint, measurement):
-        error = setpoint - measurement
+        # Saturated first (as PIDFixed does), so error and change stay within 2**30.
+        setpoint = saturate(setpoint, -INPUT_LIMIT, INPUT_LIMIT)
+        measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
+        error = saturate(setpoint - measurement, -ERROR_CLAMP, ERROR_CLAMP)
         change = error - self.last_error if self.started else 0
         self.last_error = error
         self.started = True
@@ -190,7 +226,8 @@ class FuzzyPIDFixed:
         self.pid.reset(measurement)
 
 
-# The seed's hand-tuned gains (Tab 2-3), per control-loop iteration.
+# The seed's hand-tuned gains (§2.5.2's tuning tables; Tab 2-3 names them), per
+# control-loop iteration.
 SEED_FORWARD_GAINS = (8.0, 0.001, 1.0)
 SEED_STEERING_GAINS = (20.0, 0.0, 1.35)
 SEED_AXES = {"forward": SEED_FORWARD_GAINS, "steering": SEED_STEERING_GAINS}

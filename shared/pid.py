@@ -107,7 +107,7 @@ class PID:
                               out_max, d_filter_tau_s=0.0, reverse=False):
         """Arduino-style gains, one term per loop iteration (u = kp*e +
         ki*sum(e) + kd*(e - e_prev), here with the derivative on measurement),
-        as in the seed's Tab 2-3, turned into per-second units."""
+        as in the seed's §2.5.2 tuning tables, turned into per-second units."""
         return cls(kp, ki_per_sample / dt_s, kd_per_sample * dt_s, dt_s, out_min,
                    out_max, d_filter_tau_s, reverse)
 
@@ -269,7 +269,7 @@ class PIDFixed:
     @classmethod
     def from_per_sample_gains(cls, kp, ki_per_sample, kd_per_sample, out_min, out_max,
                               d_filter_alpha_q15=ONE_Q15, reverse=False):
-        """The seed's Arduino gains (Tab 2-3) are already per sample."""
+        """The seed's Arduino gains (its §2.5.2 tuning tables) are already per sample."""
         return cls(to_fixed(kp, 16), to_fixed(ki_per_sample, 16), to_fixed(kd_per_sample, 16),
                    out_min, out_max, d_filter_alpha_q15, reverse)
 

@@ -4,7 +4,7 @@ import json
 import random
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from conftest import VECTORS_DIR, run_micropython
@@ -97,13 +97,54 @@ def test_large_errors_saturate_onto_the_universe_edge():
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(ke=0, kec=1, scales=(1, 1, 1), ranges=((0, 1),) * 3), "must be > 0"),
+    (dict(ke=0, kec=1, scales=(1, 1, 1), ranges=((0, 1),) * 3), "must be finite and > 0"),
+    (dict(ke=float("nan"), kec=1, scales=(1, 1, 1), ranges=((0, 1),) * 3), "must be finite"),
+    (dict(ke=1, kec=float("inf"), scales=(1, 1, 1), ranges=((0, 1),) * 3), "must be finite"),
+    (dict(ke=1, kec=1, scales=(1, float("nan"), 1), ranges=((0, 1),) * 3), "ki scale"),
+    (dict(ke=1, kec=1, scales=(1, 1, 1), ranges=((0, float("inf")), (0, 1), (0, 1))),
+     "kp range"),
     (dict(ke=1, kec=1, scales=(1, 1), ranges=((0, 1),) * 3), "needs 3 scales"),
     (dict(ke=1, kec=1, scales=(1, 1, 1), ranges=((0, 1), (2, 1), (0, 1))), "ki range"),
 ])
 def test_bad_tuning_is_a_config_error(kwargs, message):
     with pytest.raises(ConfigError, match=message):
         FuzzyTuning(**kwargs)
+
+
+def test_around_refuses_a_zero_error_range():
+    with pytest.raises(ConfigError, match="error_max and error_step_max"):
+        FuzzyTuning.around((8, 0.001, 1), 0, 20)
+
+
+def test_gains_beyond_the_fixed_point_limit_are_refused():
+    tuning = FuzzyTuning(0.03, 0.15, (1000, 0.1, 1), ((0, 1e5), (0, 1), (0, 2)))
+    with pytest.raises(ConfigError, match="beyond the fixed-point limit"):
+        FuzzyPIDFixed(seed_fuzzy_pid_fixed().pid, tuning)
+
+
+def test_a_universe_without_zero_maps_errors_like_the_float_path():
+    from shared.fuzzy.fis import read_fis, write_fis
+    text = write_fis(SEED).replace("[Input1]\nName='E'\nRange=[-3 3]",
+                                   "[Input1]\nName='E'\nRange=[-1 5]")
+    shifted = read_fis(text)
+    tuning = seed_fuzzy_pid_fixed().tuning
+    floating = FuzzyPID(PID.from_per_sample_gains(8, 0.001, 1, DT_S, -255, 255),
+                        FuzzyTuning.around((8, 0.1, 0.01), 100, 20), system=shifted)
+    fixed = FuzzyPIDFixed(seed_fuzzy_pid_fixed().pid, tuning, system=shifted)
+    fixed.update(50, 0)                         # E = 1.5: 5/12 of the way along [-1, 5]
+    assert fixed.inputs_u[0] == pytest.approx(4096 * (1.5 + 1) / 6, abs=1)
+    floating.update(50.0, 0.0)
+    assert from_fixed(fixed.gains_q16[0], 16) == pytest.approx(floating.pid.kp, abs=0.03)
+
+
+def test_zero_far_outside_a_universe_is_refused_by_the_fixed_path():
+    from shared.fuzzy.system import FuzzySystem, Variable
+    from shared.fuzzy.terms import Term
+    far = Variable("E", 1000, 1006, [Term(t.name, "trimf", [p + 1003 for p in t.params])
+                                     for t in SEED.inputs[0].terms])
+    system = FuzzySystem("far", [far, SEED.inputs[1]], SEED.outputs, SEED.rules)
+    with pytest.raises(ConfigError, match="0 lies more than one range-width outside"):
+        FuzzyPIDFixed(seed_fuzzy_pid_fixed().pid, seed_fuzzy_pid_fixed().tuning, system=system)
 
 
 def test_unknown_axis_is_a_config_error():
@@ -165,6 +206,8 @@ def test_micropython_replays_the_controller_bit_identically_without_allocating(m
 
 
 @settings(max_examples=40, deadline=None)
+@example("forward", [(2 ** 29 - 1, -(2 ** 29 - 1)), (-(2 ** 29 - 1), 2 ** 29 - 1)])
+@example("steering", [(536870912, -536870912)])
 @given(st.sampled_from(["forward", "steering"]),
        st.lists(st.tuples(st.integers(-(1 << 29), 1 << 29), st.integers(-(1 << 29), 1 << 29)),
                 min_size=1, max_size=25))
