@@ -18,6 +18,8 @@ from shared.fuzzy.system import DEFAULT_POINTS, DEFUZZ_DISCRETE, DEFUZZ_EXACT
 from shared.fuzzy_pid_rules import BUILTIN_NAME, build_seed_system
 
 BUILTINS = {BUILTIN_NAME: build_seed_system}
+MAX_POINTS = 10001          # the discrete centroid's cost grows with N: beyond this, use exact
+MAX_STEPS = 401
 
 
 def register(subparsers):
@@ -56,16 +58,19 @@ def load_system(args):
         path = Path(args.fis)
         try:
             text = path.read_text()
+        except UnicodeDecodeError:
+            raise AlexError(f"{path} is not a text file: a .fis file is MATLAB's plain-text "
+                            f"format")
         except OSError as error:
-            raise AlexError(f"cannot read {path}: {error.strerror}")
+            raise AlexError(f"cannot read {path}: {error.strerror or error}")
         return read_fis(text, str(path))
     return BUILTINS[args.builtin or BUILTIN_NAME]()
 
 
 def cmd_eval(args):
     system = load_system(args)
-    if args.points < 2:
-        raise AlexError(f"--points must be at least 2, got {args.points}")
+    if not 2 <= args.points <= MAX_POINTS:
+        raise AlexError(f"--points must be 2..{MAX_POINTS}, got {args.points}")
     if args.arith == "fixed":
         if args.defuzz == DEFUZZ_DISCRETE and args.points > MAX_DISCRETE_POINTS:
             raise AlexError(f"--arith fixed takes at most {MAX_DISCRETE_POINTS} --points")
@@ -93,8 +98,10 @@ def parse_input_line(line, line_no, names):
     try:
         record = json.loads(line)
     except ValueError as error:
-        raise AlexError(f"stdin line {line_no}: not JSON ({error.msg}); "
+        raise AlexError(f"stdin line {line_no}: not JSON ({getattr(error, 'msg', error)}); "
                         f"expected e.g. {json.dumps({n: 0.0 for n in names})}")
+    except RecursionError:
+        raise AlexError(f"stdin line {line_no}: nested too deeply to be an input line")
     if not isinstance(record, dict):
         raise AlexError(f"stdin line {line_no}: expected a JSON object with keys "
                         f"{', '.join(names)}")
@@ -105,7 +112,7 @@ def parse_input_line(line, line_no, names):
                             f"(the system's inputs are {', '.join(names)})")
         value = record[name]
         if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value):
+                or not _finite(value):
             raise AlexError(f"stdin line {line_no}: input '{name}' must be a finite number, "
                             f"got {json.dumps(value)}")
         values.append(float(value))
@@ -114,6 +121,13 @@ def parse_input_line(line, line_no, names):
         raise AlexError(f"stdin line {line_no}: unknown input(s) {', '.join(unknown)} "
                         f"(the system's inputs are {', '.join(names)})")
     return values
+
+
+def _finite(value):
+    try:
+        return math.isfinite(value)
+    except OverflowError:           # an int too large for a float
+        return False
 
 
 def cmd_export(args):
@@ -134,8 +148,8 @@ def cmd_surface(args):
     if len(system.inputs) != 2:
         raise AlexError(f"a surface needs a system of 2 inputs; '{system.name}' has "
                         f"{len(system.inputs)}")
-    if args.steps < 2:
-        raise AlexError(f"--steps must be at least 2, got {args.steps}")
+    if not 2 <= args.steps <= MAX_STEPS:
+        raise AlexError(f"--steps must be 2..{MAX_STEPS}, got {args.steps}")
     x_name, y_name = system.inputs[0].name, system.inputs[1].name
     for j, var in enumerate(system.outputs):
         xs, ys, table = surface_grid(system, j, args.steps)
@@ -176,11 +190,17 @@ def write_surface_pngs(system, out_dir, steps=61):
         ax.set_ylabel(x_name)
         ax.set_zlabel(var.name)
         ax.set_title(f"{system.name}: {x_name} - {y_name} - {var.name} rules")
-        path = out_dir / f"{system.name}-{var.name}.png"
+        path = out_dir / f"{_file_safe(system.name)}-{_file_safe(var.name)}.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)
         written.append(path)
     return written
+
+
+def _file_safe(name):
+    """A .fis name as a file name that stays inside --out."""
+    safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
+    return safe or "fis"
 
 
 def _array(rows):

@@ -53,7 +53,7 @@ negative value is written as a multiplication by a power of two, which is what
 C++ must do too. Every intermediate stays within +-2**30 (checked by a tracing
 test), so MicroPython keeps them small ints and update() allocates nothing.
 """
-from shared.errors import ConfigError
+from shared.errors import AlexError, ConfigError
 from shared.fixed import ONE_Q15, saturate, shr_round, to_fixed
 
 ERROR_LIMIT = 1 << 14
@@ -66,6 +66,13 @@ TERM_LIMIT_Q12 = 1 << 28
 OUTPUT_LIMIT = 1 << 16
 OUTPUT_FRACTION_BITS = 12
 ONE_OUTPUT_Q12 = 1 << OUTPUT_FRACTION_BITS
+
+
+FLOAT_INPUT_LIMIT = 1e300
+
+
+class PIDInputError(AlexError):
+    """A setpoint or measurement that is not a finite number."""
 
 
 def _check_limits(out_min, out_max):
@@ -163,6 +170,12 @@ class PID:
 
     def update(self, setpoint, measurement):
         """One step of dt_s; returns the output, within [out_min, out_max]."""
+        # A NaN would stay in the filter and the integral for good: refuse it
+        # before anything changes (the comparison is False for NaN and inf).
+        if not (-FLOAT_INPUT_LIMIT < setpoint < FLOAT_INPUT_LIMIT
+                and -FLOAT_INPUT_LIMIT < measurement < FLOAT_INPUT_LIMIT):
+            raise PIDInputError("PID setpoint and measurement must be finite numbers, got "
+                                "%r and %r" % (setpoint, measurement))
         # Derivative on measurement: d(error)/dt = -d(measurement)/dt except at a
         # setpoint step, where the error's derivative would be a spike (a kick).
         raw_rate = self.direction * (measurement - self.last_measurement) / self.dt_s

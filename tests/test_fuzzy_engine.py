@@ -125,11 +125,11 @@ def test_only_rules_that_can_fire_are_evaluated(monkeypatch):
         return original(rule, grades, strengths)
 
     monkeypatch.setattr(FuzzySystem, "_apply", staticmethod(counting))
-    SEED.fire([0.3, -1.7])       # E touches 2 sets, EC 2 sets
-    assert 0 < len(evaluated) <= 14    # 2 rows of 7 filed rules, not all 49
+    SEED.fire([0.3, -1.7])       # E touches 2 sets, EC 2 sets: 4 rules can fire
+    assert len(evaluated) == 4
     evaluated.clear()
-    SEED.fire([1.0, 0.4])        # E on a peak: one row
-    assert len(evaluated) == 7
+    SEED.fire([1.0, 0.4])        # E on a peak: 1 set, EC 2 sets
+    assert len(evaluated) == 2
 
 
 def test_discrete_centroid_uses_n_points_like_matlab():

@@ -228,7 +228,7 @@ def test_every_intermediate_of_the_fixed_fuzzy_pid_stays_within_2_pow_30(axis, r
 def test_every_intermediate_of_the_fixed_engine_stays_within_2_pow_30(e_u, ec_u, defuzz):
     from int_range import IntsWithin2Pow30
     from shared.fuzzy.engine_fixed import FixedEngine
-    engine = FixedEngine(SEED, defuzz, 181 if defuzz == "discrete" else 101)
+    engine = FixedEngine(SEED, defuzz, 128 if defuzz == "discrete" else 101)
     out = [0, 0, 0]
     with IntsWithin2Pow30(("engine_fixed.py", "fixed.py")):
         engine.evaluate_u([e_u, ec_u], out)

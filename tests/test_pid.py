@@ -321,3 +321,17 @@ def test_reset_empties_the_state_and_returns_to_auto():
     pid.reset(measurement=3.0)
     assert pid.auto and pid.integral == 0.0 and pid.output == 0.0
     assert pid.update(3.0, 3.0) == 0.0      # no derivative from the old measurement
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_a_non_finite_input_is_refused_and_changes_nothing(bad):
+    from shared.pid import PIDInputError
+    pid = PID(2.0, 1.0, 0.1, 0.01, -10, 10)
+    pid.update(1.0, 0.0)
+    before = dict(vars(pid))
+    with pytest.raises(PIDInputError, match="finite"):
+        pid.update(1.0, bad)
+    with pytest.raises(PIDInputError, match="finite"):
+        pid.update(bad, 0.0)
+    assert vars(pid) == before
+    assert -10 <= pid.update(1.0, 0.0) <= 10

@@ -7,20 +7,23 @@ every kink with these bounds (see shared/fixed.py for the +-2**30 rule):
     segment area  dx * (ya + yb)            <= 2**12 * 2**16 = 2**28
     summed area   shr_round(area, 11)       <= 2**17 over the whole range
     moment        area_r * centroid_u       <= 2**17 * 2**12 = 2**29
-The discrete centroid sums mu * index over at most MAX_DISCRETE_POINTS (181)
-points, which keeps sum(mu * i) <= 181 * 2**15 * 180 < 2**30.
+The discrete centroid sums mu * index over at most MAX_DISCRETE_POINTS (128)
+points: sum(mu * i) < 128 * 2**15 * 127 < 2**29, and the remainder of
+sum(mu * i) / sum(mu), shifted left by 8 for the fraction, stays below
+sum(mu) * 2**8 <= 128 * 2**15 * 2**8 = 2**30.
 
 evaluate_u() allocates nothing: every buffer is made in the constructor, and
 the loops use range() and plain ints only, so it runs on MicroPython without
 touching the heap and ports line for line to C++ with int32_t.
 """
+import math
+
 from shared.fixed import ONE_Q15, SPAN_U, div_round, shr_round, to_fixed
 from shared.fuzzy.system import DEFUZZ_DISCRETE, DEFUZZ_EXACT, DEFAULT_POINTS
 from shared.fuzzy.terms import FuzzyError
 
-MAX_DISCRETE_POINTS = 181
+MAX_DISCRETE_POINTS = 128
 AREA_SHIFT = 11
-MAX_CANDIDATES = 64
 # Breakpoints may lie outside the range (MATLAB's end sets do), but within
 # +-BREAKPOINT_LIMIT_U, so that (u - a) << 15 in grade_q15 stays below 2**30.
 BREAKPOINT_LIMIT_U = 1 << 14
@@ -28,6 +31,8 @@ BREAKPOINT_LIMIT_U = 1 << 14
 
 def value_to_u(var, x):
     """A value in universe units to a clamped _u position (configuration/boundary use)."""
+    if not math.isfinite(x):
+        raise FuzzyError(f"'{var.name}' must be a finite number, got {x}")
     return to_fixed((var.clip(x) - var.low) / (var.high - var.low), 12)
 
 
@@ -86,11 +91,16 @@ class FixedEngine:
         self.rule_weight_q15 = [to_fixed(r.weight, 15) for r in system.rules]
         self.rule_is_and = [r.connective == "and" for r in system.rules]
         self.rules_by_first_term = system.rules_by_first_term
+        self.rules_by_pair = system.rules_by_pair
         self.rules_always = system.rules_always
         # Work buffers, made once.
         self.grades_q15 = [[0] * len(v.terms) for v in system.inputs]
         self.strengths_q15 = [[0] * len(v.terms) for v in system.outputs]
-        self.xs_u = [0] * MAX_CANDIDATES
+        # Candidates per interval: a clip point per live set and three crossings
+        # per pair of live sets.
+        most_live = max([len(live) for intervals in self.out_intervals_u
+                         for _u0, _u1, live in intervals] or [1])
+        self.xs_u = [0] * (most_live + 3 * most_live * (most_live - 1) // 2)
         most_terms = max(len(v.terms) for v in system.outputs)
         self.line_w = [0] * most_terms
         self.line_term = [0] * most_terms
@@ -123,11 +133,19 @@ class FixedEngine:
             for k in range(len(strengths)):
                 strengths[k] = 0
         first = self.grades_q15[0]
+        second = self.grades_q15[1] if self.n_inputs > 1 else first
+        n_second = len(second) if self.n_inputs > 1 else 0
         for k in range(len(first)):
             if first[k] > 0:
                 filed = self.rules_by_first_term[k]
                 for n in range(len(filed)):
                     self._apply(filed[n])
+                row = self.rules_by_pair[k]
+                for m in range(n_second):
+                    if second[m] > 0:
+                        filed = row[m]
+                        for n in range(len(filed)):
+                            self._apply(filed[n])
         always = self.rules_always
         for n in range(len(always)):
             self._apply(always[n])
@@ -177,7 +195,7 @@ class FixedEngine:
 
     def _add_candidate(self, count, u, u0, u1):
         # Insertion into the sorted candidate buffer, dropping duplicates.
-        if u <= u0 or u >= u1 or count >= MAX_CANDIDATES:
+        if u <= u0 or u >= u1:
             return count
         xs = self.xs_u
         i = count

@@ -159,6 +159,13 @@ def _variable(section, source, get):
         raise FisError(f"{source}:{range_line}: {error}")
 
 
+def _rule_index(text):
+    value = float(text)             # MATLAB writes "1" or "1.0"; "1.5" is no set
+    if value != int(value):
+        raise ValueError(text)
+    return int(value)
+
+
 def _rule(line_no, line, source, inputs, outputs):
     where = f"{source}:{line_no}"
     try:
@@ -166,10 +173,10 @@ def _rule(line_no, line, source, inputs, outputs):
         head, weight = head.rsplit("(", 1)
         weight = float(weight.strip().rstrip(")"))
         antecedent_text, consequent_text = head.split(",", 1)
-        antecedent = [int(float(a)) for a in antecedent_text.split()]
-        consequent = [int(float(c)) for c in consequent_text.replace(",", " ").split()]
+        antecedent = [_rule_index(a) for a in antecedent_text.split()]
+        consequent = [_rule_index(c) for c in consequent_text.replace(",", " ").split()]
         connective_code = int(connective.strip())
-    except ValueError:
+    except (ValueError, OverflowError):
         raise FisError(f"{where}: a rule line reads 'a1 a2, c1 c2 (weight) : 1|2', "
                        f"got '{line}'")
     if connective_code not in (1, 2):

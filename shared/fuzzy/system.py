@@ -13,6 +13,8 @@ Rules use MATLAB's .fis encoding so that a rule line maps one to one:
 antecedent[i] is the 1-based term of input i, 0 for "don't care" and -k for
 "NOT term k"; consequent[j] is the 1-based term of output j or 0 for none.
 """
+import math
+
 from shared.fuzzy.terms import FuzzyError
 
 DEFUZZ_EXACT = "exact"
@@ -22,8 +24,13 @@ DEFAULT_POINTS = 101
 
 class Variable:
     def __init__(self, name, low, high, terms, default=None):
+        if not (math.isfinite(low) and math.isfinite(high) and math.isfinite(high - low)):
+            raise FuzzyError(f"variable '{name}': range [{low}, {high}] must be finite")
         if not low < high:
             raise FuzzyError(f"variable '{name}': range [{low}, {high}] is empty")
+        if default is not None and not (math.isfinite(default) and low <= default <= high):
+            raise FuzzyError(f"variable '{name}': the default {default} must lie in "
+                             f"[{low}, {high}]")
         if not terms:
             raise FuzzyError(f"variable '{name}' has no membership functions")
         names = [t.name for t in terms]
@@ -88,18 +95,24 @@ class FuzzySystem:
             raise FuzzyError(f"rule {number}: {error}")
 
     def _index_rules(self):
-        # Only rules that can fire are evaluated: an AND rule whose first input
-        # names a set fires only when that set is active, so rules are filed
-        # under it; OR rules and rules starting with NOT or "don't care" are
-        # always checked.
+        # Only rules that can fire are evaluated. An AND rule fires only when
+        # every set it names is active, so a rule naming sets of the first two
+        # inputs is filed under that pair, and one naming a set of the first
+        # input only under that set; OR rules, and rules that start with NOT or
+        # "don't care", are always checked.
+        second_terms = self.inputs[1].terms if len(self.inputs) > 1 else []
+        self.rules_by_pair = [[[] for _ in second_terms] for _ in self.inputs[0].terms]
         self.rules_by_first_term = [[] for _ in self.inputs[0].terms]
         self.rules_always = []
         for i, rule in enumerate(self.rules):
             first = rule.antecedent[0]
-            if rule.connective == "and" and first > 0:
-                self.rules_by_first_term[first - 1].append(i)
-            else:
+            second = rule.antecedent[1] if len(rule.antecedent) > 1 else 0
+            if rule.connective != "and" or first <= 0:
                 self.rules_always.append(i)
+            elif second > 0:
+                self.rules_by_pair[first - 1][second - 1].append(i)
+            else:
+                self.rules_by_first_term[first - 1].append(i)
 
     # -- inference --------------------------------------------------------------
     def fire(self, values):
@@ -109,14 +122,21 @@ class FuzzySystem:
                              f"got {len(values)}")
         grades = []
         for var, x in zip(self.inputs, values):
+            if not math.isfinite(x):
+                raise FuzzyError(f"input '{var.name}' must be a finite number, got {x}")
             x = var.clip(x)
             grades.append([t.grade(x) for t in var.terms])
         strengths = [[0.0] * len(v.terms) for v in self.outputs]
-        first_grades = grades[0]
-        for k, g in enumerate(first_grades):
+        second_grades = grades[1] if len(grades) > 1 else []
+        for k, g in enumerate(grades[0]):
             if g > 0.0:
                 for r in self.rules_by_first_term[k]:
                     self._apply(self.rules[r], grades, strengths)
+                row = self.rules_by_pair[k]
+                for m, g2 in enumerate(second_grades):
+                    if g2 > 0.0:
+                        for r in row[m]:
+                            self._apply(self.rules[r], grades, strengths)
         for r in self.rules_always:
             self._apply(self.rules[r], grades, strengths)
         return strengths

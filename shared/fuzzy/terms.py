@@ -4,6 +4,8 @@ trimf [a b c] is the trapezoid (a, b, b, c); a shoulder at the end of a
 universe is a trapezoid whose a == b (left) or c == d (right), or a triangle
 whose foot lies outside the universe, as MATLAB's default 7-set partition has.
 """
+import math
+
 from shared.errors import AlexError
 
 
@@ -23,6 +25,9 @@ class Term:
             raise FuzzyError(f"{shape} needs {SHAPES[shape]} parameters, set '{name}' has "
                              f"{len(params)}")
         params = [float(p) for p in params]
+        for p in params:
+            if not math.isfinite(p):
+                raise FuzzyError(f"set '{name}': parameters must be finite numbers, got {params}")
         for i in range(len(params) - 1):
             if params[i] > params[i + 1]:
                 raise FuzzyError(f"set '{name}': {shape} parameters must be non-decreasing, "
