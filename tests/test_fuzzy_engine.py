@@ -51,6 +51,19 @@ def test_random_systems_stay_in_range_in_float_and_fixed(case):
         assert var.low <= out <= var.high
 
 
+RANDOM_SYSTEM_FIXED_BOUND = 0.01      # of each output's range (measured worst ~0.0035)
+
+
+@settings(max_examples=200, deadline=None)
+@given(systems().flatmap(lambda s: st.tuples(st.just(s), inputs_for(s))))
+def test_fixed_path_stays_within_one_percent_of_the_range_on_random_systems(case):
+    system, values = case
+    fixed = FixedEngine(system)
+    for yf, yx, var in zip(system.evaluate(list(values)), fixed.evaluate(list(values)),
+                           system.outputs):
+        assert abs(yf - yx) <= RANDOM_SYSTEM_FIXED_BOUND * (var.high - var.low)
+
+
 @settings(max_examples=300, deadline=None)
 @given(unit, unit, st.floats(-0.01, 0.01), st.floats(-0.01, 0.01))
 def test_continuity_small_input_step_small_output_change(e, ec, de, dec):

@@ -74,15 +74,19 @@ def test_discrete_centroid_matches_a_101_point_weighted_average():
 
 
 def test_rule_strengths_match_scikit_fuzzy_memberships():
-    # Fuzzification and min-AND checked on their own, with skfuzzy's interp_membership.
+    # Fuzzification, min-AND and max-aggregation checked on their own: every
+    # output set's strength is the max over its rules of min(grade E, grade EC),
+    # with the grades from skfuzzy's interp_membership.
     universe = np.linspace(-3, 3, 6001)
     for e, ec in random_inputs(100, 11):
         strengths = SEED.fire([e, ec])
+        expected = [[0.0] * 7 for _ in TABLES]
         for r in range(7):
             for c in range(7):
                 ge = skfuzzy.interp_membership(universe, sk_mf(universe, SEED.inputs[0].terms[r]), e)
                 gc = skfuzzy.interp_membership(universe, sk_mf(universe, SEED.inputs[1].terms[c]), ec)
-                level = min(ge, gc)
                 for j, table in enumerate(TABLES):
                     k = SET_NAMES.index(table[r][c])
-                    assert strengths[j][k] >= level - 1e-9
+                    expected[j][k] = max(expected[j][k], min(ge, gc))
+        for j in range(len(TABLES)):
+            assert strengths[j] == pytest.approx(expected[j], abs=1e-9)

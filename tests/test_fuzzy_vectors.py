@@ -88,3 +88,47 @@ def test_micropython_runs_the_float_engine_and_fis_parser_like_cpython(micropyth
         ec = -3 + 6 * ((i * 11) % 50) / 49
         expected = system.evaluate([e, ec], "exact") + system.evaluate([e, ec], "discrete")
         assert all(abs(a - b) <= 1e-12 for a, b in zip(row, expected)), (e, ec, row, expected)
+
+
+MIXED = VECTORS_DIR / "fuzzy_mixed_fixed.json"
+
+
+def test_cpython_replays_the_mixed_system_vectors():
+    from shared.fuzzy.fis import read_fis
+    data = json.loads(MIXED.read_text())
+    system = read_fis(data["fis"], "mixed.fis")
+    engines = {"exact": FixedEngine(system, "exact"),
+               "discrete_51": FixedEngine(system, "discrete", data["discrete_points"])}
+    for name, engine in engines.items():
+        out = [0] * engine.n_outputs
+        for case in data["cases"]:
+            engine.evaluate_u(case["in_u"], out)
+            assert out == case[name], (name, case)
+
+
+MIXED_REPLAY = """
+import json, gc
+from shared.fuzzy.engine_fixed import FixedEngine
+from shared.fuzzy.fis import read_fis
+with open('tests/vectors/fuzzy_mixed_fixed.json') as f:
+    data = json.load(f)
+system = read_fis(data['fis'], 'mixed.fis')
+bad = 0
+checked = 0
+for name, engine in (('exact', FixedEngine(system, 'exact')),
+                     ('discrete_51', FixedEngine(system, 'discrete', data['discrete_points']))):
+    out = [0] * engine.n_outputs
+    for case in data['cases']:
+        engine.evaluate_u(case['in_u'], out)
+        checked += 1
+        if out != case[name]:
+            bad += 1
+print('CHECKED', checked, 'MISMATCHES', bad)
+"""
+
+
+def test_micropython_replays_the_mixed_system_bit_identically(micropython):
+    result = run_micropython(micropython, MIXED_REPLAY)
+    assert result.returncode == 0, result.stdout + result.stderr
+    n_cases = len(json.loads(MIXED.read_text())["cases"])
+    assert f"CHECKED {2 * n_cases} MISMATCHES 0" in result.stdout, result.stdout

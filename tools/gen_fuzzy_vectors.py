@@ -27,6 +27,62 @@ from shared.fuzzy_pid_rules import BUILTIN_NAME, build_seed_system  # noqa: E402
 
 VECTORS = ROOT / "tests" / "vectors" / "fuzzy_seed_fixed.json"
 PID_VECTORS = ROOT / "tests" / "vectors" / "fuzzy_pid_fixed.json"
+MIXED_VECTORS = ROOT / "tests" / "vectors" / "fuzzy_mixed_fixed.json"
+
+# A system that uses what the seed does not: trapmf shoulders, a plateau,
+# NOT, OR, weights, "don't care", two outputs on other ranges. The file holds
+# the .fis text itself, so every replayer builds the same system from it.
+MIXED_FIS = """[System]
+Name='mixed'
+Type='mamdani'
+NumInputs=2
+NumOutputs=2
+NumRules=6
+AndMethod='min'
+OrMethod='max'
+ImpMethod='min'
+AggMethod='max'
+DefuzzMethod='centroid'
+
+[Input1]
+Name='distance'
+Range=[0 100]
+NumMFs=3
+MF1='near':'trapmf',[0 0 20 45]
+MF2='mid':'trimf',[25 50 75]
+MF3='far':'trapmf',[55 80 100 100]
+
+[Input2]
+Name='slope'
+Range=[-10 10]
+NumMFs=3
+MF1='down':'trapmf',[-10 -10 -6 0]
+MF2='flat':'trimf',[-4 0 4]
+MF3='up':'trapmf',[0 6 10 10]
+
+[Output1]
+Name='speed'
+Range=[0 255]
+NumMFs=3
+MF1='slow':'trimf',[0 0 120]
+MF2='cruise':'trapmf',[60 110 150 200]
+MF3='fast':'trimf',[140 255 255]
+
+[Output2]
+Name='boost'
+Range=[-1 1]
+NumMFs=2
+MF1='less':'trimf',[-1 -1 0.5]
+MF2='more':'trimf',[-0.5 1 1]
+
+[Rules]
+1 0, 1 1 (1) : 1
+2 2, 2 0 (1) : 1
+3 -1, 3 2 (0.75) : 1
+3 1, 2 1 (0.5) : 1
+1 3, 0 2 (1) : 2
+2 1, 1 1 (0.25) : 1
+"""
 
 
 def vector_inputs():
@@ -81,9 +137,27 @@ def pid_sequences():
             "runs": runs}
 
 
+def mixed_vectors():
+    from shared.fuzzy.fis import read_fis
+    system = read_fis(MIXED_FIS, "mixed.fis")
+    rng = random.Random(7)
+    engines = {"exact": FixedEngine(system, "exact"), "discrete_51": FixedEngine(system, "discrete", 51)}
+    cases = []
+    for inputs_u in [[0, 0], [SPAN_U, SPAN_U], [SPAN_U // 2, SPAN_U // 2]] + \
+            [[rng.randint(0, SPAN_U), rng.randint(0, SPAN_U)] for _ in range(150)]:
+        case = {"in_u": inputs_u}
+        for name, engine in engines.items():
+            out = [0] * engine.n_outputs
+            engine.evaluate_u(inputs_u, out)
+            case[name] = out
+        cases.append(case)
+    return {"fis": MIXED_FIS, "discrete_points": 51, "cases": cases}
+
+
 def render_all():
     dump = lambda data: json.dumps(data, indent=None, separators=(",", ":")) + "\n"  # noqa: E731
-    return {VECTORS: dump(build()), PID_VECTORS: dump(pid_sequences())}
+    return {VECTORS: dump(build()), PID_VECTORS: dump(pid_sequences()),
+            MIXED_VECTORS: dump(mixed_vectors())}
 
 
 def main(argv):
