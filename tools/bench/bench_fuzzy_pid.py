@@ -40,8 +40,17 @@ ERROR_STEP_MAX_TICKS = 20
 
 
 def inputs(n, seed=1):
+    """(setpoint, measurement) pairs of a loop that is working: the error wanders
+    within +-ERROR_MAX_TICKS by at most ERROR_STEP_MAX_TICKS per step, so E and
+    EC are mostly inside their universes and 2 sets of each are active, the
+    costly case (saturated inputs fire fewer rules)."""
     rng = random.Random(seed)
-    return [(rng.uniform(-120, 120), rng.uniform(-120, 120)) for _ in range(n)]
+    error, pairs = 0.0, []
+    for _ in range(n):
+        error += rng.uniform(-ERROR_STEP_MAX_TICKS, ERROR_STEP_MAX_TICKS) * 0.9
+        error = max(-ERROR_MAX_TICKS * 0.95, min(ERROR_MAX_TICKS * 0.95, error))
+        pairs.append((0.0, -error))
+    return pairs
 
 
 def our_float(defuzz="exact", points=101):
@@ -103,13 +112,14 @@ def skfuzzy_anchor(universe_points):
         simulation.input["E"] = ev
         simulation.input["EC"] = ecv
         simulation.compute()
-        return [simulation.output[name] for name in OUTPUT_NAMES]
+        return [float(simulation.output[name]) for name in OUTPUT_NAMES]
     anchor = AnchorPID(infer)
     return anchor.update
 
 
 def pyfuzzylite_anchor(resolution):
     import fuzzylite as fl
+    import numpy
     system = build_seed_system()
     engine = fl.Engine(name="seed")
 
@@ -136,8 +146,25 @@ def pyfuzzylite_anchor(resolution):
         e_var.value = ev
         ec_var.value = ecv
         engine.process()
-        return [v.value for v in engine.output_variables]
+        # pyfuzzylite 8 holds each value as a one-element array
+        return [float(numpy.ravel(v.value)[0]) for v in engine.output_variables]
     return AnchorPID(infer).update
+
+
+def check_agreement(samples):
+    """The rows must compute the same thing: ours and the anchors' outputs."""
+    ours = our_float("exact")
+    anchors = {"pyfuzzylite": pyfuzzylite_anchor(1000), "scikit-fuzzy": skfuzzy_anchor(601)}
+    worst = {name: 0.0 for name in anchors}
+    for sp, meas in samples:
+        expected = ours(sp, meas)
+        for name, anchor in anchors.items():
+            worst[name] = max(worst[name], abs(anchor(sp, meas) - expected))
+    for name, diff in worst.items():
+        print(f"agreement check: {name} PID output within {diff:.4f} PWM of ours over "
+              f"{len(samples)} steps")
+        if diff > 0.5:
+            raise SystemExit(f"{name} disagrees with ALEX by {diff}: not the same system")
 
 
 def time_rows(rows, samples, rounds):
@@ -206,6 +233,7 @@ def main():
         "scikit-fuzzy 0.5, 61-point universe": (skfuzzy_anchor(61), 4),
         "scikit-fuzzy 0.5, 601-point universe": (skfuzzy_anchor(601), 3),
     }
+    check_agreement(samples[:50])
     medians = time_rows(rows, samples, rounds)
     ours = medians["ALEX float, exact centroid"]
     print(f"# fuzzy-PID full update (3 outputs + PID step), {platform.python_implementation()} "
