@@ -163,8 +163,8 @@ class SetpointPlans:
     def __init__(self, geometry, straight_mm, diagonal_mm=None):
         if diagonal_mm is None:
             diagonal_mm = straight_mm * math.sqrt(2.0)
-        if not straight_mm > 0 or not diagonal_mm > 0:
-            raise ConfigError("setpoint distances must be > 0, got %r and %r"
+        if not (0 < straight_mm < math.inf and 0 < diagonal_mm < math.inf):
+            raise ConfigError("setpoint distances must be finite and > 0, got %r and %r"
                               % (straight_mm, diagonal_mm))
         self.geometry = geometry
         self.straight_mm = straight_mm
