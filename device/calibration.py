@@ -69,6 +69,19 @@ class Calibration:
         self.learnt.setdefault(name, []).append(
             (float(hz_rgb[0]), float(hz_rgb[1]), float(hz_rgb[2]), float(distance_cm)))
 
+    def adopt_learnt(self, older):
+        """Takes over the colours learnt under an older calibration. They were
+        stored as raw Hz under its references; a card reflects the same fraction
+        of the white card whatever lamp or scaling, so each is carried over as the
+        same calibrated level under this calibration's references. Returns how
+        many colours were kept."""
+        from shared.color.features import reexpress
+        old_refs, new_refs = older.references(), self.references()
+        for name in older.learnt:
+            for sample in older.learnt[name]:
+                self.learn(name, reexpress(sample[:3], old_refs, new_refs), sample[3])
+        return len(older.learnt)
+
     def color_table(self):
         table = ColorTable(self.references())
         for name in self.learnt:
@@ -102,48 +115,77 @@ class Calibration:
         return data
 
 
-def _number(table, key, path, section):
-    value = table.get(key) if isinstance(table, dict) else None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError("calibration file %s: [%s] %s must be a number; run `alex color "
-                          "calibrate` to write a new one" % (path, section, key))
-    return float(value)
+SCALINGS_PERCENT = (2, 20, 100)     # S0/S1 settings a reading can be taken at
+REDO = "; run `alex color calibrate` to write a new one"
+
+
+def _is_number(value):
+    return not isinstance(value, bool) and isinstance(value, (int, float))
+
+
+def _finite(value):
+    """float(value) if it is a finite number, else None (a huge int is not finite as a float)."""
+    if not _is_number(value):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:
+        return None
+    if number != number or number in (float("inf"), float("-inf")):
+        return None
+    return number
+
+
+def _number(table, key, path, section, low=None, what="a finite number"):
+    value = _finite(table.get(key) if isinstance(table, dict) else None)
+    if value is None or (low is not None and value < low):
+        raise ConfigError("calibration file %s: [%s] %s must be %s%s" % (path, section, key, what, REDO))
+    return value
+
+
+def _number_list(entry, key, path, name, zero_allowed, what, default=None):
+    column = entry.get(key, default) if isinstance(entry, dict) else None
+    values = [_finite(v) for v in column] if isinstance(column, list) else None
+    if not values or any(v is None or v < 0 or (v == 0 and not zero_allowed) for v in values):
+        raise ConfigError("calibration file %s: [colors.%s] %s must be a list of %s%s"
+                          % (path, name, key, what, REDO))
+    return values
 
 
 def calibration_from_toml_data(data, path):
     for section in ("calibration", "dark", "white"):
         if not isinstance(data.get(section), dict):
-            raise ConfigError("calibration file %s has no [%s] table; run `alex color calibrate` "
-                              "to write a new one" % (path, section))
-    dark = [_number(data["dark"], c + "_hz", path, "dark") for c in CHANNELS]
-    white = [_number(data["white"], c + "_hz", path, "white") for c in CHANNELS]
+            raise ConfigError("calibration file %s has no [%s] table%s" % (path, section, REDO))
+    # a dark reading may be 0 Hz (no edge at all when covered)
+    dark = [_number(data["dark"], c + "_hz", path, "dark", 0.0, "a finite frequency >= 0 Hz")
+            for c in CHANNELS]
+    white = [_number(data["white"], c + "_hz", path, "white", 0.0, "a finite frequency > 0 Hz")
+             for c in CHANNELS]
     meta = data["calibration"]
     date = meta.get("date") if isinstance(meta.get("date"), str) else None
-    scaling = int(_number(meta, "scaling_percent", path, "calibration"))
-    white_cm = _number(meta, "white_distance_cm", path, "calibration") \
-        if "white_distance_cm" in meta else 2.0
+    scaling = _number(meta, "scaling_percent", path, "calibration", None,
+                      "one of 2, 20 or 100 (the TCS3200's S0/S1 settings)")
+    if scaling not in SCALINGS_PERCENT:
+        raise ConfigError("calibration file %s: [calibration] scaling_percent must be one of 2, 20 "
+                          "or 100 (the TCS3200's S0/S1 settings), not %r%s" % (path, scaling, REDO))
+    white_cm = _number(meta, "white_distance_cm", path, "calibration", 0.0,
+                       "a finite distance in cm") if "white_distance_cm" in meta else 2.0
     learnt = {}
     colors = data.get("colors", {})
     if not isinstance(colors, dict):
         raise ConfigError("calibration file %s: [colors] must hold tables" % path)
     for name in colors:
-        entry = colors[name]
-        columns = []
-        for key in ("r_hz", "g_hz", "b_hz"):
-            column = entry.get(key) if isinstance(entry, dict) else None
-            if not isinstance(column, list) or not column or not all(
-                    isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in column):
-                raise ConfigError("calibration file %s: [colors.%s] %s must be a list of positive "
-                                  "frequencies" % (path, name, key))
-            columns.append(column)
-        distances = entry.get("distance_cm", [0.0] * len(columns[0]))
+        columns = [_number_list(colors[name], key, path, name, False, "positive finite frequencies")
+                   for key in ("r_hz", "g_hz", "b_hz")]
+        distances = _number_list(colors[name], "distance_cm", path, name, True,
+                                 "finite distances >= 0 cm", [0.0] * len(columns[0]))
         if not (len(columns[0]) == len(columns[1]) == len(columns[2]) == len(distances)):
             raise ConfigError("calibration file %s: [colors.%s] has lists of different lengths"
                               % (path, name))
-        learnt[name] = [(float(columns[0][i]), float(columns[1][i]), float(columns[2][i]),
-                         float(distances[i])) for i in range(len(distances))]
+        learnt[name] = [(columns[0][i], columns[1][i], columns[2][i], distances[i])
+                        for i in range(len(distances))]
     try:
-        return Calibration(dark, white, date, scaling, learnt, white_cm, path)
+        return Calibration(dark, white, date, int(scaling), learnt, white_cm, path)
     except ValueError as error:
         raise ConfigError("calibration file %s is unusable: %s; run `alex color calibrate` again"
                           % (path, error))
@@ -155,6 +197,10 @@ def load_calibration(path=None):
     try:
         with open(path) as handle:
             text = handle.read()
+    except UnicodeError:
+        raise ConfigError("calibration file %s is not UTF-8 text (is it the right file?): run "
+                          "`alex color calibrate` to write a new one, or pass --calibration FILE"
+                          % path)
     except OSError:
         raise ConfigError("calibration file %s is missing or unreadable: run `alex color "
                           "calibrate` to make it, or pass --calibration FILE" % path)
@@ -163,29 +209,64 @@ def load_calibration(path=None):
     except tomlite.TomlError as error:
         raise ConfigError("calibration file %s is corrupt (%s): fix it or run `alex color "
                           "calibrate` to write a new one" % (path, error))
-    except UnicodeError:
-        raise ConfigError("calibration file %s is not text: run `alex color calibrate`" % path)
     return calibration_from_toml_data(data, path)
 
 
+S_IFMT = 0o170000
+S_IFDIR = 0o040000
+EEXIST = 17
+
+
+def _is_directory(path):
+    import os
+    try:
+        return (os.stat(path)[0] & S_IFMT) == S_IFDIR
+    except OSError:
+        return False
+
+
+def _remove_quietly(path):
+    import os
+    try:
+        os.remove(path)
+    except OSError:
+        pass
+
+
 def save_calibration(calibration, path=None):
+    """Writes the file through a temporary one renamed over it, so a failed
+    write never leaves a half-written calibration (nor the temporary) behind."""
     from device import tomlite
+    import os
     path = path or calibration.path or default_path()
+    if _is_directory(path):
+        raise ConfigError("cannot write the calibration to %s: it is a directory; give a file "
+                          "name, such as %s/%s" % (path, path.rstrip("/"), FILE_NAME))
     _make_parent_dirs(path)
     text = tomlite.dumps(calibration.to_toml_data(),
                          "ALEX TCS3200 calibration, written by `alex color calibrate` on %s.\n"
                          "Frequencies in Hz at %d %% scaling; see device/calibration.py."
                          % (calibration.date, calibration.scaling_percent))
     temporary = path + ".tmp"
-    with open(temporary, "w") as handle:
-        handle.write(text)
-    import os
-    os.rename(temporary, path)    # never leave a half-written file behind
+    try:
+        with open(temporary, "w") as handle:
+            handle.write(text)
+        os.rename(temporary, path)
+    except OSError as error:
+        _remove_quietly(temporary)
+        raise ConfigError("cannot write the calibration to %s (%s): choose a writable place "
+                          "with --output FILE or $%s" % (path, _os_error_text(error), ENV_VAR))
     calibration.path = path
     return path
 
 
+def _os_error_text(error):
+    return getattr(error, "strerror", None) or "OS error %s" % (error.args[0] if error.args else "?")
+
+
 def _make_parent_dirs(path):
+    """mkdir -p of the file's directory: an existing directory is fine, anything
+    else in the way (a file, no permission) is an error naming it."""
     import os
     cut = path.rfind("/")
     if cut <= 0:
@@ -193,13 +274,39 @@ def _make_parent_dirs(path):
     parts = path[:cut].split("/")
     current = "" if path.startswith("/") else "."
     for part in parts:
-        if not part:
+        if not part or part == ".":
             continue
         current = current + "/" + part
         try:
             os.mkdir(current)
-        except OSError:
-            pass
+        except OSError as error:
+            if error.args and error.args[0] == EEXIST and _is_directory(current):
+                continue
+            if _is_directory(current):      # some ports say EACCES for an existing directory
+                continue
+            shown = current[2:] if current.startswith("./") else current
+            why = "it is a file, not a directory" if error.args and error.args[0] == EEXIST \
+                else "cannot make that directory: %s" % _os_error_text(error)
+            raise ConfigError("cannot write the calibration to %s: %s, %s; choose another place "
+                              "with --output FILE or $%s" % (path, shown, why, ENV_VAR))
+
+
+def backup_calibration(path):
+    """Copies an existing file to PATH.bak; returns that path, or None if there
+    was nothing to keep."""
+    try:
+        with open(path, "rb") as handle:
+            old = handle.read()
+    except OSError:
+        return None
+    backup = path + ".bak"
+    try:
+        with open(backup, "wb") as handle:
+            handle.write(old)
+    except OSError as error:
+        raise ConfigError("cannot keep a copy of %s as %s (%s): nothing was written"
+                          % (path, backup, _os_error_text(error)))
+    return backup
 
 
 def measure_reference(sensor, samples=5):

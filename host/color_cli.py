@@ -105,14 +105,29 @@ def parse_reading(line, line_number, units):
             raise AlexError("line %d: no \"%s\" key: each line needs r, g and b (%s)"
                             % (line_number, key, unit))
         value = data[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                not math.isfinite(value) or value <= 0:
-            raise AlexError("line %d: \"%s\" must be a positive number of %s, got %s"
-                            % (line_number, key, unit, json.dumps(value)))
-        values.append(float(value))
+        number = _finite_float(value)
+        if number is None or number <= 0:
+            shown = json.dumps(value)
+            if len(shown) > 40:       # a 400-digit number is not worth echoing whole
+                shown = shown[:20] + "..." + shown[-8:] + " (%d characters)" % len(shown)
+            raise AlexError("line %d: \"%s\" must be a positive finite number of %s, got %s"
+                            % (line_number, key, unit, shown))
+        values.append(number)
     if units == "us":
         return tuple(1e6 / v for v in values)
     return tuple(values)
+
+
+def _finite_float(value):
+    """float(value) for a finite JSON number, else None: JSON integers are
+    unbounded, and one too big for a float is as bad a reading as 1e999."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        number = float(value)
+    except OverflowError:
+        return None
+    return number if math.isfinite(number) else None
 
 
 def build_classifier(name, calibration_path):
@@ -144,9 +159,30 @@ def cmd_classify(args):
 
 # --- the sensor commands ---------------------------------------------------
 
+def _check_sim_scene(args, scene_color):
+    """On the sim back-end the scene must be one the sensor model can show:
+    checked before any pin is claimed, so a typo costs nothing."""
+    from device.hal import backend_name
+    from shared.color.sensor_model import SensorModel
+    if backend_name(args.hal) != "sim":
+        return
+    known = SensorModel().colors
+    color = scene_color or args.sim_color
+    if color not in known:
+        option = "the colour name" if scene_color else "--sim-color"
+        raise AlexError("the sim back-end can only show the cards of its sensor model (%s): "
+                        "%s %r is not one of them" % (", ".join(known), option, color))
+    for option, value, low, high in (("--sim-distance-cm", args.sim_distance_cm, 0.5, 50.0),
+                                     ("--sim-gain", args.sim_gain, 0.01, 100.0),
+                                     ("--sim-noise", args.sim_noise, 0.0, 0.5)):
+        if not (math.isfinite(value) and low <= value <= high):
+            raise AlexError("%s must be between %g and %g, not %g" % (option, low, high, value))
+
+
 def _open(args, scene_color=None):
     from device.hal.sim_tcs3200 import SimScene
     from device.sensor_setup import open_sensor
+    _check_sim_scene(args, scene_color)
     scene = SimScene(scene_color or args.sim_color, args.sim_distance_cm, args.sim_gain,
                      noise=args.sim_noise)
     hal_options = {"edge_jitter_us": 2.0, "seed": 1} if (args.hal or "").lower() == "sim" else None
@@ -180,11 +216,50 @@ def _show(label, hz):
 
 def cmd_calibrate(args):
     from device.calibration import Calibration, default_path, load_calibration, save_calibration
-    from device.tcs3200 import SensorTimeout
     path = args.output or default_path()
     hal, sensor, sim = _open(args)
+    try:
+        dark, white = _calibration_steps(args, sensor, sim, hal.name)
+    finally:
+        hal.close()
+    try:
+        calibration = Calibration(dark, white, scaling_percent=sensor.scaling_percent,
+                                  white_distance_cm=2.0)
+    except ValueError as error:
+        raise AlexError("calibration not saved: %s" % error)
+    # The old file's learnt colours are kept, carried over to the new references.
+    # The old file itself is kept as .bak: a recalibration is never a loss.
+    exists = _exists(path)
+    kept, unreadable = 0, None
+    if exists:
+        try:
+            kept = calibration.adopt_learnt(load_calibration(path))
+        except ConfigError as error:
+            unreadable = error
+    from device.calibration import backup_calibration
+    backup = backup_calibration(path) if exists else None
+    save_calibration(calibration, path)
+    print("Saved to %s (%s)." % (path, calibration.date))
+    if kept:
+        print("Kept the old file's %d learnt colour(s) (%s), carried over to the new references."
+              % (kept, ", ".join(sorted(calibration.learnt))))
+    if unreadable:
+        print("The old file could not be read, so no learnt colours were kept from it (%s)."
+              % unreadable)
+    if backup:
+        print("The previous file is kept as %s." % backup)
+    return 0
+
+
+def _exists(path):
+    import os
+    return os.path.exists(path)
+
+
+def _calibration_steps(args, sensor, sim, hal_name):
+    from device.tcs3200 import SensorTimeout
     print("TCS3200 calibration (%s back-end, %d %% scaling), %d readings per step."
-          % (hal.name, sensor.scaling_percent, args.samples))
+          % (hal_name, sensor.scaling_percent, args.samples))
     _ask("1/2 Dark: cover the sensor (LEDs' light must not come back: press a black card "
          "against it).", "dark")
     if sim:
@@ -202,22 +277,7 @@ def cmd_calibrate(args):
         sim.refresh()
     white = _measure(sensor, args.samples)
     _show("white", white)
-    try:
-        calibration = Calibration(dark, white, scaling_percent=sensor.scaling_percent,
-                                  white_distance_cm=2.0)
-    except ValueError as error:
-        raise AlexError("calibration not saved: %s" % error)
-    try:
-        dropped = len(load_calibration(path).learnt)
-    except ConfigError:
-        dropped = 0
-    save_calibration(calibration, path)
-    hal.close()
-    print("Saved to %s (%s)." % (path, calibration.date))
-    if dropped:
-        print("The old file's %d learnt colour(s) were recorded under the old references and are "
-              "not kept: record them again with `alex color learn NAME`." % dropped)
-    return 0
+    return dark, white
 
 
 def _distances(text):
@@ -239,20 +299,20 @@ def cmd_learn(args):
     distances = _distances(args.distances)
     calibration = load_calibration(args.calibration)
     hal, sensor, sim = _open(args, scene_color=name)
-    if sim and name not in sim.model.colors:
-        raise AlexError("the sim back-end can only show the cards of its model (%s), not %r"
-                        % (", ".join(sim.model.colors), name))
     before = len(calibration.learnt.get(name, []))
-    for distance_cm in distances:
-        _ask("Hold the %s card %g cm in front of the sensor." % (name, distance_cm), "%g cm" % distance_cm)
-        if sim:
-            sim.scene.distance_cm = distance_cm
-            sim.refresh()
-        hz = _measure(sensor, args.samples)
-        _show("%s at %g cm" % (name, distance_cm), hz)
-        calibration.learn(name, hz[:3], distance_cm)
+    try:
+        for distance_cm in distances:
+            _ask("Hold the %s card %g cm in front of the sensor." % (name, distance_cm),
+                 "%g cm" % distance_cm)
+            if sim:
+                sim.scene.distance_cm = distance_cm
+                sim.refresh()
+            hz = _measure(sensor, args.samples)
+            _show("%s at %g cm" % (name, distance_cm), hz)
+            calibration.learn(name, hz[:3], distance_cm)
+    finally:
+        hal.close()
     path = save_calibration(calibration)
-    hal.close()
     print("Learnt %s: %d reading(s) added (%d in all) to %s." % (
         name, len(distances), before + len(distances), path))
     return 0

@@ -98,3 +98,108 @@ def test_tomlite_is_the_same_under_micropython(micropython):
     result = run_micropython(micropython, script)
     assert result.returncode == 0, result.stderr
     assert result.stdout.split("\n")[:2] == ["73000.0 [5883.5, 3876.7] 2026-12-12", "True"]
+
+
+def test_a_file_that_is_not_utf8_is_named_not_a_traceback(tmp_path):
+    path = tmp_path / "latin1.toml"
+    good = tomlite.dumps(sample_calibration().to_toml_data())
+    path.write_bytes(good.encode() + b"# caf\xe9 \xff\xfe\n")     # invalid UTF-8, real bytes
+    with pytest.raises(ConfigError) as info:
+        load_calibration(str(path))
+    assert str(path) in str(info.value) and "UTF-8" in str(info.value)
+
+
+def corrupted(section, key, value):
+    data = sample_calibration().to_toml_data()
+    target = data
+    for part in section.split("."):
+        target = target[part]
+    target[key] = value
+    return data
+
+
+@pytest.mark.parametrize("section, key, value", [
+    ("calibration", "scaling_percent", float("nan")),
+    ("calibration", "scaling_percent", float("inf")),
+    ("calibration", "scaling_percent", 10**400),
+    ("calibration", "scaling_percent", 37),
+    ("calibration", "white_distance_cm", float("nan")),
+    ("calibration", "white_distance_cm", -2.0),
+    ("dark", "g_hz", float("-inf")),
+    ("dark", "g_hz", -5.0),
+    ("white", "b_hz", float("inf")),
+    ("white", "clear_hz", float("nan")),
+    ("colors.red", "distance_cm", "far"),
+    ("colors.red", "distance_cm", [2.0, float("nan")]),
+    ("colors.red", "distance_cm", [2.0, "8"]),
+    ("colors.red", "r_hz", [float("inf"), 3969.8]),
+    ("colors.red", "g_hz", 10**400),
+])
+def test_corrupt_values_are_named_by_file_and_field(tmp_path, section, key, value):
+    path = tmp_path / "bad_value.toml"
+    huge = isinstance(value, int) and value > 10**300        # too big for a float
+    text = tomlite.dumps(corrupted(section, key, 424242 if huge else value))
+    path.write_text(text.replace("424242", str(value)) if huge else text)
+    with pytest.raises(ConfigError) as info:
+        load_calibration(str(path))
+    assert str(path) in str(info.value) and key in str(info.value)
+
+
+def test_the_sample_file_itself_loads(tmp_path):
+    """The corruptions above start from a file that is fine as it is."""
+    path = tmp_path / "fine.toml"
+    path.write_text(tomlite.dumps(sample_calibration().to_toml_data()))
+    assert load_calibration(str(path)).learnt["red"][0][3] == 2.0
+
+
+def test_an_output_under_a_file_is_an_error_naming_it(tmp_path):
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    path = str(blocker / "cal.toml")
+    with pytest.raises(ConfigError) as info:
+        save_calibration(sample_calibration(), path)
+    assert path in str(info.value) and "not a directory" in str(info.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_an_output_that_is_a_directory_is_refused_and_leaves_no_temporary(tmp_path):
+    target = tmp_path / "adir"
+    target.mkdir()
+    with pytest.raises(ConfigError) as info:
+        save_calibration(sample_calibration(), str(target))
+    assert str(target) in str(info.value) and "directory" in str(info.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir"] and not list(target.iterdir())
+
+
+def test_a_failed_write_removes_its_temporary(tmp_path, monkeypatch):
+    import os
+    path = str(tmp_path / "cal.toml")
+
+    def refuse(src, dst):
+        raise PermissionError(13, "Permission denied")
+    monkeypatch.setattr(os, "rename", refuse)
+    with pytest.raises(ConfigError) as info:
+        save_calibration(sample_calibration(), path)
+    assert path in str(info.value) and "Permission denied" in str(info.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unmakeable_parent_directory_is_an_error_not_ignored(tmp_path, monkeypatch):
+    import os
+
+    def refuse(path, *mode):
+        raise PermissionError(13, "Permission denied")
+    monkeypatch.setattr(os, "mkdir", refuse)
+    path = str(tmp_path / "new" / "cal.toml")
+    with pytest.raises(ConfigError) as info:
+        save_calibration(sample_calibration(), path)
+    assert "new" in str(info.value) and "Permission denied" in str(info.value)
+
+
+def test_adopted_learnt_colours_keep_their_calibrated_level():
+    old = sample_calibration()
+    new = Calibration((10.0, 10.0, 10.0, 40.0), (2 * 19600.0, 2 * 24400.0, 2 * 29400.0, 146000.0))
+    assert new.adopt_learnt(old) == 1
+    for before, after in zip(old.learnt["red"], new.learnt["red"]):
+        assert after[3] == before[3]
+        assert new.normalised(after[:3]) == pytest.approx(old.normalised(before[:3]), rel=1e-12)

@@ -103,3 +103,64 @@ def test_read_without_a_sensor_package_says_which_is_missing():
 def test_learn_rejects_bad_names(tmp_path):
     result = run_alex(["color", "learn", "unknown", "--hal", "sim"])
     assert result.returncode == 2 and "not 'unknown'" in result.stderr
+
+
+def test_a_huge_integer_is_a_bad_line_not_an_overflow():
+    huge = "1" + "0" * 400
+    stdin = '{"r": 252, "g": 399, "b": 258}\n{"r": %s, "g": 399, "b": 258}\n' % huge
+    result = run_alex(["color", "classify"], stdin=stdin)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "line 2" in result.stderr and '"r"' in result.stderr and "finite" in result.stderr
+    assert len(result.stderr) < 400                    # the number is not echoed whole
+    assert len(result.stdout.splitlines()) == 1
+
+
+def test_unknown_sim_colours_are_refused_before_the_sensor_opens(tmp_path):
+    learn = run_alex(["color", "learn", "Rouge", "--hal", "sim", "--calibration",
+                      str(tmp_path / "none.toml")], stdin="\n\n\n")
+    read = run_alex(["color", "read", "--hal", "sim", "--sim-color", "nope"])
+    calibrate = run_alex(["color", "calibrate", "--hal", "sim", "--sim-color", "nope",
+                          "--output", str(tmp_path / "c.toml")], stdin="\n\n")
+    for result, clue in ((read, "'nope'"), (calibrate, "'nope'")):
+        assert result.returncode == 2 and clue in result.stderr and "red" in result.stderr
+        assert "Traceback" not in result.stderr
+    assert learn.returncode == 2 and "Traceback" not in learn.stderr      # no file yet: named
+    path = tmp_path / "cal.toml"
+    assert run_alex(["color", "calibrate", "--hal", "sim", "--output", str(path)],
+                    stdin="\n\n").returncode == 0
+    learn = run_alex(["color", "learn", "Rouge", "--hal", "sim", "--calibration", str(path)],
+                     stdin="\n\n\n")
+    assert learn.returncode == 2 and "'rouge'" in learn.stderr and "Traceback" not in learn.stderr
+
+
+def test_unwritable_output_is_named_and_leaves_nothing(tmp_path):
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    directory = tmp_path / "adir"
+    directory.mkdir()
+    for output in (blocker / "cal.toml", directory):
+        result = run_alex(["color", "calibrate", "--hal", "sim", "--output", str(output)],
+                          stdin="\n\n")
+        assert result.returncode == 2 and str(output) in result.stderr
+        assert "Traceback" not in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir", "afile"]
+    assert not list(directory.iterdir())
+
+
+def test_recalibrating_keeps_learnt_colours_and_a_backup(tmp_path):
+    path = tmp_path / "cal.toml"
+    calibrate = ["color", "calibrate", "--hal", "sim", "--output", str(path), "--samples", "3"]
+    assert run_alex(calibrate, stdin="\n\n").returncode == 0
+    learn = run_alex(["color", "learn", "orange", "--hal", "sim", "--calibration", str(path),
+                      "--distances", "2,8", "--samples", "3"], stdin="\n\n")
+    assert learn.returncode == 0, learn.stderr
+    before = path.read_text()
+    # a brighter lamp: new references, and orange must still be recognised
+    again = run_alex(calibrate + ["--sim-gain", "1.3"], stdin="\n\n")
+    assert again.returncode == 0, again.stderr
+    assert "Kept the old file's 1 learnt colour(s) (orange)" in again.stdout
+    assert (tmp_path / "cal.toml.bak").read_text() == before
+    assert "[colors.orange]" in path.read_text() and path.read_text() != before
+    read = run_alex(["color", "read", "--hal", "sim", "--calibration", str(path),
+                     "--sim-color", "orange", "--sim-distance-cm", "5", "--sim-gain", "1.3"])
+    assert read.returncode == 0 and json.loads(read.stdout)["color"] == "orange", read.stdout
