@@ -42,9 +42,13 @@ def open_sensor(hal_name=None, pins=None, scene=None, scaling_percent=20, hal_op
     back-end, else None."""
     pins = configured_pins(pins)
     hal = open_hal(hal_name, **(hal_options or {}))
-    sim = None
-    if hal.name == "sim":
-        from device.hal.sim_tcs3200 import SimScene, SimTCS3200
-        sim = SimTCS3200(hal, scene=scene or SimScene(), **pins)
-    sensor = TCS3200(hal, scaling_percent=scaling_percent, **pins)
+    try:
+        sim = None
+        if hal.name == "sim":
+            from device.hal.sim_tcs3200 import SimScene, SimTCS3200
+            sim = SimTCS3200(hal, scene=scene or SimScene(), **pins)
+        sensor = TCS3200(hal, scaling_percent=scaling_percent, **pins)
+    except Exception:
+        hal.close()          # a pin that could not be claimed must not keep the others
+        raise
     return hal, sensor, sim

@@ -207,3 +207,101 @@ def test_lgpio_finds_the_header_chip_on_an_old_kernel_pi5(monkeypatch):
     assert open_hal("lgpio").handle == 104 and fake.closed == [100]
     monkeypatch.setenv("ALEX_GPIOCHIP", "0")               # the user's choice wins
     assert open_hal("lgpio").handle == 100
+
+
+class BusyLgpio(FakeLgpio):
+    """GPIO24 is held by another process (alex.service): lgpio raises, as it
+    does by default, or returns the negative code with lgpio.exceptions off."""
+    LG_GPIO_BUSY = -50
+
+    def __init__(self, raising=True):
+        super().__init__()
+        self.raising, self.closed = raising, 0
+
+    def error_text(self, code):
+        return "GPIO busy" if code == self.LG_GPIO_BUSY else "unknown"
+
+    def gpio_claim_input(self, handle, gpio, flags=0):
+        if self.raising:
+            raise self.error("'GPIO busy'")
+        return self.LG_GPIO_BUSY
+
+    def gpiochip_close(self, handle):
+        self.closed += 1
+
+
+@pytest.mark.parametrize("raising", [True, False])
+def test_lgpio_busy_pins_say_to_stop_the_service_and_free_the_others(monkeypatch, raising):
+    from device.hal import HalUnavailable
+    from device.sensor_setup import open_sensor
+    fake = BusyLgpio(raising)
+    monkeypatch.setitem(sys.modules, "lgpio", fake)
+    with pytest.raises(HalUnavailable) as info:
+        open_sensor("lgpio")
+    message = str(info.value)
+    assert "GPIO24" in message and "busy" in message and "systemctl stop alex" in message
+    assert sorted(fake.freed) == [17, 22, 23, 27] and fake.closed == 1   # nothing kept
+
+
+@pytest.mark.parametrize("raising", [True, False])
+def test_lgpio_alert_failure_is_named(monkeypatch, raising):
+    from device.hal import HalUnavailable
+
+    class NoAlert(FakeLgpio):
+        def error_text(self, code):
+            return "bad alert"
+
+        def gpio_claim_alert(self, handle, gpio, edge, flags=0, notify=None):
+            if raising:
+                raise self.error("'GPIO busy'")
+            return -7
+    monkeypatch.setitem(sys.modules, "lgpio", NoAlert())
+    hal = open_hal("lgpio")
+    with pytest.raises(HalUnavailable) as info:
+        hal.edge_times_us(hal.Pin(24, hal.Pin.IN), 3, timeout_us=10_000)
+    assert "watch GPIO24" in str(info.value)
+
+
+@pytest.mark.parametrize("text", ["abc", "-1", "4x", " "])
+def test_bad_gpiochip_variable_is_named(monkeypatch, text):
+    from device.hal import HalUnavailable
+    monkeypatch.setitem(sys.modules, "lgpio", FakeLgpio())
+    monkeypatch.setenv("ALEX_GPIOCHIP", text)
+    if not text.strip():
+        assert open_hal("lgpio").handle == 3            # blank: as if unset
+        return
+    with pytest.raises(HalUnavailable) as info:
+        open_hal("lgpio")
+    assert "ALEX_GPIOCHIP" in str(info.value) and repr(text.strip()) in str(info.value)
+
+
+def test_lgpio_chip_that_cannot_open_is_named(monkeypatch):
+    from device.hal import HalUnavailable
+
+    class NoChip(FakeLgpio):
+        def gpiochip_open(self, chip):
+            raise self.error("can not open gpiochip")
+    monkeypatch.setitem(sys.modules, "lgpio", NoChip())
+    monkeypatch.delenv("ALEX_GPIOCHIP", raising=False)
+    with pytest.raises(HalUnavailable) as info:
+        open_hal("lgpio")
+    assert "gpiochip" in str(info.value) and "ALEX_GPIOCHIP" in str(info.value)
+
+
+@pytest.mark.parametrize("error", [RuntimeError("Cannot determine SOC peripheral base address"),
+                                   PermissionError(13, "No access to /dev/mem")])
+def test_rpigpio_that_cannot_run_here_suggests_lgpio(monkeypatch, error):
+    from device.hal import HalUnavailable
+    import builtins
+    real_import = builtins.__import__
+
+    def failing_import(name, *args, **kwargs):
+        if name.startswith("RPi"):
+            raise error
+        return real_import(name, *args, **kwargs)
+    monkeypatch.delitem(sys.modules, "RPi", raising=False)
+    monkeypatch.delitem(sys.modules, "RPi.GPIO", raising=False)
+    monkeypatch.setattr(builtins, "__import__", failing_import)
+    with pytest.raises(HalUnavailable) as info:
+        open_hal("rpigpio")
+    assert "ALEX_HAL=lgpio" in str(info.value) and str(error) in str(info.value)

@@ -37,6 +37,13 @@ REQUIREMENTS = {
 }
 
 
+ALTERNATIVES = {
+    "rpigpio": "on a Pi 5 (and on any Pi with python3-lgpio) use ALEX_HAL=lgpio; otherwise check "
+               "that the user is in the 'gpio' group",
+    "lgpio": "check that the user is in the 'gpio' group, or use ALEX_HAL=sim on a desktop",
+}
+
+
 class HalUnavailable(AlexError):
     """The chosen HAL back-end cannot run here (its package is missing)."""
 
@@ -75,6 +82,13 @@ def require_module(backend, module_name=None):
         raise HalUnavailable(
             "the %s HAL back-end needs the Python package '%s', which is not installed: %s; "
             "on a desktop use %s=sim" % (backend, module_name, REQUIREMENTS[backend][1], ENV_VAR))
+    except (RuntimeError, OSError) as error:
+        # RPi.GPIO raises RuntimeError on import on a Pi 5 ("Cannot determine SOC
+        # peripheral base address") and OSError without /dev/gpiomem access.
+        raise HalUnavailable(
+            "the %s HAL back-end's package '%s' is installed but cannot run here (%s): %s"
+            % (backend, module_name, error, ALTERNATIVES.get(backend, "use %s=sim on a desktop"
+                                                              % ENV_VAR)))
 
 
 def open_hal(name=None, **options):
