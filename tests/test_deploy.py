@@ -95,22 +95,32 @@ def test_bad_arguments(tmp_path, args, clue):
     assert result.returncode == 2 and clue in result.stderr
 
 
-def test_remote_half_makes_a_system_site_venv_and_installs_the_unit(tmp_path):
+def run_remote(tmp_path, directory="alex", groups=("gpio", "dialout"), old_venv=None):
     """The Pi side, run here against a copy of the project with fake sudo,
-    systemctl, udevadm and python3 (no real system is touched)."""
+    systemctl, udevadm, getent and python3 (no real system is touched)."""
     home = tmp_path / "home"
-    project = home / "alex"
+    project = home / directory
     (project / "tools").mkdir(parents=True)
     for name in ("alex.service", "99-alex-uno.rules"):
         shutil.copy(REPO_ROOT / "tools" / name, project / "tools" / name)
+    if old_venv is not None:
+        (project / ".venv" / "bin").mkdir(parents=True)
+        shutil.copy(shutil.which("true"), project / ".venv" / "bin" / "python")
+        (project / ".venv" / "pyvenv.cfg").write_text(old_venv)
     fake_python = ('if [ "$1 $2" = "-m venv" ]; then mkdir -p "${@: -1}/bin"; '
                    'cp "$0" "${@: -1}/bin/python"; fi')
     fake_sudo = 'if [ "$1" = tee ]; then cat > "$FAKE_DIR/installed_unit"; fi'
+    fake_getent = 'case " %s " in *" $2 "*) exit 0 ;; *) exit 2 ;; esac' % " ".join(groups)
     path = fake_bin(tmp_path, ["python3", "sudo", "systemctl", "udevadm", "getent"],
-                    {"python3": fake_python, "sudo": fake_sudo})
+                    {"python3": fake_python, "sudo": fake_sudo, "getent": fake_getent})
     for tool in ("id", "sed", "grep", "mkdir", "cp", "cat"):
         os.symlink(shutil.which(tool), path / tool)
-    result = run(["-s", "--", "alex"], path, tmp_path, stdin=REMOTE.read_text(), cwd=str(home))
+    result = run(["-s", "--", directory], path, tmp_path, stdin=REMOTE.read_text(), cwd=str(home))
+    return result, project
+
+
+def test_remote_half_makes_a_system_site_venv_and_installs_the_unit(tmp_path):
+    result, project = run_remote(tmp_path)
     assert result.returncode == 0, result.stderr
     calls = log(tmp_path)
     assert "python3 [-m] [venv] [--system-site-packages] [%s/.venv]" % project in calls
@@ -139,3 +149,72 @@ def test_udev_rule_gives_a_stable_symlink_with_dialout_access():
         assert 'SUBSYSTEM=="tty"' in rule and 'SYMLINK+="alex-uno"' in rule
         assert 'GROUP="dialout"' in rule and 'ATTRS{idVendor}==' in rule
     assert any('"2341"' in r and '"0043"' in r for r in rules)    # the Uno R3
+
+
+@pytest.mark.parametrize("directory", [".", "./", "~", "~/", "./.", ".//", "./././", "~/alex"])
+def test_dir_that_is_the_home_itself_is_refused(tmp_path, directory):
+    """rsync --delete into the Pi user's home would delete everything else there."""
+    path = fake_bin(tmp_path, ["ssh", "rsync"])
+    for mode in ([], ["--dry-run"]):
+        result = run([str(DEPLOY), *mode, "--dir", directory, "pi@alex.local"], path, tmp_path)
+        assert result.returncode == 2 and "--dir" in result.stderr and "home" in result.stderr
+    assert log(tmp_path) == []
+
+
+def test_dir_is_normalised_before_use(tmp_path):
+    path = fake_bin(tmp_path, ["ssh", "rsync"])
+    result = run([str(DEPLOY), "--dir", "./robots//alex/", "pi@alex.local"], path, tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "[pi@alex.local:robots/alex/]" in log(tmp_path)[0]
+
+
+def test_dry_run_works_without_rsync_or_ssh(tmp_path):
+    path = fake_bin(tmp_path, [])
+    result = run([str(DEPLOY), "--dry-run", "pi@alex.local"], path, tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "+ rsync" in result.stdout and "+ ssh pi@alex.local" in result.stdout
+    assert "rsync is not installed" in result.stderr
+
+
+def test_remote_half_quotes_paths_with_sed_metacharacters(tmp_path):
+    result, project = run_remote(tmp_path, directory="robot|a&b")
+    assert result.returncode == 0, result.stderr
+    unit = (tmp_path / "installed_unit").read_text()
+    assert "WorkingDirectory=%s\n" % project in unit
+    assert "ExecStart=%s/.venv/bin/python -m device.run" % project in unit
+
+
+def test_remote_half_keeps_only_groups_that_exist(tmp_path):
+    (tmp_path / "none").mkdir()
+    result, _ = run_remote(tmp_path, groups=("dialout",))
+    assert result.returncode == 0, result.stderr
+    unit = (tmp_path / "installed_unit").read_text()
+    assert [line for line in unit.splitlines() if line.startswith("SupplementaryGroups")] == [
+        "SupplementaryGroups=dialout"]
+    result, _ = run_remote(tmp_path / "none", groups=())
+    assert result.returncode == 0, result.stderr
+    unit = (tmp_path / "none" / "installed_unit").read_text()
+    assert not [line for line in unit.splitlines() if line.startswith("SupplementaryGroups")]
+
+
+def test_remote_half_fixes_a_venv_without_system_site_packages(tmp_path):
+    result, project = run_remote(tmp_path, old_venv="home = /usr/bin\n"
+                                 "include-system-site-packages = false\n")
+    assert result.returncode == 0, result.stderr
+    assert "python3 [-m] [venv] [--system-site-packages] [%s/.venv]" % project in log(tmp_path)
+    assert "now uses the system site packages" in result.stdout
+
+
+def test_remote_half_leaves_a_good_venv_alone(tmp_path):
+    result, project = run_remote(tmp_path, old_venv="include-system-site-packages = true\n")
+    assert result.returncode == 0, result.stderr
+    assert not any(c.startswith("python3 [-m] [venv]") for c in log(tmp_path))
+
+
+def test_unit_has_no_ordering_cycle_and_udev_keeps_modemmanager_off():
+    unit = (REPO_ROOT / "tools" / "alex.service").read_text()
+    after = [line for line in unit.splitlines() if line.startswith("After=")]
+    assert "multi-user.target" not in " ".join(after)
+    rules = [line for line in (REPO_ROOT / "tools" / "99-alex-uno.rules").read_text().splitlines()
+             if line and not line.startswith("#")]
+    assert all('ENV{ID_MM_DEVICE_IGNORE}="1"' in rule for rule in rules)

@@ -43,12 +43,29 @@ while [ "$#" -gt 0 ]; do
 done
 [ -n "$host" ] || { usage; die "which Pi? give HOST, e.g. pi@alex.local"; }
 case "$remote_dir" in
-    /*|*..*|"") die "--dir must be a path inside the Pi user's home, not '$remote_dir'" ;;
+    /*|*..*|"~"*|"") die "--dir must be a path inside the Pi user's home, not '$remote_dir'" ;;
 esac
 
+# DIR without its ./ segments, doubled or trailing slashes: "./", "./." and
+# "a//b/" are ".", "." and "a/b". rsync --delete into the home directory itself
+# would delete everything else there, so that is refused.
+normalise_dir() {
+    local dir="/$1/"
+    while [[ "$dir" == *"/./"* ]]; do dir="${dir//\/.\//\/}"; done
+    while [[ "$dir" == *"//"* ]]; do dir="${dir//\/\//\/}"; done
+    dir="${dir#/}"
+    printf '%s' "${dir%/}"
+}
+remote_dir="$(normalise_dir "$remote_dir")"
+[ -n "$remote_dir" ] ||
+    die "--dir must name a directory for ALEX inside the Pi user's home, not the home itself (rsync --delete would empty it); e.g. --dir alex"
+
 for tool in ssh rsync; do
-    command -v "$tool" >/dev/null 2>&1 ||
-        die "$tool is not installed here: on Debian/Ubuntu run 'sudo apt install openssh-client rsync'"
+    if ! command -v "$tool" >/dev/null 2>&1; then
+        [ "$dry_run" -eq 1 ] ||
+            die "$tool is not installed here: on Debian/Ubuntu run 'sudo apt install openssh-client rsync'"
+        printf 'deploy_pi: note: %s is not installed here; a real run needs it\n' "$tool" >&2
+    fi
 done
 
 script_dir="${BASH_SOURCE[0]%/*}"
