@@ -35,8 +35,13 @@ MIN_PERIODS = 4                    # a median needs a few
 MAX_PERIODS = 64                   # enough to average jitter; bounds CPU on bright cards
 # A dark card at 20 % is ~1.7 kHz; below MIN_FREQUENCY_HZ we stop waiting.
 MIN_FREQUENCY_HZ_AT_20 = 100
-OUTLIER_FRACTION = 0.25            # periods beyond +-25 % of the median: missed or extra edges
-TICK_SLACK_US = 2                  # plus the tick's 1 µs and a little jitter either way
+# A period over 1.5x the typical one is a missed edge, one under 0.5x a glitch's
+# piece, only where half a period is RESOLVE_SPREADS times the periods' own
+# spread (jitter): with Pi-like 5 µs jitter on a 8 µs period, 0.5x and 2x
+# periods are ordinary jitter. At 3 spreads jitter alone crosses the line about
+# once in 4,000 periods.
+RESOLVE_SPREADS = 3
+MIN_SPREAD_US = 1.0                # the 1 µs tick: no spread is resolved below it
 RANGE_MARGIN = 1.2                 # above 1.2 x full scale it is not this sensor's signal
 
 ChannelReading = namedtuple("ChannelReading", ("channel", "frequency_hz", "period_us", "periods",
@@ -59,6 +64,43 @@ def median(values):
     if n % 2:
         return ordered[middle]
     return (ordered[middle - 1] + ordered[middle]) / 2
+
+
+def period_from_periods(periods_us):
+    """(period in µs, periods rejected) from consecutive edge-to-edge periods.
+
+    The span from the first to the last edge over the number of true periods in
+    it: edge jitter then only enters at the two ends (error ~ sqrt(2) * jitter /
+    span), where averaging the periods inside a window, or taking their median,
+    is biased once jitter is a fair part of the period. A missed edge counts as
+    the periods it covers (round(p / typical)); a glitch's short piece counts as
+    none, and such pieces at the ends are cut off the span. Those are only told
+    apart from jitter when half a period is RESOLVE_SPREADS times the periods'
+    spread; below that every edge counts once, which is right unless edges are
+    lost (each then costs 1/N)."""
+    typical_us = median(periods_us)
+    if typical_us <= 0:
+        return 0.5, 0          # edges closer than the clock resolves
+    spread_us = 1.4826 * median([abs(p - typical_us) for p in periods_us])    # robust sigma
+    if spread_us < MIN_SPREAD_US:
+        spread_us = MIN_SPREAD_US
+    resolvable = 0.5 * typical_us > RESOLVE_SPREADS * spread_us
+    counts = []
+    for p in periods_us:
+        if resolvable and (p > 1.5 * typical_us or p < 0.5 * typical_us):
+            counts.append(int(p / typical_us + 0.5))
+        else:
+            counts.append(1)
+    first, last = 0, len(counts)
+    while first < last and counts[first] == 0:      # a glitch's piece before the first edge
+        first += 1
+    while last > first and counts[last - 1] == 0:
+        last -= 1
+    true_periods = sum(counts[first:last])
+    if true_periods == 0:
+        return float(typical_us), len(periods_us)
+    rejected = sum(1 for c in counts if c != 1)
+    return sum(periods_us[first:last]) / true_periods, rejected
 
 
 def mean_reading(readings):
@@ -136,15 +178,24 @@ class TCS3200:
     def _no_signal(self, channel, seen, timeout_us):
         out = self.pin_numbers["out"]
         if self.scaling_percent == 0:
-            why = "the sensor is powered down (S0=S1=LOW): call set_scaling(20)"
-        elif self._out.value():
+            raise SensorTimeout("no signal from the TCS3200 on the %s channel: the sensor is "
+                                "powered down (S0=S1=LOW): call set_scaling(20)" % channel)
+        slowest = "below the %g Hz this driver waits for at %d %% scaling" % (
+            self.min_frequency_hz, self.scaling_percent)
+        if seen:
+            # edges do come, just too few: a present but slow signal, not a fault
+            raise SensorTimeout(
+                "signal too slow on the %s channel: %d edges in %.1f ms, %s: a very dark card "
+                "or a weak light; use a brighter LED, a higher scaling (100 %%), or a lower "
+                "min_frequency_hz" % (channel, seen, timeout_us / 1000, slowest))
+        if self._out.value():
             why = ("OUT (GPIO%d) is stuck HIGH: check for a short to 3.3 V, or that OE is "
-                   "tied LOW" % out)
+                   "tied LOW (or the signal is %s)" % (out, slowest))
         else:
             why = ("OUT (GPIO%d) stays LOW: check the sensor's power and its wire to GPIO%d, and "
                    "that its LEDs are lit" % (out, out))
-        raise SensorTimeout("no signal from the TCS3200 on the %s channel: %d edges in %d µs. %s"
-                            % (channel, seen, int(timeout_us), why))
+        raise SensorTimeout("no signal from the TCS3200 on the %s channel: %d edges in %.1f ms. %s"
+                            % (channel, seen, timeout_us / 1000, why))
 
     def read_channel(self, channel):
         """One channel: frequency (Hz) and period (µs) from N timed periods."""
@@ -162,26 +213,7 @@ class TCS3200:
         more = self._edges(wanted - 1, 2 * wanted * estimate_us + longest_period_us, channel)
         stamps = first[SETTLE_EDGES:] + more
         periods = [hal.ticks_diff(stamps[i + 1], stamps[i]) for i in range(len(stamps) - 1)]
-        # Median first: a missed edge doubles a period, a glitch splits one
-        # (the window is widened by the 1 µs tick and the edge jitter). Then
-        # the span of the longest run of good periods over their number: that
-        # resolves far better than the 1 µs tick.
-        middle_us = median(periods)
-        low_us = middle_us * (1 - OUTLIER_FRACTION) - TICK_SLACK_US
-        high_us = middle_us * (1 + OUTLIER_FRACTION) + TICK_SLACK_US
-        best_sum, best_count, run_sum, run_count, kept = 0, 0, 0, 0, 0
-        for p in periods:
-            if low_us <= p <= high_us:
-                kept += 1
-                run_sum += p
-                run_count += 1
-                if run_count > best_count:
-                    best_sum, best_count = run_sum, run_count
-            else:
-                run_sum, run_count = 0, 0
-        period_us = best_sum / best_count if best_count else float(middle_us)
-        if period_us <= 0:
-            period_us = 0.5        # edges closer than the clock resolves
+        period_us, rejected = period_from_periods(periods)
         frequency_hz = 1e6 / period_us
         if frequency_hz > self.full_scale_hz * RANGE_MARGIN:
             raise SensorRangeError(
@@ -189,7 +221,7 @@ class TCS3200:
                 "that is interference on GPIO%d (check the wiring and ground) or the scaling pins "
                 "are not wired as configured" % (channel, frequency_hz, self.full_scale_hz,
                                                  self.scaling_percent, self.pin_numbers["out"]))
-        return ChannelReading(channel, frequency_hz, period_us, kept, len(periods) - kept)
+        return ChannelReading(channel, frequency_hz, period_us, len(periods) - rejected, rejected)
 
     def read(self):
         """R, G, B and clear, and how long the whole reading took (µs)."""

@@ -119,3 +119,62 @@ def test_scaling_follows_s0_s1():
 def test_median():
     assert median([5, 1, 3]) == 3
     assert median([4, 1, 3, 2]) == 2.5
+
+
+# Pi-like edge jitter (1 sigma per timestamp). The period is the span of the
+# timed edges over their number, so jitter enters only at the two ends: with
+# N periods of P µs the error is about sqrt(2) * 5 / (N * P), largest where N
+# is capped (MAX_PERIODS) on the fastest signals. Measured (docs/benchmarks.md,
+# 100 readings per frequency): at most 0.5 % up to 10 kHz, 3.0 % at 20-120 kHz,
+# mean error within 0.15 %. The bounds below leave a little room over that.
+JITTER_US = 5.0
+SWEEP_HZ = (1000, 2000, 5000, 10000, 20000, 30000, 40000, 60000, 73000, 100000, 120000)
+
+
+@pytest.mark.parametrize("frequency_hz", SWEEP_HZ)
+def test_period_is_unbiased_and_close_with_pi_like_jitter_from_1_to_120_khz(frequency_hz):
+    hal, sim, sensor = rig(SimScene("white", 2.0, forced_frequency_hz=frequency_hz),
+                           edge_jitter_us=JITTER_US, seed=3)
+    errors = []
+    for _ in range(40):
+        sim.refresh()                    # a new phase each time
+        sensor.select("g")               # then back to r: a fresh settle edge
+        errors.append(sensor.read_channel("r").frequency_hz / frequency_hz - 1)
+    bound = 0.035 if frequency_hz > 10000 else 0.008
+    assert max(abs(e) for e in errors) < bound
+    assert abs(sum(errors) / len(errors)) < 0.004        # no bias: the old estimate read +28 %
+
+
+@pytest.mark.parametrize("frequency_hz", (1000, 5000, 10000))
+def test_missed_edges_are_counted_not_averaged_in_with_jitter(frequency_hz):
+    """Up to ~10 kHz at 5 µs jitter a lost edge is told from jitter and counted
+    as the two periods it covers. (Above, where half a period is within 3
+    spreads of jitter, every edge counts once: a lost one costs 1/N.)"""
+    hal, sim, sensor = rig(SimScene("white", 2.0, forced_frequency_hz=frequency_hz),
+                           edge_jitter_us=JITTER_US, edge_drop_probability=0.02, seed=4)
+    rejected = 0
+    for _ in range(20):
+        sim.refresh()
+        sensor.select("g")
+        reading = sensor.read_channel("r")
+        rejected += reading.rejected
+        assert reading.frequency_hz == pytest.approx(frequency_hz, rel=0.008)
+    assert rejected > 0
+
+
+def test_period_from_periods_counts_missed_edges_and_drops_glitches():
+    from device.tcs3200 import period_from_periods
+    assert period_from_periods([100] * 10) == (100.0, 0)
+    # a missed edge (200) is two periods; a glitch splits one into 30 + 70
+    assert period_from_periods([100, 100, 200, 100, 30, 70, 100]) == (100.0, 2)
+    # a glitch's piece at either end is cut off the span
+    assert period_from_periods([20, 100, 100, 100, 100, 10]) == (100.0, 2)
+
+
+def test_a_present_but_slow_signal_is_called_slow_not_stuck():
+    hal, sim, sensor = rig(SimScene("black", 8.0, forced_frequency_hz=40.0), seed=2)
+    with pytest.raises(SensorTimeout) as info:
+        sensor.read_channel("r")
+    message = str(info.value)
+    assert "too slow" in message and "edges in" in message
+    assert "stuck" not in message and "stays LOW" not in message
