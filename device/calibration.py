@@ -86,7 +86,7 @@ class Calibration:
         table = ColorTable(self.references())
         for name in self.learnt:
             for sample in self.learnt[name]:
-                table.add(name, sample[:3])
+                table.add(name, sample[:3], sample[3])
         return table
 
     def classifier(self, name="default"):

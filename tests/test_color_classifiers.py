@@ -81,7 +81,8 @@ def test_tab42_rank_and_inconsistencies_are_computed():
 
 def test_default_on_the_sensor_model_meets_the_targets_on_a_small_sample():
     counts = score(make_classifier("default"), model_samples(150, seed=11))
-    assert counts["correct"] / counts["n"] >= 0.96
+    # 98.38 % on this sample, 98.46 % on the benchmark's (one reading per answer)
+    assert counts["correct"] / counts["n"] >= 0.98
     assert counts["victim_as_known"] == 0
     assert counts["false_victim"] / counts["distractors"] <= 0.005
 
@@ -123,17 +124,53 @@ def test_a_victim_is_never_ruled_out_while_it_still_fires():
     classifier = make_classifier("default")
     orange = periods_to_hz(TAB41_PERIODS_US["orange"][0])
     red = periods_to_hz(TAB41_PERIODS_US["red"][0])
-    vetoed = 0
-    for step in range(41):       # from the orange card towards the red one
-        t = step / 40
+    vetoed = called_orange = 0
+    for step in range(81):       # from the orange card towards the red one
+        t = step / 80
         hz = [o ** (1 - t) * r ** t for o, r in zip(orange, red)]
+        memberships, shares = classifier.memberships_and_shares(*hz)
         result = classifier.classify_hz(*hz)
-        m = result.memberships
-        if m["orange"] > m["red"] >= VICTIM_VETO:
-            assert result.color == UNKNOWN
-            vetoed += 1
         assert result.color in ("orange", "red", UNKNOWN)
-    assert vetoed > 0
+        assert sum(shares.values()) == pytest.approx(1.0)
+        if shares["orange"] > shares["red"] >= VICTIM_VETO:
+            assert result.color == UNKNOWN          # red still explains it: not ruled out
+            vetoed += 1
+        if result.color == "orange":
+            assert shares["red"] < VICTIM_VETO
+            called_orange += 1
+    assert vetoed > 0 and called_orange > 0
+
+
+def test_a_dim_purple_and_a_lit_black_are_told_apart_by_how_likely_they_are():
+    """Where the fuzzy sets of black and purple overlap, the likelihood learnt
+    from the table decides: black's own readings at their brightest, and
+    purple's far reading under the dimmest tolerated lamp, are both possible
+    for either colour but far likelier for their own."""
+    classifier = make_classifier("default")
+    black_lit = [1.35 * f for f in periods_to_hz(TAB41_PERIODS_US["black"][1])]
+    purple_dim = [0.65 * f for f in periods_to_hz(TAB41_PERIODS_US["purple"][0])]
+    for hz, colour in ((black_lit, "black"), (purple_dim, "purple")):
+        memberships, shares = classifier.memberships_and_shares(*hz)
+        assert classifier.classify_hz(*hz).color == colour
+        assert shares[colour] > 0.9
+
+
+def test_the_service_two_reading_mean_on_a_seeded_sample():
+    """What the colour service classifies by default: the mean of 2 readings
+    (docs/results.md: 99.41 % on the benchmark's sample)."""
+    import sys
+    from conftest import REPO_ROOT
+    sys.path.insert(0, str(REPO_ROOT / "tools" / "bench"))
+    try:
+        import bench_color
+    finally:
+        sys.path.pop(0)
+    from device.color_service import DEFAULT_READINGS_PER_RESULT
+    assert DEFAULT_READINGS_PER_RESULT == 2
+    samples = bench_color.averaged_samples(150, 11, 0.03, DEFAULT_READINGS_PER_RESULT)
+    counts = score(make_classifier("default"), samples)
+    assert counts["correct"] / counts["n"] >= 0.99
+    assert counts["victim_as_known"] == 0 and counts["false_victim"] == 0
 
 
 def test_learnt_colour_from_a_user_table_under_other_references():

@@ -153,17 +153,45 @@ def oracle_accuracy(per_color, seed, noise):
     return right / len(samples), victim_as_known, len(samples)
 
 
+def veto_sweep(out, vetoes=(0.0005, 0.001, 0.002, 0.005, 0.01), seeds=range(100, 110),
+               per_color=1000):
+    """How the default classifier's VICTIM_VETO trades accuracy for victims
+    kept, on samples apart from the other tables' (the seeds it was chosen on)."""
+    classifier = make_classifier("default")
+    decided = []
+    for seed in seeds:
+        for color, hz in model_samples(per_color, seed, 0.03):
+            decided.append((color, classifier.memberships_and_shares(hz[0], hz[1], hz[2])))
+    out.append("| VICTIM_VETO | accuracy | victims → known | victims → unknown | false victims |")
+    out.append("|---|---|---|---|---|")
+    for veto in vetoes:
+        samples = [(color, classifier.decide(m, s, veto).color) for color, (m, s) in decided]
+        n = len(samples)
+        victims = sum(1 for c, _ in samples if c in VICTIMS)
+        out.append("| %s | %s | %d | %d | %s |" % (
+            pct(veto, 2), pct(sum(1 for c, g in samples if c == g) / n),
+            sum(1 for c, g in samples if c in VICTIMS and g not in (c, UNKNOWN)),
+            sum(1 for c, g in samples if c in VICTIMS and g == UNKNOWN),
+            pct(sum(1 for c, g in samples if c not in VICTIMS and g in VICTIMS) / (n - victims))))
+    return len(decided)
+
+
 def timing_section(out, readings=200):
     rows = []
-    setups = (("sim, 2 µs edge jitter, no overheads", {"edge_jitter_us": 2.0}),
-              ("sim, Pi-like: 5 µs jitter, 5 µs per pin write, 100 µs per edge call",
-               {"edge_jitter_us": 5.0, "pin_write_us": 5.0, "call_overhead_us": 100.0}))
-    for label, options in setups:
-        for scene_label, fixed in (("black card at 8 cm (longest periods)", ("black", 8.0)),
-                                   ("random card, 2-8 cm, gain 0.6-1.4", None)):
+    pi_like = {"edge_jitter_us": 5.0, "pin_write_us": 5.0, "call_overhead_us": 100.0}
+    setups = (("sim, 2 µs edge jitter, no overheads", {"edge_jitter_us": 2.0}, None),
+              ("sim, Pi-like: 5 µs jitter, 5 µs per pin write, 100 µs per edge call", pi_like, None),
+              ("sim, Pi-like, budget_us 4000 (4 ms per channel)", pi_like, 4000))
+    scenes = (("black card at 8 cm (longest periods)", ("black", 8.0)),
+              ("white card at 2 cm (shortest periods)", ("white", 2.0)),
+              ("random card, 2-8 cm, gain 0.6-1.4", None))
+    for label, options, budget_us in setups:
+        for scene_label, fixed in scenes:
+            if budget_us and fixed != ("black", 8.0):
+                continue
             hal = SimHal(seed=3, **options)
             sim = SimTCS3200(hal, scene=SimScene("black", 8.0, noise=0.03), **PINS)
-            sensor = TCS3200(hal, **PINS)
+            sensor = TCS3200(hal, budget_us=budget_us, **PINS) if budget_us else TCS3200(hal, **PINS)
             rng = Rng(21)
             times = []
             for _ in range(readings):
@@ -185,6 +213,31 @@ def timing_section(out, readings=200):
     return rows
 
 
+def period_accuracy_section(out, jitter_us=5.0, readings=100,
+                            frequencies_hz=(1000, 2000, 5000, 10000, 20000, 30000, 40000,
+                                            60000, 73000, 100000, 120000)):
+    """The driver's frequency error on a steady square wave (forced frequency,
+    no sensor noise) with Pi-like edge jitter: one channel, fresh phase each time."""
+    out.append("| frequency | mean error | largest error (of %d readings) | with 2 %% of edges lost: "
+               "mean | largest |" % readings)
+    out.append("|---|---|---|---|---|")
+    for frequency_hz in frequencies_hz:
+        cells = []
+        for drop in (0.0, 0.02):
+            hal = SimHal(seed=3, edge_jitter_us=jitter_us, edge_drop_probability=drop)
+            sim = SimTCS3200(hal, scene=SimScene("white", 2.0, forced_frequency_hz=frequency_hz),
+                             **PINS)
+            sensor = TCS3200(hal, **PINS)
+            errors = []
+            for _ in range(readings):
+                sim.refresh()
+                sensor.select("g")
+                errors.append(sensor.read_channel("r").frequency_hz / frequency_hz - 1)
+            cells += ["%+.2f %%" % (100 * sum(errors) / len(errors)),
+                      "%.2f %%" % (100 * max(abs(e) for e in errors))]
+        out.append("| %g kHz | %s |" % (frequency_hz / 1000, " | ".join(cells)))
+
+
 def classify_cost(out):
     samples = model_samples(200, 5, 0.03)
     out.append("| classifier | µs per classification (CPython, this machine) |")
@@ -202,6 +255,8 @@ def main(argv=None):
     parser.add_argument("--per-color", type=int, default=2000, help="samples per colour (default 2000)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--oracle", action="store_true", help="also the Bayes bound (numpy, ~1 min)")
+    parser.add_argument("--veto-sweep", action="store_true",
+                        help="also the default classifier's victim-veto trade-off (70,000 samples)")
     args = parser.parse_args(argv)
     out = ["# bench_color.py --per-color %d --seed %d" % (args.per_color, args.seed), "",
            "## Tab 4.1, the 14 readings", ""]
@@ -234,11 +289,16 @@ def main(argv=None):
         accuracy, victims, n = oracle_accuracy(300, args.seed + 2, 0.03)
         out += ["", "Bayes bound (a classifier that knows the model exactly, %d samples): accuracy %s, "
                     "%d victims called another colour (it has no 'unknown')." % (n, pct(accuracy), victims)]
+    if args.veto_sweep:
+        out += ["", "## Victim veto (default classifier, seeds 100-109, 3 % noise)", ""]
+        veto_sweep(out)
     out += ["", "## Tab 4.2 against Tab 4.1", ""]
     for key, value in tab42_inconsistencies().items():
         out.append("- %s: %s" % (key, value))
     out += ["", "## Reading time (R, G, B and clear, 20 % scaling)", ""]
     timing_section(out)
+    out += ["", "## Frequency error of the driver, 5 µs edge jitter (1 sigma per edge)", ""]
+    period_accuracy_section(out)
     out.append("")
     classify_cost(out)
     print("\n".join(out))
