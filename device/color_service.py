@@ -11,9 +11,9 @@ runs on the Pi (lgpio), on a MicroPython board and in the twin (sim HAL).
 A ColorResult carries the colour, confidence and memberships, the raw
 reading (Hz and µs per channel), the normalised intensities when calibrated,
 and how long the reading took. A sensor fault is published too (result.error)
-rather than killing the task: the mission runner decides what to do.
+rather than killing the task: the caller (the mission runner, future twin work) decides.
 
-The console (`alex console`, command `color`) and the mission runner call
+The console (`alex console`, command `color`), and the mission runner once it exists, call
 read() or subscribe(); neither needs to know which HAL is underneath.
 """
 try:
@@ -172,7 +172,7 @@ def make_color_service(hal_name=None, pins=None, calibration_path=None, classifi
     the calibration file is calibration_path or the default one, and when
     there is none yet the readings are compared with Tab 4.1 as they are.
     sim is the SimTCS3200 on the sim back-end (move sim.scene), else None.
-    This is what `alex console`'s `color` command and the mission runner call."""
+    This is what `alex console`'s `color` command calls (and the mission runner will)."""
     from shared.color import make_classifier
     from shared.errors import ConfigError
 

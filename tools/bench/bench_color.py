@@ -150,7 +150,8 @@ def oracle_accuracy(per_color, seed, noise):
     guesses = [COLORS[i] for i in likelihood.argmax(0)]
     right = sum(g == c for g, (c, _) in zip(guesses, samples))
     victim_as_known = sum(c in VICTIMS and g != c for g, (c, _) in zip(guesses, samples))
-    return right / len(samples), victim_as_known, len(samples)
+    black_purple = sum({c, g} == {"black", "purple"} for g, (c, _) in zip(guesses, samples))
+    return right / len(samples), victim_as_known, len(samples), black_purple
 
 
 def veto_sweep(out, vetoes=(0.0005, 0.001, 0.002, 0.005, 0.01), seeds=range(100, 110),
@@ -286,9 +287,19 @@ def main(argv=None):
             readings, pct(r["accuracy"]), r["victim_as_known"],
             r["victims_unknown"], pct(r["false_victim_rate"])))
     if args.oracle:
-        accuracy, victims, n = oracle_accuracy(300, args.seed + 2, 0.03)
-        out += ["", "Bayes bound (a classifier that knows the model exactly, %d samples): accuracy %s, "
-                    "%d victims called another colour (it has no 'unknown')." % (n, pct(accuracy), victims)]
+        out += ["", "Bayes classifier that knows the model exactly (it has no 'unknown'), "
+                    "300 samples per colour per seed:", "",
+                "| seed | accuracy | victims → another colour | black ↔ purple errors | samples |",
+                "|---|---|---|---|---|"]
+        totals = [0.0, 0, 0, 0]
+        for seed in (args.seed + 2, 10, 11, 12, 13):
+            accuracy, victims, n, black_purple = oracle_accuracy(300, seed, 0.03)
+            out.append("| %d | %s | %d | %d of %d errors | %d |" % (
+                seed, pct(accuracy), victims, black_purple, round((1 - accuracy) * n), n))
+            totals = [totals[0] + accuracy * n, totals[1] + victims, totals[2] + n,
+                      totals[3] + black_purple]
+        out.append("| all | %s | %d | %d | %d |" % (pct(totals[0] / totals[2]), totals[1],
+                                                     totals[3], totals[2]))
     if args.veto_sweep:
         out += ["", "## Victim veto (default classifier, seeds 100-109, 3 % noise)", ""]
         veto_sweep(out)
