@@ -23,32 +23,70 @@ from device.color_service import ColorService, result_to_dict
 from device.sensor_setup import open_sensor
 
 
-def _option(argv, name, default, kind=int):
-    if name in argv:
-        index = argv.index(name)
-        if index + 1 < len(argv):
-            return kind(argv[index + 1])
-    return default
+USAGE = "usage: python -m device.run [--period-ms MS] [--count N] [--hal NAME]"
+# option: (what it holds, converter, lowest allowed)
+OPTIONS = {"--period-ms": ("a period in ms", int, 1), "--count": ("a count", int, 1),
+           "--hal": ("a HAL back-end name", str, None)}
+
+
+class UsageError(AlexError):
+    """A bad command line."""
+
+
+def parse_args(argv):
+    """{"--period-ms": 200, "--count": None, "--hal": None} from argv; any
+    unknown option, missing or bad value is a UsageError (argparse is not on
+    every MicroPython port)."""
+    values = {"--period-ms": 200, "--count": None, "--hal": None}
+    i = 0
+    while i < len(argv):
+        name = argv[i]
+        if name in ("-h", "--help"):
+            raise UsageError(USAGE)
+        if name not in OPTIONS:
+            raise UsageError("unknown argument %r; %s" % (name, USAGE))
+        what, kind, lowest = OPTIONS[name]
+        if i + 1 >= len(argv):
+            raise UsageError("%s needs %s; %s" % (name, what, USAGE))
+        text = argv[i + 1]
+        try:
+            value = kind(text)
+        except ValueError:
+            raise UsageError("%s must be %s (a whole number), not %r" % (name, what, text))
+        if lowest is not None and value < lowest:
+            raise UsageError("%s must be at least %d, not %r" % (name, lowest, text))
+        values[name] = value
+        i += 2
+    return values
+
+
+def _error(text):
+    sys.stderr.write(text + "\n")
 
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    period_ms = _option(argv, "--period-ms", 200)
-    count = _option(argv, "--count", None)
-    hal_name = _option(argv, "--hal", None, str)
     try:
-        hal, sensor, sim = open_sensor(hal_name)
+        options = parse_args(argv)
+    except UsageError as error:
+        _error("alex-color: error: %s" % error)
+        return 2
+    try:
+        hal, sensor, sim = open_sensor(options["--hal"])
         try:
             calibration = load_calibration()
             classifier = calibration.classifier("default")
         except AlexError as error:
-            print("alex-color: %s; classifying against Tab 4.1's own references" % error)
+            _error("alex-color: %s; classifying against Tab 4.1's own references" % error)
             calibration, classifier = None, make_classifier("default")
         service = ColorService(sensor, classifier, calibration)
         service.on_result(lambda result: print(json.dumps(result_to_dict(result))))
-        asyncio.run(service.run(period_ms=period_ms, count=count))
+        try:
+            asyncio.run(service.run(period_ms=options["--period-ms"], count=options["--count"]))
+        finally:
+            hal.close()
     except AlexError as error:
-        print("alex-color: error: %s" % error)
+        _error("alex-color: error: %s" % error)
         return 2
     return 0
 

@@ -137,9 +137,24 @@ def test_device_run_prints_json_lines_on_the_sim(tmp_path):
                              "--period-ms", "1"], capture_output=True, text=True, timeout=60,
                             env=env, cwd=str(REPO_ROOT))
     assert result.returncode == 0, result.stderr
-    lines = result.stdout.splitlines()
-    assert "Tab 4.1" in lines[0]
-    assert [json.loads(line)["sequence"] for line in lines[1:]] == [1, 2]
+    assert "Tab 4.1" in result.stderr                  # notes and errors go to stderr
+    assert [json.loads(line)["sequence"] for line in result.stdout.splitlines()] == [1, 2]
+
+
+@pytest.mark.parametrize("args, clue", [
+    (["--period-ms", "abc"], "--period-ms must be"), (["--period-ms"], "needs"),
+    (["--count", "0"], "at least 1"), (["--bogus"], "unknown argument '--bogus'"),
+    (["--hal", "nope"], "unknown HAL back-end")])
+def test_device_run_rejects_bad_arguments_on_stderr(tmp_path, args, clue):
+    import subprocess
+    import sys
+    from conftest import REPO_ROOT
+    env = {"PATH": "/usr/bin:/bin", "ALEX_COLOR_CALIBRATION": str(tmp_path / "none.toml"),
+           "PYTHONPATH": str(REPO_ROOT)}
+    result = subprocess.run([sys.executable, "-m", "device.run", *args], capture_output=True,
+                            text=True, timeout=60, env=env, cwd=str(REPO_ROOT))
+    assert result.returncode == 2 and clue in result.stderr
+    assert "Traceback" not in result.stderr and result.stdout == ""
 
 
 def test_a_result_is_the_mean_of_its_readings():

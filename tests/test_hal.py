@@ -305,3 +305,55 @@ def test_rpigpio_that_cannot_run_here_suggests_lgpio(monkeypatch, error):
     with pytest.raises(HalUnavailable) as info:
         open_hal("rpigpio")
     assert "ALEX_HAL=lgpio" in str(info.value) and str(error) in str(info.value)
+
+
+class FakeMachine(types.ModuleType):
+    """machine.Pin whose irq() records how it was asked, and delivers edges."""
+
+    def __init__(self, hard_supported):
+        super().__init__("machine")
+        fake = self
+        self.irq_calls = []
+
+        class Pin:
+            IN, OUT, IRQ_RISING = 0, 1, 1
+
+            def __init__(self, pin_id, mode, value=None):
+                self.id = pin_id
+
+            def irq(self, trigger=None, handler=None, **kwargs):
+                if "hard" in kwargs and not hard_supported:
+                    raise TypeError("unexpected keyword argument 'hard'")
+                fake.irq_calls.append(dict(kwargs, handler=handler is not None))
+                if handler is not None:
+                    for _ in range(3):
+                        handler(self)
+        self.Pin = Pin
+
+
+class FakeTicks:
+    def __init__(self):
+        self.now = 1000
+
+    def ticks_us(self):
+        self.now += 10
+        return self.now
+
+    def ticks_diff(self, a, b):
+        return a - b
+
+    def sleep_us(self, us):
+        self.now += us
+
+
+@pytest.mark.parametrize("hard_supported", [True, False])
+def test_machine_backend_uses_a_hard_irq_where_the_port_has_one(monkeypatch, hard_supported):
+    fake = FakeMachine(hard_supported)
+    monkeypatch.setitem(sys.modules, "machine", fake)
+    hal = open_hal("machine")
+    hal._time = FakeTicks()
+    stamps = hal.edge_times_us(hal.Pin(24, hal.Pin.IN), 3, timeout_us=1000)
+    assert len(stamps) == 3
+    armed = fake.irq_calls[0]
+    assert armed["handler"] and armed.get("hard") is (True if hard_supported else None)
+    assert fake.irq_calls[-1]["handler"] is False            # disarmed afterwards

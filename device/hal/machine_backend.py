@@ -1,6 +1,9 @@
 """The MicroPython back-end: machine.Pin and time.ticks_us, native on a board.
-Edges are stamped in a hard IRQ into a preallocated array, so the handler
-allocates nothing; the caller polls with a deadline."""
+Edges are stamped in a hard IRQ (hard=True: the handler runs at the edge, not
+when the scheduler gets to it) into a preallocated array, so the handler
+allocates nothing; the caller polls with a deadline. Ports whose Pin.irq()
+takes no `hard` argument get a soft IRQ, with the scheduler's latency as
+extra jitter."""
 from device.hal import HalUnavailable, require_module
 from device.hal.ticks import IN, OUT, PinFactory
 
@@ -56,7 +59,10 @@ class MachineHal:
                 seen[0] = n + 1
 
         Pin = self._machine.Pin
-        pin.irq(trigger=Pin.IRQ_RISING, handler=on_edge)
+        try:
+            pin.irq(trigger=Pin.IRQ_RISING, handler=on_edge, hard=True)
+        except TypeError:        # this port's irq() has no `hard`: a soft IRQ
+            pin.irq(trigger=Pin.IRQ_RISING, handler=on_edge)
         start = ticks_us()
         try:
             while seen[0] < count and self._time.ticks_diff(ticks_us(), start) < timeout_us:
