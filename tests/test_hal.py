@@ -12,10 +12,11 @@ from device.hal.sim import SimHal
 from device.hal.ticks import TICKS_PERIOD, ticks_add, ticks_diff
 
 
-def test_backend_from_argument_then_environment_then_default(monkeypatch):
+def test_backend_from_argument_then_environment_then_default(monkeypatch, tmp_path):
+    monkeypatch.setenv("ALEX_CONFIG", str(tmp_path / "no_config.toml"))
     monkeypatch.setenv("ALEX_HAL", "sim")
     assert backend_name() == "sim"
-    assert backend_name("rpigpio") == "rpigpio"       # config beats the environment
+    assert backend_name("rpigpio") == "rpigpio"       # --hal beats the environment
     monkeypatch.setenv("ALEX_HAL", "RPi.GPIO")
     assert backend_name() == "rpigpio"
     monkeypatch.delenv("ALEX_HAL")
@@ -357,3 +358,30 @@ def test_machine_backend_uses_a_hard_irq_where_the_port_has_one(monkeypatch, har
     armed = fake.irq_calls[0]
     assert armed["handler"] and armed.get("hard") is (True if hard_supported else None)
     assert fake.irq_calls[-1]["handler"] is False            # disarmed afterwards
+
+
+def test_backend_from_the_config_file_below_the_environment(monkeypatch, tmp_path):
+    from shared.errors import ConfigError
+    config = tmp_path / "alex.toml"
+    config.write_text('# ALEX\n[hal]\nbackend = "rpigpio"\n')
+    monkeypatch.setenv("ALEX_CONFIG", str(config))
+    monkeypatch.delenv("ALEX_HAL", raising=False)
+    assert backend_name() == "rpigpio"
+    monkeypatch.setenv("ALEX_HAL", "sim")
+    assert backend_name() == "sim"                     # the environment beats the file
+    assert backend_name("lgpio") == "lgpio"            # and --hal beats both
+    monkeypatch.delenv("ALEX_HAL")
+    config.write_text('[hal]\nbackend = "gpiozero"\n')
+    with pytest.raises(HalUnavailable) as info:
+        backend_name()
+    assert "'gpiozero'" in str(info.value) and str(config) in str(info.value)
+    for text, clue in (("[hal\n", "corrupt"), ("[hal]\nbackend = 3\n", "must be a string")):
+        config.write_text(text)
+        with pytest.raises(ConfigError) as info:
+            backend_name()
+        assert str(config) in str(info.value) and clue in str(info.value)
+    config.write_bytes(b"[hal]\nbackend = \"\xff\"\n")
+    with pytest.raises(ConfigError):
+        backend_name()
+    config.write_text("[other]\nx = 1\n")             # no [hal] backend: the default
+    assert backend_name() == "lgpio"

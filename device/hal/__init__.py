@@ -2,7 +2,8 @@
 same code on a Raspberry Pi (CPython), a MicroPython board and the desktop twin.
 
     from device.hal import open_hal
-    hal = open_hal()                  # ALEX_HAL=lgpio|rpigpio|machine|sim, or the default
+    hal = open_hal()                  # ALEX_HAL=lgpio|rpigpio|machine|sim, [hal] backend in
+                                      # ~/.config/alex/alex.toml ($ALEX_CONFIG), or the default
     s2 = hal.Pin(22, hal.Pin.OUT)
     s2.value(1)
     t0 = hal.ticks_us(); ...; hal.ticks_diff(hal.ticks_us(), t0)
@@ -63,13 +64,55 @@ def default_backend():
     return "lgpio"
 
 
+CONFIG_ENV_VAR = "ALEX_CONFIG"
+CONFIG_NAME = "alex.toml"
+
+
+def config_path():
+    """$ALEX_CONFIG, else ~/.config/alex/alex.toml (where the calibration lives too)."""
+    chosen = _environment(CONFIG_ENV_VAR)
+    if chosen:
+        return chosen
+    home = _environment("XDG_CONFIG_HOME") or ((_environment("HOME") or ".") + "/.config")
+    return home + "/alex/" + CONFIG_NAME
+
+
+def configured_backend(path=None):
+    """[hal] backend = "lgpio" from the config file, or None when the file (or
+    the key) is absent. A file that is there but unreadable is an error that
+    names it: a robot must not quietly run on the wrong back-end."""
+    from shared.errors import ConfigError
+    path = path or config_path()
+    try:
+        with open(path) as handle:
+            text = handle.read()
+    except UnicodeError:
+        raise ConfigError("config file %s is not UTF-8 text" % path)
+    except OSError:
+        return None
+    from device import tomlite
+    try:
+        data = tomlite.loads(text)
+    except tomlite.TomlError as error:
+        raise ConfigError("config file %s is corrupt (%s): fix it, or set %s" % (path, error, ENV_VAR))
+    hal = data.get("hal", {})
+    backend = hal.get("backend") if isinstance(hal, dict) else None
+    if backend is None:
+        return None
+    if not isinstance(backend, str):
+        raise ConfigError("config file %s: [hal] backend must be a string, one of %s"
+                          % (path, ", ".join(BACKENDS)))
+    return backend
+
+
 def backend_name(name=None):
-    """The back-end to use: the argument (from config), else $ALEX_HAL, else the default."""
-    chosen = name or _environment(ENV_VAR) or default_backend()
+    """The back-end to use: the argument (--hal), else $ALEX_HAL, else [hal]
+    backend in the config file (config_path()), else the default."""
+    chosen = name or _environment(ENV_VAR) or configured_backend() or default_backend()
     chosen = chosen.strip().lower().replace(".", "").replace("-", "")
     if chosen not in BACKENDS:
-        raise HalUnavailable("unknown HAL back-end %r: choose one of %s (config or %s)"
-                             % (chosen, ", ".join(BACKENDS), ENV_VAR))
+        raise HalUnavailable("unknown HAL back-end %r: choose one of %s (--hal, %s, or [hal] "
+                             "backend in %s)" % (chosen, ", ".join(BACKENDS), ENV_VAR, config_path()))
     return chosen
 
 
