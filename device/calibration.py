@@ -162,14 +162,20 @@ def calibration_from_toml_data(data, path):
     white = [_number(data["white"], c + "_hz", path, "white", 0.0, "a finite frequency > 0 Hz")
              for c in CHANNELS]
     meta = data["calibration"]
-    date = meta.get("date") if isinstance(meta.get("date"), str) else None
+    date = meta.get("date")
+    if date is not None and not isinstance(date, str):
+        raise ConfigError('calibration file %s: [calibration] date must be a string such as '
+                          '"2026-12-12"%s' % (path, REDO))
     scaling = _number(meta, "scaling_percent", path, "calibration", None,
                       "one of 2, 20 or 100 (the TCS3200's S0/S1 settings)")
     if scaling not in SCALINGS_PERCENT:
         raise ConfigError("calibration file %s: [calibration] scaling_percent must be one of 2, 20 "
                           "or 100 (the TCS3200's S0/S1 settings), not %r%s" % (path, scaling, REDO))
     white_cm = _number(meta, "white_distance_cm", path, "calibration", 0.0,
-                       "a finite distance in cm") if "white_distance_cm" in meta else 2.0
+                       "a finite distance > 0 cm") if "white_distance_cm" in meta else 2.0
+    if not white_cm > 0:
+        raise ConfigError("calibration file %s: [calibration] white_distance_cm must be a finite "
+                          "distance > 0 cm%s" % (path, REDO))
     learnt = {}
     colors = data.get("colors", {})
     if not isinstance(colors, dict):

@@ -125,6 +125,8 @@ def corrupted(section, key, value):
     ("calibration", "scaling_percent", 37),
     ("calibration", "white_distance_cm", float("nan")),
     ("calibration", "white_distance_cm", -2.0),
+    ("calibration", "white_distance_cm", 0.0),
+    ("calibration", "date", 20261212),
     ("dark", "g_hz", float("-inf")),
     ("dark", "g_hz", -5.0),
     ("white", "b_hz", float("inf")),
