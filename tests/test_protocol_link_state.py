@@ -8,14 +8,17 @@ from shared.protocol.link_state import DEFAULT_GAINS, DEFAULT_PARAMS, Responder
 
 
 class Robot:
-    """A Responder with a decoder for its replies and a clock."""
+    """A Responder with a decoder for its replies and a clock; it has said
+    HELLO (session 1) unless hello=False."""
 
-    def __init__(self, slip=0):
+    def __init__(self, slip=0, hello=True):
         self.now_ms = 0
         self.responder = Responder(IdealDrive(slip))
         self.decoder = fr.FrameDecoder()
         self.seq = 0
         self.telemetry = []
+        if hello:
+            assert self.send("HELLO", (1,))[0] == "VERSION"
 
     def send_raw(self, wire):
         frames = self.decoder.feed(self.responder.receive(wire, self.now_ms))
@@ -100,9 +103,22 @@ def test_a_late_retransmit_after_stop_is_still_recognised():
 @settings(max_examples=150, deadline=None)
 def test_out_of_range_is_nacked_with_the_field_and_changes_nothing(spec, data):
     robot = Robot()
-    robot.send("HELLO", (1,))
-    before = (robot.send("GET_STATUS")[2][0], robot.send("GET_GAINS")[2],
-              robot.send("GET_PARAMS")[2])
+    robot.send("HEARTBEAT", (1, 700))
+    robot.send("SET_TELEMETRY", (0,))
+    robot.send("MOVE", (30, 100))
+    robot.run(400)  # odometry and encoders away from zero, back to IDLE
+
+    def snapshot():
+        # The whole STATUS but the counters a command must move (last_error,
+        # frames_ok, nacks_sent), the gains, the params, and the session.
+        status = list(robot.send("GET_STATUS")[2])
+        for i in (1, 8, 11):
+            status[i] = None
+        r = robot.responder
+        return (status, robot.send("GET_GAINS")[2], robot.send("GET_PARAMS")[2],
+                r.session_id, r.watchdog_ms, r.telemetry_rate_hz, dict(r.executed))
+    before = snapshot()
+    assert before[0][2] > 0 and before[0][4] > 0
     index = data.draw(st.integers(0, len(spec.fields) - 1))
     values = [f[2] for f in spec.fields]
     if spec.name == "HEARTBEAT":
@@ -120,9 +136,11 @@ def test_out_of_range_is_nacked_with_the_field_and_changes_nothing(spec, data):
     values[index] = data.draw(st.one_of(choices))
     reply = robot.send(spec.name, tuple(values))
     assert reply[0] == "NACK" and reply[2][1] == m.ERR_OUT_OF_RANGE and reply[2][2] == index, name
-    after = (robot.send("GET_STATUS")[2][0], robot.send("GET_GAINS")[2],
-             robot.send("GET_PARAMS")[2])
-    assert after == before
+    after = snapshot()
+    executed = dict(after[-1])
+    for query in ("GET_STATUS", "GET_GAINS", "GET_PARAMS"):
+        executed[query] -= 1  # snapshot()'s own queries
+    assert after[:-1] == before[:-1] and executed == before[-1]
 
 
 def test_motion_runs_to_completion_and_busy_meanwhile():
@@ -183,12 +201,39 @@ def test_encoder_discrepancy_disconnects_and_only_clear_reconnects():
 
 
 def test_heartbeat_needs_the_session_of_the_last_hello():
-    robot = Robot()
-    assert nack(robot.send("HEARTBEAT", (5, 1000))) == m.ERR_NOT_ALLOWED  # no HELLO since boot
+    robot = Robot(hello=False)
+    assert nack(robot.send("HEARTBEAT", (5, 1000))) == m.ERR_NO_SESSION  # no HELLO since boot
     robot.send("HELLO", (5,))
     assert robot.send("HEARTBEAT", (5, 1000))[0] == "ACK"
+    assert nack(robot.send("HEARTBEAT", (6, 1000))) == m.ERR_NO_SESSION  # another session
     robot.responder.power_on(robot.now_ms)  # the board resets
-    assert nack(robot.send("HEARTBEAT", (5, 1000))) == m.ERR_NOT_ALLOWED
+    assert nack(robot.send("HEARTBEAT", (5, 1000))) == m.ERR_NO_SESSION
+
+
+def test_no_motion_and_no_settings_before_a_hello_since_boot():
+    robot = Robot(hello=False)
+    commands = [("MOVE", (100, 100)), ("TURN", (90, 90)), ("GOTO_SETPOINT", (0, 100)),
+                ("DRIVE_OPEN_LOOP", (100, 100, 0)),
+                ("SET_GAINS", DEFAULT_GAINS), ("SET_PARAMS", DEFAULT_PARAMS),
+                ("SET_TELEMETRY", (10,))]
+    for name, values in commands:
+        reply = robot.send(name, values)
+        assert reply[0] == "NACK" and reply[2][1] == m.ERR_NO_SESSION, name
+        assert reply[2][0] == m.BY_NAME[name].msg_id
+        assert m.ERROR_NAMES[reply[2][1]] == "no session"
+    assert not any(robot.responder.executed.get(name) for name, _ in commands)
+    robot.run(200)
+    assert robot.responder.state == m.STATE_IDLE and not robot.responder.drive.moving
+    for name in ("PING", "STOP", "GET_STATUS", "GET_GAINS", "GET_PARAMS", "CLEAR"):
+        assert robot.send(name)[0] != "NACK", name  # queries and STOP always work
+    robot.send("HELLO", (9,))
+    for name, values in commands:
+        assert robot.send(name, values)[0] == "ACK", name
+        robot.send("STOP")
+    # a reset forgets the session: motion is refused again until the next HELLO
+    robot.responder.power_on(robot.now_ms)
+    assert nack(robot.send("MOVE", (100, 100))) == m.ERR_NO_SESSION
+    assert robot.responder.state == m.STATE_IDLE
 
 
 def test_watchdog_stops_the_motors_when_the_host_goes_quiet():
@@ -288,6 +333,7 @@ def test_the_robot_side_never_raises_and_only_sends_valid_replies(items, steps_m
     responder = Responder(IdealDrive(slip_ticks_per_s=100))
     decoder = fr.FrameDecoder()
     now = 0
+    responder.receive(fr.encode_frame(m.COMMAND, 0, m.ID_HELLO, m.pack("HELLO", (1,))), now)
     for i, item in enumerate(items):
         if isinstance(item, bytes):
             wire = item
@@ -302,3 +348,79 @@ def test_the_robot_side_never_raises_and_only_sends_valid_replies(items, steps_m
             assert frame.kind in (m.REPLY, m.TELEMETRY)
         assert decoder.rejects == 0
         assert responder.state in m.STATE_NAMES
+
+
+MICROPYTHON_TICK = r"""
+import gc
+from shared.protocol.link_state import Responder
+from shared.protocol.ideal_drive import IdealDrive
+from shared.protocol import frame as fr, messages as m
+r = Responder(IdealDrive(0))
+enc = fr.FrameEncoder()
+def cmd(seq, name, vals, now):
+    s = m.BY_NAME[name]
+    r.receive(bytes(enc.encode(m.COMMAND, seq, s.msg_id, s.pack(vals))), now)
+def measure(t, steps):
+    # warm-up, then `steps` ticks 2 ms apart (a while loop: no range object)
+    end = t + 40
+    while t < end:
+        r.tick(t)
+        t += 2
+    gc.collect()
+    before = gc.mem_alloc()
+    end = t + 2 * steps
+    while t < end:
+        r.tick(t)
+        t += 2
+    return gc.mem_alloc() - before
+cmd(1, "HELLO", (5,), 0)
+cmd(2, "HEARTBEAT", (5, 60000), 0)
+print("idle", measure(0, 200), m.STATE_NAMES[r.state])
+cmd(3, "MOVE", (3000, 150), 500)
+print("moving", measure(500, 200), m.STATE_NAMES[r.state])
+cmd(4, "SET_TELEMETRY", (100,), 1000)
+print("moving+telemetry", measure(1000, 200), m.STATE_NAMES[r.state], r.telemetry_seq)
+cmd(5, "STOP", (), 1500)
+cmd(6, "TURN", (300, 90), 1500)
+print("turning+telemetry", measure(1500, 200), m.STATE_NAMES[r.state], r.telemetry_seq)
+cmd(7, "STOP", (), 2000)
+cmd(8, "DRIVE_OPEN_LOOP", (120, -90, 0), 2000)
+print("driving+telemetry", measure(2000, 200), m.STATE_NAMES[r.state], r.drive.left_ticks)
+"""
+
+
+def test_micropython_responder_tick_allocates_nothing_idle_or_moving(micropython):
+    from conftest import run_micropython
+    result = run_micropython(micropython, MICROPYTHON_TICK)
+    assert result.returncode == 0, result.stdout + result.stderr
+    lines = dict((line.split()[0], line.split()[1:]) for line in result.stdout.splitlines())
+    assert lines["idle"] == ["0", "IDLE"], result.stdout
+    assert lines["moving"] == ["0", "MOVING"], result.stdout
+    assert lines["moving+telemetry"][:2] == ["0", "MOVING"], result.stdout
+    assert int(lines["moving+telemetry"][2]) >= 40  # telemetry frames were built meanwhile
+    assert lines["turning+telemetry"][:2] == ["0", "TURNING"], result.stdout
+    assert lines["driving+telemetry"][:2] == ["0", "DRIVING"], result.stdout
+    assert int(lines["driving+telemetry"][2]) > 0  # the wheels turned
+
+
+def test_ideal_drive_counts_ticks_and_odometry_as_the_geometry_says():
+    drive = IdealDrive()
+    drive.start_move(1000, 200, 0)
+    now = 0
+    while drive.moving:
+        now += 7
+        drive.update(now)
+    assert 4990 <= now <= 5010
+    expected = round(drive.ticks_for_mm(1000))
+    assert abs(drive.left_ticks - expected) <= 1 and drive.left_ticks == drive.right_ticks
+    assert abs(drive.x_mm - 1000) <= 3 and abs(drive.y_mm) < 1e-6
+    drive.start_turn(90, 90, now)
+    while drive.moving:
+        now += 3
+        drive.update(now)
+    assert abs(drive.heading_rad - 3.14159265 / 2) < 0.03
+    drive.start_move(500, 200, now)
+    while drive.moving:
+        now += 5
+        drive.update(now)
+    assert abs(drive.x_mm - 1000) <= 10 and abs(drive.y_mm - 500) <= 5

@@ -91,4 +91,4 @@ def test_micropython_replays_every_vector_bit_identically(micropython):
     result = run_micropython(micropython, REPLAY)
     assert result.returncode == 0, result.stdout + result.stderr
     frames = load("protocol_frames.json")["frames"]
-    assert "replayed %d 12 5 bad 0" % len(frames) in result.stdout, result.stdout
+    assert "replayed %d 12 6 bad 0" % len(frames) in result.stdout, result.stdout

@@ -189,6 +189,76 @@ def test_board_reset_is_detected_and_the_session_restored(port):
         assert robot.ping().name == "ACK"
 
 
+def test_a_reset_is_caught_at_the_next_motion_command_and_everything_restored(port):
+    events = []
+    responder = port.alex_peer.responder
+    # heartbeat_s long: only the robot's "no session" NACK can reveal the reset
+    with session_on(port, heartbeat_s=30, watchdog_ms=900, on_event=events.append) as robot:
+        robot.set_gains(kp_f=9.5, fuzzy=True)
+        robot.set_params(track_um=150000)
+        robot.set_telemetry(20)
+        gains, params = list(responder.gains), list(responder.params)
+        port.alex_peer.reset_board()
+        responder = port.alex_peer.responder
+        assert responder.session_id == 0 and responder.gains != gains
+        assert robot.move(500, 100).name == "ACK"  # NACKed, recovered, sent again
+        assert robot.stats.resets_detected == 1 and robot.stats.nacks == 1
+        assert responder.session_id == robot.session_id
+        assert responder.watchdog_ms == 900
+        assert responder.gains == gains and responder.params == params
+        assert responder.telemetry_rate_hz == 20
+        assert responder.state == m.STATE_MOVING and responder.executed["MOVE"] == 1
+        assert len(events) == 1 and events[0].startswith(
+            "the robot reset (it NACKed MOVE: no session); said HELLO again, restored "
+            "the heartbeat watchdog (900 ms), the parameters, the gains, telemetry at 20 Hz")
+
+
+def test_a_reset_is_caught_by_the_periodic_heartbeat_while_commands_flow(port):
+    """The reviewer's reset_poll.py: polling status never starves the heartbeat."""
+    with session_on(port, heartbeat_s=0.1, watchdog_ms=700) as robot:
+        port.alex_peer.reset_board()
+        deadline = time.monotonic() + 1.0
+        while robot.stats.resets_detected == 0 and time.monotonic() < deadline:
+            robot.status()
+        assert robot.stats.resets_detected == 1
+        responder = port.alex_peer.responder
+        assert responder.session_id == robot.session_id and responder.watchdog_ms == 700
+
+
+def test_a_reset_robot_refuses_motion_from_a_raw_client(port):
+    with session_on(port, heartbeat_s=0) as robot:
+        port.alex_peer.reset_board()
+        with pytest.raises(NackError, match="no session.*reset") as caught:
+            robot.request("MOVE", (100, 100), _after_reset=True)  # no recovery allowed
+        assert caught.value.error == m.ERR_NO_SESSION
+        assert port.alex_peer.responder.state == m.STATE_IDLE
+
+
+def test_wrong_types_and_non_finite_gains_are_out_of_range_not_raw_errors(port):
+    with session_on(port) as robot:
+        sent = robot.stats.sent
+        with pytest.raises(OutOfRange, match="distance_mm must be a whole number"):
+            robot.move(1.5, 100)
+        with pytest.raises(OutOfRange, match="speed_mm_s must be a whole number"):
+            robot.move(100, "fast")
+        for bad in (float("nan"), float("inf"), float("-inf"), 1e400):
+            with pytest.raises(OutOfRange, match="kp_f must be a finite number"):
+                robot.set_gains(kp_f=bad)
+        assert robot.stats.sent == sent + 4  # only the GET_GAINS of set_gains went out
+        assert robot.gains()["kp_f"] == 8
+
+
+def test_close_reports_an_unconfirmed_stop(port):
+    events = []
+    robot = session_on(port, heartbeat_s=0, on_event=events.append)
+    robot.open()
+    robot.move(2000, 100)
+    port.write = lambda data: len(data)  # the link dies: STOP never arrives
+    assert robot.close() is False
+    assert len(events) == 1 and "STOP on close was not confirmed" in events[0]
+    assert "may still be moving" in events[0]
+
+
 def test_a_vanished_port_is_reopened(tmp_path):
     robot = Session("alexpeer://", timeout_s=0.1, heartbeat_s=0.05, reconnect_timeout_s=3)
     with robot:

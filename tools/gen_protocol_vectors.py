@@ -102,11 +102,16 @@ def semantics():
     scripts = {
         "hello then ping": [("HELLO", (0x0102,), 1), ("PING", (), 2)],
         "retransmit is re-acked, not re-executed": [
+            ("HELLO", (3,), 4),
             ("MOVE", (100, 150), 5), ("MOVE", (100, 150), 5), ("MOVE", (100, 150), 6)],
         "out of range names the field": [("TURN", (90, 1000), 9), ("MOVE", (6000, 100), 10)],
-        "heartbeat before hello is not allowed": [
+        "heartbeat before hello: no session": [
             ("HEARTBEAT", (7, 1000), 1), ("HELLO", (7,), 2), ("HEARTBEAT", (7, 1000), 3)],
-        "stop in any state": [("DRIVE_OPEN_LOOP", (100, 100, 0), 1), ("MOVE", (100, 100), 2),
+        "motion and settings before hello: no session": [
+            ("MOVE", (100, 150), 1), ("SET_TELEMETRY", (10,), 2), ("PING", (), 3),
+            ("GET_STATUS", (), 4), ("HELLO", (7,), 5), ("MOVE", (100, 150), 6)],
+        "stop in any state": [("HELLO", (3,), 0),
+                              ("DRIVE_OPEN_LOOP", (100, 100, 0), 1), ("MOVE", (100, 100), 2),
                               ("STOP", (), 3), ("GET_GAINS", (), 4), ("GET_PARAMS", (), 5)],
     }
     out = []

@@ -59,7 +59,7 @@ class PeerLink:
         while self._running:
             time.sleep(self.tick_s)
             with self.lock:
-                out = self.responder.tick(self.now_ms())
+                out = bytes(self.responder.tick(self.now_ms()))  # a view: copy it under the lock
             self._send(out)
 
     def reset_board(self):

@@ -14,15 +14,21 @@ What it does for a flaky USB cable:
     CRC or length retransmits at once;
   * every command frame starts with 0x00, so whatever noise preceded it ends
     there and the command itself is never merged with it;
-  * a heartbeat thread keeps the robot's watchdog fed and notices a board
-    reset (the robot NACKs a heartbeat for a session it never saw); then it
-    HELLOs again and restores the telemetry rate; a vanished port is
-    reopened until it comes back;
+  * a heartbeat thread sends HEARTBEAT every heartbeat_s, busy or not, so
+    the robot's watchdog stays armed and a board reset is noticed within
+    one period even while commands flow;
+  * a reset board NACKs motion, SET_* and HEARTBEAT "no session" until it
+    hears a HELLO, so a reset is also noticed at the very next such command:
+    the session then HELLOs again, re-arms the watchdog, restores the
+    parameters, gains and telemetry rate it had set, reports it to on_event
+    (and in stats.resets_detected), and sends the command again, once;
+    a vanished port is reopened until it comes back;
   * telemetry goes to a callback and to a bounded queue read by
     telemetry(); gaps in its sequence numbers count as lost frames;
   * close() sends STOP.
 """
 import collections
+import math
 import os
 import queue
 import random
@@ -75,6 +81,8 @@ class NackError(LinkError):
             m.ERR_DISCONNECTED: "; the autopilot disconnected: send CLEAR first",
             m.ERR_BUSY: "; a motion is running: wait for it or send STOP",
             m.ERR_NOT_ALLOWED: "; stop the motion first",
+            m.ERR_NO_SESSION: "; the robot has had no HELLO since it booted (it reset): "
+                              "reconnect",
         }.get(error, "")
         super().__init__("%s NACKed: %s%s [robot %s]%s" % (
             command, self.error_name, where, state_name, hint))
@@ -127,7 +135,8 @@ class Session:
     def __init__(self, url=None, *, port=None, baudrate=115200, timeout_s=0.25, retries=3,
                  connect_timeout_s=5.0, boot_wait_s=None, heartbeat_s=0.5,
                  watchdog_ms=1500, on_telemetry=None, auto_reconnect=True,
-                 reconnect_timeout_s=10.0, telemetry_queue=2000, session_id=None):
+                 reconnect_timeout_s=10.0, telemetry_queue=2000, session_id=None,
+                 on_event=None):
         if url is None and port is None:
             raise LinkError("Session needs a port: a device (/dev/ttyACM0, COM3), "
                             "a pty path, or a pyserial URL")
@@ -142,6 +151,13 @@ class Session:
         self.heartbeat_s = heartbeat_s
         self.watchdog_ms = watchdog_ms
         self.on_telemetry = on_telemetry
+        # on_event(text): what the session did by itself that an operator
+        # should know (a board reset it recovered from, an unconfirmed STOP).
+        self.on_event = on_event
+        self.events = collections.deque(maxlen=100)
+        # What this session has set on the robot (restored after a reset).
+        self._restore = {}
+        self._last_heartbeat_time = 0.0
         self.auto_reconnect = auto_reconnect and self._owns_port
         self.reconnect_timeout_s = reconnect_timeout_s
         self.session_id = session_id or random.randrange(1, 0x10000)
@@ -188,14 +204,18 @@ class Session:
         return self
 
     def close(self):
-        """Stops the motors (best effort), then the threads and the port."""
+        """Stops the motors (best effort), then the threads and the port.
+        Returns True if STOP was confirmed (or there was nothing to stop)."""
         if self._closing:
-            return
+            return True
+        confirmed = True
         try:
             if self._connected:
                 self.request("STOP", retries=1, timeout_s=min(self.timeout_s, 0.25))
-        except LinkError:
-            pass
+        except LinkError as error:
+            confirmed = False
+            self._event("STOP on close was not confirmed (%s): the robot may still be "
+                        "moving until its watchdog stops it" % error)
         self._closing = True
         heartbeat = self._heartbeat
         if heartbeat and heartbeat is not threading.current_thread():
@@ -207,6 +227,7 @@ class Session:
         self._dispatcher = None
         with self._lock:
             self._close_port()
+        return confirmed
 
     def __enter__(self):
         return self.open()
@@ -241,6 +262,15 @@ class Session:
                                         name="alex-reader", daemon=True)
         self._port_alive = True
         self._reader.start()
+
+    def _event(self, text):
+        self.events.append(text)
+        callback = self.on_event
+        if callback is not None:
+            try:
+                callback(text)
+            except Exception:
+                pass
 
     def _close_port(self):
         self._connected = False
@@ -291,14 +321,20 @@ class Session:
         self._last_telemetry_seq = None
         self._connected = True
         if self.heartbeat_s:
-            self.request("HEARTBEAT", (self.session_id, self.watchdog_ms))
+            self.request("HEARTBEAT", (self.session_id, self.watchdog_ms), _handshake=True)
+            self._last_heartbeat_time = time.monotonic()
+        for name in ("SET_PARAMS", "SET_GAINS"):  # what we had set before a reset
+            if name in self._restore:
+                self.request(name, self._restore[name], _handshake=True)
         if self.telemetry_rate_hz:
-            self.request("SET_TELEMETRY", (self.telemetry_rate_hz,))
+            self.request("SET_TELEMETRY", (self.telemetry_rate_hz,), _handshake=True)
 
     # -- commands -------------------------------------------------------
     def request(self, name, values=(), validate=True, retries=None, timeout_s=None,
-                _handshake=False):
-        """Sends one command and returns its Reply; raises NackError, LinkTimeout."""
+                _handshake=False, _after_reset=False):
+        """Sends one command and returns its Reply; raises NackError, LinkTimeout.
+        A NACK "no session" (the board reset) makes it HELLO again, restore
+        what this session had set, and send the command once more."""
         spec = m.BY_NAME.get(name)
         if spec is None or spec.kind != m.COMMAND:
             raise LinkError("no such command: %s" % name)
@@ -306,6 +342,11 @@ class Session:
         if len(values) != len(spec.fields):
             raise LinkError("%s takes %d values (%s), got %d" % (
                 name, len(spec.fields), ", ".join(spec.field_names), len(values)))
+        for index, value in enumerate(values):
+            if not isinstance(value, int):
+                field = spec.fields[index]
+                raise OutOfRange("%s: %s must be a whole number (%d..%d), got %r" % (
+                    name, field[0], field[2], field[3], value))
         if validate:
             bad = spec.out_of_range(values)
             if bad >= 0:
@@ -346,7 +387,14 @@ class Session:
                         if result.error in RETRANSMIT_AT_ONCE and attempt < retries:
                             attempt += 1
                             continue
+                        if (result.error == m.ERR_NO_SESSION and not _handshake
+                                and not _after_reset):
+                            self._recover_from_reset(name)
+                            return self.request(name, values, validate, retries, timeout_s,
+                                                _after_reset=True)
                         raise result
+                    if name in ("SET_GAINS", "SET_PARAMS"):
+                        self._restore[name] = values
                     return result
                 attempt += 1
                 if attempt > retries:
@@ -354,6 +402,25 @@ class Session:
                     raise LinkTimeout(
                         "no reply to %s after %d attempts of %.2f s: check the cable and "
                         "that the robot is powered" % (name, attempt, timeout_s))
+
+    def _recover_from_reset(self, name):
+        """The robot NACKed `name` "no session": it has reset since our HELLO."""
+        self.stats.resets_detected += 1
+        try:
+            self._handshake(self.connect_timeout_s)
+        except LinkError as error:
+            self._connected = False
+            raise LinkLost("the robot reset (it NACKed %s: no session) and the new HELLO "
+                           "failed: %s" % (name, error)) from None
+        restored = ["the heartbeat watchdog (%d ms)" % self.watchdog_ms] if self.heartbeat_s \
+            else []
+        restored += [{"SET_PARAMS": "the parameters", "SET_GAINS": "the gains"}[n]
+                     for n in ("SET_PARAMS", "SET_GAINS") if n in self._restore]
+        if self.telemetry_rate_hz:
+            restored.append("telemetry at %d Hz" % self.telemetry_rate_hz)
+        self._event("the robot reset (it NACKed %s: no session); said HELLO again%s; "
+                    "odometry restarted at 0" % (
+                        name, ", restored " + ", ".join(restored) if restored else ""))
 
     def _interpret(self, spec, frame):
         reply_spec = m.BY_ID[frame.msg_id]
@@ -478,11 +545,13 @@ class Session:
 
     # -- the heartbeat thread ------------------------------------------------
     def _heartbeat_loop(self):
+        # On a fixed period, whatever else is sent: commands feed the watchdog
+        # too, but only HEARTBEAT (and motion/SET_*) tells us of a reset.
         while not self._closing:
-            time.sleep(min(self.heartbeat_s, 0.1))
+            time.sleep(min(self.heartbeat_s, 0.05))
             if self._closing:
                 return
-            if time.monotonic() - self._last_command_time < self.heartbeat_s:
+            if time.monotonic() - self._last_heartbeat_time < self.heartbeat_s:
                 continue
             if not self._lock.acquire(timeout=0.05):
                 continue  # a command is in flight; it feeds the watchdog too
@@ -493,15 +562,10 @@ class Session:
                     if self.auto_reconnect:
                         self._reconnect(self.reconnect_timeout_s)
                     continue
+                self._last_heartbeat_time = time.monotonic()
                 self.request("HEARTBEAT", (self.session_id, self.watchdog_ms))
-            except NackError as error:
-                if error.error == m.ERR_NOT_ALLOWED:
-                    # The robot never heard our HELLO: it has reset.
-                    self.stats.resets_detected += 1
-                    try:
-                        self._handshake(self.connect_timeout_s)
-                    except LinkError:
-                        self._connected = False
+            except NackError:
+                pass
             except LinkTimeout:
                 self._connected = False
             except LinkError:
@@ -621,7 +685,14 @@ def gains_to_wire(current, changes):
         if name in changes:
             value = changes[name]
             if wire_name.endswith("_q16"):
-                value = int(round(float(value) * ONE_Q16))
+                try:
+                    value = float(value)
+                except (TypeError, ValueError):
+                    raise OutOfRange("gain %s must be a number, got %r" % (name, value)) from None
+                if not math.isfinite(value) or abs(value) * ONE_Q16 > 2 ** 40:
+                    raise OutOfRange("gain %s must be a finite number in %g..%g, got %r" % (
+                        name, 0, m.Q16_MAX_GAIN / ONE_Q16, value))
+                value = int(round(value * ONE_Q16))
             else:
                 value = 1 if value in (True, 1, "1", "on", "true", "yes") else 0
         else:

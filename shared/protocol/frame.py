@@ -69,6 +69,8 @@ class FrameEncoder:
         self.raw = bytearray(MAX_RAW_BYTES)
         self.out = bytearray(MAX_FRAME_BYTES)
         self.view = memoryview(self.out)
+        # One view per length, made once: encode() then allocates nothing.
+        self.views = tuple(self.view[:n] for n in range(MAX_FRAME_BYTES + 1))
 
     def encode(self, kind, seq, msg_id, payload=b"", version=PROTOCOL_VERSION):
         """Returns a memoryview of the frame, valid until the next call."""
@@ -84,12 +86,12 @@ class FrameEncoder:
             raw[HEADER_BYTES + i] = payload[i]
         out = self.out
         n = cobs_encode_into(out, 0, raw, 0, HEADER_BYTES + size)
-        t0, t1, t2 = trailer_bytes(crc16(out, 0, n))
-        out[n] = t0
-        out[n + 1] = t1
-        out[n + 2] = t2
+        crc = crc16(out, 0, n)  # the trailer, as trailer_bytes() (inline: no tuple)
+        out[n] = 0x80 | (crc & 0x7F)
+        out[n + 1] = 0x80 | ((crc >> 7) & 0x7F)
+        out[n + 2] = 0x80 | (crc >> 14)
         out[n + 3] = DELIMITER
-        return self.view[:n + 4]
+        return self.views[n + 4]
 
 
 _ENCODER = FrameEncoder()

@@ -9,6 +9,9 @@ Rules (docs/protocol.md, "Semantics"):
     gets the reply it got the first time and is not executed again;
   * an out-of-range field is NACKed (detail = its index), nothing changes;
   * motion commands are refused while DISCONNECTED, until CLEAR;
+  * motion commands and SET_* are refused (NACK "no session") until a HELLO
+    since boot: a board that reset never moves for a host that does not
+    know it reset, and the host learns of the reset at its next command;
   * if a heartbeat timeout is armed and no valid frame arrives for that
     long, the motors stop (state STOPPED).
 """
@@ -17,6 +20,7 @@ from shared.protocol import messages as m
 from shared.fixed import to_fixed
 from shared.fuzzy_pid import SEED_FORWARD_GAINS, SEED_STEERING_GAINS, seed_tuning
 from shared.kinematics import SetpointPlans
+import struct
 
 HISTORY = 4
 
@@ -42,6 +46,8 @@ DEFAULT_CAPABILITIES = (m.CAP_TELEMETRY | m.CAP_OPEN_LOOP | m.CAP_WATCHDOG
 TELEMETRY_FRAME_BYTES = framing.frame_length(m.BY_NAME["TELEMETRY"].size)
 
 MOTION_STATES = (m.STATE_TURNING, m.STATE_MOVING, m.STATE_DRIVING)
+# Refused with ERR_NO_SESSION while no HELLO has been seen since boot.
+SESSION_COMMANDS = m.MOTION_COMMANDS + ("SET_GAINS", "SET_PARAMS", "SET_TELEMETRY")
 
 _REJECT_ERROR = {
     framing.REJECT_CRC: m.ERR_BAD_CRC,
@@ -64,6 +70,8 @@ class Responder:
         self.capabilities = capabilities
         self.decoder = framing.FrameDecoder()
         self.encoder = framing.FrameEncoder()
+        self._telemetry_spec = m.BY_NAME["TELEMETRY"]
+        self._telemetry_payload = bytearray(self._telemetry_spec.size)
         self.boot_ms = boot_ms
         self.on_command = None  # optional log hook: on_command(name, values, reply_name)
         self.power_on(boot_ms)
@@ -90,7 +98,8 @@ class Responder:
         self.executed = {}  # command name -> times executed (for tests and logs)
         self._plan_distance_mm = None
         self._plan_speed_mm_s = 0
-        self._motion_start = (0, 0)
+        self._start_left = 0
+        self._start_right = 0
         self.decoder.reset()
         for i in range(len(self.decoder.counts)):
             self.decoder.counts[i] = 0
@@ -119,8 +128,10 @@ class Responder:
         return b"".join(out)
 
     def tick(self, now_ms, tx_room=None):
-        """Runs the autopilot and the watchdog; returns telemetry bytes, if due.
-        tx_room: free bytes in the transmit buffer; a telemetry frame that does
+        """Runs the autopilot and the watchdog; returns telemetry bytes, if due
+        (a memoryview valid until the next call into this Responder: copy it
+        before calling again). After warm-up it allocates nothing, idle or
+        moving, telemetry included (the drive's update() permitting). tx_room: free bytes in the transmit buffer; a telemetry frame that does
         not fit is skipped (and counted) without using a sequence number, as
         the firmware does when Serial.availableForWrite() is too small."""
         self._run_autopilot(now_ms)
@@ -160,6 +171,10 @@ class Responder:
         bad_field = spec.out_of_range(values)
         if bad_field >= 0:
             return self._nack(seq, msg_id, m.ERR_OUT_OF_RANGE, bad_field)
+        if self.session_id == 0 and name in SESSION_COMMANDS:
+            # No HELLO since this board booted: no host has armed the
+            # watchdog, and the host that sent this may not know we reset.
+            return self._nack(seq, msg_id, m.ERR_NO_SESSION)
         if name in m.MOTION_COMMANDS:
             if self.state == m.STATE_DISCONNECTED:
                 return self._nack(seq, msg_id, m.ERR_DISCONNECTED)
@@ -169,8 +184,9 @@ class Responder:
         elif name in ("SET_PARAMS", "CLEAR") and self.state in MOTION_STATES:
             return self._nack(seq, msg_id, m.ERR_NOT_ALLOWED)
         elif name == "HEARTBEAT" and values[0] != self.session_id:
-            # No HELLO since this board booted: the host must say HELLO again.
-            return self._nack(seq, msg_id, m.ERR_NOT_ALLOWED)
+            # No HELLO since this board booted (or another host's since): the
+            # host must say HELLO again.
+            return self._nack(seq, msg_id, m.ERR_NO_SESSION)
         self.executed[name] = self.executed.get(name, 0) + 1
         handler = getattr(self, "_do_" + name.lower())
         return handler(seq, values, now_ms)
@@ -277,12 +293,14 @@ class Responder:
         self.drive.configure(p[0], p[1], p[2], p[4])
 
     def _start_move(self, distance_mm, speed_mm_s, now_ms):
-        self._motion_start = (self.drive.left_ticks, self.drive.right_ticks)
+        self._start_left = self.drive.left_ticks
+        self._start_right = self.drive.right_ticks
         self.drive.start_move(distance_mm, speed_mm_s, now_ms)
         self.state = m.STATE_MOVING
 
     def _start_turn(self, angle_deg, speed_deg_s, now_ms):
-        self._motion_start = (self.drive.left_ticks, self.drive.right_ticks)
+        self._start_left = self.drive.left_ticks
+        self._start_right = self.drive.right_ticks
         self.drive.start_turn(angle_deg, speed_deg_s, now_ms)
         self.state = m.STATE_TURNING
 
@@ -294,9 +312,9 @@ class Responder:
     def _run_autopilot(self, now_ms):
         finished = self.drive.update(now_ms)
         state = self.state
-        if state in (m.STATE_MOVING, m.STATE_TURNING):
-            left = self.drive.left_ticks - self._motion_start[0]
-            right = self.drive.right_ticks - self._motion_start[1]
+        if state == m.STATE_MOVING or state == m.STATE_TURNING:
+            left = self.drive.left_ticks - self._start_left
+            right = self.drive.right_ticks - self._start_right
             # Straight: both wheels count alike; turning: they count opposite.
             discrepancy = left - right if state == m.STATE_MOVING else left + right
             if abs(discrepancy) > self.params[3]:
@@ -325,15 +343,17 @@ class Responder:
             return b""
         drive = self.drive
         g = self.gains
-        in_use = (g[3], g[4], g[5]) if self.state == m.STATE_TURNING else (g[0], g[1], g[2])
-        payload = m.BY_NAME["TELEMETRY"].pack((
+        k = 3 if self.state == m.STATE_TURNING else 0  # steering gains while turning
+        payload = self._telemetry_payload
+        struct.pack_into(
+            self._telemetry_spec.layout, payload, 0,
             (now_ms - self.boot_ms) & 0xFFFFFFFF, self.state,
             drive.left_ticks, drive.right_ticks,
             _clamp16(drive.left_speed_tps), _clamp16(drive.right_speed_tps),
-            drive.left_pwm, drive.right_pwm, in_use[0], in_use[1], in_use[2]))
+            drive.left_pwm, drive.right_pwm, g[k], g[k + 1], g[k + 2])
         seq = self.telemetry_seq
         self.telemetry_seq = (seq + 1) & 0xFF
-        return bytes(self.encoder.encode(m.TELEMETRY, seq, _ID["TELEMETRY"], payload))
+        return self.encoder.encode(m.TELEMETRY, seq, self._telemetry_spec.msg_id, payload)
 
     # -- replies ------------------------------------------------------------
     def _reply(self, seq, name, values):

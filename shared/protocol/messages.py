@@ -29,6 +29,7 @@ ERR_OUT_OF_RANGE = 4
 ERR_BUSY = 5
 ERR_NOT_ALLOWED = 6
 ERR_DISCONNECTED = 7
+ERR_NO_SESSION = 8  # no HELLO since boot (the board reset), or another host's HELLO since
 ERROR_NAMES = {
     ERR_NONE: "none",
     ERR_BAD_CRC: "bad CRC",
@@ -38,6 +39,7 @@ ERROR_NAMES = {
     ERR_BUSY: "busy",
     ERR_NOT_ALLOWED: "not allowed in this state",
     ERR_DISCONNECTED: "disconnected",
+    ERR_NO_SESSION: "no session",
 }
 NO_DETAIL = 0xFF  # NACK.detail when no field is at fault
 
