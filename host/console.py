@@ -6,13 +6,16 @@ telemetry on 20 / off, clear, wait, ping, drive L R [MS], stats, color [N],
 quit.
 A bad line gets one line saying what is wrong and the console goes on; a
 NACK prints its error name. --script FILE (or commands piped on stdin) runs
-them without a prompt; the exit code is 1 if any line failed. Ctrl-C sends
-STOP before it exits.
+them without a prompt; the exit code is 1 if any line failed. Ctrl-C,
+SIGTERM and SIGHUP send STOP (and say whether it was confirmed) before it
+exits, and the --record CSV is flushed and closed.
 """
 import asyncio
 import cmd
 import csv
+import math
 import os
+import signal
 import sys
 import threading
 import time
@@ -25,6 +28,16 @@ from host.link.session import (GAIN_NAMES, LinkError, LinkTimeout, NackError, Ou
 
 HISTORY_FILE = os.path.expanduser("~/.alex_console_history")
 MOTION_STATES = ("TURNING", "MOVING", "DRIVING")
+MAX_SLEEP_S = 3600.0
+RECORD_FLUSH_S = 0.25  # the CSV reaches the disk at least this often
+
+
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived: stop the robot and leave, like Ctrl-C."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
 
 
 class UsageError(Exception):
@@ -38,6 +51,18 @@ def _int(text, what, example):
         raise UsageError("%s must be a whole number, e.g. '%s'" % (what, example)) from None
 
 
+def _seconds(text, what, example, low=0.0, high=MAX_SLEEP_S):
+    """A finite number of seconds in low..high."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        value = None
+    if value is None or not math.isfinite(value) or not low <= value <= high:
+        raise UsageError("%s must be a number of seconds from %g to %g, e.g. '%s'" % (
+            what, low, high, example))
+    return value
+
+
 def _args(line, low, high, usage):
     words = line.split()
     if not low <= len(words) <= high:
@@ -49,12 +74,18 @@ class Recorder:
     """Telemetry to CSV, one row per sample, header first."""
 
     def __init__(self, path):
-        self.file = open(path, "w", newline="")
+        try:
+            self.file = open(path, "w", newline="")
+        except OSError as error:
+            raise AlexError("cannot write the record file %s: %s (check the directory "
+                            "exists and is writable)" % (path, error.strerror or error)) from None
         self.columns = ["host_time_s", "seq"] + list(m.BY_NAME["TELEMETRY"].field_names)
         self.writer = csv.writer(self.file)
         self.writer.writerow(self.columns)
+        self.file.flush()  # the header is on disk before the first sample
         self.lock = threading.Lock()
         self.rows = 0
+        self._flushed = time.monotonic()
 
     def __call__(self, sample):
         with self.lock:
@@ -63,10 +94,15 @@ class Recorder:
             self.writer.writerow(["%.6f" % sample["host_time_s"]] +
                                  [sample[c] for c in self.columns[1:]])
             self.rows += 1
+            now = time.monotonic()
+            if now - self._flushed >= RECORD_FLUSH_S:
+                self.file.flush()
+                self._flushed = now
 
     def close(self):
         with self.lock:
-            self.file.close()
+            if not self.file.closed:
+                self.file.close()
 
 
 class Console(cmd.Cmd):
@@ -225,10 +261,7 @@ class Console(cmd.Cmd):
     def do_wait(self, line):
         """wait [TIMEOUT_S]: wait until the robot is no longer moving (default 30 s)."""
         words = _args(line, 0, 1, "wait [TIMEOUT_S]")
-        try:
-            timeout_s = float(words[0]) if words else 30.0
-        except ValueError:
-            raise UsageError("the timeout must be a number of seconds, e.g. 'wait 10'") from None
+        timeout_s = _seconds(words[0], "the timeout", "wait 10") if words else 30.0
         deadline = time.monotonic() + timeout_s
         while True:
             state = self.session.status()["state_name"]
@@ -242,20 +275,19 @@ class Console(cmd.Cmd):
     def do_sleep(self, line):
         """sleep S: pause the script for S seconds."""
         words = _args(line, 1, 1, "sleep S")
-        try:
-            time.sleep(max(0.0, float(words[0])))
-        except ValueError:
-            raise UsageError("sleep takes seconds, e.g. 'sleep 0.5'") from None
+        time.sleep(_seconds(words[0], "sleep", "sleep 0.5"))
 
     # -- queries and settings ------------------------------------------------
     def do_ping(self, line):
         """ping: round trip to the robot."""
+        _args(line, 0, 0, "ping")
         start = time.perf_counter()
         self.session.ping()
         self.say("pong in %.1f ms" % ((time.perf_counter() - start) * 1000))
 
     def do_status(self, line):
         """status: autopilot state, encoders, odometry, last error, link statistics."""
+        _args(line, 0, 0, "status")
         s = self.session.status()
         self.say("state %s  last_error %s  ticks L %d R %d  odometry x %d mm y %d mm "
                  "heading %.1f deg  uptime %.1f s" % (
@@ -268,6 +300,7 @@ class Console(cmd.Cmd):
 
     def do_stats(self, line):
         """stats: the host side's link statistics."""
+        _args(line, 0, 0, "stats")
         st = self.session.link_stats()
         self.say("host link: sent %d  retries %d  timeouts %d  nacks %d  crc errors %d  "
                  "resyncs %d  telemetry %d  lost telemetry %d  reconnects %d  resets %d" % (
@@ -277,6 +310,7 @@ class Console(cmd.Cmd):
 
     def do_version(self, line):
         """version: what the robot said at HELLO."""
+        _args(line, 0, 0, "version")
         v = self.session.version
         caps = [name for bit, name in sorted(m.CAPABILITY_NAMES.items()) if v["capabilities"] & bit]
         self.say("protocol %d  build 0x%08X  capabilities %s  max frame %d bytes" % (
@@ -302,9 +336,13 @@ class Console(cmd.Cmd):
                 changes[name] = text.lower() in ("1", "on", "true")
                 continue
             try:
-                changes[name] = float(text)
+                value = float(text)
             except ValueError:
                 raise UsageError("%s needs a number, e.g. '%s=8'" % (name, name)) from None
+            if not math.isfinite(value):
+                raise UsageError("%s needs a finite number, e.g. '%s=8' (got %s)" % (
+                    name, name, text))
+            changes[name] = value
         self._show_gains(self.session.set_gains(**changes))
 
     def complete_gains(self, text, line, begidx, endidx):
@@ -398,27 +436,65 @@ class Console(cmd.Cmd):
                 ", ".join("%s %.2f" % kv for kv in ranked)))
 
 
+SIGNAL_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}
+if hasattr(signal, "SIGHUP"):
+    SIGNAL_EXIT[signal.SIGHUP] = 129
+
+
+def _note(text):
+    print("link: %s" % text, file=sys.stderr, flush=True)
+
+
 def run_console(args):
-    recorder = Recorder(args.record) if args.record else None
-    session = Session(args.port, baudrate=args.baud, timeout_s=args.timeout,
-                      retries=args.retries, boot_wait_s=args.boot_wait, on_telemetry=recorder)
     script = None
     if args.script:
         if args.script == "-":
-            script = sys.stdin
+            script = _lenient(sys.stdin)
         else:
             try:
-                script = open(args.script)
+                # A byte that is not UTF-8 becomes U+FFFD: that line then gets
+                # the usual one-line error and the script goes on.
+                script = open(args.script, encoding="utf-8", errors="replace")
             except OSError as error:
-                from shared.errors import AlexError
-                raise AlexError("cannot read the script %s: %s" % (args.script, error.strerror))
+                raise AlexError("cannot read the script %s: %s" % (
+                    args.script, error.strerror or error)) from None
     elif not sys.stdin.isatty():
-        script = sys.stdin
+        script = _lenient(sys.stdin)
+    recorder = None
+    session = None
+    previous = {}
+    try:
+        recorder = Recorder(args.record) if args.record else None
+        session = Session(args.port, baudrate=args.baud, timeout_s=args.timeout,
+                          retries=args.retries, boot_wait_s=args.boot_wait,
+                          on_telemetry=recorder, on_event=_note)
+        previous = _install_signal_handlers()
+        return _run(args, session, script)
+    except Terminated as stop:
+        # A signal before the console ran (while connecting): nothing moves yet.
+        print("\n%s before the console started" % _signal_name(stop.signum), file=sys.stderr)
+        return SIGNAL_EXIT.get(stop.signum, 1)
+    finally:
+        _ignore_signals()  # closing must not be cut short by a second signal
+        if session is not None:
+            session.close()
+        if recorder:
+            recorder.close()
+        if script is not None and script is not sys.stdin:
+            script.close()
+        for signum, handler in previous.items():
+            try:
+                signal.signal(signum, handler)
+            except (ValueError, OSError):
+                pass
+
+
+def _run(args, session, script):
     session.open()
     console = Console(session, speed_mm_s=args.speed, turn_speed_deg_s=args.turn_speed,
                       echo=script is not None, stdin=script,
                       color_service_factory=lambda: _open_color_service(args))
-    interrupted = False
+    signum = None
     history = None
     try:
         if script is None:
@@ -428,23 +504,67 @@ def run_console(args):
             console.prompt = ""
             console.cmdloop(intro="")
     except KeyboardInterrupt:
-        interrupted = True
-        try:
-            session.request("STOP", retries=2, timeout_s=0.25)
-            print("\ninterrupted: STOP sent and acknowledged", file=sys.stderr)
-        except LinkError as error:
-            print("\ninterrupted: STOP could not be confirmed (%s)" % error, file=sys.stderr)
+        signum = signal.SIGINT
+    except Terminated as stop:
+        signum = stop.signum
     finally:
         if history:
             history()
-        session.close()
-        if recorder:
-            recorder.close()
-        if script not in (None, sys.stdin):
-            script.close()
-    if interrupted:
-        return 130
-    return 1 if console.failures else 0
+    if signum is None:
+        return 1 if console.failures else 0
+    _ignore_signals()
+    what = "interrupted" if signum == signal.SIGINT else _signal_name(signum)
+    try:
+        session.request("STOP", retries=2, timeout_s=0.25)
+        print("\n%s: STOP sent and acknowledged" % what, file=sys.stderr, flush=True)
+    except LinkError as error:
+        print("\n%s: STOP could not be confirmed (%s): the robot may still be moving "
+              "until its watchdog stops it" % (what, error), file=sys.stderr, flush=True)
+    return SIGNAL_EXIT.get(signum, 1)
+
+
+def _signal_name(signum):
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return "signal %d" % signum
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated(signum)
+
+
+def _install_signal_handlers():
+    """SIGTERM and SIGHUP end the console as Ctrl-C does (STOP first)."""
+    previous = {}
+    if threading.current_thread() is not threading.main_thread():
+        return previous
+    previous[signal.SIGINT] = signal.getsignal(signal.SIGINT)  # restored after closing
+    for name in ("SIGTERM", "SIGHUP"):
+        signum = getattr(signal, name, None)
+        if signum is not None:
+            previous[signum] = signal.signal(signum, _raise_terminated)
+    return previous
+
+
+def _ignore_signals():
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGINT) is None:  # not installed from Python: leave it
+        return
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        signum = getattr(signal, name, None)
+        if signum is not None:
+            signal.signal(signum, signal.SIG_IGN)
+
+
+def _lenient(stream):
+    """stdin that turns bytes that are not UTF-8 into U+FFFD instead of raising."""
+    try:
+        stream.reconfigure(errors="replace")
+    except (AttributeError, ValueError, OSError):
+        pass
+    return stream
 
 
 def _open_color_service(args):

@@ -1,5 +1,52 @@
 """`alex console PORT` and `alex peer --pty`: the serial link's commands."""
+import argparse
+import math
+
 from shared.errors import AlexError
+from shared.protocol import messages as m
+
+
+def _whole(low, high, what):
+    """argparse type: a whole number in low..high, or one clear message."""
+    def parse(text):
+        try:
+            value = int(text, 0)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                "%s must be a whole number from %d to %d, got %r" % (what, low, high, text))
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(
+                "%s must be from %d to %d, got %d" % (what, low, high, value))
+        return value
+    return parse
+
+
+def _number(low, high, what, low_open=False):
+    """argparse type: a finite number in low..high (above low if low_open)."""
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            value = None
+        if value is None or not math.isfinite(value) or value > high or value < low or (
+                low_open and value == low):
+            raise argparse.ArgumentTypeError("%s must be a number %s %g %s %g, got %r" % (
+                what, "above" if low_open else "from", low, "and at most" if low_open else "to",
+                high, text))
+        return value
+    return parse
+
+
+def _field_range(message, field):
+    for f in m.BY_NAME[message].fields:
+        if f[0] == field:
+            return f[2], f[3]
+    raise KeyError(field)
+
+
+BAUD = _whole(50, 4000000, "the baud rate")
+MOVE_SPEED = _field_range("MOVE", "speed_mm_s")
+TURN_SPEED = _field_range("TURN", "speed_deg_s")
 
 
 def register(subparsers):
@@ -9,19 +56,25 @@ def register(subparsers):
                     "(/dev/ttyACM0, COM3), a pty path, or a pyserial URL "
                     "(socket://host:port, alexpeer:// for the in-process stand-in).")
     console.add_argument("port", metavar="PORT")
-    console.add_argument("--baud", type=int, default=115200)
+    console.add_argument("--baud", type=BAUD, default=115200,
+                         help="the line's baud rate (default 115200)")
     console.add_argument("--script", metavar="FILE",
                          help="run the commands in FILE ('-' for stdin) and exit; "
                               "the exit code is 1 if any command failed")
     console.add_argument("--record", metavar="FILE.csv", help="record telemetry to a CSV file")
-    console.add_argument("--speed", type=int, default=150, metavar="MM_S",
-                         help="speed for f/b/goto (mm/s, default 150)")
-    console.add_argument("--turn-speed", type=int, default=90, metavar="DEG_S",
-                         help="speed for l/r (deg/s, default 90)")
-    console.add_argument("--timeout", type=float, default=0.25, metavar="S",
-                         help="reply timeout per attempt (default 0.25 s)")
-    console.add_argument("--retries", type=int, default=3)
-    console.add_argument("--boot-wait", type=float, default=None, metavar="S",
+    console.add_argument("--speed", type=_whole(MOVE_SPEED[0], MOVE_SPEED[1], "--speed"),
+                         default=150, metavar="MM_S",
+                         help="speed for f/b/goto (mm/s, %d..%d, default 150)" % MOVE_SPEED)
+    console.add_argument("--turn-speed", type=_whole(TURN_SPEED[0], TURN_SPEED[1], "--turn-speed"),
+                         default=90, metavar="DEG_S",
+                         help="speed for l/r (deg/s, %d..%d, default 90)" % TURN_SPEED)
+    console.add_argument("--timeout", type=_number(0.0, 60.0, "--timeout", low_open=True),
+                         default=0.25, metavar="S",
+                         help="reply timeout per attempt (above 0, at most 60 s; default 0.25 s)")
+    console.add_argument("--retries", type=_whole(0, 100, "--retries"), default=3,
+                         help="retransmits per command after a timeout (0..100, default 3)")
+    console.add_argument("--boot-wait", type=_number(0.0, 60.0, "--boot-wait"), default=None,
+                         metavar="S",
                          help="wait after opening (default: 2 s for a real port, 0 for a pty/URL)")
     console.add_argument("--color-hal", metavar="HAL", default=None,
                          help="HAL of the colour sensor for the `color` command: lgpio, "
@@ -38,12 +91,14 @@ def register(subparsers):
     peer.add_argument("--pty", action="store_true", required=True,
                       help="serve on a new pseudo-terminal (the only transport so far)")
     peer.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the pty")
-    peer.add_argument("--baud", type=int, default=None,
+    peer.add_argument("--baud", type=BAUD, default=None,
                       help="pace output as a UART at this baud rate would (default: unpaced)")
-    peer.add_argument("--slip-ticks-per-s", type=float, default=0.0, metavar="N",
+    peer.add_argument("--slip-ticks-per-s", type=_number(0.0, 100000.0, "--slip-ticks-per-s"),
+                      default=0.0, metavar="N",
                       help="right encoder loses N ticks/s during autopilot motion "
                            "(drives the autopilot into DISCONNECTED)")
-    peer.add_argument("--build-id", type=lambda s: int(s, 0), default=0xA1E00001)
+    peer.add_argument("--build-id", type=_whole(0, 0xFFFFFFFF, "--build-id"), default=0xA1E00001,
+                      help="the build id VERSION reports (0..0xFFFFFFFF)")
     peer.add_argument("-v", "--verbose", action="store_true",
                       help="log each command executed to stderr")
     peer.set_defaults(func=_peer)
