@@ -118,3 +118,113 @@ def test_the_cli_lists_console_and_peer():
     assert "console" in result.stdout and "peer" in result.stdout
     result = run_alex(["peer"])
     assert result.returncode == 2 and "--pty" in result.stderr
+
+
+import pytest  # noqa: E402
+
+
+@pytest.mark.parametrize("signame, code", [("SIGTERM", 143), ("SIGHUP", 129)])
+def test_sigterm_and_sighup_stop_the_robot_and_keep_the_record(tmp_path, signame, code):
+    record = tmp_path / "run.csv"
+    peer, path = start_peer("--verbose")
+    try:
+        env = dict(os.environ)
+        env["PYTHONPATH"] = str(REPO_ROOT)
+        console = subprocess.Popen(
+            [sys.executable, "-m", "host", "console", path, "--record", str(record)],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            cwd=str(REPO_ROOT), env=env)
+        console.stdin.write("telemetry on 50\n")
+        console.stdin.flush()
+        assert readline_within(console.stdout, 10).strip() == "> telemetry on 50"
+        assert readline_within(console.stdout, 10).strip() == "ok"
+        # the header is on disk at once, not when the file is closed
+        assert record.read_text().startswith("host_time_s,seq,time_ms,state,")
+        console.stdin.write("f 3000 100\n")
+        console.stdin.flush()
+        assert readline_within(console.stdout, 10).strip() == "> f 3000 100"
+        assert readline_within(console.stdout, 10).strip() == "ok"
+        import time
+        time.sleep(1.0)
+        rows_while_running = len(record.read_text().splitlines()) - 1
+        assert rows_while_running >= 20  # rows reach the disk while the console runs
+        console.send_signal(getattr(signal, signame))
+        assert console.wait(timeout=10) == code
+        err = console.stderr.read()
+        assert "%s: STOP sent and acknowledged" % signame in err
+        assert "Traceback" not in err
+    finally:
+        stop_peer(peer)
+    log = peer.stderr.read().splitlines()
+    moves = [i for i, line in enumerate(log) if line.startswith("peer: MOVE")]
+    stops = [i for i, line in enumerate(log) if line.startswith("peer: STOP")]
+    assert moves and stops and stops[0] > moves[0]
+    rows = list(csv.reader(record.open()))
+    assert len(rows) - 1 >= rows_while_running and all(len(r) == len(rows[0]) for r in rows)
+
+
+def test_non_finite_and_unbounded_numbers_are_one_line_each(tmp_path):
+    lines = ["sleep inf", "sleep 1e300", "sleep nan", "sleep -1", "sleep 3601",
+             "gains set kp_f=nan", "gains set kp_f=inf", "gains set ki_f=1e400",
+             "wait inf", "status now", "ping 3", "stats x", "version x", "sleep 0.01", "gains"]
+    result = run_alex(["console", "alexpeer://", "--script", script(tmp_path, "\n".join(lines))],
+                      timeout=30)
+    assert result.returncode == 1
+    errors = result.stderr.strip().splitlines()
+    assert len(errors) == len(lines) - 2, errors
+    assert errors[0] == "sleep: sleep must be a number of seconds from 0 to 3600, e.g. 'sleep 0.5'"
+    assert errors[5] == "gains: kp_f needs a finite number, e.g. 'kp_f=8' (got nan)"
+    assert errors[7] == "gains: ki_f needs a finite number, e.g. 'ki_f=8' (got 1e400)"
+    assert errors[8].startswith("wait: the timeout must be a number of seconds from 0 to 3600")
+    assert errors[9] == "status: usage: status" and errors[10] == "ping: usage: ping"
+    assert "Traceback" not in result.stderr
+    assert "forward  kp_f 8 " in result.stdout  # gains unchanged, the script went on
+
+
+def test_a_bad_record_path_is_one_clear_error(tmp_path):
+    result = run_alex(["console", "alexpeer://", "--record", str(tmp_path / "no" / "x.csv")],
+                      stdin="ping\n")
+    assert result.returncode == 2
+    assert result.stderr.startswith("alex: error: cannot write the record file ")
+    assert "No such file or directory" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_script_that_is_not_utf8_gets_one_line_for_the_bad_line(tmp_path):
+    path = tmp_path / "latin1.txt"
+    path.write_bytes(b"ping\n\xe9tat\nping\n")
+    result = run_alex(["console", "alexpeer://", "--script", str(path)])
+    assert result.returncode == 1
+    assert result.stderr.strip().splitlines() == [
+        "unknown command '\ufffdtat': type help for the list"]
+    assert result.stdout.count("pong in") == 2
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO_ROOT)
+    piped = subprocess.run([sys.executable, "-m", "host", "console", "alexpeer://", "--script", "-"],
+                           input=b"ping\n\xe9tat\nping\n", capture_output=True, timeout=60,
+                           cwd=str(REPO_ROOT), env=env)
+    assert piped.returncode == 1 and b"Traceback" not in piped.stderr, piped.stderr
+    assert piped.stdout.count(b"pong in") == 2
+
+
+@pytest.mark.parametrize("option, message", [
+    (["--timeout", "0"], "--timeout must be a number above 0 and at most 60, got '0'"),
+    (["--timeout", "nan"], "--timeout must be a number above 0"),
+    (["--timeout", "inf"], "--timeout must be a number above 0"),
+    (["--boot-wait", "-1"], "--boot-wait must be a number from 0 to 60, got '-1'"),
+    (["--retries", "-1"], "--retries must be from 0 to 100, got -1"),
+    (["--speed", "5"], "--speed must be from 10 to 1000, got 5"),
+    (["--speed", "fast"], "--speed must be a whole number from 10 to 1000, got 'fast'"),
+    (["--turn-speed", "721"], "--turn-speed must be from 5 to 720, got 721"),
+    (["--baud", "0"], "the baud rate must be from 50 to 4000000, got 0"),
+])
+def test_bad_numeric_options_are_refused_by_name(option, message):
+    result = run_alex(["console", "alexpeer://", *option], stdin="ping\n", timeout=20)
+    assert result.returncode == 2
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert "pong" not in result.stdout  # refused before connecting
+
+
+def test_peer_refuses_a_bad_baud_rate():
+    result = run_alex(["peer", "--pty", "--baud", "0"], timeout=20)
+    assert result.returncode == 2
+    assert "the baud rate must be from 50 to 4000000, got 0" in result.stderr

@@ -528,7 +528,14 @@ class Session:
             self._queue_cond.notify_all()
 
     def _dispatch_loop(self):
+        left = None  # samples still to deliver once closing (telemetry may keep coming)
         while True:
+            if self._closing and left is None:
+                left = self._callback_queue.qsize()
+            if left is not None:
+                if left <= 0:
+                    return
+                left -= 1
             try:
                 sample = self._callback_queue.get(timeout=0.05)
             except queue.Empty:
