@@ -17,6 +17,7 @@ import sys
 import time
 import tty
 
+from shared.errors import AlexError
 from shared.protocol import messages as m
 from shared.protocol.ideal_drive import IdealDrive
 from shared.protocol.link_state import Responder
@@ -28,17 +29,22 @@ MAX_BACKLOG_BYTES = 8192  # unpaced: what we keep while nobody reads the pty
 class PtyPeer:
     def __init__(self, slip_ticks_per_s=0, build_id=0xA1E00001, baud=None, link=None,
                  verbose=False, log=sys.stderr):
-        self.master_fd, self.slave_fd = os.openpty()
+        try:
+            self.master_fd, self.slave_fd = os.openpty()
+        except OSError as error:
+            raise AlexError("cannot open a pseudo-terminal: %s" % (error.strerror or error)) \
+                from None
         tty.setraw(self.slave_fd)  # no echo, no line discipline: a byte pipe like a UART
         os.set_blocking(self.master_fd, False)
         self.path = os.ttyname(self.slave_fd)
-        self.link = link
+        self.link = None
         if link:
             try:
-                os.unlink(link)
-            except FileNotFoundError:
-                pass
-            os.symlink(self.path, link)
+                _make_link(self.path, link)
+            except AlexError:
+                self.close()
+                raise
+            self.link = link
         self.responder = Responder(IdealDrive(slip_ticks_per_s), build_id=build_id,
                                    boot_ms=self.now_ms())
         self.baud = baud
@@ -121,6 +127,23 @@ class PtyPeer:
                 pass
 
 
+def _make_link(target, link):
+    """Points the symlink `link` at target. Only a symlink already there (say,
+    one a previous peer left) is replaced: anything else is refused, so a
+    mistyped --link never deletes a file."""
+    if os.path.lexists(link) and not os.path.islink(link):
+        kind = "directory" if os.path.isdir(link) else "file"
+        raise AlexError("--link %s: a %s is there, and only a symlink would be replaced; "
+                        "remove it or choose another path" % (link, kind))
+    try:
+        if os.path.islink(link):
+            os.unlink(link)
+        os.symlink(target, link)
+    except OSError as error:
+        raise AlexError("--link %s: cannot make the symlink: %s (check the directory exists "
+                        "and is writable)" % (link, error.strerror or error)) from None
+
+
 def run_pty_peer(args):
     peer = PtyPeer(slip_ticks_per_s=args.slip_ticks_per_s, build_id=args.build_id,
                    baud=args.baud, link=args.link, verbose=args.verbose)
@@ -136,6 +159,8 @@ def run_pty_peer(args):
             m.PROTOCOL_VERSION, peer.path), file=sys.stderr, flush=True)
     try:
         peer.serve()
+    except OSError as error:
+        raise AlexError("the pty %s failed: %s" % (peer.path, error.strerror or error)) from None
     finally:
         peer.close()
     if args.verbose:

@@ -116,3 +116,30 @@ def test_reconnects_when_the_board_goes_away_and_comes_back(tmp_path):
     finally:
         robot.close()
         stop_peer(proc)
+
+
+def test_link_replaces_only_a_symlink_and_refuses_anything_else(tmp_path):
+    from conftest import run_alex
+    regular = tmp_path / "notes.txt"
+    regular.write_text("keep me")
+    (tmp_path / "adir").mkdir()
+    for path, message in [
+            (regular, "a file is there, and only a symlink would be replaced"),
+            (tmp_path / "adir", "a directory is there, and only a symlink would be replaced"),
+            (tmp_path / "missing" / "tty", "cannot make the symlink: No such file or directory")]:
+        result = run_alex(["peer", "--pty", "--link", str(path)], timeout=20)
+        assert result.returncode == 2, result.stderr
+        assert result.stderr.startswith("alex: error: --link %s: " % path)
+        assert message in result.stderr and "Traceback" not in result.stderr
+        assert result.stdout == ""
+    assert regular.read_text() == "keep me"
+    stale = tmp_path / "alex-tty"
+    stale.symlink_to("/dev/pts/nonexistent")  # left by a peer that was killed
+    proc, path = start_peer("--link", str(stale))
+    try:
+        assert os.path.islink(stale) and os.readlink(stale) == path
+        with Session(str(stale), timeout_s=0.2, heartbeat_s=0) as robot:
+            assert robot.ping().name == "ACK"
+    finally:
+        assert stop_peer(proc) == 0
+    assert not os.path.lexists(stale)  # the peer removes its own link
