@@ -424,3 +424,40 @@ def test_ideal_drive_counts_ticks_and_odometry_as_the_geometry_says():
         now += 5
         drive.update(now)
     assert abs(drive.x_mm - 1000) <= 10 and abs(drive.y_mm - 500) <= 5
+
+
+MICROPYTHON_RECEIVE = r"""
+import gc
+from shared.protocol.link_state import Responder
+from shared.protocol.ideal_drive import IdealDrive
+r = Responder(IdealDrive(0))
+stream = (b"\x11" * 39 + b"\x00") * 25 + b"\x00\x00" + b"\x42" * 100 + b"\x00"
+one = memoryview(stream)
+views = [one[i:i + 1] for i in range(len(stream))]  # made before measuring
+def feed():
+    i = 0
+    n = len(views)
+    gc.collect()
+    before = gc.mem_alloc()
+    while i < n:
+        r.receive(views[i], 0)
+        i += 1
+    return gc.mem_alloc() - before
+feed()
+print("bytes", len(stream), "allocated", feed(), "rejects", r.decoder.rejects)
+whole = bytes(stream)
+gc.collect()
+before = gc.mem_alloc()
+r.receive(whole, 0)
+print("chunk", len(whole), "allocated", gc.mem_alloc() - before)
+"""
+
+
+def test_micropython_receive_allocates_nothing_for_bytes_that_complete_no_command(micropython):
+    from conftest import run_micropython
+    result = run_micropython(micropython, MICROPYTHON_RECEIVE)
+    assert result.returncode == 0, result.stdout + result.stderr
+    words = result.stdout.split()
+    assert words[:4] == ["bytes", "1103", "allocated", "0"], result.stdout
+    assert int(words[5]) == 2 * 26  # 25 CRC rejects and one oversize per pass
+    assert words[6:] == ["chunk", "1103", "allocated", "0"], result.stdout

@@ -109,23 +109,27 @@ class Responder:
 
     # -- bytes in, bytes out ----------------------------------------------
     def receive(self, data, now_ms):
-        """Feeds received bytes; returns the bytes to send back."""
-        out = []
+        """Feeds received bytes; returns the bytes to send back. Bytes that
+        complete no command allocate nothing (no list, no join): only a reply
+        does, once per command."""
+        out = b""
         decoder = self.decoder
         for byte in data:
             result = decoder.feed_byte(byte)
             if result == framing.EMPTY:
                 continue
+            reply = b""
             if result == framing.FRAME:
                 self.last_rx_ms = now_ms
                 if decoder.kind == m.COMMAND:
-                    out.append(self._command(now_ms))
+                    reply = self._command(now_ms)
             elif (decoder.header_valid and decoder.version == m.PROTOCOL_VERSION
                   and decoder.kind == m.COMMAND and result in _REJECT_ERROR):
                 # Advisory: the host retransmits at once instead of timing out.
-                error = _REJECT_ERROR[result]
-                out.append(self._nack(decoder.seq, decoder.msg_id, error))
-        return b"".join(out)
+                reply = self._nack(decoder.seq, decoder.msg_id, _REJECT_ERROR[result])
+            if reply:
+                out = reply if not out else out + reply
+        return out
 
     def tick(self, now_ms, tx_room=None):
         """Runs the autopilot and the watchdog; returns telemetry bytes, if due
