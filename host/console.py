@@ -442,7 +442,7 @@ if hasattr(signal, "SIGHUP"):
 
 
 def _note(text):
-    print("link: %s" % text, file=sys.stderr, flush=True)
+    print("note: %s" % text, file=sys.stderr, flush=True)
 
 
 def run_console(args):

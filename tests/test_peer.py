@@ -143,3 +143,36 @@ def test_link_replaces_only_a_symlink_and_refuses_anything_else(tmp_path):
     finally:
         assert stop_peer(proc) == 0
     assert not os.path.lexists(stale)  # the peer removes its own link
+
+
+def test_a_vanished_port_is_reported_once_and_commands_fail_fast(tmp_path):
+    from host.link import LinkLost
+    link = str(tmp_path / "alex-tty")
+    proc, _ = start_peer("--link", link)
+    events = []
+    robot = Session(link, timeout_s=0.1, retries=1, heartbeat_s=0.1, reconnect_timeout_s=1.0,
+                    connect_timeout_s=0.5, on_event=events.append)
+    try:
+        robot.open()
+        assert robot.ping().name == "ACK"
+        stop_peer(proc)  # unplugged, and it stays away
+        deadline = time.monotonic() + 3
+        while not events and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(1.5)  # beyond one reconnect window
+        for _ in range(3):
+            start = time.monotonic()
+            with pytest.raises(LinkLost, match="could not reconnect; still trying"):
+                robot.ping()
+            assert time.monotonic() - start < 0.3  # no second window, no silent wait
+        lost = [e for e in events if e.startswith("link lost")]
+        assert len(lost) == 1 and "reconnecting for up to 1 s..." in lost[0], events
+        proc, _ = start_peer("--link", link)  # plugged back: the background retry finds it
+        deadline = time.monotonic() + 5
+        while robot.stats.reconnects == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert robot.ping().name == "ACK"
+        assert any(e.startswith("link back: reconnected") for e in events), events
+    finally:
+        robot.close()
+        stop_peer(proc)

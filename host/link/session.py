@@ -158,6 +158,7 @@ class Session:
         # What this session has set on the robot (restored after a reset).
         self._restore = {}
         self._last_heartbeat_time = 0.0
+        self._lost_at = None  # when the link went down (None while up)
         self.auto_reconnect = auto_reconnect and self._owns_port
         self.reconnect_timeout_s = reconnect_timeout_s
         self.session_id = session_id or random.randrange(1, 0x10000)
@@ -187,6 +188,7 @@ class Session:
     def open(self):
         with self._lock:
             self._closing = False
+            self._lost_at = None
             self._open_port()
             try:
                 self._handshake(self.connect_timeout_s)
@@ -355,6 +357,8 @@ class Session:
                     name, field[0], values[bad], field[2], field[3]))
         retries = self.retries if retries is None else retries
         timeout_s = self.timeout_s if timeout_s is None else timeout_s
+        if not _handshake:
+            self._fail_fast()
         with self._lock:
             if not _handshake:
                 self._ensure_connected()
@@ -409,7 +413,7 @@ class Session:
         try:
             self._handshake(self.connect_timeout_s)
         except LinkError as error:
-            self._connected = False
+            self._lost("no answer to HELLO after a reset")
             raise LinkLost("the robot reset (it NACKed %s: no session) and the new HELLO "
                            "failed: %s" % (name, error)) from None
         restored = ["the heartbeat watchdog (%d ms)" % self.watchdog_ms] if self.heartbeat_s \
@@ -431,6 +435,18 @@ class Session:
             return NackError(spec.name, fields["error"], fields["detail"], fields["state"])
         return Reply(reply_spec.name, fields)
 
+    def _fail_fast(self):
+        """Raises LinkLost at once if the link has been down longer than one
+        reconnect window: a command then fails in no time instead of waiting
+        out another window (the heartbeat thread keeps trying meanwhile)."""
+        if self._connected or self._closing or not self.auto_reconnect:
+            return
+        lost_at = self._lost_at
+        if lost_at is not None and time.monotonic() - lost_at > self.reconnect_timeout_s:
+            raise LinkLost("lost the robot on %s %.0f s ago (%s) and could not reconnect; "
+                           "still trying in the background: check the cable and the power" % (
+                               self.url, time.monotonic() - lost_at, self.loss_reason))
+
     def _ensure_connected(self):
         if self._connected:
             return
@@ -438,30 +454,51 @@ class Session:
             raise LinkLost("the session is closed")
         if not self.auto_reconnect:
             raise LinkLost("not connected to %s" % (self.url or "the robot"))
-        self._reconnect(self.reconnect_timeout_s)
+        self._fail_fast()
+        if self._lost_at is None:
+            self._lost("not connected")
+        remaining = self.reconnect_timeout_s - (time.monotonic() - self._lost_at)
+        self._reconnect(max(0.5, remaining))
 
     def _reconnect(self, timeout_s):
+        """Reopens the port and HELLOs until it works or timeout_s is over.
+        The lock is held per attempt only, so a command waiting for it fails
+        fast (see _fail_fast) instead of queueing behind the whole window."""
         deadline = time.monotonic() + timeout_s
         last_error = None
-        with self._lock:
-            while not self._closing:
+        while not self._closing:
+            with self._lock:
+                if self._connected:
+                    return
                 self._close_port()
                 try:
                     self._open_port()
-                    self._handshake(min(self.connect_timeout_s, max(0.5, deadline - time.monotonic())))
+                    self._handshake(min(self.connect_timeout_s,
+                                        max(0.5, deadline - time.monotonic())))
                     self.stats.reconnects += 1
+                    if self._lost_at is not None:
+                        self._event("link back: reconnected to %s after %.1f s" % (
+                            self.url, time.monotonic() - self._lost_at))
+                    self._lost_at = None
                     return
                 except LinkError as error:
                     last_error = error
-                if time.monotonic() >= deadline:
-                    break
-                time.sleep(0.2)
+            if time.monotonic() >= deadline:
+                break
+            time.sleep(0.2)
         raise LinkLost("lost the robot on %s and could not reconnect within %.0f s (%s)" % (
             self.url, timeout_s, last_error))
 
     def _lost(self, why):
-        self.loss_reason = why
         self._connected = False
+        if self._lost_at is None and not self._closing:
+            self.loss_reason = why
+            self._lost_at = time.monotonic()
+            if self.auto_reconnect:
+                self._event("link lost (%s), reconnecting for up to %.0f s..." % (
+                    why, self.reconnect_timeout_s))
+            else:
+                self._event("link lost (%s)" % why)
 
     # -- the reader thread ------------------------------------------------
     def _read_loop(self, generation):
@@ -560,21 +597,28 @@ class Session:
                 return
             if time.monotonic() - self._last_heartbeat_time < self.heartbeat_s:
                 continue
+            if not self._connected:
+                if self.auto_reconnect and not self._closing:
+                    if self._lost_at is None:
+                        self._lost("not connected")
+                    try:
+                        self._reconnect(self.reconnect_timeout_s)
+                    except LinkError:
+                        pass  # commands now fail fast; keep trying in the background
+                continue
             if not self._lock.acquire(timeout=0.05):
-                continue  # a command is in flight; it feeds the watchdog too
+                continue  # a command is in flight; try again in a moment
             try:
                 if self._closing:
                     return
                 if not self._connected:
-                    if self.auto_reconnect:
-                        self._reconnect(self.reconnect_timeout_s)
                     continue
                 self._last_heartbeat_time = time.monotonic()
                 self.request("HEARTBEAT", (self.session_id, self.watchdog_ms))
             except NackError:
                 pass
             except LinkTimeout:
-                self._connected = False
+                self._lost("no reply to HEARTBEAT")
             except LinkError:
                 pass
             finally:
