@@ -297,6 +297,16 @@ def test_noise_gets_no_reply():
     assert robot.send_raw(bytes(range(1, 200)) + b"\x00\x00\x07\x00") == []
 
 
+def test_a_frame_too_short_for_a_header_gets_no_answer_but_is_counted():
+    robot = Robot()
+    ping = robot.wire("PING")
+    nacks = robot.responder.nacks_sent
+    assert robot.send_raw(ping[:5] + b"\x00") == []  # 5 bytes: header and trailer cannot fit
+    assert robot.responder.decoder.counts[fr.REJECT_SHORT] == 1
+    assert robot.responder.nacks_sent == nacks
+    assert robot.send_raw(ping)[0][0] == "ACK"
+
+
 def test_set_and_get_gains_and_params_round_trip():
     robot = Robot()
     gains = (9 << 16, 70, 2 << 16, 21 << 16, 5, 90000, 1, 1 << 15, 1 << 14, 3 << 16, 1, 2)

@@ -51,7 +51,8 @@ SESSION_COMMANDS = m.MOTION_COMMANDS + ("SET_GAINS", "SET_PARAMS", "SET_TELEMETR
 
 _REJECT_ERROR = {
     framing.REJECT_CRC: m.ERR_BAD_CRC,
-    framing.REJECT_SHORT: m.ERR_BAD_LENGTH,
+    # REJECT_SHORT is absent on purpose: a chunk too short for a header has
+    # no seq or id to answer (docs/protocol.md, section 6.3).
     framing.REJECT_LENGTH: m.ERR_BAD_LENGTH,
     framing.REJECT_UNKNOWN_ID: m.ERR_UNKNOWN_ID,
     framing.REJECT_KIND: m.ERR_UNKNOWN_ID,

@@ -221,6 +221,9 @@ def main(argv=None):
     report["telemetry_115200"] = telemetry(args.telemetry_s)
     print("sustained telemetry at 115200 baud:", report["telemetry_115200"])
     if args.json:
+        directory = os.path.dirname(args.json)
+        if directory:
+            os.makedirs(directory, exist_ok=True)
         with open(args.json, "w") as out:
             json.dump(report, out, indent=1)
     return 0
