@@ -50,8 +50,9 @@ def test_first_line_is_the_pty_path_alone_and_sigterm_ends_it_cleanly():
         port.write(b"\x00" + fr.encode_frame(m.COMMAND, 42, ping.msg_id))
         reply = b""
         deadline = time.monotonic() + 3
-        while not reply.endswith(b"\x00") and time.monotonic() < deadline:
+        while (not reply.endswith(b"\x00") or len(reply) < 2) and time.monotonic() < deadline:
             reply += port.read(1)
+        assert reply[0] == 0  # the peer's first frame after boot comes after one 0x00
         frames = fr.FrameDecoder().feed(reply)
         assert [(f.seq, m.BY_ID[f.msg_id].name) for f in frames] == [(42, "ACK")]
         port.close()

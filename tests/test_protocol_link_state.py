@@ -471,3 +471,30 @@ def test_micropython_receive_allocates_nothing_for_bytes_that_complete_no_comman
     assert words[:4] == ["bytes", "1103", "allocated", "0"], result.stdout
     assert int(words[5]) == 2 * 26  # 25 CRC rejects and one oversize per pass
     assert words[6:] == ["chunk", "1103", "allocated", "0"], result.stdout
+
+
+def test_a_leading_zero_after_boot_and_after_a_reject_and_only_then():
+    responder = Responder(IdealDrive())
+    ping = fr.encode_frame(m.COMMAND, 1, m.BY_NAME["PING"].msg_id)
+    hello = fr.encode_frame(m.COMMAND, 2, m.ID_HELLO, m.pack("HELLO", (3,)))
+    first = responder.receive(hello, 0)
+    assert first[:1] == b"\x00" and first.count(0) == 2  # lead + its own delimiter
+    second = responder.receive(ping, 0)
+    assert second[:1] != b"\x00" and second.count(0) == 1
+    # a rejected chunk (noise, a cut frame): the next frame we send starts with 0x00
+    assert responder.receive(ping[:6] + b"\x00", 0) == b""
+    third = responder.receive(fr.encode_frame(m.COMMAND, 3, m.BY_NAME["PING"].msg_id), 0)
+    assert third[:1] == b"\x00"
+    assert responder.receive(b"\x00\x00", 0) == b""  # empty chunks are not rejects
+    assert responder.receive(fr.encode_frame(m.COMMAND, 4, m.BY_NAME["PING"].msg_id), 0)[:1] != b"\x00"
+    responder.receive(fr.encode_frame(m.COMMAND, 5, m.BY_NAME["SET_TELEMETRY"].msg_id,
+                                      m.pack("SET_TELEMETRY", (100,))), 0)
+    responder.receive(b"\x55\x00", 0)  # a reject, then telemetry is what we send next
+    telemetry = bytes(responder.tick(10))
+    assert telemetry[:1] == b"\x00" and len(telemetry) == 1 + fr.frame_length(33)
+    assert bytes(responder.tick(20))[:1] != b"\x00"
+    # a cut reply followed by the next one still decodes that next one
+    decoder = fr.FrameDecoder()
+    assert [f.seq for f in decoder.feed(second[:5] + third)] == [3]
+    responder.power_on(30)  # a reset: the first frame after boot leads with 0x00 again
+    assert responder.receive(hello, 30)[:1] == b"\x00"

@@ -102,7 +102,7 @@ def load_bench():
 
 def test_seeded_sample_of_the_fault_benchmark():
     bench = load_bench()
-    faults, classic, _ = bench.run_faults((12345, 27000, False))
+    faults, classic, _ = bench.run_faults((12345, 27000, False, False))
     for kind in bench.BIT_CLASSES:
         assert faults[kind]["trials"] == 3000
         assert faults[kind]["undetected"] == 0, kind
@@ -111,5 +111,8 @@ def test_seeded_sample_of_the_fault_benchmark():
         assert faults[kind]["next2_lost"] == 0, kind
         assert faults[kind]["next1_lost_delimited"] == 0, kind
     assert faults["truncate"]["next1_lost"] > 0  # truncation does merge with the next frame
+    led, _, _ = bench.run_faults((12345, 9000, False, True))  # ...unless a 0x00 comes first
+    for kind in bench.CLASSES:
+        assert led[kind]["undetected"] == 0 and led[kind]["next1_lost"] == 0, kind
     garbage = bench.run_garbage((54321, 30000))
     assert garbage["accepted"] == 0 and garbage["stream_accepted"] == 0

@@ -67,13 +67,15 @@ class FrameEncoder:
 
     def __init__(self):
         self.raw = bytearray(MAX_RAW_BYTES)
-        self.out = bytearray(MAX_FRAME_BYTES)
+        self.out = bytearray(MAX_FRAME_BYTES + 1)  # + a leading 0x00 (lead=True)
         self.view = memoryview(self.out)
         # One view per length, made once: encode() then allocates nothing.
-        self.views = tuple(self.view[:n] for n in range(MAX_FRAME_BYTES + 1))
+        self.views = tuple(self.view[:n] for n in range(MAX_FRAME_BYTES + 2))
 
-    def encode(self, kind, seq, msg_id, payload=b"", version=PROTOCOL_VERSION):
-        """Returns a memoryview of the frame, valid until the next call."""
+    def encode(self, kind, seq, msg_id, payload=b"", version=PROTOCOL_VERSION, lead=False):
+        """Returns a memoryview of the frame, valid until the next call; with
+        lead=True, the frame comes after one 0x00 (which ends whatever partial
+        frame the receiver holds)."""
         size = len(payload)
         if size > MAX_PAYLOAD_BYTES:
             raise ValueError("payload of %d bytes exceeds %d" % (size, MAX_PAYLOAD_BYTES))
@@ -85,8 +87,10 @@ class FrameEncoder:
         for i in range(size):
             raw[HEADER_BYTES + i] = payload[i]
         out = self.out
-        n = cobs_encode_into(out, 0, raw, 0, HEADER_BYTES + size)
-        crc = crc16(out, 0, n)  # the trailer, as trailer_bytes() (inline: no tuple)
+        start = 1 if lead else 0
+        out[0] = DELIMITER
+        n = cobs_encode_into(out, start, raw, 0, HEADER_BYTES + size)
+        crc = crc16(out, start, n)  # the trailer, as trailer_bytes() (inline: no tuple)
         out[n] = 0x80 | (crc & 0x7F)
         out[n + 1] = 0x80 | ((crc >> 7) & 0x7F)
         out[n + 2] = 0x80 | (crc >> 14)

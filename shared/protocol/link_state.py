@@ -12,6 +12,9 @@ Rules (docs/protocol.md, "Semantics"):
   * motion commands and SET_* are refused (NACK "no session") until a HELLO
     since boot: a board that reset never moves for a host that does not
     know it reset, and the host learns of the reset at its next command;
+  * the first frame after boot, and the first after a rejected chunk, come
+    after one 0x00, so a frame of ours cut short (by a reset, or noise) ends
+    there instead of swallowing the next one;
   * if a heartbeat timeout is armed and no valid frame arrives for that
     long, the motors stop (state STOPPED).
 """
@@ -23,6 +26,7 @@ from shared.kinematics import SetpointPlans
 import struct
 
 HISTORY = 4
+LEAD_ZERO = b"\x00"
 
 # Seed Tab 2-3 gains and the built-in fuzzy-PID's forward tuning
 # (shared/fuzzy_pid.py), Q16.16; fuzzy self-tuning off until asked for.
@@ -85,6 +89,7 @@ class Responder:
         self.gains = list(DEFAULT_GAINS)
         self.params = list(DEFAULT_PARAMS)
         self.session_id = 0
+        self.lead_zero = True  # the next frame we send starts with 0x00
         self.watchdog_ms = 0
         self.last_rx_ms = now_ms
         self.telemetry_rate_hz = 0
@@ -120,6 +125,8 @@ class Responder:
             if result == framing.EMPTY:
                 continue
             reply = b""
+            if result != framing.FRAME:
+                self.lead_zero = True  # the line is noisy: end any partial frame first
             if result == framing.FRAME:
                 self.last_rx_ms = now_ms
                 if decoder.kind == m.COMMAND:
@@ -129,6 +136,9 @@ class Responder:
                 # Advisory: the host retransmits at once instead of timing out.
                 reply = self._nack(decoder.seq, decoder.msg_id, _REJECT_ERROR[result])
             if reply:
+                if self.lead_zero:
+                    reply = LEAD_ZERO + reply
+                    self.lead_zero = False
                 out = reply if not out else out + reply
         return out
 
@@ -358,7 +368,10 @@ class Responder:
             drive.left_pwm, drive.right_pwm, g[k], g[k + 1], g[k + 2])
         seq = self.telemetry_seq
         self.telemetry_seq = (seq + 1) & 0xFF
-        return self.encoder.encode(m.TELEMETRY, seq, self._telemetry_spec.msg_id, payload)
+        lead = self.lead_zero
+        self.lead_zero = False
+        return self.encoder.encode(m.TELEMETRY, seq, self._telemetry_spec.msg_id, payload,
+                                   m.PROTOCOL_VERSION, lead)
 
     # -- replies ------------------------------------------------------------
     def _reply(self, seq, name, values):

@@ -24,6 +24,10 @@ puts the CRC over the COBS bytes instead.
 
     python tools/bench/bench_link_faults.py                # 2.25e6 frames, 2 processes
     python tools/bench/bench_link_faults.py --trials 20000 --jobs 1   # quick
+
+--lead-zero puts one 0x00 before next1, as the robot does before its first
+frame after boot and after a rejected chunk (docs/protocol.md, 6.6): a cut
+or merged frame then ends there, and next1 survives.
 """
 import argparse
 import json
@@ -115,7 +119,8 @@ def corrupt(kind, wire, rng):
 
 
 def run_faults(args):
-    seed, trials, classic = args
+    seed, trials, classic, lead = args
+    lead_bytes = b"\x00" if lead else b""
     rng = random.Random(seed)
     pool = frame_pool(rng)
     results = dict((kind, {"trials": 0, "undetected": 0, "next1_lost": 0, "next2_lost": 0,
@@ -132,7 +137,7 @@ def run_faults(args):
         bad, structural = corrupt(kind, wire, rng)
         decoder.reset()
         decoder.feed(prev[0])
-        got = decoder.feed(bad + next1[0] + next2[0])
+        got = decoder.feed(bad + lead_bytes + next1[0] + next2[0])
         sent = (truth, next1[1], next2[1])
         keys = [(f.kind, f.seq, f.msg_id, f.payload) for f in got]
         r = results[kind]
@@ -263,12 +268,14 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--classic", action="store_true",
                         help="also measure CRC-inside-COBS under the same bit errors")
+    parser.add_argument("--lead-zero", action="store_true",
+                        help="send one 0x00 before the frame after the corrupted one")
     parser.add_argument("--json", metavar="FILE", help="write the results as JSON")
     args = parser.parse_args(argv)
     started = time.time()
     jobs = max(1, args.jobs)
-    fault_args = [(args.seed * 1000 + j, args.trials // jobs + (j < args.trials % jobs), args.classic)
-                  for j in range(jobs)]
+    fault_args = [(args.seed * 1000 + j, args.trials // jobs + (j < args.trials % jobs), args.classic,
+                   args.lead_zero) for j in range(jobs)]
     garbage_args = [(args.seed * 2000 + j, args.garbage // jobs) for j in range(jobs)]
     if jobs > 1:
         with Pool(jobs) as workers:
@@ -286,7 +293,8 @@ def main(argv=None):
             classic[kind] = merge([{"x": p[1][kind]} for p in fault_parts])["x"]
     garbage = merge(garbage_parts)
     report = {"faults": faults, "classic": classic, "garbage": garbage,
-              "seconds": round(time.time() - started, 1), "seed": args.seed}
+              "seconds": round(time.time() - started, 1), "seed": args.seed,
+              "lead_zero": args.lead_zero}
     print_report(report)
     if args.json:
         with open(args.json, "w") as out:
