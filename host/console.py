@@ -463,13 +463,17 @@ def run_console(args):
     recorder = None
     session = None
     previous = {}
+    signalled = True  # until _run returns normally: then the old handlers come back
     try:
         recorder = Recorder(args.record) if args.record else None
         session = Session(args.port, baudrate=args.baud, timeout_s=args.timeout,
                           retries=args.retries, boot_wait_s=args.boot_wait,
                           on_telemetry=recorder, on_event=_note)
         previous = _install_signal_handlers()
-        return _run(args, session, script)
+        code = _run(args, session, script)
+        if code not in SIGNAL_EXIT.values():
+            signalled = False
+        return code
     except Terminated as stop:
         # A signal before the console ran (while connecting): nothing moves yet.
         print("\n%s before the console started" % _signal_name(stop.signum), file=sys.stderr)
@@ -482,7 +486,9 @@ def run_console(args):
             recorder.close()
         if script is not None and script is not sys.stdin:
             script.close()
-        for signum, handler in previous.items():
+        # After a signal the process is on its way out: a second Ctrl-C or
+        # SIGTERM must not kill it mid-exit, so the handlers stay ignored.
+        for signum, handler in (previous.items() if not signalled else ()):
             try:
                 signal.signal(signum, handler)
             except (ValueError, OSError):

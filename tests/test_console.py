@@ -228,3 +228,28 @@ def test_peer_refuses_a_bad_baud_rate():
     result = run_alex(["peer", "--pty", "--baud", "0"], timeout=20)
     assert result.returncode == 2
     assert "the baud rate must be from 50 to 4000000, got 0" in result.stderr
+
+
+@pytest.mark.parametrize("signame, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_burst_of_signals_still_stops_the_robot_and_exits_by_its_code(tmp_path, signame, code):
+    """The operator hammers Ctrl-C (or a supervisor repeats SIGTERM)."""
+    import time
+    path = script(tmp_path, "f 3000 100\nsleep 5\nstatus\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO_ROOT)
+    console = subprocess.Popen([sys.executable, "-m", "host", "console", "alexpeer://",
+                                "--script", path], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, cwd=str(REPO_ROOT), env=env)
+    try:
+        assert readline_within(console.stdout, 10) == "> f 3000 100"
+        assert readline_within(console.stdout, 10) == "ok"
+        time.sleep(0.3)
+        for _ in range(5):
+            console.send_signal(getattr(signal, signame))
+            time.sleep(0.02)
+        assert console.wait(timeout=10) == code
+    finally:
+        if console.poll() is None:
+            console.kill()
+    err = console.stderr.read()
+    assert "STOP sent and acknowledged" in err and "Traceback" not in err
