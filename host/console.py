@@ -510,8 +510,10 @@ def _run(args, session, script):
             console.prompt = ""
             console.cmdloop(intro="")
     except KeyboardInterrupt:
+        _ignore_signals()  # first: a second signal must not cut the STOP short
         signum = signal.SIGINT
     except Terminated as stop:
+        _ignore_signals()
         signum = stop.signum
     finally:
         if history:
