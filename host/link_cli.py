@@ -90,7 +90,8 @@ def register(subparsers):
                     "the pty path alone on its first line and serves until SIGINT/SIGTERM.")
     peer.add_argument("--pty", action="store_true", required=True,
                       help="serve on a new pseudo-terminal (the only transport so far)")
-    peer.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the pty")
+    peer.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the pty (a symlink already there is "
+                           "replaced; a file or directory there is refused)")
     peer.add_argument("--baud", type=BAUD, default=None,
                       help="pace output as a UART at this baud rate would (default: unpaced)")
     peer.add_argument("--slip-ticks-per-s", type=_number(0.0, 100000.0, "--slip-ticks-per-s"),
