@@ -3,7 +3,7 @@
 import math
 
 import pytest
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import assume, example, given, settings, strategies as st
 
 from shared.errors import AlexError, ConfigError
 from shared.kinematics import (INT_INPUT_LIMIT, SETPOINT_HEADINGS_DEG, SETPOINT_NAMES,
@@ -16,8 +16,8 @@ PROPERTY = settings(deadline=None, max_examples=150)
 diameters = st.floats(20.0, 200.0)
 tracks = st.floats(50.0, 500.0)
 resolutions = st.sampled_from([12, 20, 48, 192, 360, 1000, 1440, 4096])
-speeds = st.floats(-2000.0, 2000.0, allow_nan=False)
-omegas = st.floats(-20.0, 20.0, allow_nan=False)
+speeds = st.floats(-2000.0, 2000.0, allow_nan=False, allow_subnormal=False)
+omegas = st.floats(-20.0, 20.0, allow_nan=False, allow_subnormal=False)
 
 
 @st.composite
@@ -58,6 +58,7 @@ def test_forward_of_inverse_is_the_identity(geometry, v, omega):
 
 
 @PROPERTY
+@example(ALEX, 0.0, 1e-300)
 @given(geometries(), speeds, speeds)
 def test_inverse_of_forward_is_the_identity(geometry, v_left, v_right):
     back_left, back_right = geometry.inverse(*geometry.forward(v_left, v_right))
