@@ -28,7 +28,7 @@ import struct
 HISTORY = 4
 LEAD_ZERO = b"\x00"
 
-# Seed Tab 2-3 gains and the built-in fuzzy-PID's forward tuning
+# The seed's gains (§2.5.2) and the built-in fuzzy-PID's forward tuning
 # (shared/fuzzy_pid.py), Q16.16; fuzzy self-tuning off until asked for.
 _TUNING = seed_tuning("forward")
 DEFAULT_GAINS = tuple(
