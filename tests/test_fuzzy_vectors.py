@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 from conftest import REPO_ROOT, VECTORS_DIR, run_micropython
+from fuzzy_vector_replay import replay
 from shared.fuzzy.engine_fixed import FixedEngine
 from shared.fuzzy_pid_rules import build_seed_system
 
@@ -17,42 +18,30 @@ def test_vectors_are_not_stale():
     assert result.returncode == 0, result.stderr
 
 
+def seed_engines():
+    system = build_seed_system()
+    return {"exact": FixedEngine(system, "exact"), "discrete": FixedEngine(system, "discrete")}
+
+
 def test_cpython_replays_the_vectors():
     data = json.loads(VECTORS.read_text())
     assert len(data["cases"]) >= 250
-    system = build_seed_system()
-    for name in ("exact", "discrete"):
-        engine = FixedEngine(system, name)
-        out = [0, 0, 0]
-        for case in data["cases"]:
-            engine.evaluate_u(case["in_u"], out)
-            assert out == case[name], (name, case)
+    assert replay(seed_engines(), data["cases"]) == (2 * len(data["cases"]), 0)
 
 
 REPLAY = """
-import json, gc
+import json, sys
+sys.path.append('tests')
+from fuzzy_vector_replay import allocated, replay
 from shared.fuzzy.engine_fixed import FixedEngine
 from shared.fuzzy_pid_rules import build_seed_system
 with open('tests/vectors/fuzzy_seed_fixed.json') as f:
     data = json.load(f)
 system = build_seed_system()
-checked = 0
-mismatches = 0
-for name in ('exact', 'discrete'):
-    engine = FixedEngine(system, name)
-    out = [0, 0, 0]
-    for case in data['cases']:
-        engine.evaluate_u(case['in_u'], out)
-        checked += 1
-        if out != case[name]:
-            mismatches += 1
-            print('MISMATCH', name, case['in_u'], out, case[name])
-    # allocation after warm-up, over every case again
-    gc.collect()
-    before = gc.mem_alloc()
-    for case in data['cases']:
-        engine.evaluate_u(case['in_u'], out)
-    print('ALLOC', name, gc.mem_alloc() - before)
+engines = {'exact': FixedEngine(system, 'exact'), 'discrete': FixedEngine(system, 'discrete')}
+checked, mismatches = replay(engines, data['cases'])
+for name in engines:
+    print('ALLOC', name, allocated(engines[name], data['cases']))
 print('CHECKED', checked, 'MISMATCHES', mismatches)
 """
 
@@ -93,37 +82,31 @@ def test_micropython_runs_the_float_engine_and_fis_parser_like_cpython(micropyth
 MIXED = VECTORS_DIR / "fuzzy_mixed_fixed.json"
 
 
-def test_cpython_replays_the_mixed_system_vectors():
+def mixed_engines(data):
     from shared.fuzzy.fis import read_fis
-    data = json.loads(MIXED.read_text())
     system = read_fis(data["fis"], "mixed.fis")
-    engines = {"exact": FixedEngine(system, "exact"),
-               "discrete_51": FixedEngine(system, "discrete", data["discrete_points"])}
-    for name, engine in engines.items():
-        out = [0] * engine.n_outputs
-        for case in data["cases"]:
-            engine.evaluate_u(case["in_u"], out)
-            assert out == case[name], (name, case)
+    return {"exact": FixedEngine(system, "exact"),
+            "discrete_51": FixedEngine(system, "discrete", data["discrete_points"])}
+
+
+def test_cpython_replays_the_mixed_system_vectors():
+    data = json.loads(MIXED.read_text())
+    assert replay(mixed_engines(data), data["cases"]) == (2 * len(data["cases"]), 0)
 
 
 MIXED_REPLAY = """
-import json, gc
+import json, sys
+sys.path.append('tests')
+from fuzzy_vector_replay import replay
 from shared.fuzzy.engine_fixed import FixedEngine
 from shared.fuzzy.fis import read_fis
 with open('tests/vectors/fuzzy_mixed_fixed.json') as f:
     data = json.load(f)
 system = read_fis(data['fis'], 'mixed.fis')
-bad = 0
-checked = 0
-for name, engine in (('exact', FixedEngine(system, 'exact')),
-                     ('discrete_51', FixedEngine(system, 'discrete', data['discrete_points']))):
-    out = [0] * engine.n_outputs
-    for case in data['cases']:
-        engine.evaluate_u(case['in_u'], out)
-        checked += 1
-        if out != case[name]:
-            bad += 1
-print('CHECKED', checked, 'MISMATCHES', bad)
+engines = {'exact': FixedEngine(system, 'exact'),
+           'discrete_51': FixedEngine(system, 'discrete', data['discrete_points'])}
+checked, mismatches = replay(engines, data['cases'])
+print('CHECKED', checked, 'MISMATCHES', mismatches)
 """
 
 

@@ -94,17 +94,23 @@ def vector_inputs():
     return cases
 
 
-def build():
-    system = build_seed_system()
-    engines = {"exact": FixedEngine(system, "exact"), "discrete": FixedEngine(system, "discrete")}
+def cases_for(engines, inputs):
+    """One case per input: the input and every engine's integers for it."""
     cases = []
-    for inputs_u in vector_inputs():
+    for inputs_u in inputs:
         case = {"in_u": inputs_u}
         for name, engine in engines.items():
             out = [0] * engine.n_outputs
             engine.evaluate_u(inputs_u, out)
             case[name] = out
         cases.append(case)
+    return cases
+
+
+def build():
+    system = build_seed_system()
+    engines = {"exact": FixedEngine(system, "exact"), "discrete": FixedEngine(system, "discrete")}
+    cases = cases_for(engines, vector_inputs())
     return {
         "system": BUILTIN_NAME,
         "span_u": SPAN_U,
@@ -142,15 +148,9 @@ def mixed_vectors():
     system = read_fis(MIXED_FIS, "mixed.fis")
     rng = random.Random(7)
     engines = {"exact": FixedEngine(system, "exact"), "discrete_51": FixedEngine(system, "discrete", 51)}
-    cases = []
-    for inputs_u in [[0, 0], [SPAN_U, SPAN_U], [SPAN_U // 2, SPAN_U // 2]] + \
-            [[rng.randint(0, SPAN_U), rng.randint(0, SPAN_U)] for _ in range(150)]:
-        case = {"in_u": inputs_u}
-        for name, engine in engines.items():
-            out = [0] * engine.n_outputs
-            engine.evaluate_u(inputs_u, out)
-            case[name] = out
-        cases.append(case)
+    inputs = [[0, 0], [SPAN_U, SPAN_U], [SPAN_U // 2, SPAN_U // 2]] + \
+        [[rng.randint(0, SPAN_U), rng.randint(0, SPAN_U)] for _ in range(150)]
+    cases = cases_for(engines, inputs)
     return {"fis": MIXED_FIS, "discrete_points": 51, "cases": cases}
 
 
