@@ -9,6 +9,14 @@ from conftest import REPO_ROOT, run_alex
 from test_peer import readline_within, start_peer, stop_peer
 
 
+
+def assert_peer_stopped_after_moving(peer):
+    """The peer's command log (-v) shows a MOVE, then a STOP after it."""
+    log = peer.stderr.read().splitlines()
+    moves = [i for i, line in enumerate(log) if line.startswith("peer: MOVE")]
+    stops = [i for i, line in enumerate(log) if line.startswith("peer: STOP")]
+    assert moves and stops and stops[0] > moves[0]
+
 def script(tmp_path, text):
     path = tmp_path / "mission.txt"
     path.write_text(text)
@@ -107,10 +115,7 @@ def test_ctrl_c_sends_stop_before_exiting():
         assert "interrupted: STOP sent and acknowledged" in err
     finally:
         stop_peer(peer)
-    log = peer.stderr.read().splitlines()
-    moves = [i for i, line in enumerate(log) if line.startswith("peer: MOVE")]
-    stops = [i for i, line in enumerate(log) if line.startswith("peer: STOP")]
-    assert moves and stops and stops[0] > moves[0]
+    assert_peer_stopped_after_moving(peer)
 
 
 def test_the_cli_lists_console_and_peer():
@@ -155,10 +160,7 @@ def test_sigterm_and_sighup_stop_the_robot_and_keep_the_record(tmp_path, signame
         assert "Traceback" not in err
     finally:
         stop_peer(peer)
-    log = peer.stderr.read().splitlines()
-    moves = [i for i, line in enumerate(log) if line.startswith("peer: MOVE")]
-    stops = [i for i, line in enumerate(log) if line.startswith("peer: STOP")]
-    assert moves and stops and stops[0] > moves[0]
+    assert_peer_stopped_after_moving(peer)
     rows = list(csv.reader(record.open()))
     assert len(rows) - 1 >= rows_while_running and all(len(r) == len(rows[0]) for r in rows)
 
