@@ -48,8 +48,7 @@ REPLAY = r"""
 import json
 from shared.protocol import frame as fr
 from shared.protocol import messages as m
-from shared.protocol.ideal_drive import IdealDrive
-from shared.protocol.link_state import Responder
+from shared.drive.robot import Robot
 from binascii import unhexlify, hexlify
 
 def hx(b):
@@ -78,7 +77,7 @@ for s in streams["streams"]:
         print("frame mismatch", s["name"])
 sem = json.load(open("tests/vectors/protocol_semantics.json"))
 for script in sem["scripts"]:
-    r = Responder(IdealDrive(), build_id=script["build_id"])
+    r = Robot(build_id=script["build_id"])
     for step in script["exchange"]:
         if hx(r.receive(unhexlify(step["send_hex"]), script["now_ms"])) != step["reply_hex"]:
             bad += 1

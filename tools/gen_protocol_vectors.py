@@ -18,8 +18,7 @@ from shared.protocol import frame as fr  # noqa: E402
 from shared.protocol import messages as m  # noqa: E402
 from shared.protocol.cobs import cobs_encode  # noqa: E402
 from shared.protocol.crc16 import crc16  # noqa: E402
-from shared.protocol.ideal_drive import IdealDrive  # noqa: E402
-from shared.protocol.link_state import Responder  # noqa: E402
+from shared.drive.robot import Robot  # noqa: E402
 
 VECTORS = ROOT / "tests" / "vectors"
 
@@ -116,7 +115,7 @@ def semantics():
     }
     out = []
     for name, steps in scripts.items():
-        responder = Responder(IdealDrive(), build_id=0x12345678)
+        responder = Robot(build_id=0x12345678)
         exchange = []
         for command, values, seq in steps:
             spec = m.BY_NAME[command]

@@ -5,8 +5,8 @@ stand-in peer and (through generated tables) the firmware.
     cobs.py        reference COBS encode/decode (whole buffers)
     messages.py    the message table: ids, kinds, payload layouts, ranges, error codes
     frame.py       frame encoder and the streaming, allocation-free decoder
-    link_state.py  command semantics: dedupe, ACK/NACK, range checks, autopilot states
-    ideal_drive.py a physics-free drive for the stand-in peer
+    endpoint.py    the robot's end: retransmit cache, advisory NACKs, the leading 0x00;
+                   it hands each command to a handler (shared/drive/robot.py)
 
 The byte-exact specification is docs/protocol.md.
 """

@@ -8,7 +8,6 @@ padding; struct codes: B u8, b i8, H u16, h i16, I u32, i i32.
 Gains and fuzzy scale factors are Q16.16 signed int32 (1.0 == 65536),
 the _q16 format of shared/fixed.py.
 """
-from shared.kinematics import SETPOINT_NAMES
 import struct
 
 PROTOCOL_VERSION = 1
@@ -55,9 +54,10 @@ STATE_NAMES = {
     STATE_DISCONNECTED: "DISCONNECTED", STATE_STOPPED: "STOPPED", STATE_DRIVING: "DRIVING",
 }
 
-# The seed's 8 setpoints (Fig 2.3), GOTO_SETPOINT.setpoint.
-# The seed's 8 setpoints; GOTO_SETPOINT carries an index into this tuple.
-SETPOINTS = SETPOINT_NAMES
+# The seed's 8 setpoints (Fig 2.3); GOTO_SETPOINT carries an index into this
+# tuple. The same order as shared.kinematics.SETPOINT_NAMES (a test checks):
+# the protocol imports nothing of the robot.
+SETPOINTS = ("LF", "L", "LB", "F", "B", "RF", "R", "RB")
 
 # Capability bits (VERSION.capabilities).
 CAP_FUZZY_PID = 0x0001

@@ -1,19 +1,25 @@
-"""The command semantics of shared/protocol/link_state.py, frame in, frame out."""
+"""The command semantics of shared/drive/robot.py over shared/protocol/endpoint.py,
+frame in, frame out, on a trivial plant (tests/unit_plant.py)."""
 from hypothesis import given, settings, strategies as st
 
+from shared.drive import config
+from shared.drive.robot import Robot as RobotSide
 from shared.protocol import frame as fr
 from shared.protocol import messages as m
-from shared.protocol.ideal_drive import IdealDrive
-from shared.protocol.link_state import DEFAULT_GAINS, DEFAULT_PARAMS, Responder
+from unit_plant import UnitPlant
+
+DEFAULT_GAINS = config.DEFAULT_GAINS.to_wire()
+DEFAULT_PARAMS = config.DEFAULT_PARAMS.to_wire()
 
 
 class Robot:
-    """A Responder with a decoder for its replies and a clock; it has said
-    HELLO (session 1) unless hello=False."""
+    """The robot side on a unit plant, with a decoder for its replies and a
+    clock; it has said HELLO (session 1) unless hello=False."""
 
-    def __init__(self, slip=0, hello=True):
+    def __init__(self, slip_tps=0, hello=True):
         self.now_ms = 0
-        self.responder = Responder(IdealDrive(slip))
+        self.responder = RobotSide()
+        self.plant = UnitPlant(right_slip_tps=slip_tps)
         self.decoder = fr.FrameDecoder()
         self.seq = 0
         self.telemetry = []
@@ -36,10 +42,13 @@ class Robot:
         assert len(replies) == 1
         return replies[0]
 
-    def run(self, ms, step=10):
+    def run(self, ms, step=1):
         for _ in range(ms // step):
             self.now_ms += step
-            for f in self.decoder.feed(self.responder.tick(self.now_ms)):
+            r = self.responder
+            self.plant.step(r.left_pwm, r.right_pwm, step)
+            out = r.tick(self.now_ms, self.plant.left_ticks, self.plant.right_ticks)
+            for f in self.decoder.feed(out):
                 self.telemetry.append((f.seq, m.BY_ID[f.msg_id].unpack(f.payload)))
 
     def state(self):
@@ -84,7 +93,7 @@ def test_a_retransmit_is_re_acked_and_not_executed_twice():
     again = robot.send_raw(move)
     assert first == again == [("ACK", 9, (m.BY_NAME["MOVE"].msg_id,))]
     assert robot.responder.executed["MOVE"] == 1
-    assert robot.responder.duplicates == 1
+    assert robot.responder.endpoint.duplicates == 1
     # A different command with the same seq is new, not a duplicate.
     assert nack(robot.send("MOVE", (100, 100), seq=9)) == m.ERR_BUSY
 
@@ -150,7 +159,7 @@ def test_motion_runs_to_completion_and_busy_meanwhile():
     assert nack(robot.send("TURN", (90, 90))) == m.ERR_BUSY
     assert nack(robot.send("SET_PARAMS", DEFAULT_PARAMS)) == m.ERR_NOT_ALLOWED
     assert nack(robot.send("CLEAR")) == m.ERR_NOT_ALLOWED
-    robot.run(1100)
+    robot.run(2500)
     status = robot.send("GET_STATUS")[2]
     assert status[0] == m.STATE_IDLE
     ticks = round(150 * 192 / (3.141592653589793 * 65))
@@ -162,9 +171,11 @@ def test_goto_turns_then_drives():
     robot = Robot()
     assert robot.send("GOTO_SETPOINT", (m.SETPOINTS.index("L"), 200))[0] == "ACK"
     assert robot.state() == m.STATE_TURNING
-    robot.run(1100)
+    robot.run(1000)
+    assert robot.state() == m.STATE_TURNING
+    robot.run(1500)
     assert robot.state() == m.STATE_MOVING
-    robot.run(1600)
+    robot.run(3000)
     status = robot.send("GET_STATUS")[2]
     assert status[0] == m.STATE_IDLE
     assert abs(status[6] - 90000) < 1500  # heading_mdeg
@@ -183,10 +194,12 @@ def test_stop_stops_in_any_state():
 
 
 def test_encoder_discrepancy_disconnects_and_only_clear_reconnects():
-    robot = Robot(slip=400)  # the right encoder loses 400 ticks/s
+    robot = Robot(slip_tps=200)  # the right encoder loses 200 ticks/s while driven
+    robot.responder.brain.settings.loop_structure = config.STRUCTURE_SINGLE  # no correction
     robot.send("MOVE", (1000, 200))
-    robot.run(500)
+    robot.run(1500)
     assert robot.state() == m.STATE_DISCONNECTED
+    assert robot.responder.left_pwm == robot.responder.right_pwm == 0
     for name, values in (("MOVE", (100, 100)), ("TURN", (90, 90)), ("GOTO_SETPOINT", (0, 100)),
                          ("DRIVE_OPEN_LOOP", (100, 100, 0))):
         reply = robot.send(name, values)
@@ -196,8 +209,18 @@ def test_encoder_discrepancy_disconnects_and_only_clear_reconnects():
     assert robot.send("SET_GAINS", DEFAULT_GAINS)[0] == "ACK"  # tuning is still allowed
     assert robot.send("CLEAR")[0] == "ACK"
     status = robot.send("GET_STATUS")[2]
-    assert status[0] == m.STATE_IDLE and status[2] == status[3] == 0 and status[1] == 0
+    assert status[0] == m.STATE_IDLE and status[1] == 0 and status[4:7] == (0, 0, 0)
     assert robot.send("MOVE", (100, 100))[0] == "ACK"
+
+
+def test_per_wheel_loops_correct_what_one_loop_cannot():
+    """The same slipping encoder under per_wheel loops: each wheel follows the
+    reference on its own, so the discrepancy never builds up."""
+    robot = Robot(slip_tps=200)
+    robot.send("MOVE", (1000, 200))
+    robot.run(8000)
+    status = robot.send("GET_STATUS")[2]
+    assert status[0] == m.STATE_IDLE and abs(status[2] - status[3]) <= 2
 
 
 def test_heartbeat_needs_the_session_of_the_last_hello():
@@ -223,7 +246,7 @@ def test_no_motion_and_no_settings_before_a_hello_since_boot():
         assert m.ERROR_NAMES[reply[2][1]] == "no session"
     assert not any(robot.responder.executed.get(name) for name, _ in commands)
     robot.run(200)
-    assert robot.responder.state == m.STATE_IDLE and not robot.responder.drive.moving
+    assert robot.responder.state == m.STATE_IDLE and robot.responder.left_pwm == 0
     for name in ("PING", "STOP", "GET_STATUS", "GET_GAINS", "GET_PARAMS", "CLEAR"):
         assert robot.send(name)[0] != "NACK", name  # queries and STOP always work
     robot.send("HELLO", (9,))
@@ -259,7 +282,8 @@ def test_telemetry_at_the_set_rate_with_consecutive_sequence_numbers():
     seqs = [s for s, _ in robot.telemetry]
     assert seqs == list(range(len(seqs)))
     assert robot.telemetry[-1][1][1] == m.STATE_MOVING
-    assert robot.telemetry[-1][1][8] == 8 << 16  # forward Kp in use
+    assert robot.telemetry[-1][1][8] == DEFAULT_GAINS[0]  # forward Kp in use
+    assert robot.telemetry[-1][1][6] > 0  # left_pwm
     robot.send("SET_TELEMETRY", (0,))
     robot.telemetry.clear()
     robot.run(200)
@@ -300,10 +324,10 @@ def test_noise_gets_no_reply():
 def test_a_frame_too_short_for_a_header_gets_no_answer_but_is_counted():
     robot = Robot()
     ping = robot.wire("PING")
-    nacks = robot.responder.nacks_sent
+    nacks = robot.responder.endpoint.nacks_sent
     assert robot.send_raw(ping[:5] + b"\x00") == []  # 5 bytes: header and trailer cannot fit
-    assert robot.responder.decoder.counts[fr.REJECT_SHORT] == 1
-    assert robot.responder.nacks_sent == nacks
+    assert robot.responder.endpoint.decoder.counts[fr.REJECT_SHORT] == 1
+    assert robot.responder.endpoint.nacks_sent == nacks
     assert robot.send_raw(ping)[0][0] == "ACK"
 
 
@@ -321,12 +345,13 @@ def test_clear_resets_odometry_and_counters():
     robot = Robot()
     robot.send_raw(b"\x05\x05\x05\x05\x05\x05\x05\x05\x05\x00")
     robot.send("MOVE", (100, 200))
-    robot.run(600)
+    robot.run(1500)
     status = robot.send("GET_STATUS")[2]
-    assert status[2] > 0 and status[9] + status[10] > 0
+    assert status[2] > 0 and status[4] > 0 and status[9] + status[10] > 0
     robot.send("CLEAR")
     status = robot.send("GET_STATUS")[2]
-    assert status[2:7] == (0, 0, 0, 0, 0) and status[9] == status[10] == 0
+    assert status[4:7] == (0, 0, 0) and status[9] == status[10] == 0
+    assert status[2] > 0  # the encoder counts are the wheels', not the pose's
 
 
 TYPE_RANGES = {"B": (0, 255), "b": (-128, 127), "H": (0, 65535), "h": (-32768, 32767),
@@ -340,7 +365,8 @@ any_command = st.sampled_from([s for s in m.SPECS if s.kind == m.COMMAND]).flatm
        st.lists(st.integers(0, 300), max_size=25))
 @settings(max_examples=300, deadline=None)
 def test_the_robot_side_never_raises_and_only_sends_valid_replies(items, steps_ms):
-    responder = Responder(IdealDrive(slip_ticks_per_s=100))
+    responder = RobotSide()
+    plant = UnitPlant(right_slip_tps=100)
     decoder = fr.FrameDecoder()
     now = 0
     responder.receive(fr.encode_frame(m.COMMAND, 0, m.ID_HELLO, m.pack("HELLO", (1,))), now)
@@ -351,9 +377,10 @@ def test_the_robot_side_never_raises_and_only_sends_valid_replies(items, steps_m
             spec, seq, values = item
             wire = fr.encode_frame(m.COMMAND, seq, spec.msg_id, spec.pack(values))
         out = responder.receive(wire, now)
-        if i < len(steps_ms):
-            now += steps_ms[i]
-        out += responder.tick(now)
+        for _ in range(steps_ms[i] if i < len(steps_ms) else 0):
+            now += 1
+            plant.step(responder.left_pwm, responder.right_pwm, 1)
+            out += responder.tick(now, plant.left_ticks, plant.right_ticks)
         for frame in decoder.feed(out):
             assert frame.kind in (m.REPLY, m.TELEMETRY)
         assert decoder.rejects == 0
@@ -362,40 +389,50 @@ def test_the_robot_side_never_raises_and_only_sends_valid_replies(items, steps_m
 
 MICROPYTHON_TICK = r"""
 import gc
-from shared.protocol.link_state import Responder
-from shared.protocol.ideal_drive import IdealDrive
+from shared.drive.robot import Robot
 from shared.protocol import frame as fr, messages as m
-r = Responder(IdealDrive(0))
+r = Robot()
 enc = fr.FrameEncoder()
+wheels = [0, 0]  # milli-ticks: the unit plant, in integers
 def cmd(seq, name, vals, now):
     s = m.BY_NAME[name]
     r.receive(bytes(enc.encode(m.COMMAND, seq, s.msg_id, s.pack(vals))), now)
+def step(t):
+    left = r.left_pwm
+    right = r.right_pwm
+    wheels[0] += 4 * (left - 30 if left > 30 else (left + 30 if left < -30 else 0))
+    wheels[1] += 4 * (right - 30 if right > 30 else (right + 30 if right < -30 else 0))
+    r.tick(t, wheels[0] // 1000, wheels[1] // 1000)
 def measure(t, steps):
-    # warm-up, then `steps` ticks 2 ms apart (a while loop: no range object)
+    # warm-up, then `steps` ticks 1 ms apart (a while loop: no range object)
     end = t + 40
     while t < end:
-        r.tick(t)
-        t += 2
+        step(t)
+        t += 1
     gc.collect()
     before = gc.mem_alloc()
-    end = t + 2 * steps
+    end = t + steps
     while t < end:
-        r.tick(t)
-        t += 2
+        step(t)
+        t += 1
     return gc.mem_alloc() - before
 cmd(1, "HELLO", (5,), 0)
 cmd(2, "HEARTBEAT", (5, 60000), 0)
-print("idle", measure(0, 200), m.STATE_NAMES[r.state])
+print("idle", measure(0, 400), m.STATE_NAMES[r.state])
 cmd(3, "MOVE", (3000, 150), 500)
-print("moving", measure(500, 200), m.STATE_NAMES[r.state])
+print("moving", measure(500, 400), m.STATE_NAMES[r.state])
 cmd(4, "SET_TELEMETRY", (100,), 1000)
-print("moving+telemetry", measure(1000, 200), m.STATE_NAMES[r.state], r.telemetry_seq)
+print("moving+telemetry", measure(1000, 400), m.STATE_NAMES[r.state], r.endpoint.telemetry_seq)
 cmd(5, "STOP", (), 1500)
 cmd(6, "TURN", (300, 90), 1500)
-print("turning+telemetry", measure(1500, 200), m.STATE_NAMES[r.state], r.telemetry_seq)
+print("turning+telemetry", measure(1500, 400), m.STATE_NAMES[r.state], r.endpoint.telemetry_seq)
 cmd(7, "STOP", (), 2000)
-cmd(8, "DRIVE_OPEN_LOOP", (120, -90, 0), 2000)
-print("driving+telemetry", measure(2000, 200), m.STATE_NAMES[r.state], r.drive.left_ticks)
+cmd(8, "SET_GAINS", (12 << 16, 16384, 4 << 16, 12 << 16, 16384, 4 << 16, 1, 1966, 9830, 87381, 22, 43690), 2000)
+cmd(9, "MOVE", (3000, 150), 2000)
+print("fuzzy+telemetry", measure(2000, 400), m.STATE_NAMES[r.state], r.brain.left_controller.fuzzy is not None)
+cmd(10, "STOP", (), 2500)
+cmd(11, "DRIVE_OPEN_LOOP", (120, -90, 0), 2500)
+print("driving+telemetry", measure(2500, 400), m.STATE_NAMES[r.state], r.brain.last_left)
 """
 
 
@@ -409,38 +446,18 @@ def test_micropython_responder_tick_allocates_nothing_idle_or_moving(micropython
     assert lines["moving+telemetry"][:2] == ["0", "MOVING"], result.stdout
     assert int(lines["moving+telemetry"][2]) >= 40  # telemetry frames were built meanwhile
     assert lines["turning+telemetry"][:2] == ["0", "TURNING"], result.stdout
+    assert lines["fuzzy+telemetry"] == ["0", "MOVING", "True"], result.stdout
     assert lines["driving+telemetry"][:2] == ["0", "DRIVING"], result.stdout
     assert int(lines["driving+telemetry"][2]) > 0  # the wheels turned
 
 
-def test_ideal_drive_counts_ticks_and_odometry_as_the_geometry_says():
-    drive = IdealDrive()
-    drive.start_move(1000, 200, 0)
-    now = 0
-    while drive.moving:
-        now += 7
-        drive.update(now)
-    assert 4990 <= now <= 5010
-    expected = round(drive.ticks_for_mm(1000))
-    assert abs(drive.left_ticks - expected) <= 1 and drive.left_ticks == drive.right_ticks
-    assert abs(drive.x_mm - 1000) <= 3 and abs(drive.y_mm) < 1e-6
-    drive.start_turn(90, 90, now)
-    while drive.moving:
-        now += 3
-        drive.update(now)
-    assert abs(drive.heading_rad - 3.14159265 / 2) < 0.03
-    drive.start_move(500, 200, now)
-    while drive.moving:
-        now += 5
-        drive.update(now)
-    assert abs(drive.x_mm - 1000) <= 10 and abs(drive.y_mm - 500) <= 5
+
 
 
 MICROPYTHON_RECEIVE = r"""
 import gc
-from shared.protocol.link_state import Responder
-from shared.protocol.ideal_drive import IdealDrive
-r = Responder(IdealDrive(0))
+from shared.drive.robot import Robot
+r = Robot()
 stream = (b"\x11" * 39 + b"\x00") * 25 + b"\x00\x00" + b"\x42" * 100 + b"\x00"
 one = memoryview(stream)
 views = [one[i:i + 1] for i in range(len(stream))]  # made before measuring
@@ -454,12 +471,15 @@ def feed():
         i += 1
     return gc.mem_alloc() - before
 feed()
-print("bytes", len(stream), "allocated", feed(), "rejects", r.decoder.rejects)
+print("bytes", len(stream), "allocated", feed(), "rejects", r.endpoint.decoder.rejects)
 whole = bytes(stream)
-gc.collect()
-before = gc.mem_alloc()
-r.receive(whole, 0)
-print("chunk", len(whole), "allocated", gc.mem_alloc() - before)
+def chunk():
+    # measured in a function: a new global name would grow the globals dict
+    gc.collect()
+    before = gc.mem_alloc()
+    r.receive(whole, 0)
+    return gc.mem_alloc() - before
+print("chunk", len(whole), "allocated", chunk())
 """
 
 
@@ -474,7 +494,7 @@ def test_micropython_receive_allocates_nothing_for_bytes_that_complete_no_comman
 
 
 def test_a_leading_zero_after_boot_and_after_a_reject_and_only_then():
-    responder = Responder(IdealDrive())
+    responder = RobotSide()
     ping = fr.encode_frame(m.COMMAND, 1, m.BY_NAME["PING"].msg_id)
     hello = fr.encode_frame(m.COMMAND, 2, m.ID_HELLO, m.pack("HELLO", (3,)))
     first = responder.receive(hello, 0)

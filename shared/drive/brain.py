@@ -1,0 +1,302 @@
+"""DriveBrain: the seed's autopilot (Ch. 2.3-2.4) on encoder counts.
+
+One tick per control period (CONTROL_PERIOD_MS): tick(now_ms, left_ticks,
+right_ticks) reads the two encoder counts and leaves left_pwm, right_pwm and
+state. Commands (start_move, start_turn, ...) arrive between ticks.
+
+A motion is a reference, from a trapezoidal profile, of how far each wheel
+should have gone (its progress, in ticks, signed so that both wheels
+progress positively: a left turn backs the left wheel). Two decoupled
+controllers (seed §2.3.1-2.3.2): the forward gains drive straight motions,
+the steering gains turns on the spot. Two loop structures:
+  single     the seed's: one loop on the left encoder, both wheels driven alike;
+  per_wheel  one loop per wheel, both against the same reference, so a wheel
+             that lags (a bump, a hill under it) gets more drive on its own.
+During a motion the autopilot disconnects (motors 0, state DISCONNECTED
+until clear()) when the two wheels' progress differs by more than
+disconnect_limit_ticks (seed §2.4). A motion ends when the reference has
+arrived and every controlled wheel has stayed within settle_ticks of the
+target for settle_ms, or settle_timeout_ms after the reference arrived.
+
+tick() uses integers only and allocates nothing once running (tested under
+MicroPython); configuration and command methods may allocate.
+"""
+from shared.drive import config
+from shared.drive.controllers import WheelController, applied_gains_q16
+from shared.drive.motor_output import MotorOutput
+from shared.drive.odometry import Odometry
+from shared.drive.profile import FRACTION_BITS, TrapezoidProfile
+from shared.errors import ConfigError
+from shared.fixed import mantissa_shift, mul_shift, shr_round
+from shared.kinematics import DriveGeometry
+from shared.protocol.messages import (STATE_DISCONNECTED, STATE_DRIVING, STATE_IDLE,
+                                      STATE_MOVING, STATE_STOPPED, STATE_TURNING)
+
+MOTION_STATES = (STATE_TURNING, STATE_MOVING, STATE_DRIVING)
+NO_LEG = -1
+TICKS_PER_S_PER_DELTA = 1000 // config.CONTROL_PERIOD_MS
+
+
+class DriveBrain:
+    def __init__(self, settings=None, params=None, gains=None):
+        self.settings = settings or config.DriveSettings()
+        self.profile = TrapezoidProfile()
+        self.odometry = Odometry()
+        self.left_output = MotorOutput()
+        self.right_output = MotorOutput()
+        # controllers[axis] = (left wheel, right wheel)
+        self.controllers = ((WheelController(), WheelController()),
+                            (WheelController(), WheelController()))
+        self.params = None
+        self.gains = None
+        self.configure(params or config.DriveParams())
+        self.set_gains(gains or config.DEFAULT_GAINS)
+        self.power_on()
+
+    # -- configuration ------------------------------------------------------
+    def configure(self, params):
+        """New geometry and limits; raises ConfigError (nothing changed) if the
+        integer path cannot hold them."""
+        geometry = DriveGeometry(params.wheel_diameter_um / 1000.0, params.track_um / 1000.0,
+                                 params.ticks_per_rev)
+        odometry = Odometry()
+        odometry.configure(params.wheel_diameter_um, params.track_um, params.ticks_per_rev)
+        period_s = config.CONTROL_PERIOD_MS / 1000.0
+        one_q10 = 1 << FRACTION_BITS
+        ticks_per_mm = 1.0 / geometry.mm_per_tick
+        try:
+            move_m, move_s = mantissa_shift(ticks_per_mm * one_q10 * period_s, 15, 15)
+            turn_m, turn_s = mantissa_shift(geometry.ticks_per_deg * one_q10 * period_s, 15, 15)
+        except ValueError:
+            raise ConfigError("this geometry gives too many ticks per control period")
+        settings = self.settings
+        self.geometry = geometry
+        self.move_speed_m, self.move_speed_shift = move_m, move_s
+        self.turn_speed_m, self.turn_speed_shift = turn_m, turn_s
+        self.move_accel_q10 = max(1, int(round(settings.accel_mm_s2 * ticks_per_mm * one_q10
+                                               * period_s * period_s)))
+        self.turn_accel_q10 = max(1, int(round(settings.turn_accel_deg_s2
+                                               * geometry.ticks_per_deg * one_q10
+                                               * period_s * period_s)))
+        self.odometry.um_per_tick_m = odometry.um_per_tick_m
+        self.odometry.um_per_tick_shift = odometry.um_per_tick_shift
+        self.odometry.mdeg_per_diff_m = odometry.mdeg_per_diff_m
+        self.odometry.mdeg_per_diff_shift = odometry.mdeg_per_diff_shift
+        for output in (self.left_output, self.right_output):
+            output.configure(params.pwm_deadband, max(settings.boost_pwm, params.pwm_deadband),
+                             settings.slew_pwm_per_tick)
+        self.params = params
+
+    def set_gains(self, gains):
+        """New gains, bumpless for a motion under way; raises ConfigError
+        (nothing changed) if the fixed-point path cannot hold them."""
+        scales = (gains.kp_scale_q16, gains.ki_scale_q16, gains.kd_scale_q16)
+        trial = WheelController()
+        for axis in (config.AXIS_FORWARD, config.AXIS_STEERING):
+            trial.apply(gains.axis_q16(axis), gains.fuzzy, gains.ke_q16, gains.kec_q16, scales)
+        active = self.active_axis() if self.gains is not None else NO_LEG
+        for axis in (config.AXIS_FORWARD, config.AXIS_STEERING):
+            for controller in self.controllers[axis]:
+                controller.apply(gains.axis_q16(axis), gains.fuzzy, gains.ke_q16,
+                                 gains.kec_q16, scales, bumpless=axis == active)
+        self.gains = gains.copy()
+
+    def applied_gains(self):
+        """The gains as the controllers hold them (PID mantissas), for GET_GAINS."""
+        values = list(self.gains.to_wire())
+        forward = applied_gains_q16(self.controllers[config.AXIS_FORWARD][0].pid)
+        steering = applied_gains_q16(self.controllers[config.AXIS_STEERING][0].pid)
+        if not self.gains.fuzzy:
+            values[0:3] = forward
+            values[3:6] = steering
+        return config.Gains(*values)
+
+    def active_axis(self):
+        if self.state == STATE_TURNING:
+            return config.AXIS_STEERING
+        if self.state == STATE_MOVING:
+            return config.AXIS_FORWARD
+        return NO_LEG
+
+    # -- lifecycle ----------------------------------------------------------
+    def power_on(self):
+        self.state = STATE_IDLE
+        self.left_pwm = 0
+        self.right_pwm = 0
+        self.left_speed_tps = 0
+        self.right_speed_tps = 0
+        self.last_left = 0
+        self.last_right = 0
+        self.start_left = 0
+        self.start_right = 0
+        self.left_sign = 1
+        self.right_sign = 1
+        self.target_ticks = 0
+        self.axis = config.AXIS_FORWARD
+        self.left_controller, self.right_controller = self.controllers[self.axis]
+        self.settled_ms = 0
+        self.waited_ms = 0
+        self.next_leg_mm = NO_LEG
+        self.next_leg_speed_mm_s = 0
+        self.open_loop_left = 0
+        self.open_loop_right = 0
+        self.open_loop_end_ms = 0
+        self.open_loop_timed = False
+        self.disconnects = 0
+        self.reference_ticks = 0
+        self.odometry.reset(0, 0)
+        self.profile.stop()
+        self.left_output.stop()
+        self.right_output.stop()
+
+    def clear(self):
+        """Leaves DISCONNECTED/STOPPED for IDLE and restarts the odometry here."""
+        self._halt(STATE_IDLE)
+        self.next_leg_mm = NO_LEG
+        self.odometry.reset(self.last_left, self.last_right)
+
+    def stop(self):
+        """STOP (or the link watchdog): motors off; a motion ends as STOPPED."""
+        self.next_leg_mm = NO_LEG
+        self._halt(STATE_STOPPED if self.state in MOTION_STATES else self.state)
+
+    def disconnect(self):
+        self.next_leg_mm = NO_LEG
+        self.disconnects += 1
+        self._halt(STATE_DISCONNECTED)
+
+    def _halt(self, state):
+        self.profile.stop()
+        self.left_output.stop()
+        self.right_output.stop()
+        self.left_pwm = 0
+        self.right_pwm = 0
+        self.state = state
+
+    # -- motions --------------------------------------------------------------
+    def start_move(self, distance_mm, speed_mm_s):
+        sign = 1 if distance_mm >= 0 else -1
+        ticks = self.geometry.mm_to_ticks_int(distance_mm if distance_mm >= 0 else -distance_mm)
+        cruise = mul_shift(speed_mm_s, self.move_speed_m, self.move_speed_shift)
+        self._start(config.AXIS_FORWARD, sign, sign, ticks, cruise, self.move_accel_q10,
+                    STATE_MOVING)
+
+    def start_turn(self, angle_deg, speed_deg_s):
+        # Positive angles turn left (counter-clockwise): the left wheel backs.
+        sign = 1 if angle_deg >= 0 else -1
+        ticks = self.geometry.turn_deg_to_ticks_int(angle_deg if angle_deg >= 0 else -angle_deg)
+        cruise = mul_shift(speed_deg_s, self.turn_speed_m, self.turn_speed_shift)
+        self._start(config.AXIS_STEERING, -sign, sign, ticks, cruise, self.turn_accel_q10,
+                    STATE_TURNING)
+
+    def start_setpoint(self, index, speed_mm_s):
+        """GOTO_SETPOINT: turn on the spot to face it, then straight to it."""
+        angle_deg, distance_mm = config.SETPOINT_PLANS[index]
+        if angle_deg:
+            self.start_turn(angle_deg, self.settings.setpoint_turn_speed_deg_s)
+            self.next_leg_mm = distance_mm
+            self.next_leg_speed_mm_s = speed_mm_s
+        else:
+            self.start_move(distance_mm, speed_mm_s)
+
+    def start_open_loop(self, left_pwm, right_pwm, duration_ms, now_ms):
+        self.next_leg_mm = NO_LEG
+        self.profile.stop()
+        self.open_loop_left = left_pwm
+        self.open_loop_right = right_pwm
+        self.open_loop_timed = duration_ms > 0
+        self.open_loop_end_ms = now_ms + duration_ms
+        self.state = STATE_DRIVING
+
+    def _start(self, axis, left_sign, right_sign, ticks, cruise_q10, accel_q10, state):
+        self.axis = axis
+        self.left_controller, self.right_controller = self.controllers[axis]
+        self.left_controller.reset()
+        self.right_controller.reset()
+        self.left_output.stop()
+        self.right_output.stop()
+        self.left_sign = left_sign
+        self.right_sign = right_sign
+        self.start_left = self.last_left
+        self.start_right = self.last_right
+        self.target_ticks = ticks
+        self.reference_ticks = 0
+        self.settled_ms = 0
+        self.waited_ms = 0
+        self.profile.start(ticks, cruise_q10, accel_q10)
+        self.state = state
+
+    # -- the control tick ---------------------------------------------------
+    def tick(self, now_ms, left_ticks, right_ticks):
+        left_moved = left_ticks != self.last_left
+        right_moved = right_ticks != self.last_right
+        self.left_speed_tps = (left_ticks - self.last_left) * TICKS_PER_S_PER_DELTA
+        self.right_speed_tps = (right_ticks - self.last_right) * TICKS_PER_S_PER_DELTA
+        self.last_left = left_ticks
+        self.last_right = right_ticks
+        self.odometry.update(left_ticks, right_ticks)
+        state = self.state
+        if state == STATE_MOVING or state == STATE_TURNING:
+            self._track(left_moved, right_moved)
+        elif state == STATE_DRIVING:
+            if self.open_loop_timed and now_ms - self.open_loop_end_ms >= 0:
+                self._halt(STATE_IDLE)
+            else:
+                self.left_pwm = self.left_output.pass_through(self.open_loop_left)
+                self.right_pwm = self.right_output.pass_through(self.open_loop_right)
+        return self.state
+
+    def _track(self, left_moved, right_moved):
+        left_progress = self.left_sign * (self.last_left - self.start_left)
+        right_progress = self.right_sign * (self.last_right - self.start_right)
+        discrepancy = left_progress - right_progress
+        if discrepancy > self.params.disconnect_limit_ticks or \
+                -discrepancy > self.params.disconnect_limit_ticks:
+            self.disconnect()
+            return
+        reference = shr_round(self.profile.step(), FRACTION_BITS)
+        self.reference_ticks = reference
+        left_command = self.left_controller.update(reference, left_progress)
+        single = self.settings.loop_structure == config.STRUCTURE_SINGLE
+        if single:
+            right_command = left_command
+        else:
+            right_command = self.right_controller.update(reference, right_progress)
+        self.left_pwm = self.left_sign * self.left_output.shape(left_command, left_moved)
+        self.right_pwm = self.right_sign * self.right_output.shape(right_command, right_moved)
+        if not self.profile.done:
+            return
+        period = config.CONTROL_PERIOD_MS
+        limit = self.settings.settle_ticks
+        left_off = self.target_ticks - left_progress
+        right_off = 0 if single else self.target_ticks - right_progress
+        if -limit <= left_off <= limit and -limit <= right_off <= limit:
+            self.settled_ms += period
+        else:
+            self.settled_ms = 0
+        self.waited_ms += period
+        if self.settled_ms >= self.settings.settle_ms or \
+                self.waited_ms >= self.settings.settle_timeout_ms:
+            self._finish()
+
+    def _finish(self):
+        self._halt(STATE_IDLE)
+        if self.next_leg_mm != NO_LEG:
+            distance_mm = self.next_leg_mm
+            self.next_leg_mm = NO_LEG
+            self.start_move(distance_mm, self.next_leg_speed_mm_s)
+
+    # -- the pose, for STATUS and the trace ---------------------------------
+    def x_mm(self):
+        return _um_to_mm(self.odometry.x_um)
+
+    def y_mm(self):
+        return _um_to_mm(self.odometry.y_um)
+
+    def heading_mdeg(self):
+        return self.odometry.heading_mdeg
+
+
+def _um_to_mm(um):
+    """Rounded half away from zero. A division, but only when the pose is read."""
+    return (um + 500) // 1000 if um >= 0 else -((-um + 500) // 1000)

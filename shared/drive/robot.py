@@ -1,0 +1,302 @@
+"""The robot: the command table over the brain, the link watchdog, telemetry.
+
+The protocol endpoint (shared/protocol/endpoint.py) hands each decoded
+command to handle_command(), which checks it against the robot's state and
+calls one handler from COMMANDS, a plain table from message id to function
+in the style of Pybricks' pbsys_command(): bytes are decoded elsewhere, and a
+handler only turns a command into a call on the brain and a reply.
+
+Rules (docs/protocol.md, "Semantics"):
+  * an out-of-range field is NACKed (detail = its index), nothing changes;
+    so are gains or parameters the integer path cannot hold (detail 255);
+  * motion commands are refused while DISCONNECTED, until CLEAR;
+  * motion commands and SET_* are refused (NACK "no session") until a HELLO
+    since boot: a board that reset never moves for a host that does not
+    know it reset, and the host learns of the reset at its next command;
+  * if a heartbeat timeout is armed and no valid frame arrives for that
+    long, the motors stop (state STOPPED).
+
+tick(now_ms, left_ticks, right_ticks) is called as often as the caller likes
+(the twin: every millisecond); the brain runs once per CONTROL_PERIOD_MS. After
+warm-up it allocates nothing, telemetry included.
+"""
+import struct
+
+from shared.drive import config
+from shared.drive.brain import MOTION_STATES, DriveBrain
+from shared.errors import ConfigError
+from shared.protocol import frame as framing
+from shared.protocol import messages as m
+from shared.protocol.endpoint import Endpoint
+
+DEFAULT_CAPABILITIES = (m.CAP_FUZZY_PID | m.CAP_TELEMETRY | m.CAP_OPEN_LOOP | m.CAP_WATCHDOG
+                        | m.CAP_SETPOINTS)
+TELEMETRY_FRAME_BYTES = framing.frame_length(m.BY_NAME["TELEMETRY"].size)
+# Refused with ERR_NO_SESSION while no HELLO has been seen since boot.
+SESSION_COMMANDS = m.MOTION_COMMANDS + ("SET_GAINS", "SET_PARAMS", "SET_TELEMETRY")
+_SESSION_IDS = tuple(m.BY_NAME[name].msg_id for name in SESSION_COMMANDS)
+_MOTION_IDS = tuple(m.BY_NAME[name].msg_id for name in m.MOTION_COMMANDS)
+_ID = dict((spec.name, spec.msg_id) for spec in m.SPECS)
+
+
+class Robot:
+    def __init__(self, brain=None, build_id=0, capabilities=DEFAULT_CAPABILITIES, boot_ms=0):
+        self.brain = brain or DriveBrain()
+        self.build_id = build_id
+        self.capabilities = capabilities
+        self.endpoint = Endpoint(self, boot_ms)
+        self._telemetry_spec = m.BY_NAME["TELEMETRY"]
+        self._telemetry_payload = bytearray(self._telemetry_spec.size)
+        self.on_command = None  # optional log hook: on_command(name, values, reply_bytes)
+        self.power_on(boot_ms)
+
+    def power_on(self, now_ms):
+        """Everything a reset forgets (the test hook for 'the board reset'):
+        the encoder counters restart at 0, gains and parameters are the defaults."""
+        self.boot_ms = now_ms
+        self.endpoint.power_on(now_ms)
+        brain = self.brain
+        brain.configure(config.DEFAULT_PARAMS)
+        brain.set_gains(config.DEFAULT_GAINS)
+        brain.power_on()
+        self.session_id = 0
+        self.watchdog_ms = 0
+        self.watchdog_stops = 0
+        self.telemetry_rate_hz = 0
+        self.telemetry_skipped = 0
+        self._telemetry_base_ms = now_ms
+        self._telemetry_count = 0
+        self.next_control_ms = now_ms
+        self.ticked = False           # whether the last tick() ran the brain
+        self.encoders_zeroed = False  # the counters' zero is taken at the first tick
+        self.left_offset = 0
+        self.right_offset = 0
+        self.executed = {}  # command name -> times executed (for tests and logs)
+
+    @property
+    def state(self):
+        return self.brain.state
+
+    @property
+    def left_pwm(self):
+        return self.brain.left_pwm
+
+    @property
+    def right_pwm(self):
+        return self.brain.right_pwm
+
+    # -- bytes in, bytes out ----------------------------------------------
+    def receive(self, data, now_ms):
+        return self.endpoint.receive(data, now_ms)
+
+    def tick(self, now_ms, left_ticks=0, right_ticks=0, tx_room=None):
+        """Runs the brain when its period is due and the link watchdog; returns
+        telemetry bytes, if due (a memoryview valid until the next call into
+        this Robot: copy it before calling again). tx_room: free bytes in the
+        transmit buffer; a telemetry frame that does not fit is skipped (and
+        counted) without using a sequence number, as the firmware does when
+        Serial.availableForWrite() is too small."""
+        if not self.encoders_zeroed:
+            self.left_offset = left_ticks
+            self.right_offset = right_ticks
+            self.encoders_zeroed = True
+        brain = self.brain
+        self.ticked = now_ms - self.next_control_ms >= 0
+        if self.ticked:
+            self.next_control_ms += config.CONTROL_PERIOD_MS
+            if now_ms - self.next_control_ms >= 0:  # fell behind: resynchronise, never burst
+                self.next_control_ms = now_ms + config.CONTROL_PERIOD_MS
+            brain.tick(now_ms, left_ticks - self.left_offset, right_ticks - self.right_offset)
+        if (self.watchdog_ms and brain.state in MOTION_STATES
+                and now_ms - self.endpoint.last_rx_ms > self.watchdog_ms):
+            brain.stop()
+            self.watchdog_stops += 1
+        return self._telemetry(now_ms, tx_room)
+
+    # -- commands -------------------------------------------------------------
+    def handle_command(self, spec, values, seq, now_ms):
+        """The checks every command passes, then its handler from COMMANDS."""
+        msg_id = spec.msg_id
+        endpoint = self.endpoint
+        bad_field = spec.out_of_range(values)
+        if bad_field >= 0:
+            reply = endpoint.nack(seq, msg_id, m.ERR_OUT_OF_RANGE, bad_field)
+        elif self.session_id == 0 and msg_id in _SESSION_IDS:
+            # No HELLO since this board booted: no host has armed the
+            # watchdog, and the host that sent this may not know we reset.
+            reply = endpoint.nack(seq, msg_id, m.ERR_NO_SESSION)
+        else:
+            error = self._refusal(spec.name, values)
+            if error:
+                reply = endpoint.nack(seq, msg_id, error)
+            else:
+                self.executed[spec.name] = self.executed.get(spec.name, 0) + 1
+                reply = COMMANDS[msg_id](self, seq, values, now_ms)
+        if self.on_command is not None:
+            self.on_command(spec.name, values, reply)
+        return reply
+
+    def _refusal(self, name, values):
+        state = self.brain.state
+        if name in m.MOTION_COMMANDS:
+            if state == m.STATE_DISCONNECTED:
+                return m.ERR_DISCONNECTED
+            if state in (m.STATE_TURNING, m.STATE_MOVING) or (
+                    state == m.STATE_DRIVING and name != "DRIVE_OPEN_LOOP"):
+                return m.ERR_BUSY
+        elif name in ("SET_PARAMS", "CLEAR") and state in MOTION_STATES:
+            return m.ERR_NOT_ALLOWED
+        elif name == "HEARTBEAT" and values[0] != self.session_id:
+            # No HELLO since this board booted (or another host's since): the
+            # host must say HELLO again.
+            return m.ERR_NO_SESSION
+        return m.ERR_NONE
+
+    def status_values(self, now_ms):
+        brain = self.brain
+        counts = self.endpoint.decoder.counts
+        crc_errors = counts[framing.REJECT_CRC]
+        other_errors = self.endpoint.decoder.rejects - crc_errors
+        return (brain.state, self.endpoint.last_error, brain.last_left, brain.last_right,
+                brain.x_mm(), brain.y_mm(), brain.heading_mdeg(),
+                (now_ms - self.boot_ms) & 0xFFFFFFFF,
+                _u16(counts[framing.FRAME]), _u16(crc_errors), _u16(other_errors),
+                _u16(self.endpoint.nacks_sent), _u16(self.endpoint.duplicates),
+                self.telemetry_rate_hz, _u16(self.watchdog_stops))
+
+    # -- telemetry ----------------------------------------------------------
+    def _telemetry(self, now_ms, tx_room):
+        rate = self.telemetry_rate_hz
+        if not rate:
+            return b""
+        due = (now_ms - self._telemetry_base_ms) * rate // 1000
+        if due < self._telemetry_count:
+            return b""
+        if due > self._telemetry_count + 1:  # fell behind: skip, never burst
+            self._telemetry_count = due
+        self._telemetry_count += 1
+        if tx_room is not None and tx_room < TELEMETRY_FRAME_BYTES:
+            self.telemetry_skipped += 1
+            return b""
+        brain = self.brain
+        pid = brain.left_controller.pid  # the gains in use, after fuzzy tuning
+        struct.pack_into(
+            self._telemetry_spec.layout, self._telemetry_payload, 0,
+            (now_ms - self.boot_ms) & 0xFFFFFFFF, brain.state,
+            brain.last_left, brain.last_right,
+            _clamp16(brain.left_speed_tps), _clamp16(brain.right_speed_tps),
+            brain.left_pwm, brain.right_pwm, pid.kp_q16, pid.ki_q16, pid.kd_q16)
+        return self.endpoint.telemetry(self._telemetry_payload)
+
+
+# -- the command table: one function per command ------------------------------
+def _hello(robot, seq, values, now_ms):
+    robot.session_id = values[0]
+    robot.endpoint.forget_history()
+    return robot.endpoint.reply(seq, "VERSION", (
+        m.PROTOCOL_VERSION, robot.build_id, robot.capabilities, m.MAX_FRAME_BYTES,
+        robot.session_id))
+
+
+def _ping(robot, seq, values, now_ms):
+    return robot.endpoint.ack(seq, _ID["PING"])
+
+
+def _stop(robot, seq, values, now_ms):
+    robot.brain.stop()
+    return robot.endpoint.ack(seq, _ID["STOP"])
+
+
+def _drive_open_loop(robot, seq, values, now_ms):
+    robot.brain.start_open_loop(values[0], values[1], values[2], now_ms)
+    return robot.endpoint.ack(seq, _ID["DRIVE_OPEN_LOOP"])
+
+
+def _move(robot, seq, values, now_ms):
+    robot.brain.start_move(values[0], values[1])
+    return robot.endpoint.ack(seq, _ID["MOVE"])
+
+
+def _turn(robot, seq, values, now_ms):
+    robot.brain.start_turn(values[0], values[1])
+    return robot.endpoint.ack(seq, _ID["TURN"])
+
+
+def _goto_setpoint(robot, seq, values, now_ms):
+    robot.brain.start_setpoint(values[0], values[1])
+    return robot.endpoint.ack(seq, _ID["GOTO_SETPOINT"])
+
+
+def _set_gains(robot, seq, values, now_ms):
+    try:
+        robot.brain.set_gains(config.Gains.from_wire(values))
+    except ConfigError:
+        return robot.endpoint.nack(seq, _ID["SET_GAINS"], m.ERR_OUT_OF_RANGE)
+    return robot.endpoint.ack(seq, _ID["SET_GAINS"])
+
+
+def _get_gains(robot, seq, values, now_ms):
+    return robot.endpoint.reply(seq, "GAINS", robot.brain.applied_gains().to_wire())
+
+
+def _set_params(robot, seq, values, now_ms):
+    try:
+        robot.brain.configure(config.DriveParams.from_wire(values))
+    except ConfigError:
+        return robot.endpoint.nack(seq, _ID["SET_PARAMS"], m.ERR_OUT_OF_RANGE)
+    return robot.endpoint.ack(seq, _ID["SET_PARAMS"])
+
+
+def _get_params(robot, seq, values, now_ms):
+    return robot.endpoint.reply(seq, "PARAMS", robot.brain.params.to_wire())
+
+
+def _get_status(robot, seq, values, now_ms):
+    return robot.endpoint.reply(seq, "STATUS", robot.status_values(now_ms))
+
+
+def _clear(robot, seq, values, now_ms):
+    robot.brain.clear()
+    robot.endpoint.clear_counters()
+    robot.endpoint.last_error = m.ERR_NONE
+    robot.watchdog_stops = 0
+    return robot.endpoint.ack(seq, _ID["CLEAR"])
+
+
+def _heartbeat(robot, seq, values, now_ms):
+    robot.watchdog_ms = values[1]
+    return robot.endpoint.ack(seq, _ID["HEARTBEAT"])
+
+
+def _set_telemetry(robot, seq, values, now_ms):
+    robot.telemetry_rate_hz = values[0]
+    robot._telemetry_base_ms = now_ms
+    robot._telemetry_count = 0
+    return robot.endpoint.ack(seq, _ID["SET_TELEMETRY"])
+
+
+COMMANDS = {
+    _ID["HELLO"]: _hello,
+    _ID["PING"]: _ping,
+    _ID["STOP"]: _stop,
+    _ID["DRIVE_OPEN_LOOP"]: _drive_open_loop,
+    _ID["MOVE"]: _move,
+    _ID["TURN"]: _turn,
+    _ID["GOTO_SETPOINT"]: _goto_setpoint,
+    _ID["SET_GAINS"]: _set_gains,
+    _ID["GET_GAINS"]: _get_gains,
+    _ID["SET_PARAMS"]: _set_params,
+    _ID["GET_PARAMS"]: _get_params,
+    _ID["GET_STATUS"]: _get_status,
+    _ID["CLEAR"]: _clear,
+    _ID["HEARTBEAT"]: _heartbeat,
+    _ID["SET_TELEMETRY"]: _set_telemetry,
+}
+
+
+def _u16(value):
+    return value if value < 0xFFFF else 0xFFFF
+
+
+def _clamp16(value):
+    return -0x8000 if value < -0x8000 else (0x7FFF if value > 0x7FFF else value)
