@@ -232,6 +232,7 @@ class Plant:
         p = self.params
         motor, driver, battery, body, enc = p.motor, p.driver, p.battery, p.body, p.encoder
         h = p.sim.dt_s
+        half_h = h / 2.0
         r_m = body.wheel_diameter_mm / 2000.0
         track_m = body.track_mm / 1000.0
         r_total_ohm = motor.resistance_ohm + driver.on_resistance_ohm
@@ -321,11 +322,12 @@ class Plant:
             # Semi-implicit Euler: the pose moves with the new speeds.
             v_mm_s = r_half_mm * (nl + nr)
             omega = r_over_track * (nr - nl)
-            heading = plant.heading_rad + omega * h
+            heading = plant.heading_rad
+            mid = heading + omega * half_h           # the chord's direction over this step
+            plant.heading_rad = heading + omega * h
             ds_mm = v_mm_s * h
-            plant.heading_rad = heading
-            plant.x_mm += ds_mm * cos(heading)
-            plant.y_mm += ds_mm * sin(heading)
+            plant.x_mm += ds_mm * cos(mid)
+            plant.y_mm += ds_mm * sin(mid)
             path = plant.path_mm + ds_mm
             plant.path_mm = path
             plant.v_mm_s = v_mm_s
