@@ -65,7 +65,10 @@ def seven_set_partition():
     return terms
 
 
-def build_seed_system():
+def build_seed_system(mirror_dkp=False):
+    """The seed's system. mirror_dkp flips Tab 3.1's sign (NB <-> PB, NM <-> PM,
+    NS <-> PS): with e = setpoint - measurement a lagging wheel sits at E = PB,
+    where the table as printed lowers Kp (docs/results.md compares both)."""
     low, high = UNIVERSE
     inputs = [Variable(n, low, high, seven_set_partition()) for n in INPUT_NAMES]
     outputs = [Variable(n, low, high, seven_set_partition()) for n in OUTPUT_NAMES]
@@ -73,5 +76,7 @@ def build_seed_system():
     for row in range(7):
         for col in range(7):
             consequent = [SET_NAMES.index(table[row][col]) + 1 for table in TABLES]
+            if mirror_dkp:
+                consequent[0] = len(SET_NAMES) + 1 - consequent[0]
             rules.append(Rule([row + 1, col + 1], consequent))
     return FuzzySystem(BUILTIN_NAME, inputs, outputs, rules)

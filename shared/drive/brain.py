@@ -45,8 +45,11 @@ class DriveBrain:
         self.left_output = MotorOutput()
         self.right_output = MotorOutput()
         # controllers[axis] = (left wheel, right wheel)
-        self.controllers = ((WheelController(), WheelController()),
-                            (WheelController(), WheelController()))
+        system = self.settings.fuzzy_system
+        self.controllers = ((WheelController(fuzzy_system=system),
+                             WheelController(fuzzy_system=system)),
+                            (WheelController(fuzzy_system=system),
+                             WheelController(fuzzy_system=system)))
         self.params = None
         self.gains = None
         self.configure(params or config.DriveParams())
@@ -91,7 +94,7 @@ class DriveBrain:
         """New gains, bumpless for a motion under way; raises ConfigError
         (nothing changed) if the fixed-point path cannot hold them."""
         scales = (gains.kp_scale_q16, gains.ki_scale_q16, gains.kd_scale_q16)
-        trial = WheelController()
+        trial = WheelController(fuzzy_system=self.settings.fuzzy_system)
         for axis in (config.AXIS_FORWARD, config.AXIS_STEERING):
             trial.apply(gains.axis_q16(axis), gains.fuzzy, gains.ke_q16, gains.kec_q16, scales)
         active = self.active_axis() if self.gains is not None else NO_LEG

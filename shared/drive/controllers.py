@@ -46,8 +46,9 @@ def _applied(mantissa, exponent):
 
 
 class WheelController:
-    def __init__(self, pwm_limit=PWM_LIMIT):
+    def __init__(self, pwm_limit=PWM_LIMIT, fuzzy_system=None):
         self.pwm_limit = pwm_limit
+        self.fuzzy_system = fuzzy_system  # None: the seed's Tab 3.1-3.3
         self.pid = PIDFixed(0, 0, 0, -pwm_limit, pwm_limit)
         self.fuzzy = None
 
@@ -60,7 +61,7 @@ class WheelController:
             probe = PIDFixed(gains_q16[0], gains_q16[1], gains_q16[2],
                              -self.pwm_limit, self.pwm_limit)
             tuner = FuzzyPIDFixed(probe, tuning_from_q16(gains_q16, ke_q16, kec_q16,
-                                                         scales_q16))
+                                                         scales_q16), self.fuzzy_system)
         self.pid.set_gains_q16(gains_q16[0], gains_q16[1], gains_q16[2], bumpless)
         if tuner is not None:
             tuner.pid = self.pid
