@@ -110,9 +110,12 @@ class Console(cmd.Cmd):
     prompt = "alex> "
 
     def __init__(self, session, speed_mm_s=150, turn_speed_deg_s=90, echo=False,
-                 stdin=None, stdout=None, color_service_factory=None):
+                 stdin=None, stdout=None, color_service_factory=None, clock=time):
         super().__init__(stdin=stdin, stdout=stdout)
         self.session = session
+        # monotonic() and sleep() for `wait` and `sleep`: the time module, or
+        # the twin's simulated time (host/twin/sim_port.py SimClock).
+        self.clock = clock
         # The colour sensor is on the Pi, not behind the serial link: its
         # service is opened on the first `color` command, so a console without
         # a sensor works until someone asks for a colour.
@@ -150,8 +153,7 @@ class Console(cmd.Cmd):
         try:
             return super().onecmd(stripped)
         except UsageError as error:
-            word = stripped.split()[0]
-            self.fail("%s: %s" % (word, error))
+            return self.usage_error("%s: %s" % (stripped.split()[0], error))
         except NackError as error:
             self.fail(str(error))
         except LinkTimeout as error:
@@ -164,12 +166,17 @@ class Console(cmd.Cmd):
             self.fail("%s: %s" % (stripped.split()[0], error))
         return False
 
+    def usage_error(self, message):
+        """A line that is not a command; returns True to end the session."""
+        self.fail(message)
+        return False
+
     def emptyline(self):
         return False
 
     def default(self, line):
         word = line.split()[0]
-        self.fail("unknown command %r: type help for the list" % word)
+        return self.usage_error("unknown command %r: type help for the list" % word)
 
     def do_EOF(self, line):
         if self.use_rawinput:
@@ -262,20 +269,20 @@ class Console(cmd.Cmd):
         """wait [TIMEOUT_S]: wait until the robot is no longer moving (default 30 s)."""
         words = _args(line, 0, 1, "wait [TIMEOUT_S]")
         timeout_s = _seconds(words[0], "the timeout", "wait 10") if words else 30.0
-        deadline = time.monotonic() + timeout_s
+        deadline = self.clock.monotonic() + timeout_s
         while True:
             state = self.session.status()["state_name"]
             if state not in MOTION_STATES:
                 self.say(state)
                 return
-            if time.monotonic() >= deadline:
+            if self.clock.monotonic() >= deadline:
                 raise LinkTimeout("still %s after %.1f s" % (state, timeout_s))
-            time.sleep(0.05)
+            self.clock.sleep(0.05)
 
     def do_sleep(self, line):
         """sleep S: pause the script for S seconds."""
         words = _args(line, 1, 1, "sleep S")
-        time.sleep(_seconds(words[0], "sleep", "sleep 0.5"))
+        self.clock.sleep(_seconds(words[0], "sleep", "sleep 0.5"))
 
     # -- queries and settings ------------------------------------------------
     def do_ping(self, line):

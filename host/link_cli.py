@@ -1,4 +1,4 @@
-"""`alex console PORT` and `alex peer --pty`: the serial link's commands."""
+"""`alex console PORT` and `alex peer --pty` (the twin on flat ground): the serial link's commands."""
 import argparse
 import math
 
@@ -85,19 +85,18 @@ def register(subparsers):
     console.set_defaults(func=_console)
 
     peer = subparsers.add_parser(
-        "peer", help="stand-in robot on a pty, for tests and demos",
-        description="Answers the ALEX protocol with no physics. With --pty it prints "
-                    "the pty path alone on its first line and serves until SIGINT/SIGTERM.")
+        "peer", help="the twin on flat ground on a pty (alex twin --pty --course flat)",
+        description="The simulated robot (see alex twin) on flat ground, on a pty, paced to "
+                    "the wall clock. It prints the pty path alone on its first line and "
+                    "serves until SIGINT/SIGTERM.")
     peer.add_argument("--pty", action="store_true", required=True,
                       help="serve on a new pseudo-terminal (the only transport so far)")
     peer.add_argument("--link", metavar="PATH", help="also make PATH a symlink to the pty (a symlink already there is "
                            "replaced; a file or directory there is refused)")
-    peer.add_argument("--baud", type=BAUD, default=None,
-                      help="pace output as a UART at this baud rate would (default: unpaced)")
-    peer.add_argument("--slip-ticks-per-s", type=_number(0.0, 100000.0, "--slip-ticks-per-s"),
-                      default=0.0, metavar="N",
-                      help="right encoder loses N ticks/s during autopilot motion "
-                           "(drives the autopilot into DISCONNECTED)")
+    peer.add_argument("--baud", type=BAUD, default=115200,
+                      help="the virtual Uno's UART rate (default 115200)")
+    peer.add_argument("--hold", choices=("left", "right"), default=None,
+                      help="hold that wheel still (drives the autopilot into DISCONNECTED)")
     peer.add_argument("--build-id", type=_whole(0, 0xFFFFFFFF, "--build-id"), default=0xA1E00001,
                       help="the build id VERSION reports (0..0xFFFFFFFF)")
     peer.add_argument("-v", "--verbose", action="store_true",
@@ -114,5 +113,7 @@ def _peer(args):
     import os
     if os.name != "posix":
         raise AlexError("alex peer --pty needs a POSIX system (Linux, macOS)")
-    from host.peer import run_pty_peer
-    return run_pty_peer(args)
+    from host.peer import run_pty_twin
+    from host.twin.build import make_twin
+    twin = make_twin("flat", 0, hold=args.hold, build_id=args.build_id, baud=args.baud)
+    return run_pty_twin(twin, args, who="peer")

@@ -1,34 +1,31 @@
-"""`alex peer --pty`: the stand-in robot on a real pseudo-terminal.
+"""A twin on a real pseudo-terminal: `alex twin --pty` (and `alex peer --pty`).
 
-It prints the pty's path alone on the first line of stdout, then answers the
-protocol (shared.protocol.link_state with the physics-free IdealDrive) until
-SIGINT or SIGTERM. Point anything at that path as at a real Uno:
-`alex console /dev/pts/N`, Session("/dev/pts/N").
+It prints the pty's path alone on the first line of stdout, then runs the
+twin (host/twin/) on the wall clock, `speed` times faster if asked, and
+answers the protocol until SIGINT or SIGTERM. Point anything at that path
+as at a real Uno: `alex console /dev/pts/N`, Session("/dev/pts/N").
 
---baud N paces what the peer sends to N/10 bytes per second, with a 64-byte
-transmit buffer like the Uno's: telemetry that would not fit is skipped and
-counted, replies wait. Without it the pty runs as fast as the CPU allows.
+The robot's UART is the brain slot's (115200 baud, a 64-byte transmit
+buffer: telemetry that would not fit is skipped and counted, replies wait),
+so what comes out of the pty is paced as a real Uno's would be.
 """
 import errno
 import os
 import select
 import signal
 import sys
-import time
 import tty
 
 from shared.errors import AlexError
 from shared.protocol import messages as m
-from shared.protocol.ideal_drive import IdealDrive
-from shared.protocol.link_state import Responder
 
-UNO_TX_BUFFER_BYTES = 64
-MAX_BACKLOG_BYTES = 8192  # unpaced: what we keep while nobody reads the pty
+from host.twin.realtime import RealTimeTwin
+
+MAX_BACKLOG_BYTES = 8192  # what we keep while nobody reads the pty
 
 
 class PtyPeer:
-    def __init__(self, slip_ticks_per_s=0, build_id=0xA1E00001, baud=None, link=None,
-                 verbose=False, log=sys.stderr):
+    def __init__(self, twin, speed=1.0, link=None, verbose=False, log=sys.stderr):
         try:
             self.master_fd, self.slave_fd = os.openpty()
         except OSError as error:
@@ -45,29 +42,18 @@ class PtyPeer:
                 self.close()
                 raise
             self.link = link
-        self.responder = Responder(IdealDrive(slip_ticks_per_s), build_id=build_id,
-                                   boot_ms=self.now_ms())
-        self.baud = baud
+        self.twin = twin
+        self.realtime = RealTimeTwin(twin, speed)
+        self.responder = twin.brain.robot
         self.backlog = bytearray()
-        self._sent_bytes = 0
-        self._pace_start = time.monotonic()
         self.verbose = verbose
         self.log = log
         self.running = True
         if verbose:
             self.responder.on_command = self._log_command
 
-    @staticmethod
-    def now_ms():
-        return int(time.monotonic() * 1000)
-
     def _log_command(self, name, values, reply):
         print("peer: %s %s" % (name, " ".join(str(v) for v in values)), file=self.log, flush=True)
-
-    def tx_room(self):
-        if self.baud is None:
-            return None
-        return max(0, UNO_TX_BUFFER_BYTES - len(self.backlog))
 
     def serve(self):
         while self.running:
@@ -75,7 +61,6 @@ class PtyPeer:
                 ready, _, _ = select.select([self.master_fd], [], [], 0.001)
             except InterruptedError:
                 continue
-            now = self.now_ms()
             if ready:
                 try:
                     data = os.read(self.master_fd, 4096)
@@ -86,30 +71,18 @@ class PtyPeer:
                         raise
                     data = b""
                 if data:
-                    self._queue(self.responder.receive(data, now))
-            self._queue(self.responder.tick(now, self.tx_room()))
+                    self.realtime.write(data)
+            self.backlog += self.realtime.advance()
             self._flush()
-
-    def _queue(self, data):
-        if data and not self.backlog:  # the UART starts sending now, not earlier
-            self._pace_start = time.monotonic()
-            self._sent_bytes = 0
-        self.backlog += data
 
     def _flush(self):
         if not self.backlog:
             return
-        count = len(self.backlog)
-        if self.baud is not None:
-            allowed = int((time.monotonic() - self._pace_start) * self.baud / 10) - self._sent_bytes
-            count = min(count, max(0, allowed))
-        if count:
-            try:
-                written = os.write(self.master_fd, bytes(self.backlog[:count]))
-            except (BlockingIOError, OSError):
-                written = 0
-            del self.backlog[:written]
-            self._sent_bytes += written
+        try:
+            written = os.write(self.master_fd, bytes(self.backlog))
+        except (BlockingIOError, OSError):
+            written = 0
+        del self.backlog[:written]
         if len(self.backlog) > MAX_BACKLOG_BYTES:
             del self.backlog[:-MAX_BACKLOG_BYTES]
 
@@ -144,9 +117,9 @@ def _make_link(target, link):
                         "and is writable)" % (link, error.strerror or error)) from None
 
 
-def run_pty_peer(args):
-    peer = PtyPeer(slip_ticks_per_s=args.slip_ticks_per_s, build_id=args.build_id,
-                   baud=args.baud, link=args.link, verbose=args.verbose)
+def run_pty_twin(twin, args, who="twin"):
+    peer = PtyPeer(twin, speed=getattr(args, "speed", 1.0), link=args.link,
+                   verbose=args.verbose)
 
     def stop(signum, frame):
         peer.running = False
@@ -155,8 +128,8 @@ def run_pty_peer(args):
     signal.signal(signal.SIGTERM, stop)
     print(peer.path, flush=True)
     if args.verbose:
-        print("peer: serving protocol v%d on %s (SIGINT or SIGTERM stops)" % (
-            m.PROTOCOL_VERSION, peer.path), file=sys.stderr, flush=True)
+        print("%s: serving protocol v%d on %s (SIGINT or SIGTERM stops)" % (
+            who, m.PROTOCOL_VERSION, peer.path), file=sys.stderr, flush=True)
     try:
         peer.serve()
     except OSError as error:
@@ -164,5 +137,6 @@ def run_pty_peer(args):
     finally:
         peer.close()
     if args.verbose:
-        print("peer: stopped", file=sys.stderr, flush=True)
+        print("%s: stopped after %.1f s of simulated time" % (who, twin.now_ms / 1000.0),
+              file=sys.stderr, flush=True)
     return 0

@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 
+from shared.drive.config import DEFAULT_FORWARD_GAINS, DEFAULT_STEERING_GAINS
 from conftest import REPO_ROOT, run_alex
 from test_peer import readline_within, start_peer, stop_peer
 
@@ -31,8 +32,8 @@ def test_a_good_script_runs_every_command_and_exits_0(tmp_path):
     assert result.stderr == ""
     out = result.stdout
     assert out.count("ok") >= 7
-    assert "state IDLE" in out and "forward  kp_f 8  ki_f 0.00100708  kd_f 1" in out
-    assert "steering kp_a 20  ki_a 0  kd_a 1.35" in out
+    assert "state IDLE" in out and "forward  kp_f %g " % DEFAULT_FORWARD_GAINS[0] in out
+    assert "steering kp_a %g  ki_a %g  kd_a %g" % DEFAULT_STEERING_GAINS in out
     assert "wheel_diameter_um 65000" in out
 
 
@@ -180,7 +181,8 @@ def test_non_finite_and_unbounded_numbers_are_one_line_each(tmp_path):
     assert errors[8].startswith("wait: the timeout must be a number of seconds from 0 to 3600")
     assert errors[9] == "status: usage: status" and errors[10] == "ping: usage: ping"
     assert "Traceback" not in result.stderr
-    assert "forward  kp_f 8 " in result.stdout  # gains unchanged, the script went on
+    # gains unchanged, the script went on
+    assert "forward  kp_f %g " % DEFAULT_FORWARD_GAINS[0] in result.stdout
 
 
 def test_a_bad_record_path_is_one_clear_error(tmp_path):

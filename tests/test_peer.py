@@ -84,8 +84,8 @@ def test_session_over_the_pty_and_a_second_client_after_the_first(tmp_path):
     assert not os.path.exists(link)
 
 
-def test_slip_option_drives_the_autopilot_into_disconnected():
-    proc, path = start_peer("--slip-ticks-per-s", "600")
+def test_a_held_wheel_drives_the_autopilot_into_disconnected():
+    proc, path = start_peer("--hold", "right")
     try:
         with Session(path, timeout_s=0.3) as robot:
             robot.move(1000, 200)

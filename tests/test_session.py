@@ -8,6 +8,7 @@ import serial
 from host.link import (LinkLost, LinkTimeout, NackError, OutOfRange, ProtocolVersionError,
                        Session)
 from host.link.loop_peer import attach_loop_peer, open_loop_peer
+from shared.drive.config import DEFAULT_FORWARD_GAINS, DEFAULT_STEERING_GAINS
 from shared.protocol import messages as m
 
 
@@ -43,16 +44,19 @@ def test_the_alexpeer_url_works_anywhere_a_port_name_does():
 
 
 def test_version_mismatch_is_refused_with_a_clear_message(port):
-    responder = port.alex_peer.responder
-    original = responder._do_hello
+    from shared.drive import robot as robot_side
+    original = robot_side.COMMANDS[m.ID_HELLO]
 
-    def newer_robot(seq, values, now_ms):
-        responder.session_id = values[0]
-        return responder._reply(seq, "VERSION", (2, 1, 0, 62, values[0]))
-    responder._do_hello = newer_robot
-    with pytest.raises(ProtocolVersionError, match="robot speaks protocol version 2.*version 1"):
-        session_on(port).open()
-    responder._do_hello = original
+    def newer_robot(robot, seq, values, now_ms):
+        robot.session_id = values[0]
+        return robot.endpoint.reply(seq, "VERSION", (2, 1, 0, 62, values[0]))
+    robot_side.COMMANDS[m.ID_HELLO] = newer_robot
+    try:
+        with pytest.raises(ProtocolVersionError,
+                           match="robot speaks protocol version 2.*version 1"):
+            session_on(port).open()
+    finally:
+        robot_side.COMMANDS[m.ID_HELLO] = original
 
 
 def test_no_robot_times_out_with_a_clear_message():
@@ -94,7 +98,7 @@ def test_lost_replies_are_retransmitted_with_the_same_seq_and_not_re_executed(po
         assert dropped
         assert robot.stats.retries == 1
         assert peer.responder.executed["MOVE"] == 1
-        assert peer.responder.duplicates == 1
+        assert peer.responder.endpoint.duplicates == 1
 
 
 def is_ack_of(data, command):
@@ -197,15 +201,17 @@ def test_a_reset_is_caught_at_the_next_motion_command_and_everything_restored(po
         robot.set_gains(kp_f=9.5, fuzzy=True)
         robot.set_params(track_um=150000)
         robot.set_telemetry(20)
-        gains, params = list(responder.gains), list(responder.params)
+        gains = responder.brain.applied_gains().to_wire()
+        params = responder.brain.params.to_wire()
         port.alex_peer.reset_board()
         responder = port.alex_peer.responder
-        assert responder.session_id == 0 and responder.gains != gains
+        assert responder.session_id == 0 and responder.brain.applied_gains().to_wire() != gains
         assert robot.move(500, 100).name == "ACK"  # NACKed, recovered, sent again
         assert robot.stats.resets_detected == 1 and robot.stats.nacks == 1
         assert responder.session_id == robot.session_id
         assert responder.watchdog_ms == 900
-        assert responder.gains == gains and responder.params == params
+        assert responder.brain.applied_gains().to_wire() == gains
+        assert responder.brain.params.to_wire() == params
         assert responder.telemetry_rate_hz == 20
         assert responder.state == m.STATE_MOVING and responder.executed["MOVE"] == 1
         assert len(events) == 1 and events[0].startswith(
@@ -245,7 +251,7 @@ def test_wrong_types_and_non_finite_gains_are_out_of_range_not_raw_errors(port):
             with pytest.raises(OutOfRange, match="kp_f must be a finite number"):
                 robot.set_gains(kp_f=bad)
         assert robot.stats.sent == sent + 4  # only the GET_GAINS of set_gains went out
-        assert robot.gains()["kp_f"] == 8
+        assert robot.gains()["kp_f"] == DEFAULT_FORWARD_GAINS[0]
 
 
 def test_close_reports_an_unconfirmed_stop(port):
@@ -294,8 +300,10 @@ def test_commands_from_two_threads_are_serialised(port):
 def test_gains_travel_as_q16_and_come_back(port):
     with session_on(port) as robot:
         gains = robot.gains()
-        assert gains["kp_f"] == 8 and gains["kp_a"] == 20 and gains["fuzzy"] is False
-        assert abs(gains["ki_f"] - 0.001) < 1 / 65536 and abs(gains["kd_a"] - 1.35) < 1 / 65536
+        assert gains["kp_f"] == DEFAULT_FORWARD_GAINS[0] and gains["fuzzy"] is False
+        assert gains["kp_a"] == DEFAULT_STEERING_GAINS[0]
+        assert abs(gains["ki_f"] - DEFAULT_FORWARD_GAINS[1]) < 1 / 65536
+        assert abs(gains["kd_a"] - DEFAULT_STEERING_GAINS[2]) < 1 / 65536
         robot.set_gains(kp_f=9.5, fuzzy=True, ke=0.5)
         again = robot.gains()
         assert again["kp_f"] == 9.5 and again["fuzzy"] is True and again["ke"] == 0.5
@@ -306,7 +314,7 @@ def test_gains_travel_as_q16_and_come_back(port):
 
 
 def test_disconnected_refuses_motion_until_clear():
-    with Session("alexpeer://?slip=500", timeout_s=0.2, heartbeat_s=0) as robot:
+    with Session("alexpeer://?hold=right", timeout_s=0.2, heartbeat_s=0) as robot:
         robot.move(1000, 200)
         deadline = time.monotonic() + 3
         while robot.status()["state_name"] != "DISCONNECTED" and time.monotonic() < deadline:

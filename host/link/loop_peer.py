@@ -1,12 +1,13 @@
-"""The stand-in peer inside this process, behind a pyserial loop:// port.
+"""The twin inside this process, behind a pyserial loop:// port.
 
-PeerLink runs a shared.protocol Responder (with the physics-free IdealDrive)
-on a clock thread. attach_loop_peer() puts it behind a port opened with
-serial_for_url("loop://"): what the host writes goes to the peer instead of
-echoing back, and what the peer answers is what the host reads. The URL
-alexpeer://[?slip=TICKS_PER_S&build=ID&faults=RATE&seed=N] does the same in
-one step, so anything that takes a port name (Session, `alex console`)
-can talk to the peer with no pty at all.
+PeerLink runs a twin (host/twin/: the robot's brain on the plant) on a clock
+thread, on the wall clock. attach_loop_peer() puts it behind a port opened
+with serial_for_url("loop://"): what the host writes goes to the robot
+instead of echoing back, and what the robot answers is what the host reads.
+The URLs alextwin://[?course=NAME&seed=N&speed=X&hold=left|right&build=ID&
+faults=RATE&fault_seed=N] and alexpeer:// (the same, on flat ground) do it
+in one step, so anything that takes a port name (Session, `alex console`)
+can talk to the twin with no pty at all.
 """
 import queue
 import threading
@@ -15,8 +16,10 @@ import time
 import serial
 from serial.urlhandler import protocol_loop
 
-from shared.protocol.ideal_drive import IdealDrive
-from shared.protocol.link_state import Responder
+from shared.errors import AlexError
+
+from host.twin.build import make_twin
+from host.twin.realtime import RealTimeTwin
 
 if "host.link" not in serial.protocol_handler_packages:
     serial.protocol_handler_packages.append("host.link")
@@ -25,29 +28,24 @@ PEER_BUILD_ID = 0xA1E0_0001
 
 
 class PeerLink:
-    def __init__(self, deliver, slip_ticks_per_s=0, build_id=PEER_BUILD_ID,
-                 to_peer_faults=None, to_host_faults=None, tick_s=0.002):
+    def __init__(self, deliver, build_id=PEER_BUILD_ID, to_peer_faults=None,
+                 to_host_faults=None, tick_s=0.002, course="flat", seed=0, speed=1.0,
+                 hold=None):
         self.deliver = deliver
-        self.responder = Responder(IdealDrive(slip_ticks_per_s), build_id=build_id,
-                                   boot_ms=self.now_ms())
+        self.twin = make_twin(course, seed, hold=hold, build_id=build_id)
+        self.realtime = RealTimeTwin(self.twin, speed)
+        self.responder = self.twin.brain.robot
         self.to_peer_faults = to_peer_faults
         self.to_host_faults = to_host_faults
         self.tick_s = tick_s
-        self.lock = threading.Lock()
         self._running = True
         self._thread = threading.Thread(target=self._clock, name="alex-loop-peer", daemon=True)
         self._thread.start()
 
-    @staticmethod
-    def now_ms():
-        return int(time.monotonic() * 1000)
-
     def from_host(self, data):
-        with self.lock:
-            if self.to_peer_faults is not None:
-                data = self.to_peer_faults.apply(data)
-            out = self.responder.receive(data, self.now_ms())
-        self._send(out)
+        if self.to_peer_faults is not None:
+            data = self.to_peer_faults.apply(data)
+        self.realtime.write(data)
 
     def _send(self, data):
         if data and self.to_host_faults is not None:
@@ -58,14 +56,11 @@ class PeerLink:
     def _clock(self):
         while self._running:
             time.sleep(self.tick_s)
-            with self.lock:
-                out = bytes(self.responder.tick(self.now_ms()))  # a view: copy it under the lock
-            self._send(out)
+            self._send(self.realtime.advance())
 
     def reset_board(self):
         """Test hook: the board resets (all state lost, no HELLO seen)."""
-        with self.lock:
-            self.responder.power_on(self.now_ms())
+        self.realtime.reset_board()
 
     def close(self):
         self._running = False
@@ -105,34 +100,49 @@ class LoopPeerSerial(protocol_loop.Serial):
         from urllib.parse import parse_qs, urlsplit
         from host.link.faults import FaultInjector
         parts = urlsplit(url)
-        if parts.scheme != "alexpeer":
-            raise serial.SerialException("expected alexpeer://[?options], got %r" % url)
+        if parts.scheme not in ("alexpeer", "alextwin"):
+            raise serial.SerialException("expected alextwin://[?options], got %r" % url)
         options = {}
         faults = None
-        seed = 0
+        fault_seed = 0
         try:
             for key, values in parse_qs(parts.query, True).items():
                 value = values[0]
-                if key == "slip":
-                    options["slip_ticks_per_s"] = float(value)
-                elif key == "build":
+                if key == "build":
                     options["build_id"] = int(value, 0)
                 elif key == "faults":
                     faults = float(value)
+                elif key == "fault_seed":
+                    fault_seed = int(value)
                 elif key == "seed":
-                    seed = int(value)
+                    options["seed"] = int(value)
+                elif key == "course":
+                    options["course"] = value
+                elif key == "speed":
+                    options["speed"] = float(value)
+                    if not options["speed"] > 0:
+                        raise ValueError("speed must be > 0")
+                elif key == "hold":
+                    if value not in ("left", "right"):
+                        raise ValueError("hold must be left or right")
+                    options["hold"] = value
                 else:
-                    raise ValueError("unknown option %r (known: slip, build, faults, seed)" % key)
+                    raise ValueError("unknown option %r (known: course, seed, speed, hold, "
+                                     "build, faults, fault_seed)" % key)
         except ValueError as error:
             raise serial.SerialException("bad alexpeer:// URL %r: %s" % (url, error))
         if faults:
-            options["to_peer_faults"] = FaultInjector.uniform(seed, faults)
-            options["to_host_faults"] = FaultInjector.uniform(seed + 1, faults)
+            options["to_peer_faults"] = FaultInjector.uniform(fault_seed, faults)
+            options["to_host_faults"] = FaultInjector.uniform(fault_seed + 1, faults)
         self._peer_options = options
 
     def open(self):
         super().open()
-        self.alex_peer = PeerLink(_queue_deliver(self), **self._peer_options)
+        try:
+            self.alex_peer = PeerLink(_queue_deliver(self), **self._peer_options)
+        except AlexError as error:
+            super().close()
+            raise serial.SerialException("bad twin URL: %s" % error) from None
 
     def write(self, data):
         if not self.is_open:

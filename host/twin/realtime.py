@@ -1,0 +1,46 @@
+"""The twin on the wall clock, for anything that talks to it as to a real Uno.
+
+RealTimeTwin.advance() runs the twin up to (wall time since start) x speed,
+never more than MAX_CATCH_UP_MS at once (a stalled host does not make the
+robot jump). write() and read() are thread-safe, so a pty loop or a
+pyserial URL's clock thread can share one twin with the host side.
+"""
+import threading
+import time
+
+MAX_CATCH_UP_MS = 200
+
+
+class RealTimeTwin:
+    def __init__(self, twin, speed=1.0, clock=time.monotonic):
+        if not speed > 0:
+            raise ValueError("speed must be > 0")
+        self.twin = twin
+        self.speed = speed
+        self.clock = clock
+        self.lock = threading.Lock()
+        self._start_s = clock()
+        self._start_ms = twin.now_ms
+
+    def due_ms(self):
+        return self._start_ms + int((self.clock() - self._start_s) * 1000.0 * self.speed)
+
+    def advance(self):
+        """Runs the twin to the wall clock; returns the bytes the robot sent meanwhile."""
+        with self.lock:
+            behind = self.due_ms() - self.twin.now_ms
+            if behind > MAX_CATCH_UP_MS:
+                # Fell behind (a slow host, a debugger): slip the schedule, never burst.
+                self._start_ms += behind - MAX_CATCH_UP_MS
+                behind = MAX_CATCH_UP_MS
+            if behind > 0:
+                self.twin.run_ms(behind)
+            return self.twin.read()
+
+    def write(self, data):
+        with self.lock:
+            self.twin.write(data)
+
+    def reset_board(self):
+        with self.lock:
+            self.twin.brain.power_on(self.twin.now_ms)

@@ -1,0 +1,94 @@
+"""`alex twin --script`: the real console and Session, on simulated time.
+
+The script is read whole first (a missing file is an error before anything
+runs). Each line goes to the console exactly as `alex console --script`
+would send it; the twin advances only while a command waits for its reply
+and through `wait` and `sleep`, so the run is as fast as the CPU allows and
+the same script, course and seed give the same trace, byte for byte.
+A line that is not a command stops the run: its line number, exit 2.
+A refused command (a NACK) is reported with its line number and the run
+goes on; the exit code is then 1.
+"""
+import io
+import sys
+
+from shared.errors import AlexError
+
+from host.console import Console
+from host.link.session import Session
+from host.twin.build import make_twin
+from host.twin.sim_port import SimClock, SimTimePort
+
+SCRIPT_SESSION_ID = 1  # fixed, so the run does not depend on a random draw
+
+
+class BadScriptLine(AlexError):
+    """A script line that is not a console command."""
+
+
+class ScriptConsole(Console):
+    def __init__(self, session, lines, clock, stdout):
+        super().__init__(session, echo=True, stdin=io.StringIO("".join(lines)),
+                         stdout=stdout, clock=clock)
+        self.prompt = ""
+        self.line_number = 0
+        self.bad_line = None
+
+    def precmd(self, line):
+        self.line_number += 1
+        return super().precmd(line)
+
+    def fail(self, text):
+        super().fail("line %d: %s" % (self.line_number, text))
+
+    def usage_error(self, message):
+        self.bad_line = "line %d: %s" % (self.line_number, message)
+        return True  # ends the run
+
+
+def _read_script(path):
+    try:
+        if path == "-":
+            stream = sys.stdin
+            stream.reconfigure(errors="replace")
+            return stream.readlines()
+        with open(path, encoding="utf-8", errors="replace") as stream:
+            return stream.readlines()
+    except OSError as error:
+        raise AlexError("cannot read the script %s: %s" % (path, error.strerror or error)) \
+            from None
+
+
+def run_script(args, stdout=None):
+    stdout = stdout or sys.stdout
+    lines = _read_script(args.script)
+    lines = [line if line.endswith("\n") else line + "\n" for line in lines]
+    trace = None
+    if args.trace:
+        try:
+            trace = open(args.trace, "w", newline="")
+        except OSError as error:
+            raise AlexError("cannot write the trace %s: %s" % (
+                args.trace, error.strerror or error)) from None
+    try:
+        twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
+                         baud=args.baud, trace=trace)
+        port = SimTimePort(twin)
+        session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
+                          retries=1, auto_reconnect=False, session_id=SCRIPT_SESSION_ID)
+        session.open()
+        console = ScriptConsole(session, lines, SimClock(port), stdout)
+        try:
+            console.cmdloop(intro="")
+        finally:
+            session.close()
+        print("twin: %.2f s simulated on %s (seed %d)%s" % (
+            twin.now_ms / 1000.0, twin.course.name, twin.seed,
+            ", %d trace rows in %s" % (twin.trace_rows, args.trace) if trace else ""),
+            file=sys.stderr)
+    finally:
+        if trace is not None:
+            trace.close()
+    if console.bad_line:
+        raise BadScriptLine(console.bad_line)
+    return 1 if console.failures else 0

@@ -1,0 +1,99 @@
+"""A pyserial-like port onto a twin on simulated time, and the clock to match.
+
+`alex twin --script` runs the real console and Session over this port, so a
+script means what it means against a real Uno, but nothing waits for the
+wall clock: write() hands the bytes to the twin and runs it, 1 ms at a time,
+until the reply frame is out (at most REPLY_WAIT_MS of simulated time); the
+console's `wait` and `sleep` advance the twin through SimClock. The same
+script, course and seed give the same trace, byte for byte.
+"""
+import threading
+
+from shared.protocol import frame as framing
+from shared.protocol import messages as m
+
+REPLY_WAIT_MS = 200
+
+
+class SimTimePort:
+    def __init__(self, twin, reply_wait_ms=REPLY_WAIT_MS):
+        self.twin = twin
+        self.reply_wait_ms = reply_wait_ms
+        self.timeout = 0.02
+        self.is_open = True
+        self._buffer = bytearray()
+        self._cond = threading.Condition()
+        self._decoder = framing.FrameDecoder()
+        self._lock = threading.Lock()   # one writer/advancer at a time
+
+    # -- the host's side ------------------------------------------------------
+    def write(self, data):
+        with self._lock:
+            self.twin.write(bytes(data))
+            waited = 0
+            while waited < self.reply_wait_ms:
+                self.twin.run_ms(1)
+                waited += 1
+                if self._collect():
+                    break
+        return len(data)
+
+    def advance_ms(self, duration_ms):
+        with self._lock:
+            for _ in range(duration_ms // 10):
+                self.twin.run_ms(10)
+                self._collect()
+            self.twin.run_ms(duration_ms % 10)
+            self._collect()
+
+    def _collect(self):
+        """Moves the robot's bytes to the read buffer; True if a REPLY completed."""
+        data = self.twin.read()
+        if not data:
+            return False
+        replied = any(frame.kind == m.REPLY for frame in self._decoder.feed(data))
+        with self._cond:
+            self._buffer += data
+            self._cond.notify_all()
+        return replied
+
+    @property
+    def in_waiting(self):
+        with self._cond:
+            return len(self._buffer)
+
+    def read(self, size=1):
+        with self._cond:
+            if not self._buffer and self.is_open:
+                self._cond.wait(self.timeout)
+            data = bytes(self._buffer[:size])
+            del self._buffer[:size]
+            return data
+
+    def reset_input_buffer(self):
+        with self._cond:
+            self._buffer.clear()
+
+    def flush(self):
+        pass
+
+    def cancel_read(self):
+        with self._cond:
+            self._cond.notify_all()
+
+    def close(self):
+        self.is_open = False
+        self.cancel_read()
+
+
+class SimClock:
+    """time.monotonic and time.sleep, on the twin's simulated time."""
+
+    def __init__(self, port):
+        self.port = port
+
+    def monotonic(self):
+        return self.port.twin.now_ms / 1000.0
+
+    def sleep(self, seconds):
+        self.port.advance_ms(max(0, int(round(seconds * 1000))))

@@ -1,0 +1,75 @@
+"""`alex twin`: the simulated ALEX, as a virtual Uno on a pty or running a
+console script on simulated time.
+
+    alex twin --pty [--course NAME|FILE] [--seed N] [--params FILE] [--speed X]
+    alex twin --script FILE|- [--trace FILE.csv] [--course ...] [--seed N]
+
+--pty prints the pty's path alone on the first stdout line and serves, paced
+to the wall clock (X times faster with --speed), until SIGINT or SIGTERM:
+`alex console PATH` then drives it exactly as a real Uno. --script runs the
+console's commands (those of `alex console --script`) against the twin as
+fast as the CPU allows, deterministically; a bad line is an error with its
+line number and exit 2.
+"""
+import argparse
+import os
+import sys
+
+from shared.errors import AlexError
+
+from host.link_cli import BAUD, _number, _whole
+from host.twin.courses import COURSE_NAMES
+
+
+def register(subparsers):
+    twin = subparsers.add_parser(
+        "twin", help="the simulated robot: a virtual Uno on a pty, or a script on sim time",
+        description="ALEX's twin: the robot's brain (shared/drive) on a plant with PMDC "
+                    "motors, stiction, a battery and terrain. --pty serves it like a real "
+                    "Uno; --script runs console commands on simulated time.")
+    mode = twin.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--pty", action="store_true",
+                      help="serve on a new pseudo-terminal, paced to the wall clock")
+    mode.add_argument("--script", metavar="FILE",
+                      help="run console commands from FILE (- for stdin) on simulated time")
+    add_twin_options(twin)
+    twin.add_argument("--trace", metavar="FILE.csv",
+                      help="with --script: one CSV row per control tick (docs/twin.md)")
+    twin.add_argument("--speed", type=_number(0.0, 1000.0, "--speed", low_open=True),
+                      default=1.0, help="with --pty: run X times faster than real time")
+    twin.add_argument("--link", metavar="PATH",
+                      help="with --pty: also make PATH a symlink to the pty")
+    twin.add_argument("-v", "--verbose", action="store_true",
+                      help="with --pty: log each command executed to stderr")
+    twin.set_defaults(func=_twin)
+
+
+def add_twin_options(parser):
+    parser.add_argument("--course", default="flat", metavar="NAME|FILE",
+                        help="terrain: one of %s, or a course TOML file (docs/twin.md)"
+                             % ", ".join(COURSE_NAMES))
+    parser.add_argument("--seed", type=_whole(0, 2 ** 31 - 1, "--seed"), default=0,
+                        help="draws the course's details and the encoders' phase")
+    parser.add_argument("--params", metavar="FILE", default=None,
+                        help="a TOML file overriding host/twin/default_params.toml")
+    parser.add_argument("--structure", choices=("single", "per_wheel"), default=None,
+                        help="the brain's loop structure (default: ALEX's, per_wheel)")
+    parser.add_argument("--hold", choices=("left", "right"), default=None,
+                        help="hold that wheel still (a jammed wheel: the autopilot disconnects)")
+    parser.add_argument("--baud", type=BAUD, default=115200,
+                        help="the virtual Uno's UART rate (default 115200)")
+
+
+def _twin(args):
+    from host.twin.build import make_twin
+    if args.pty:
+        if args.trace:
+            raise AlexError("--trace goes with --script (a pty run has no end to trace to)")
+        if os.name != "posix":
+            raise AlexError("alex twin --pty needs a POSIX system (Linux, macOS)")
+        from host.peer import run_pty_twin
+        twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
+                         baud=args.baud)
+        return run_pty_twin(twin, args)
+    from host.twin.script import run_script
+    return run_script(args)
