@@ -65,16 +65,16 @@ def test_telemetry_recovers_within_one_frame_after_faults_stop():
         robot.set_telemetry(200)
         time.sleep(0.5)
         assert robot.stats.lost_telemetry > 0
-        with peer.lock:  # between two telemetry frames
+        with peer.realtime.lock:  # between two telemetry frames
             to_host.enabled = False
-            first_clean = peer.responder.telemetry_seq
+            first_clean = peer.responder.endpoint.telemetry_seq
             received_before = len(seqs)
         time.sleep(0.4)
         robot.set_telemetry(0)
         time.sleep(0.05)
     peer.close()
     after = seqs[received_before:]
-    last = peer.responder.telemetry_seq - 1
+    last = peer.responder.endpoint.telemetry_seq - 1
     expected = [(first_clean + i) & 0xFF for i in range(1, (last - first_clean) % 256 + 1)]
     assert len(expected) > 50
     # At most the first clean frame may be lost (merged with a corrupted tail).
