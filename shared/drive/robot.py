@@ -42,6 +42,10 @@ _ID = dict((spec.name, spec.msg_id) for spec in m.SPECS)
 class Robot:
     def __init__(self, brain=None, build_id=0, capabilities=DEFAULT_CAPABILITIES, boot_ms=0):
         self.brain = brain or DriveBrain()
+        # What a reset comes back to: the gains and parameters the brain was
+        # built with (the firmware's compiled-in defaults).
+        self.boot_params = self.brain.params
+        self.boot_gains = self.brain.gains.copy()
         self.build_id = build_id
         self.capabilities = capabilities
         self.endpoint = Endpoint(self, boot_ms)
@@ -52,13 +56,13 @@ class Robot:
 
     def power_on(self, now_ms):
         """Everything a reset forgets (the test hook for 'the board reset'):
-        the encoder counters restart at 0, gains and parameters are the defaults."""
+        the encoder counters restart at 0, gains and parameters are the boot ones."""
         self.boot_ms = now_ms
         self.endpoint.power_on(now_ms)
         brain = self.brain
-        brain.configure(config.DEFAULT_PARAMS)
-        brain.set_gains(config.DEFAULT_GAINS)
         brain.power_on()
+        brain.configure(self.boot_params)
+        brain.set_gains(self.boot_gains)
         self.session_id = 0
         self.watchdog_ms = 0
         self.watchdog_stops = 0
