@@ -17,7 +17,8 @@ PY = BIN / ("python.exe" if os.name == "nt" else "python")
 
 JOBS = {
     # job: (extras, command run inside the venv)
-    "demo": ("plot", [str(BIN / "alex"), "fuzzy", "surface", "--out", "out/surfaces"]),
+    "demo": ("plot", [str(BIN / "alex"), "demo", "--json", "out/demo.json",
+                      "--plot", "out/demo.png"]),
     "test": ("test,plot", [str(PY), "-m", "pytest", "-q"]),
     "bench": ("test", [str(PY), "tools/bench/run_all.py"]),
 }

@@ -6,6 +6,7 @@ function, so the groups grow independently:
     host/link_cli.py   alex console / alex peer
     host/color_cli.py  alex color ...
     host/twin_cli.py   alex twin
+    host/demo_cli.py   alex demo
 A user mistake raises shared.errors.AlexError: one line on stderr, exit 2.
 """
 import argparse
@@ -13,9 +14,9 @@ import sys
 
 from shared.errors import AlexError
 
-from host import color_cli, fuzzy_cli, link_cli, twin_cli
+from host import color_cli, demo_cli, fuzzy_cli, link_cli, twin_cli
 
-COMMAND_GROUPS = (fuzzy_cli, link_cli, color_cli, twin_cli)
+COMMAND_GROUPS = (fuzzy_cli, link_cli, color_cli, twin_cli, demo_cli)
 
 
 def build_parser():

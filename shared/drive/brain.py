@@ -265,14 +265,26 @@ class DriveBrain:
             right_command = left_command
         else:
             right_command = self.right_controller.update(reference, right_progress)
-        self.left_pwm = self.left_sign * self.left_output.shape(left_command, left_moved)
-        self.right_pwm = self.right_sign * self.right_output.shape(right_command, right_moved)
-        if not self.profile.done:
-            return
-        period = config.CONTROL_PERIOD_MS
+        arrived = self.profile.done
         limit = self.settings.settle_ticks
         left_off = self.target_ticks - left_progress
         right_off = 0 if single else self.target_ticks - right_progress
+        if arrived:
+            # Settling: a wheel on its target is held (braked); one off it is
+            # brought in by the loop alone (its integral breaks stiction), not
+            # by the start boost, which would rock it across the target and back.
+            if left_off == 0:
+                left_command = 0
+                if single:
+                    right_command = 0
+            if right_off == 0 and not single:
+                right_command = 0
+            left_moved = right_moved = True
+        self.left_pwm = self.left_sign * self.left_output.shape(left_command, left_moved)
+        self.right_pwm = self.right_sign * self.right_output.shape(right_command, right_moved)
+        if not arrived:
+            return
+        period = config.CONTROL_PERIOD_MS
         if -limit <= left_off <= limit and -limit <= right_off <= limit:
             self.settled_ms += period
         else:

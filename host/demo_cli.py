@@ -1,0 +1,131 @@
+"""`alex demo`: the rescue mission in the twin, with ALEX's default configuration.
+
+    alex demo [--seed N] [--course maze] [--json FILE] [--plot FILE.png]
+
+It prints a line per leg as the robot goes, then a summary: the path, the
+simulated time, disconnects, and the victims found (colour and position)
+against the scene's truth. --json writes the summary; --plot (needs the
+`plot` extra, matplotlib) draws the x-y path over the terrain and the speed
+and PWM curves.
+"""
+import json
+import math
+import sys
+import time
+
+from shared.errors import AlexError
+
+from host.link_cli import _whole
+
+
+def register(subparsers):
+    demo = subparsers.add_parser(
+        "demo", help="the rescue mission in the twin (no hardware)",
+        description="ALEX drives a route of the seed's setpoints over a hilly maze in the "
+                    "twin and reads the colour card at each victim spot.")
+    demo.add_argument("--seed", type=_whole(0, 2 ** 31 - 1, "--seed"), default=0,
+                      help="draws the route, the cards and the terrain")
+    demo.add_argument("--course", default="maze", metavar="NAME|FILE",
+                      help="terrain (default maze: hills, bumps under one wheel)")
+    demo.add_argument("--json", metavar="FILE", help="write the summary as JSON")
+    demo.add_argument("--plot", metavar="FILE.png",
+                      help="draw the path over the terrain and the speed/PWM curves")
+    demo.set_defaults(func=_demo)
+
+
+class Recorder:
+    """The plant's truth and the brain's PWMs, once per control tick."""
+
+    def __init__(self):
+        self.rows = []
+
+    def __call__(self, twin):
+        plant = twin.plant
+        self.rows.append((twin.now_ms / 1000.0, plant.x_mm, plant.y_mm,
+                          math.degrees((plant.left_slope_rad + plant.right_slope_rad) / 2),
+                          plant.v_mm_s, twin.brain.left_pwm, twin.brain.right_pwm))
+
+
+def _demo(args):
+    from host.twin.mission import run_mission
+    recorder = Recorder() if args.plot else None
+    if args.plot:
+        _require_matplotlib()
+    started = time.perf_counter()
+    print("ALEX rescue mission on the twin: course %s, seed %d" % (args.course, args.seed))
+    summary = run_mission(args.seed, args.course, progress=lambda line: print(line, flush=True),
+                          record=recorder)
+    wall_s = time.perf_counter() - started
+    print()
+    _print_summary(summary, wall_s)
+    if args.json:
+        _write(args.json, json.dumps(summary, indent=1) + "\n")
+        print("wrote %s" % args.json)
+    if args.plot:
+        _plot(recorder.rows, summary, args.plot)
+        print("wrote %s" % args.plot)
+    return 0
+
+
+def _print_summary(s, wall_s):
+    rows = [("path", " ".join(s["path"])),
+            ("simulated time", "%.1f s (%.1f s on this machine)" % (s["sim_seconds"], wall_s)),
+            ("disconnects", str(s["disconnects"])),
+            ("victims found", "%d of %d" % (s["victims_found_correct"], s["victims_expected"])),
+            ("false victims", str(s["false_victims"])),
+            ("cards read right", "%d of %d" % (s["cards_read_correct"], s["cards"]))]
+    width = max(len(r[0]) for r in rows)
+    for name, value in rows:
+        print("%-*s  %s" % (width, name, value))
+    print()
+    print("%-6s %-8s %-8s %-16s %s" % ("leg", "victim", "read", "truth (mm)", "odometry (mm)"))
+    for v in s["victims"]:
+        print("%-6d %-8s %-8s %-16s %s" % (
+            v["leg"], v["color"], v["read"], "(%d, %d)" % tuple(v["position_mm"]),
+            "(%d, %d)" % tuple(v["odometry_mm"])))
+
+
+def _write(path, text):
+    try:
+        with open(path, "w") as out:
+            out.write(text)
+    except OSError as error:
+        raise AlexError("cannot write %s: %s" % (path, error.strerror or error)) from None
+
+
+def _require_matplotlib():
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise AlexError("--plot needs matplotlib: pip install 'alex-robot[plot]'") from None
+
+
+def _plot(rows, summary, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    t, x, y, slope, v, left, right = zip(*rows)
+    figure, (ax_path, ax_speed) = plt.subplots(1, 2, figsize=(13, 5.5))
+    points = ax_path.scatter(x, y, c=slope, cmap="coolwarm", s=4, vmin=-12, vmax=12)
+    figure.colorbar(points, ax=ax_path, label="slope under the robot (deg)")
+    for victim in summary["victims"]:
+        ok = victim["read"] == victim["color"]
+        ax_path.plot(*victim["position_mm"], marker="o" if ok else "x", markersize=10,
+                     color=victim["color"], markeredgecolor="k")
+    ax_path.set_aspect("equal")
+    ax_path.set_xlabel("x (mm)")
+    ax_path.set_ylabel("y (mm)")
+    ax_path.set_title("path over the terrain (%s, seed %d)" % (summary["course"], summary["seed"]))
+    ax_speed.plot(t, v, label="speed (mm/s)", color="k")
+    ax_speed.plot(t, left, label="left PWM", alpha=0.7)
+    ax_speed.plot(t, right, label="right PWM", alpha=0.7)
+    ax_speed.set_xlabel("time (s)")
+    ax_speed.legend(loc="upper right")
+    ax_speed.set_title("speed and PWM")
+    figure.tight_layout()
+    try:
+        figure.savefig(path, dpi=110)
+    except OSError as error:
+        raise AlexError("cannot write %s: %s" % (path, error.strerror or error)) from None
+    finally:
+        plt.close(figure)
