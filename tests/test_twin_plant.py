@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from host.twin import figures
 from host.twin.courses import (COURSE_NAMES, Course, Segment, course_from_arg, load_course,
                                make_course)
 from host.twin.params import (DEFAULT_PARAMS_PATH, load_params, params_to_dict,
@@ -448,3 +449,29 @@ def test_params_errors_name_the_file_the_key_and_what_to_do(tmp_path, text, mess
 def test_a_missing_params_file_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match="cannot read the twin parameter file"):
         load_params(tmp_path / "nowhere.toml")
+
+
+# ---- the closed-form figures --------------------------------------------------
+
+@pytest.mark.parametrize("slope_deg, pwm", [(0, 48), (0, 100), (0, 255), (10, 160), (10, 255),
+                                            (15, 255), (-10, 0), (-10, 120), (5, 60)])
+def test_the_figures_module_predicts_the_plants_terminal_speed(slope_deg, pwm):
+    predicted = figures.terminal_speed_rad_s(PARAMS, pwm, slope_deg)
+    plant = run(Plant(PARAMS, slope_course(slope_deg)), pwm, pwm, 3.0)
+    assert plant.left_speed_rad_s == pytest.approx(predicted, rel=0.01, abs=1e-9)
+    if slope_deg == 0:
+        assert predicted == pytest.approx(terminal_speed_rad_s(PARAMS, pwm / 255), rel=1e-9)
+
+
+@pytest.mark.parametrize("slope_deg", [0, 5, 10, 15])
+def test_the_breakaway_pwm_is_where_the_plant_starts_to_move(slope_deg):
+    start = figures.breakaway_pwm(PARAMS, slope_deg)
+    course = slope_course(slope_deg)
+    assert run(Plant(PARAMS, course), start - 1, start - 1, 0.5).left_ticks == 0
+    assert run(Plant(PARAMS, course), start, start, 0.5).left_speed_rad_s > 0
+
+
+def test_the_figures_table_prints(capsys):
+    figures.main([])
+    out = capsys.readouterr().out
+    assert "breakaway_pwm" in out and "229 rpm" in out
