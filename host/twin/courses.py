@@ -148,7 +148,7 @@ def _hills(rng):
 
 def _bump(rng, at, side):
     # 80-160 mm: a 10 mm ridge as a 65 mm wheel's centre rides over it (the
-    # wheel's radius rounds it off), peak slopes 4-21 deg.
+    # wheel's radius rounds it off), peak slopes 6-21 deg.
     length = rng.uniform(80.0, 160.0)
     height = rng.uniform(5.0, 10.0)
     return Segment(at, length, math.atan(math.pi * height / length), side, "bump")
