@@ -142,7 +142,7 @@ def test_the_default_motor_runs_near_the_probes_200_rpm_at_6_v():
 
 
 @settings(max_examples=15, deadline=None)
-@given(st.floats(2.0, 15.0), st.sampled_from([120, 200, 255]))
+@given(st.floats(2.0, 15.0), st.sampled_from([160, 200, 255]))   # all start up 15 deg
 def test_uphill_is_slower_than_flat_at_the_same_pwm(slope_deg, pwm):
     flat = run(Plant(PARAMS, make_course("flat")), pwm, pwm, 2.0)
     up = run(Plant(PARAMS, slope_course(slope_deg)), pwm, pwm, 2.0)
@@ -364,7 +364,7 @@ def test_a_course_file_loads(tmp_path):
     assert course_from_arg("hills", 5).to_dict() == make_course("hills", 5).to_dict()
 
 
-@pytest.mark.parametrize("text, message", [
+COURSE_FILE_ERRORS = [
     ("[[segment]]\nstart_mm = 0\nlength_mm = 10\n", "segment 1 needs slope_deg"),
     ("[[segment]]\nlength_mm = 10\nslope_deg = 3\n", "segment 1 needs start_mm"),
     ("[[segment]]\nstart_mm = 0\nlength_mm = 0\nslope_deg = 3\n", "length_mm = 0 is out of range"),
@@ -380,13 +380,7 @@ def test_a_course_file_loads(tmp_path):
     ("lenght_mm = 5\n", "unknown key 'lenght_mm'"),
     ("segment = 5\n", "[[segment]]"),
     ("[[segment]\n", "not valid TOML"),
-])
-def test_course_file_errors_name_the_file_and_the_problem(tmp_path, text, message):
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
-    with pytest.raises(ConfigError) as error:
-        load_course(path)
-    assert str(path) in str(error.value) and message in str(error.value)
+]
 
 
 def test_unknown_course_names_list_the_built_ins(tmp_path):
@@ -422,8 +416,8 @@ def test_a_user_file_overrides_keys_and_keeps_the_rest(tmp_path):
     assert p.sim.dt_s == 0.0005 and p.motor.ke_v_s_per_rad == PARAMS.motor.ke_v_s_per_rad
 
 
-@pytest.mark.parametrize("text, message", [
-    ("[motor]\nresistence_ohm = 4\n", "unknown key [motor] resistence_ohm"),
+PARAMS_FILE_ERRORS = [
+    ("[motor]\nresistence_ohm = 4\n", "[motor] unknown key 'resistence_ohm'; [motor] takes"),
     ("[motors]\n", "unknown table [motors]"),
     ("[motor]\nresistance_ohm = 'four'\n", "[motor] resistance_ohm must be a number"),
     ("[motor]\nresistance_ohm = true\n", "[motor] resistance_ohm must be a number"),
@@ -437,12 +431,17 @@ def test_a_user_file_overrides_keys_and_keeps_the_rest(tmp_path):
     ("[motor]\nstiction_n_m = 0.001\n", "raise stiction_n_m or lower coulomb_n_m"),
     ("motor = 3\n", "motor must be a table"),
     ("[motor\n", "not valid TOML"),
-])
-def test_params_errors_name_the_file_the_key_and_what_to_do(tmp_path, text, message):
+]
+
+
+@pytest.mark.parametrize("loader, text, message",
+                         [(load_course, t, m) for t, m in COURSE_FILE_ERRORS] +
+                         [(load_params, t, m) for t, m in PARAMS_FILE_ERRORS])
+def test_file_errors_name_the_file_the_key_and_what_to_do(tmp_path, loader, text, message):
     path = tmp_path / "bad.toml"
     path.write_text(text)
     with pytest.raises(ConfigError) as error:
-        load_params(path)
+        loader(path)
     assert str(path) in str(error.value) and message in str(error.value)
 
 

@@ -23,11 +23,7 @@ import math
 import random
 from pathlib import Path
 
-try:
-    import tomllib
-except ImportError:          # Python 3.10: the tomli backport (a project dependency)
-    import tomli as tomllib
-
+from host.twin.config_file import check_number, read_toml, reject_unknown_keys
 from shared.errors import ConfigError
 
 SIDES = ("both", "left", "right")
@@ -228,24 +224,14 @@ _SEGMENT_KEYS = ("start_mm", "length_mm", "slope_deg", "height_mm", "side", "sha
 
 
 def _number(source, where, key, value, low, high, low_open=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{source}: {where} {key} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ConfigError(f"{source}: {where} {key} must be finite, got {value!r}")
-    if value > high or value < low or (low_open and value == low):
-        raise ConfigError(f"{source}: {where} {key} = {value!r} is out of range; use a value in "
-                          f"{'(' if low_open else '['}{low:g}, {high:g}]")
-    return float(value)
+    return check_number(source, f"{where} {key}", value, low, high, low_open)
 
 
 def _segment(source, index, table):
     where = f"segment {index + 1}"
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: {where} must be a table ([[segment]])")
-    unknown = sorted(set(table) - set(_SEGMENT_KEYS))
-    if unknown:
-        raise ConfigError(f"{source}: {where}: unknown key {unknown[0]!r}; a segment takes "
-                          f"{', '.join(_SEGMENT_KEYS)}")
+    reject_unknown_keys(source, f"{where}: ", table, _SEGMENT_KEYS, "a segment")
     for key in ("start_mm", "length_mm"):
         if key not in table:
             raise ConfigError(f"{source}: {where} needs {key}")
@@ -282,21 +268,12 @@ def _segment(source, index, table):
 def load_course(path):
     """A Course from a TOML file (format in docs/twin.md, "## Courses")."""
     source = str(path)
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as e:
-        raise ConfigError(f"cannot read the course file {source}: {e.strerror}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{source} is not valid TOML: {e}") from None
+    data = read_toml(path, "course file")
     return course_from_dict(data, source, default_name=Path(path).stem)
 
 
 def course_from_dict(data, source="course", default_name="course"):
-    unknown = sorted(set(data) - set(_TOP_KEYS))
-    if unknown:
-        raise ConfigError(f"{source}: unknown key {unknown[0]!r}; a course file takes "
-                          f"{', '.join(_TOP_KEYS)}")
+    reject_unknown_keys(source, "", data, _TOP_KEYS, "a course file")
     name = data.get("name", default_name)
     description = data.get("description", "")
     for key, value in (("name", name), ("description", description)):

@@ -7,15 +7,10 @@ names the file, the key and what to do, rather than a plant that silently
 misbehaves. The defaults file must hold exactly the fields below (a test
 checks it), so the two cannot drift apart.
 """
-import math
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
-try:
-    import tomllib
-except ImportError:          # Python 3.10: the tomli backport (a project dependency)
-    import tomli as tomllib
-
+from host.twin.config_file import check_number, read_toml, reject_unknown_keys
 from shared.errors import ConfigError
 
 DEFAULT_PARAMS_PATH = Path(__file__).with_name("default_params.toml")
@@ -115,16 +110,6 @@ _GROUP_CLASSES = {"motor": MotorParams, "driver": DriverParams, "battery": Batte
 GROUPS = tuple(_GROUP_CLASSES)
 
 
-def _read_toml(path):
-    try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except OSError as e:
-        raise ConfigError(f"cannot read the twin parameter file {path}: {e.strerror}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path} is not valid TOML: {e}") from None
-
-
 def _check_value(source, group, spec, value):
     """value, converted to the field's type, or a ConfigError saying why not."""
     key = f"[{group}] {spec.name}"
@@ -139,19 +124,8 @@ def _check_value(source, group, spec, value):
             raise ConfigError(f"{source}: {key} must be one of "
                               f"{', '.join(repr(c) for c in meta['choices'])}, got {value!r}")
         return value
-    # bool is an int in Python; a TOML true is never a number here.
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-            (kind is int and not isinstance(value, int)):
-        what = "an integer" if kind is int else "a number"
-        raise ConfigError(f"{source}: {key} must be {what}, got {value!r}")
-    if not math.isfinite(value):
-        raise ConfigError(f"{source}: {key} must be finite, got {value!r}")
-    low, high = meta["low"], meta["high"]
-    if value > high or value < low or (meta["low_open"] and value == low):
-        bracket = "(" if meta["low_open"] else "["
-        raise ConfigError(f"{source}: {key} = {value!r} is out of range; "
-                          f"use a value in {bracket}{low:g}, {high:g}]")
-    return kind(value)
+    return check_number(source, key, value, meta["low"], meta["high"], meta["low_open"],
+                        integer=kind is int)
 
 
 def _merge(base, data, source, require_all):
@@ -168,10 +142,7 @@ def _merge(base, data, source, require_all):
         if not isinstance(table, dict):
             raise ConfigError(f"{source}: {group} must be a table, [{group}]")
         specs = {f.name: f for f in fields(cls)}
-        unknown = sorted(set(table) - set(specs))
-        if unknown:
-            raise ConfigError(f"{source}: unknown key [{group}] {unknown[0]}; "
-                              f"[{group}] takes {', '.join(specs)}")
+        reject_unknown_keys(source, f"[{group}] ", table, specs, f"[{group}]")
         values = {} if base is None else {name: getattr(getattr(base, group), name)
                                           for name in specs}
         for name, value in table.items():
@@ -202,7 +173,7 @@ def default_params():
     """The defaults file, read and checked once."""
     global _defaults
     if _defaults is None:
-        _defaults = _merge(None, _read_toml(DEFAULT_PARAMS_PATH), DEFAULT_PARAMS_PATH, True)
+        _defaults = _merge(None, read_toml(DEFAULT_PARAMS_PATH, "twin parameter file"), DEFAULT_PARAMS_PATH, True)
     return _defaults
 
 
@@ -211,7 +182,7 @@ def load_params(path=None):
     laid over them. Raises ConfigError naming the file and key."""
     if path is None:
         return default_params()
-    return _merge(default_params(), _read_toml(path), path, False)
+    return _merge(default_params(), read_toml(path, "twin parameter file"), path, False)
 
 
 def with_overrides(params, overrides, source="overrides"):

@@ -1,0 +1,47 @@
+"""Reading the twin's TOML files (parameters, courses) and checking their
+numbers, so both kinds of file fail the same way: a ConfigError that names
+the file, the key and the accepted range."""
+import math
+
+try:
+    import tomllib
+except ImportError:          # Python 3.10: the tomli backport (a project dependency)
+    import tomli as tomllib
+
+from shared.errors import ConfigError
+
+
+def read_toml(path, what):
+    """The parsed file; what names the kind of file for the error message."""
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except OSError as e:
+        raise ConfigError(f"cannot read the {what} {path}: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path} is not valid TOML: {e}") from None
+
+
+def check_number(source, key, value, low, high, low_open=False, integer=False):
+    """value as a float (an int with integer=True) in [low, high], or (low, high]
+    with low_open; key is how the message names it, e.g. "[motor] resistance_ohm"."""
+    # bool is an int in Python; a TOML true is never a number here.
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+            (integer and not isinstance(value, int)):
+        what = "an integer" if integer else "a number"
+        raise ConfigError(f"{source}: {key} must be {what}, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{source}: {key} must be finite, got {value!r}")
+    if value > high or value < low or (low_open and value == low):
+        raise ConfigError(f"{source}: {key} = {value!r} is out of range; use a value in "
+                          f"{'(' if low_open else '['}{low:g}, {high:g}]")
+    return int(value) if integer else float(value)
+
+
+def reject_unknown_keys(source, where, table, allowed, what):
+    """A ConfigError for the first key of table not in allowed: "<where>unknown
+    key 'x'; <what> takes a, b, c"."""
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise ConfigError(f"{source}: {where}unknown key {unknown[0]!r}; {what} takes "
+                          f"{', '.join(allowed)}")
