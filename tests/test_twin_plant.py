@@ -12,6 +12,7 @@ from host.twin.courses import (COURSE_NAMES, Course, Segment, course_from_arg, l
                                make_course)
 from host.twin.params import (DEFAULT_PARAMS_PATH, load_params, params_to_dict,
                               with_overrides)
+from host.twin import plant as plant_module
 from host.twin.plant import Plant
 from shared.errors import ConfigError
 
@@ -272,6 +273,16 @@ def test_deadband_zeroes_small_pwms():
     assert run(Plant(p), 61, 61, 0.5).left_current_a > 0.0
 
 
+def test_place_puts_the_robot_on_the_course_at_rest():
+    course = Course("c", "test", "", [Segment(1000, 500, math.radians(8))])
+    plant = Plant(PARAMS, course)
+    plant.place(100.0, -50.0, math.pi / 2, 1250.0)
+    assert plant.left_slope_rad == pytest.approx(math.radians(8), rel=1e-3)
+    run(plant, 200, 200, 0.5)
+    assert plant.x_mm == pytest.approx(100.0) and plant.y_mm > -50.0 + 10
+    assert plant.path_mm - 1250.0 == pytest.approx(plant.y_mm + 50.0)
+
+
 def test_time_advances_by_the_fixed_step():
     p = with_overrides(PARAMS, {"sim": {"dt_s": 0.0005}})
     plant = run(Plant(p), 100, 100, 0.25)
@@ -474,3 +485,33 @@ def test_the_figures_table_prints(capsys):
     figures.main([])
     out = capsys.readouterr().out
     assert "breakaway_pwm" in out and "229 rpm" in out
+
+
+# ---- the dry-friction solver ---------------------------------------------------
+
+@settings(max_examples=400, deadline=None)
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0),                   # momentum r
+       st.floats(1e-6, 1e-3), st.floats(-0.95, 0.95), st.floats(0.5, 2.0),   # K
+       st.floats(0.0, 0.5), st.floats(0.0, 0.5), st.floats(1.0, 2.0), st.floats(1.0, 2.0),
+       st.booleans(), st.booleans())
+def test_the_friction_solver_meets_the_friction_law(rl, rr, a, coupling, ratio, f_l, f_r,
+                                                    static_l, static_r, held_l, held_r):
+    # K is a symmetric positive-definite mass-plus-damping matrix, as the plant's.
+    k_11, k_22 = a, a * ratio
+    k_12 = coupling * math.sqrt(k_11 * k_22)
+    inv = plant_module._inverse_2x2(k_11, k_12, k_22)
+    s_l = math.inf if held_l else f_l * static_l
+    s_r = math.inf if held_r else f_r * static_r
+    nl, nr, stuck_l, stuck_r = plant_module._solve_friction(
+        rl, rr, *inv, s_l, s_r, f_l, f_r, not held_l, not held_r)
+    # The impulses that produced these speeds: p = K u - r.
+    p_l = k_11 * nl + k_12 * nr - rl
+    p_r = k_12 * nl + k_22 * nr - rr
+    scale = 1e-9 * (1 + abs(rl) + abs(rr))
+    for speed, stuck, p, s, f, held in ((nl, stuck_l, p_l, s_l, f_l, held_l),
+                                        (nr, stuck_r, p_r, s_r, f_r, held_r)):
+        if stuck:
+            assert speed == 0.0 and abs(p) <= s + scale
+        else:
+            assert not held and speed != 0.0
+            assert p == pytest.approx(-math.copysign(f, speed), abs=scale)

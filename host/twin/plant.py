@@ -116,8 +116,8 @@ def _solve_friction(rl, rr, k11, k12, k22, s_l, s_r, f_l, f_r, can_slide_l, can_
 class Plant:
     """The simulated robot. step(left_pwm, right_pwm) advances dt_s.
 
-    State (plain attributes, read them freely; x_mm, y_mm, heading_rad may be
-    set before the first step to place the robot):
+    State (plain attributes, read them freely; place() puts the robot at a
+    pose and a point along the course):
       time_s, left_ticks, right_ticks (cumulative ints, positive = forward),
       x_mm, y_mm, heading_rad (truth; heading 0 = +x, CCW positive, not wrapped,
       left wheel on the +y side), path_mm (signed distance of the body centre
@@ -161,6 +161,24 @@ class Plant:
         self._terrain = None
         self._set_terrain(0.0)
         self.step = self._build_step()
+
+    def step(self, left_pwm, right_pwm):
+        """Advance dt_s with these signed PWMs (-255..255, positive drives that
+        wheel forward; 0 brakes or coasts per [driver] zero_pwm).
+
+        Each instance replaces this method with the closure _build_step makes
+        (its constants in closure cells, which CPython reads faster than
+        attributes); this definition is what help(Plant) shows."""
+        self.step(left_pwm, right_pwm)
+
+    def place(self, x_mm=0.0, y_mm=0.0, heading_rad=0.0, path_mm=0.0):
+        """Put the robot at a pose and a point along the course, at rest."""
+        self.x_mm, self.y_mm, self.heading_rad = float(x_mm), float(y_mm), float(heading_rad)
+        self.path_mm = float(path_mm)
+        self.left_speed_rad_s = self.right_speed_rad_s = 0.0
+        self.v_mm_s = self.omega_rad_s = 0.0
+        self._stuck_l = self._stuck_r = True
+        self._set_terrain(self.path_mm)
 
     def hold_wheel(self, side, held=True):
         """Fault injection: a held wheel cannot turn (jammed, or gripped by a
@@ -273,7 +291,7 @@ class Plant:
 
         def step(left_pwm, right_pwm):
             """Advance dt_s with these signed PWMs (-255..255, positive drives
-            that wheel forward)."""
+            that wheel forward; see Plant.step)."""
             if not (-PWM_MAX <= left_pwm <= PWM_MAX and -PWM_MAX <= right_pwm <= PWM_MAX):
                 raise ValueError(f"PWM must be within -255..255, got {left_pwm}, {right_pwm}")
             dl = 0.0 if -deadband <= left_pwm <= deadband else left_pwm * inv_pwm
@@ -309,6 +327,8 @@ class Plant:
                 if nl * ul <= 0.0 or nr * ur <= 0.0:
                     nl, nr, stuck_l, stuck_r = solve(rl, rr, k11, k12, k22, kin_l, kin_r,
                                                      kin_l, kin_r, True, True)
+            elif stuck_l and stuck_r and -sta_l <= rl <= sta_l and -sta_r <= rr <= sta_r:
+                nl = nr = 0.0                        # at rest, and static friction holds both
             else:
                 nl, nr, stuck_l, stuck_r = solve(
                     rl, rr, k11, k12, k22,
