@@ -515,3 +515,11 @@ def test_the_friction_solver_meets_the_friction_law(rl, rr, a, coupling, ratio, 
         else:
             assert not held and speed != 0.0
             assert p == pytest.approx(-math.copysign(f, speed), abs=scale)
+
+
+def test_reversing_off_the_start_follows_the_terrain_behind_it():
+    course = Course("behind", "test", "", [Segment(-400, 200, math.radians(10))])
+    plant = run(Plant(PARAMS, course), -200, -200, 0.75)
+    assert -400 < plant.path_mm < -200 and plant.left_slope_rad > 0
+    run(plant, -200, -200, 1.0)
+    assert plant.path_mm < -400 and plant.left_slope_rad == 0.0

@@ -9,7 +9,7 @@ Model (docs/twin.md, "## The plant", has the derivation):
     the winding.
   * Motor at the wheel: I = (d * V_bat - Ke * w) / (R + R_on), T = Kt * I with
     Kt = gear_efficiency * Ke. The inductance is neglected (L/R ~ 0.4 ms for
-    a TT motor, well under the ~0.1 s mechanical time constant).
+    a TT motor, well under the ~0.14 s mechanical time constant).
   * Battery: V_bat = V_oc - R_int * (I_quiescent + d_l * I_l + d_r * I_r),
     solved in closed form with this step's duties and last step's speeds.
   * Body: the generalised coordinates are the two wheel speeds w_l, w_r
@@ -37,7 +37,7 @@ from host.twin.courses import make_course
 from host.twin.params import load_params
 
 PWM_MAX = 255
-TERRAIN_CELL_MM = 1.0        # the terrain is sampled once per mm of path (bumps are >= 40 mm)
+TERRAIN_CELL_MM = 1.0        # the terrain is sampled once per mm of path (bumps are >= 80 mm)
 SIDES = ("left", "right")
 
 
@@ -196,15 +196,14 @@ class Plant:
         (N*m) times dt (impulses, as the step uses them), enc_* the encoder
         gain in ticks per (rad/s) per step including slip."""
         course = self.course
-        if path_mm < 0.0 or path_mm >= course.length_mm:
-            # Off the course's features: flat, one shared entry for each side.
-            key = "before" if path_mm < 0.0 else "after"
-            entry = self._cells.get(key)
+        if path_mm >= course.length_mm:
+            # Past the course's features the ground is flat: one shared entry.
+            entry = self._cells.get("after")
             if entry is None:
-                lo, hi = (-math.inf, 0.0) if path_mm < 0.0 else (course.length_mm, math.inf)
-                probe_mm = -1.0 if path_mm < 0.0 else course.length_mm + 1.0
-                entry = self._cells[key] = self._terrain_entry(
-                    lo, hi, course.left_slope_rad(probe_mm), course.right_slope_rad(probe_mm))
+                probe_mm = course.length_mm + 1.0
+                entry = self._cells["after"] = self._terrain_entry(
+                    course.length_mm, math.inf,
+                    course.left_slope_rad(probe_mm), course.right_slope_rad(probe_mm))
             return entry
         cell = math.floor(path_mm / TERRAIN_CELL_MM)
         entry = self._cells.get(cell)
