@@ -225,6 +225,20 @@ def test_equal_pwms_on_flat_go_straight(pwm, backwards):
     assert abs(plant.left_ticks - plant.right_ticks) <= 1
 
 
+@pytest.mark.parametrize("mismatch", [0.1, -0.1])
+def test_a_stronger_motor_curves_the_robot_away_from_its_side(mismatch):
+    p = with_overrides(PARAMS, {"motor": {"mismatch_fraction": mismatch}})
+    plant = run(Plant(p), 200, 200, 2.0)
+    # m > 0: the right motor is stronger (more torque, but also more back-EMF,
+    # so slower at the same voltage once running); either way equal PWMs curve.
+    assert abs(plant.heading_rad) > 0.02
+    assert math.copysign(1, plant.heading_rad) == \
+        math.copysign(1, plant.right_speed_rad_s - plant.left_speed_rad_s)
+    mirrored = run(Plant(with_overrides(p, {"motor": {"mismatch_fraction": -mismatch}})),
+                   200, 200, 2.0)
+    assert mirrored.heading_rad == pytest.approx(-plant.heading_rad, rel=1e-9)
+
+
 @settings(max_examples=15, deadline=None)
 @given(st.integers(60, 255), st.booleans())
 def test_opposite_pwms_turn_in_place(pwm, clockwise):

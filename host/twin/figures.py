@@ -4,7 +4,8 @@ the breakaway PWM, the stall torque, the terminal speed on a slope.
 They say what a parameter file means before anything is simulated (motion
 profile limits, a relay's amplitude, docs/twin.md's table), and the tests
 hold the plant to them. Both wheels get the same PWM on the same ground, as
-the robot driving straight does.
+the robot driving straight does, and both motors are the nominal one
+([motor] mismatch_fraction is ignored).
 
     python -m host.twin.figures [--params FILE]    prints the table
 """

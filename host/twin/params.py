@@ -44,6 +44,7 @@ class MotorParams:
     coulomb_n_m: float = _num(0.0, 100.0)
     stiction_n_m: float = _num(0.0, 100.0)
     viscous_n_m_s_per_rad: float = _num(0.0, 100.0)
+    mismatch_fraction: float = _num(-0.5, 0.5)
 
     @property
     def kt_n_m_per_a(self):

@@ -254,9 +254,17 @@ class Plant:
         track_m = body.track_mm / 1000.0
         r_total_ohm = motor.resistance_ohm + driver.on_resistance_ohm
         g_s = 1.0 / r_total_ohm                       # winding + bridge conductance
-        ke = motor.ke_v_s_per_rad
-        kt_g = motor.kt_n_m_per_a * g_s               # wheel torque per volt at stall
-        damping_drive = motor.kt_n_m_per_a * ke * g_s + motor.viscous_n_m_s_per_rad
+        # Two motors from one batch differ: the right's Ke and Kt are (1 + m/2)
+        # times the nominal, the left's (1 - m/2), so their mean stays nominal.
+        half_mismatch = motor.mismatch_fraction / 2.0
+        ke_l = motor.ke_v_s_per_rad * (1.0 - half_mismatch)
+        ke_r = motor.ke_v_s_per_rad * (1.0 + half_mismatch)
+        kt_l = motor.kt_n_m_per_a * (1.0 - half_mismatch)
+        kt_r = motor.kt_n_m_per_a * (1.0 + half_mismatch)
+        ktgh_l = kt_l * g_s * h                       # wheel torque impulse per volt at stall
+        ktgh_r = kt_r * g_s * h
+        damping_l = kt_l * ke_l * g_s + motor.viscous_n_m_s_per_rad
+        damping_r = kt_r * ke_r * g_s + motor.viscous_n_m_s_per_rad
         damping_coast = motor.viscous_n_m_s_per_rad   # open bridge: no back-EMF current
         # Mass matrix in wheel speeds: kinetic energy of the body's translation
         # (m (r/2)^2 on each wheel, shared) and yaw (J (r/track)^2, opposed), plus
@@ -266,11 +274,11 @@ class Plant:
         wheel_j = body.wheel_inertia_kg_m2 + motor.rotor_inertia_kg_m2 * motor.gear_ratio ** 2
         a = share_m + share_j + wheel_j
         c = share_m - share_j
-        k_brake = _inverse_2x2(a + h * damping_drive, c, a + h * damping_drive)
+        k_brake = _inverse_2x2(a + h * damping_l, c, a + h * damping_r)
         # K^-1 for (left coasting, right coasting), indexed 2 * left + right.
         k_cases = (k_brake,
-                   _inverse_2x2(a + h * damping_drive, c, a + h * damping_coast),
-                   _inverse_2x2(a + h * damping_coast, c, a + h * damping_drive),
+                   _inverse_2x2(a + h * damping_l, c, a + h * damping_coast),
+                   _inverse_2x2(a + h * damping_coast, c, a + h * damping_r),
                    _inverse_2x2(a + h * damping_coast, c, a + h * damping_coast))
         coast = driver.zero_pwm == "coast"
         k11b, k12b, k22b = k_brake
@@ -278,7 +286,8 @@ class Plant:
         inv_pwm = 1.0 / PWM_MAX
         rb = battery.internal_resistance_ohm
         voc_q = battery.open_circuit_v - rb * battery.quiescent_current_a
-        rb_ke_g = rb * ke * g_s
+        rb_ke_g_l = rb * ke_l * g_s
+        rb_ke_g_r = rb * ke_r * g_s
         rb_g = rb * g_s
         r_half_mm = r_m * 1000.0 / 2.0                # v_mm_s = r_half_mm * (w_l + w_r)
         r_over_track = r_m / track_m                  # omega = r/track * (w_r - w_l)
@@ -297,13 +306,14 @@ class Plant:
             dr = 0.0 if -deadband <= right_pwm <= deadband else right_pwm * inv_pwm
             ul = plant.left_speed_rad_s
             ur = plant.right_speed_rad_s
-            vb = (voc_q + rb_ke_g * (dl * ul + dr * ur)) / (1.0 + rb_g * (dl * dl + dr * dr))
+            vb = (voc_q + rb_ke_g_l * dl * ul + rb_ke_g_r * dr * ur) / \
+                (1.0 + rb_g * (dl * dl + dr * dr))
             (lo, hi, _, _, load_l, load_r, kin_l, kin_r, sta_l, sta_r,
              gain_l, gain_r) = plant._terrain
             # Generalised momentum after the drive torque and the terrain's load
             # (impulses over this step); damping is inside K^-1.
-            el = kt_g * dl * vb * h - load_l
-            er = kt_g * dr * vb * h - load_r
+            el = ktgh_l * dl * vb - load_l
+            er = ktgh_r * dr * vb - load_r
             rl = a * ul + c * ur + el
             rr = c * ul + a * ur + er
             if coast and (left_pwm == 0 or right_pwm == 0):
@@ -362,8 +372,8 @@ class Plant:
                 plant.left_ticks = floor(enc_l)
                 plant.right_ticks = floor(enc_r)
             plant.battery_v = vb
-            plant.left_current_a = (dl * vb - ke * nl) * g_s if el_on else 0.0
-            plant.right_current_a = (dr * vb - ke * nr) * g_s if er_on else 0.0
+            plant.left_current_a = (dl * vb - ke_l * nl) * g_s if el_on else 0.0
+            plant.right_current_a = (dr * vb - ke_r * nr) * g_s if er_on else 0.0
             n = plant._steps + 1
             plant._steps = n
             plant.time_s = n * h
