@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from host.twin import figures
-from host.twin.courses import (COURSE_NAMES, Course, Segment, course_from_arg, load_course,
-                               make_course)
+from host.twin.courses import (COURSE_NAMES, Course, Segment, course_from_arg, course_from_dict,
+                               load_course, make_course)
 from host.twin.params import (DEFAULT_PARAMS_PATH, load_params, params_to_dict,
                               with_overrides)
 from host.twin import plant as plant_module
@@ -357,6 +357,20 @@ def test_built_in_slopes_are_plausible_for_a_1_kg_tt_robot(seed):
     assert all(seg.side in ("left", "right") and 5.0 <= seg.height_mm <= 10.0
                for seg in bumps.segments)
     assert all(l == 0.0 or r == 0.0 for l, r in sample_slopes(bumps, 0.5))   # one wheel at a time
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.sampled_from(COURSE_NAMES), st.integers(0, 2**31))
+def test_built_in_courses_are_smooth_and_round_trip_through_their_file_shape(name, seed):
+    course = make_course(name, seed)
+    slopes = sample_slopes(course, 0.5)
+    for (l0, r0), (l1, r1) in zip(slopes, slopes[1:]):
+        assert abs(l1 - l0) < 0.03 and abs(r1 - r0) < 0.03        # rad per 0.5 mm: no steps
+    again = course_from_dict(course.to_dict())
+    assert again.kind == "file" and again.length_mm == course.length_mm
+    assert all(again.left_slope_rad(x) == pytest.approx(course.left_slope_rad(x), abs=1e-12)
+               and again.right_slope_rad(x) == pytest.approx(course.right_slope_rad(x), abs=1e-12)
+               for x in range(0, int(course.length_mm), 7))
 
 
 def test_a_ramp_eases_in_and_holds_its_slope():
