@@ -49,7 +49,8 @@ def breakaway_duty(p):
     flat, at the unloaded battery voltage (an upper bound on what the loaded
     battery gives, so below it nothing may move)."""
     m = p.motor
-    volts = p.battery.open_circuit_v - p.battery.internal_resistance_ohm * p.battery.quiescent_current_a
+    bat = p.battery
+    volts = bat.open_circuit_v - bat.internal_resistance_ohm * bat.quiescent_current_a
     stall_n_m_per_duty = m.kt_n_m_per_a * volts / (m.resistance_ohm + p.driver.on_resistance_ohm)
     return (m.stiction_n_m + wheel_rolling_n_m(p)) / stall_n_m_per_duty
 
@@ -65,7 +66,8 @@ def terminal_speed_rad_s(p, duty=1.0, load_n_m=0.0):
     volts = bat.open_circuit_v
     for _ in range(200):
         # kt (d V - ke w) / R = resist + b w
-        w = (kt * duty * volts / r_total - resist_n_m) / (kt * ke / r_total + m.viscous_n_m_s_per_rad)
+        damping = kt * ke / r_total + m.viscous_n_m_s_per_rad
+        w = (kt * duty * volts / r_total - resist_n_m) / damping
         current = (duty * volts - ke * w) / r_total
         volts = bat.open_circuit_v - bat.internal_resistance_ohm * (
             bat.quiescent_current_a + 2 * duty * current)
@@ -350,7 +352,8 @@ def test_built_in_slopes_are_plausible_for_a_1_kg_tt_robot(seed):
         assert steepest <= math.radians(22.0)
         assert slopes[0] == (0.0, 0.0) and course.left_slope_rad(course.length_mm) == 0.0
     hills = sample_slopes(make_course("hills", seed))
-    assert max(l for l, _ in hills) > math.radians(5) and min(l for l, _ in hills) < -math.radians(5)
+    assert max(l for l, _ in hills) > math.radians(5)
+    assert min(l for l, _ in hills) < -math.radians(5)
     assert min(s for s, _ in sample_slopes(make_course("up", seed))) >= 0.0
     assert max(s for s, _ in sample_slopes(make_course("down", seed))) <= 0.0
     bumps = make_course("bumps", seed)
@@ -403,19 +406,20 @@ def test_a_course_file_loads(tmp_path):
     assert course_from_arg("hills", 5).to_dict() == make_course("hills", 5).to_dict()
 
 
+SEG9 = "[[segment]]\nstart_mm = 0\nlength_mm = 9\n"     # a segment lacking its slope
 COURSE_FILE_ERRORS = [
     ("[[segment]]\nstart_mm = 0\nlength_mm = 10\n", "segment 1 needs slope_deg"),
     ("[[segment]]\nlength_mm = 10\nslope_deg = 3\n", "segment 1 needs start_mm"),
     ("[[segment]]\nstart_mm = 0\nlength_mm = 0\nslope_deg = 3\n", "length_mm = 0 is out of range"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope_deg = 60\n", "slope_deg = 60 is out of range"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope_deg = nan\n", "slope_deg must be finite"),
+    (SEG9 + "slope_deg = 60\n", "slope_deg = 60 is out of range"),
+    (SEG9 + "slope_deg = nan\n", "slope_deg must be finite"),
     ("[[segment]]\nstart_mm = 'a'\nlength_mm = 9\nslope_deg = 1\n", "start_mm must be a number"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope_deg = 1\nside = 'up'\n", "side must be one of"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope_deg = 1\nshape = 'step'\n", "shape must be one of"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope = 1\n", "unknown key 'slope'"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 90\nshape = 'bump'\n", "either slope_deg (peak) or height_mm"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nshape = 'bump'\nheight_mm = 50\n", "steeper than"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nheight_mm = 5\nslope_deg = 1\n", "height_mm is for bumps"),
+    (SEG9 + "slope_deg = 1\nside = 'up'\n", "side must be one of"),
+    (SEG9 + "slope_deg = 1\nshape = 'step'\n", "shape must be one of"),
+    (SEG9 + "slope = 1\n", "unknown key 'slope'"),
+    (SEG9 + "shape = 'bump'\n", "either slope_deg (peak) or height_mm"),
+    (SEG9 + "shape = 'bump'\nheight_mm = 50\n", "steeper than"),
+    (SEG9 + "height_mm = 5\nslope_deg = 1\n", "height_mm is for bumps"),
     ("lenght_mm = 5\n", "unknown key 'lenght_mm'"),
     ("segment = 5\n", "[[segment]]"),
     ("[[segment]\n", "not valid TOML"),
@@ -438,7 +442,8 @@ def test_the_defaults_file_holds_every_parameter_with_the_documented_figures():
     assert p is load_params(None)
     assert (p.motor.resistance_ohm, p.motor.ke_v_s_per_rad) == (5.0, 0.25)
     assert p.motor.kt_n_m_per_a == pytest.approx(0.12)
-    assert (p.body.wheel_diameter_mm, p.body.track_mm, p.encoder.ticks_per_rev) == (65.0, 140.0, 192)
+    assert (p.body.wheel_diameter_mm, p.body.track_mm) == (65.0, 140.0)
+    assert p.encoder.ticks_per_rev == 192
     assert p.body.mass_kg == 1.0 and p.sim.dt_s == 0.001
     text = DEFAULT_PARAMS_PATH.read_text()
     for group, values in params_to_dict(p).items():
@@ -461,7 +466,8 @@ PARAMS_FILE_ERRORS = [
     ("[motor]\nresistance_ohm = 'four'\n", "[motor] resistance_ohm must be a number"),
     ("[motor]\nresistance_ohm = true\n", "[motor] resistance_ohm must be a number"),
     ("[motor]\nresistance_ohm = inf\n", "[motor] resistance_ohm must be finite"),
-    ("[motor]\nresistance_ohm = 0\n", "[motor] resistance_ohm = 0 is out of range; use a value in (0"),
+    ("[motor]\nresistance_ohm = 0\n",
+     "[motor] resistance_ohm = 0 is out of range; use a value in (0"),
     ("[body]\nmass_kg = -1\n", "[body] mass_kg = -1 is out of range"),
     ("[encoder]\nticks_per_rev = 192.5\n", "[encoder] ticks_per_rev must be an integer"),
     ("[encoder]\nrandom_phase = 'yes'\n", "[encoder] random_phase must be true or false"),

@@ -174,7 +174,8 @@ def default_params():
     """The defaults file, read and checked once."""
     global _defaults
     if _defaults is None:
-        _defaults = _merge(None, read_toml(DEFAULT_PARAMS_PATH, "twin parameter file"), DEFAULT_PARAMS_PATH, True)
+        data = read_toml(DEFAULT_PARAMS_PATH, "twin parameter file")
+        _defaults = _merge(None, data, DEFAULT_PARAMS_PATH, True)
     return _defaults
 
 
