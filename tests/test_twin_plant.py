@@ -299,6 +299,23 @@ def test_place_puts_the_robot_on_the_course_at_rest():
     assert plant.path_mm - 1250.0 == pytest.approx(plant.y_mm + 50.0)
 
 
+@pytest.mark.parametrize("course_name, left, right", [("flat", 150, 150), ("flat", 60, 200),
+                                                     ("hills", 255, 255), ("bumps", 120, 120)])
+def test_a_finer_step_gives_the_same_motion(course_name, left, right):
+    """The integration has converged at 1 kHz: a 4x finer step moves the robot
+    the same way within a fraction of a percent (and of a tick)."""
+    ends = []
+    for dt_s in (0.001, 0.00025):
+        plant = Plant(with_overrides(PARAMS, {"sim": {"dt_s": dt_s}}),
+                      make_course(course_name, 2), seed=2)
+        ends.append(run(plant, left, right, 2.0))
+    coarse, fine = ends
+    assert coarse.path_mm == pytest.approx(fine.path_mm, rel=0.005)
+    assert coarse.heading_rad == pytest.approx(fine.heading_rad, rel=0.005, abs=1e-3)
+    assert abs(coarse.left_ticks - fine.left_ticks) <= 2
+    assert abs(coarse.right_ticks - fine.right_ticks) <= 2
+
+
 def test_time_advances_by_the_fixed_step():
     p = with_overrides(PARAMS, {"sim": {"dt_s": 0.0005}})
     plant = run(Plant(p), 100, 100, 0.25)
