@@ -574,3 +574,12 @@ def test_reversing_off_the_start_follows_the_terrain_behind_it():
     assert -400 < plant.path_mm < -200 and plant.left_slope_rad > 0
     run(plant, -200, -200, 1.0)
     assert plant.path_mm < -400 and plant.left_slope_rad == 0.0
+
+
+def test_params_and_courses_pickle_for_worker_processes():
+    import pickle
+    course = make_course("maze", 3)
+    assert pickle.loads(pickle.dumps(PARAMS)) == PARAMS
+    again = pickle.loads(pickle.dumps(course))
+    assert again.to_dict() == course.to_dict() and again.left_slope_rad(500) == \
+        course.left_slope_rad(500)
