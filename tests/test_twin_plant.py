@@ -7,10 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from host.twin.courses import (COURSE_NAMES, Course, Segment, course_from_arg, load_course,
-                               make_course)
+from host.twin import figures
+from host.twin.courses import (COURSE_NAMES, Course, Segment, course_from_arg, course_from_dict,
+                               load_course, make_course)
 from host.twin.params import (DEFAULT_PARAMS_PATH, load_params, params_to_dict,
                               with_overrides)
+from host.twin import plant as plant_module
 from host.twin.plant import Plant
 from shared.errors import ConfigError
 
@@ -47,7 +49,8 @@ def breakaway_duty(p):
     flat, at the unloaded battery voltage (an upper bound on what the loaded
     battery gives, so below it nothing may move)."""
     m = p.motor
-    volts = p.battery.open_circuit_v - p.battery.internal_resistance_ohm * p.battery.quiescent_current_a
+    bat = p.battery
+    volts = bat.open_circuit_v - bat.internal_resistance_ohm * bat.quiescent_current_a
     stall_n_m_per_duty = m.kt_n_m_per_a * volts / (m.resistance_ohm + p.driver.on_resistance_ohm)
     return (m.stiction_n_m + wheel_rolling_n_m(p)) / stall_n_m_per_duty
 
@@ -63,7 +66,8 @@ def terminal_speed_rad_s(p, duty=1.0, load_n_m=0.0):
     volts = bat.open_circuit_v
     for _ in range(200):
         # kt (d V - ke w) / R = resist + b w
-        w = (kt * duty * volts / r_total - resist_n_m) / (kt * ke / r_total + m.viscous_n_m_s_per_rad)
+        damping = kt * ke / r_total + m.viscous_n_m_s_per_rad
+        w = (kt * duty * volts / r_total - resist_n_m) / damping
         current = (duty * volts - ke * w) / r_total
         volts = bat.open_circuit_v - bat.internal_resistance_ohm * (
             bat.quiescent_current_a + 2 * duty * current)
@@ -141,7 +145,7 @@ def test_the_default_motor_runs_near_the_probes_200_rpm_at_6_v():
 
 
 @settings(max_examples=15, deadline=None)
-@given(st.floats(2.0, 15.0), st.sampled_from([120, 200, 255]))
+@given(st.floats(2.0, 15.0), st.sampled_from([160, 200, 255]))   # all start up 15 deg
 def test_uphill_is_slower_than_flat_at_the_same_pwm(slope_deg, pwm):
     flat = run(Plant(PARAMS, make_course("flat")), pwm, pwm, 2.0)
     up = run(Plant(PARAMS, slope_course(slope_deg)), pwm, pwm, 2.0)
@@ -223,6 +227,20 @@ def test_equal_pwms_on_flat_go_straight(pwm, backwards):
     assert abs(plant.left_ticks - plant.right_ticks) <= 1
 
 
+@pytest.mark.parametrize("mismatch", [0.1, -0.1])
+def test_a_stronger_motor_curves_the_robot_away_from_its_side(mismatch):
+    p = with_overrides(PARAMS, {"motor": {"mismatch_fraction": mismatch}})
+    plant = run(Plant(p), 200, 200, 2.0)
+    # m > 0: the right motor is stronger (more torque, but also more back-EMF,
+    # so slower at the same voltage once running); either way equal PWMs curve.
+    assert abs(plant.heading_rad) > 0.02
+    assert math.copysign(1, plant.heading_rad) == \
+        math.copysign(1, plant.right_speed_rad_s - plant.left_speed_rad_s)
+    mirrored = run(Plant(with_overrides(p, {"motor": {"mismatch_fraction": -mismatch}})),
+                   200, 200, 2.0)
+    assert mirrored.heading_rad == pytest.approx(-plant.heading_rad, rel=1e-9)
+
+
 @settings(max_examples=15, deadline=None)
 @given(st.integers(60, 255), st.booleans())
 def test_opposite_pwms_turn_in_place(pwm, clockwise):
@@ -269,6 +287,33 @@ def test_deadband_zeroes_small_pwms():
     plant = run(Plant(p), 60, -60, 0.5)
     assert plant.left_current_a == 0.0 == plant.right_current_a
     assert run(Plant(p), 61, 61, 0.5).left_current_a > 0.0
+
+
+def test_place_puts_the_robot_on_the_course_at_rest():
+    course = Course("c", "test", "", [Segment(1000, 500, math.radians(8))])
+    plant = Plant(PARAMS, course)
+    plant.place(100.0, -50.0, math.pi / 2, 1250.0)
+    assert plant.left_slope_rad == pytest.approx(math.radians(8), rel=1e-3)
+    run(plant, 200, 200, 0.5)
+    assert plant.x_mm == pytest.approx(100.0) and plant.y_mm > -50.0 + 10
+    assert plant.path_mm - 1250.0 == pytest.approx(plant.y_mm + 50.0)
+
+
+@pytest.mark.parametrize("course_name, left, right", [("flat", 150, 150), ("flat", 60, 200),
+                                                     ("hills", 255, 255), ("bumps", 120, 120)])
+def test_a_finer_step_gives_the_same_motion(course_name, left, right):
+    """The integration has converged at 1 kHz: a 4x finer step moves the robot
+    the same way within a fraction of a percent (and of a tick)."""
+    ends = []
+    for dt_s in (0.001, 0.00025):
+        plant = Plant(with_overrides(PARAMS, {"sim": {"dt_s": dt_s}}),
+                      make_course(course_name, 2), seed=2)
+        ends.append(run(plant, left, right, 2.0))
+    coarse, fine = ends
+    assert coarse.path_mm == pytest.approx(fine.path_mm, rel=0.005)
+    assert coarse.heading_rad == pytest.approx(fine.heading_rad, rel=0.005, abs=1e-3)
+    assert abs(coarse.left_ticks - fine.left_ticks) <= 2
+    assert abs(coarse.right_ticks - fine.right_ticks) <= 2
 
 
 def test_time_advances_by_the_fixed_step():
@@ -324,13 +369,28 @@ def test_built_in_slopes_are_plausible_for_a_1_kg_tt_robot(seed):
         assert steepest <= math.radians(22.0)
         assert slopes[0] == (0.0, 0.0) and course.left_slope_rad(course.length_mm) == 0.0
     hills = sample_slopes(make_course("hills", seed))
-    assert max(l for l, _ in hills) > math.radians(5) and min(l for l, _ in hills) < -math.radians(5)
+    assert max(l for l, _ in hills) > math.radians(5)
+    assert min(l for l, _ in hills) < -math.radians(5)
     assert min(s for s, _ in sample_slopes(make_course("up", seed))) >= 0.0
     assert max(s for s, _ in sample_slopes(make_course("down", seed))) <= 0.0
     bumps = make_course("bumps", seed)
     assert all(seg.side in ("left", "right") and 5.0 <= seg.height_mm <= 10.0
                for seg in bumps.segments)
     assert all(l == 0.0 or r == 0.0 for l, r in sample_slopes(bumps, 0.5))   # one wheel at a time
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.sampled_from(COURSE_NAMES), st.integers(0, 2**31))
+def test_built_in_courses_are_smooth_and_round_trip_through_their_file_shape(name, seed):
+    course = make_course(name, seed)
+    slopes = sample_slopes(course, 0.5)
+    for (l0, r0), (l1, r1) in zip(slopes, slopes[1:]):
+        assert abs(l1 - l0) < 0.03 and abs(r1 - r0) < 0.03        # rad per 0.5 mm: no steps
+    again = course_from_dict(course.to_dict())
+    assert again.kind == "file" and again.length_mm == course.length_mm
+    assert all(again.left_slope_rad(x) == pytest.approx(course.left_slope_rad(x), abs=1e-12)
+               and again.right_slope_rad(x) == pytest.approx(course.right_slope_rad(x), abs=1e-12)
+               for x in range(0, int(course.length_mm), 7))
 
 
 def test_a_ramp_eases_in_and_holds_its_slope():
@@ -363,29 +423,24 @@ def test_a_course_file_loads(tmp_path):
     assert course_from_arg("hills", 5).to_dict() == make_course("hills", 5).to_dict()
 
 
-@pytest.mark.parametrize("text, message", [
+SEG9 = "[[segment]]\nstart_mm = 0\nlength_mm = 9\n"     # a segment lacking its slope
+COURSE_FILE_ERRORS = [
     ("[[segment]]\nstart_mm = 0\nlength_mm = 10\n", "segment 1 needs slope_deg"),
     ("[[segment]]\nlength_mm = 10\nslope_deg = 3\n", "segment 1 needs start_mm"),
     ("[[segment]]\nstart_mm = 0\nlength_mm = 0\nslope_deg = 3\n", "length_mm = 0 is out of range"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope_deg = 60\n", "slope_deg = 60 is out of range"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope_deg = nan\n", "slope_deg must be finite"),
+    (SEG9 + "slope_deg = 60\n", "slope_deg = 60 is out of range"),
+    (SEG9 + "slope_deg = nan\n", "slope_deg must be finite"),
     ("[[segment]]\nstart_mm = 'a'\nlength_mm = 9\nslope_deg = 1\n", "start_mm must be a number"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope_deg = 1\nside = 'up'\n", "side must be one of"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope_deg = 1\nshape = 'step'\n", "shape must be one of"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nslope = 1\n", "unknown key 'slope'"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 90\nshape = 'bump'\n", "either slope_deg (peak) or height_mm"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nshape = 'bump'\nheight_mm = 50\n", "steeper than"),
-    ("[[segment]]\nstart_mm = 0\nlength_mm = 9\nheight_mm = 5\nslope_deg = 1\n", "height_mm is for bumps"),
+    (SEG9 + "slope_deg = 1\nside = 'up'\n", "side must be one of"),
+    (SEG9 + "slope_deg = 1\nshape = 'step'\n", "shape must be one of"),
+    (SEG9 + "slope = 1\n", "unknown key 'slope'"),
+    (SEG9 + "shape = 'bump'\n", "either slope_deg (peak) or height_mm"),
+    (SEG9 + "shape = 'bump'\nheight_mm = 50\n", "steeper than"),
+    (SEG9 + "height_mm = 5\nslope_deg = 1\n", "height_mm is for bumps"),
     ("lenght_mm = 5\n", "unknown key 'lenght_mm'"),
     ("segment = 5\n", "[[segment]]"),
     ("[[segment]\n", "not valid TOML"),
-])
-def test_course_file_errors_name_the_file_and_the_problem(tmp_path, text, message):
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
-    with pytest.raises(ConfigError) as error:
-        load_course(path)
-    assert str(path) in str(error.value) and message in str(error.value)
+]
 
 
 def test_unknown_course_names_list_the_built_ins(tmp_path):
@@ -404,7 +459,8 @@ def test_the_defaults_file_holds_every_parameter_with_the_documented_figures():
     assert p is load_params(None)
     assert (p.motor.resistance_ohm, p.motor.ke_v_s_per_rad) == (5.0, 0.25)
     assert p.motor.kt_n_m_per_a == pytest.approx(0.12)
-    assert (p.body.wheel_diameter_mm, p.body.track_mm, p.encoder.ticks_per_rev) == (65.0, 140.0, 192)
+    assert (p.body.wheel_diameter_mm, p.body.track_mm) == (65.0, 140.0)
+    assert p.encoder.ticks_per_rev == 192
     assert p.body.mass_kg == 1.0 and p.sim.dt_s == 0.001
     text = DEFAULT_PARAMS_PATH.read_text()
     for group, values in params_to_dict(p).items():
@@ -421,13 +477,14 @@ def test_a_user_file_overrides_keys_and_keeps_the_rest(tmp_path):
     assert p.sim.dt_s == 0.0005 and p.motor.ke_v_s_per_rad == PARAMS.motor.ke_v_s_per_rad
 
 
-@pytest.mark.parametrize("text, message", [
-    ("[motor]\nresistence_ohm = 4\n", "unknown key [motor] resistence_ohm"),
+PARAMS_FILE_ERRORS = [
+    ("[motor]\nresistence_ohm = 4\n", "[motor] unknown key 'resistence_ohm'; [motor] takes"),
     ("[motors]\n", "unknown table [motors]"),
     ("[motor]\nresistance_ohm = 'four'\n", "[motor] resistance_ohm must be a number"),
     ("[motor]\nresistance_ohm = true\n", "[motor] resistance_ohm must be a number"),
     ("[motor]\nresistance_ohm = inf\n", "[motor] resistance_ohm must be finite"),
-    ("[motor]\nresistance_ohm = 0\n", "[motor] resistance_ohm = 0 is out of range; use a value in (0"),
+    ("[motor]\nresistance_ohm = 0\n",
+     "[motor] resistance_ohm = 0 is out of range; use a value in (0"),
     ("[body]\nmass_kg = -1\n", "[body] mass_kg = -1 is out of range"),
     ("[encoder]\nticks_per_rev = 192.5\n", "[encoder] ticks_per_rev must be an integer"),
     ("[encoder]\nrandom_phase = 'yes'\n", "[encoder] random_phase must be true or false"),
@@ -436,15 +493,93 @@ def test_a_user_file_overrides_keys_and_keeps_the_rest(tmp_path):
     ("[motor]\nstiction_n_m = 0.001\n", "raise stiction_n_m or lower coulomb_n_m"),
     ("motor = 3\n", "motor must be a table"),
     ("[motor\n", "not valid TOML"),
-])
-def test_params_errors_name_the_file_the_key_and_what_to_do(tmp_path, text, message):
+]
+
+
+@pytest.mark.parametrize("loader, text, message",
+                         [(load_course, t, m) for t, m in COURSE_FILE_ERRORS] +
+                         [(load_params, t, m) for t, m in PARAMS_FILE_ERRORS])
+def test_file_errors_name_the_file_the_key_and_what_to_do(tmp_path, loader, text, message):
     path = tmp_path / "bad.toml"
     path.write_text(text)
     with pytest.raises(ConfigError) as error:
-        load_params(path)
+        loader(path)
     assert str(path) in str(error.value) and message in str(error.value)
 
 
 def test_a_missing_params_file_is_a_config_error(tmp_path):
     with pytest.raises(ConfigError, match="cannot read the twin parameter file"):
         load_params(tmp_path / "nowhere.toml")
+
+
+# ---- the closed-form figures --------------------------------------------------
+
+@pytest.mark.parametrize("slope_deg, pwm", [(0, 48), (0, 100), (0, 255), (10, 160), (10, 255),
+                                            (15, 255), (-10, 0), (-10, 120), (5, 60)])
+def test_the_figures_module_predicts_the_plants_terminal_speed(slope_deg, pwm):
+    predicted = figures.terminal_speed_rad_s(PARAMS, pwm, slope_deg)
+    plant = run(Plant(PARAMS, slope_course(slope_deg)), pwm, pwm, 3.0)
+    assert plant.left_speed_rad_s == pytest.approx(predicted, rel=0.01, abs=1e-9)
+    if slope_deg == 0:
+        assert predicted == pytest.approx(terminal_speed_rad_s(PARAMS, pwm / 255), rel=1e-9)
+
+
+@pytest.mark.parametrize("slope_deg", [0, 5, 10, 15])
+def test_the_breakaway_pwm_is_where_the_plant_starts_to_move(slope_deg):
+    start = figures.breakaway_pwm(PARAMS, slope_deg)
+    course = slope_course(slope_deg)
+    assert run(Plant(PARAMS, course), start - 1, start - 1, 0.5).left_ticks == 0
+    assert run(Plant(PARAMS, course), start, start, 0.5).left_speed_rad_s > 0
+
+
+def test_the_figures_table_prints(capsys):
+    figures.main([])
+    out = capsys.readouterr().out
+    assert "breakaway_pwm" in out and "229 rpm" in out
+
+
+# ---- the dry-friction solver ---------------------------------------------------
+
+@settings(max_examples=400, deadline=None)
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0),                   # momentum r
+       st.floats(1e-6, 1e-3), st.floats(-0.95, 0.95), st.floats(0.5, 2.0),   # K
+       st.floats(0.0, 0.5), st.floats(0.0, 0.5), st.floats(1.0, 2.0), st.floats(1.0, 2.0),
+       st.booleans(), st.booleans())
+def test_the_friction_solver_meets_the_friction_law(rl, rr, a, coupling, ratio, f_l, f_r,
+                                                    static_l, static_r, held_l, held_r):
+    # K is a symmetric positive-definite mass-plus-damping matrix, as the plant's.
+    k_11, k_22 = a, a * ratio
+    k_12 = coupling * math.sqrt(k_11 * k_22)
+    inv = plant_module._inverse_2x2(k_11, k_12, k_22)
+    s_l = math.inf if held_l else f_l * static_l
+    s_r = math.inf if held_r else f_r * static_r
+    nl, nr, stuck_l, stuck_r = plant_module._solve_friction(
+        rl, rr, *inv, s_l, s_r, f_l, f_r, not held_l, not held_r)
+    # The impulses that produced these speeds: p = K u - r.
+    p_l = k_11 * nl + k_12 * nr - rl
+    p_r = k_12 * nl + k_22 * nr - rr
+    scale = 1e-9 * (1 + abs(rl) + abs(rr))
+    for speed, stuck, p, s, f, held in ((nl, stuck_l, p_l, s_l, f_l, held_l),
+                                        (nr, stuck_r, p_r, s_r, f_r, held_r)):
+        if stuck:
+            assert speed == 0.0 and abs(p) <= s + scale
+        else:
+            assert not held and speed != 0.0
+            assert p == pytest.approx(-math.copysign(f, speed), abs=scale)
+
+
+def test_reversing_off_the_start_follows_the_terrain_behind_it():
+    course = Course("behind", "test", "", [Segment(-400, 200, math.radians(10))])
+    plant = run(Plant(PARAMS, course), -200, -200, 0.75)
+    assert -400 < plant.path_mm < -200 and plant.left_slope_rad > 0
+    run(plant, -200, -200, 1.0)
+    assert plant.path_mm < -400 and plant.left_slope_rad == 0.0
+
+
+def test_params_and_courses_pickle_for_worker_processes():
+    import pickle
+    course = make_course("maze", 3)
+    assert pickle.loads(pickle.dumps(PARAMS)) == PARAMS
+    again = pickle.loads(pickle.dumps(course))
+    assert again.to_dict() == course.to_dict() and again.left_slope_rad(500) == \
+        course.left_slope_rad(500)

@@ -9,7 +9,7 @@ Model (docs/twin.md, "## The plant", has the derivation):
     the winding.
   * Motor at the wheel: I = (d * V_bat - Ke * w) / (R + R_on), T = Kt * I with
     Kt = gear_efficiency * Ke. The inductance is neglected (L/R ~ 0.4 ms for
-    a TT motor, well under the ~0.1 s mechanical time constant).
+    a TT motor, well under the ~0.14 s mechanical time constant).
   * Battery: V_bat = V_oc - R_int * (I_quiescent + d_l * I_l + d_r * I_r),
     solved in closed form with this step's duties and last step's speeds.
   * Body: the generalised coordinates are the two wheel speeds w_l, w_r
@@ -37,7 +37,7 @@ from host.twin.courses import make_course
 from host.twin.params import load_params
 
 PWM_MAX = 255
-TERRAIN_CELL_MM = 1.0        # the terrain is sampled once per mm of path (bumps are >= 40 mm)
+TERRAIN_CELL_MM = 1.0        # the terrain is sampled once per mm of path (bumps are >= 80 mm)
 SIDES = ("left", "right")
 
 
@@ -116,8 +116,8 @@ def _solve_friction(rl, rr, k11, k12, k22, s_l, s_r, f_l, f_r, can_slide_l, can_
 class Plant:
     """The simulated robot. step(left_pwm, right_pwm) advances dt_s.
 
-    State (plain attributes, read them freely; x_mm, y_mm, heading_rad may be
-    set before the first step to place the robot):
+    State (plain attributes, read them freely; place() puts the robot at a
+    pose and a point along the course):
       time_s, left_ticks, right_ticks (cumulative ints, positive = forward),
       x_mm, y_mm, heading_rad (truth; heading 0 = +x, CCW positive, not wrapped,
       left wheel on the +y side), path_mm (signed distance of the body centre
@@ -162,6 +162,24 @@ class Plant:
         self._set_terrain(0.0)
         self.step = self._build_step()
 
+    def step(self, left_pwm, right_pwm):
+        """Advance dt_s with these signed PWMs (-255..255, positive drives that
+        wheel forward; 0 brakes or coasts per [driver] zero_pwm).
+
+        Each instance replaces this method with the closure _build_step makes
+        (its constants in closure cells, which CPython reads faster than
+        attributes); this definition is what help(Plant) shows."""
+        self.step(left_pwm, right_pwm)
+
+    def place(self, x_mm=0.0, y_mm=0.0, heading_rad=0.0, path_mm=0.0):
+        """Put the robot at a pose and a point along the course, at rest."""
+        self.x_mm, self.y_mm, self.heading_rad = float(x_mm), float(y_mm), float(heading_rad)
+        self.path_mm = float(path_mm)
+        self.left_speed_rad_s = self.right_speed_rad_s = 0.0
+        self.v_mm_s = self.omega_rad_s = 0.0
+        self._stuck_l = self._stuck_r = True
+        self._set_terrain(self.path_mm)
+
     def hold_wheel(self, side, held=True):
         """Fault injection: a held wheel cannot turn (jammed, or gripped by a
         hand); the robot pivots about it. held=False releases it."""
@@ -178,15 +196,14 @@ class Plant:
         (N*m) times dt (impulses, as the step uses them), enc_* the encoder
         gain in ticks per (rad/s) per step including slip."""
         course = self.course
-        if path_mm < 0.0 or path_mm >= course.length_mm:
-            # Off the course's features: flat, one shared entry for each side.
-            key = "before" if path_mm < 0.0 else "after"
-            entry = self._cells.get(key)
+        if path_mm >= course.length_mm:
+            # Past the course's features the ground is flat: one shared entry.
+            entry = self._cells.get("after")
             if entry is None:
-                lo, hi = (-math.inf, 0.0) if path_mm < 0.0 else (course.length_mm, math.inf)
-                probe_mm = -1.0 if path_mm < 0.0 else course.length_mm + 1.0
-                entry = self._cells[key] = self._terrain_entry(
-                    lo, hi, course.left_slope_rad(probe_mm), course.right_slope_rad(probe_mm))
+                probe_mm = course.length_mm + 1.0
+                entry = self._cells["after"] = self._terrain_entry(
+                    course.length_mm, math.inf,
+                    course.left_slope_rad(probe_mm), course.right_slope_rad(probe_mm))
             return entry
         cell = math.floor(path_mm / TERRAIN_CELL_MM)
         entry = self._cells.get(cell)
@@ -237,9 +254,17 @@ class Plant:
         track_m = body.track_mm / 1000.0
         r_total_ohm = motor.resistance_ohm + driver.on_resistance_ohm
         g_s = 1.0 / r_total_ohm                       # winding + bridge conductance
-        ke = motor.ke_v_s_per_rad
-        kt_g = motor.kt_n_m_per_a * g_s               # wheel torque per volt at stall
-        damping_drive = motor.kt_n_m_per_a * ke * g_s + motor.viscous_n_m_s_per_rad
+        # Two motors from one batch differ: the right's Ke and Kt are (1 + m/2)
+        # times the nominal, the left's (1 - m/2), so their mean stays nominal.
+        half_mismatch = motor.mismatch_fraction / 2.0
+        ke_l = motor.ke_v_s_per_rad * (1.0 - half_mismatch)
+        ke_r = motor.ke_v_s_per_rad * (1.0 + half_mismatch)
+        kt_l = motor.kt_n_m_per_a * (1.0 - half_mismatch)
+        kt_r = motor.kt_n_m_per_a * (1.0 + half_mismatch)
+        ktgh_l = kt_l * g_s * h                       # wheel torque impulse per volt at stall
+        ktgh_r = kt_r * g_s * h
+        damping_l = kt_l * ke_l * g_s + motor.viscous_n_m_s_per_rad
+        damping_r = kt_r * ke_r * g_s + motor.viscous_n_m_s_per_rad
         damping_coast = motor.viscous_n_m_s_per_rad   # open bridge: no back-EMF current
         # Mass matrix in wheel speeds: kinetic energy of the body's translation
         # (m (r/2)^2 on each wheel, shared) and yaw (J (r/track)^2, opposed), plus
@@ -249,11 +274,11 @@ class Plant:
         wheel_j = body.wheel_inertia_kg_m2 + motor.rotor_inertia_kg_m2 * motor.gear_ratio ** 2
         a = share_m + share_j + wheel_j
         c = share_m - share_j
-        k_brake = _inverse_2x2(a + h * damping_drive, c, a + h * damping_drive)
+        k_brake = _inverse_2x2(a + h * damping_l, c, a + h * damping_r)
         # K^-1 for (left coasting, right coasting), indexed 2 * left + right.
         k_cases = (k_brake,
-                   _inverse_2x2(a + h * damping_drive, c, a + h * damping_coast),
-                   _inverse_2x2(a + h * damping_coast, c, a + h * damping_drive),
+                   _inverse_2x2(a + h * damping_l, c, a + h * damping_coast),
+                   _inverse_2x2(a + h * damping_coast, c, a + h * damping_r),
                    _inverse_2x2(a + h * damping_coast, c, a + h * damping_coast))
         coast = driver.zero_pwm == "coast"
         k11b, k12b, k22b = k_brake
@@ -261,7 +286,8 @@ class Plant:
         inv_pwm = 1.0 / PWM_MAX
         rb = battery.internal_resistance_ohm
         voc_q = battery.open_circuit_v - rb * battery.quiescent_current_a
-        rb_ke_g = rb * ke * g_s
+        rb_ke_g_l = rb * ke_l * g_s
+        rb_ke_g_r = rb * ke_r * g_s
         rb_g = rb * g_s
         r_half_mm = r_m * 1000.0 / 2.0                # v_mm_s = r_half_mm * (w_l + w_r)
         r_over_track = r_m / track_m                  # omega = r/track * (w_r - w_l)
@@ -273,20 +299,21 @@ class Plant:
 
         def step(left_pwm, right_pwm):
             """Advance dt_s with these signed PWMs (-255..255, positive drives
-            that wheel forward)."""
+            that wheel forward; see Plant.step)."""
             if not (-PWM_MAX <= left_pwm <= PWM_MAX and -PWM_MAX <= right_pwm <= PWM_MAX):
                 raise ValueError(f"PWM must be within -255..255, got {left_pwm}, {right_pwm}")
             dl = 0.0 if -deadband <= left_pwm <= deadband else left_pwm * inv_pwm
             dr = 0.0 if -deadband <= right_pwm <= deadband else right_pwm * inv_pwm
             ul = plant.left_speed_rad_s
             ur = plant.right_speed_rad_s
-            vb = (voc_q + rb_ke_g * (dl * ul + dr * ur)) / (1.0 + rb_g * (dl * dl + dr * dr))
+            vb = (voc_q + rb_ke_g_l * dl * ul + rb_ke_g_r * dr * ur) / \
+                (1.0 + rb_g * (dl * dl + dr * dr))
             (lo, hi, _, _, load_l, load_r, kin_l, kin_r, sta_l, sta_r,
              gain_l, gain_r) = plant._terrain
             # Generalised momentum after the drive torque and the terrain's load
             # (impulses over this step); damping is inside K^-1.
-            el = kt_g * dl * vb * h - load_l
-            er = kt_g * dr * vb * h - load_r
+            el = ktgh_l * dl * vb - load_l
+            er = ktgh_r * dr * vb - load_r
             rl = a * ul + c * ur + el
             rr = c * ul + a * ur + er
             if coast and (left_pwm == 0 or right_pwm == 0):
@@ -309,6 +336,8 @@ class Plant:
                 if nl * ul <= 0.0 or nr * ur <= 0.0:
                     nl, nr, stuck_l, stuck_r = solve(rl, rr, k11, k12, k22, kin_l, kin_r,
                                                      kin_l, kin_r, True, True)
+            elif stuck_l and stuck_r and -sta_l <= rl <= sta_l and -sta_r <= rr <= sta_r:
+                nl = nr = 0.0                        # at rest, and static friction holds both
             else:
                 nl, nr, stuck_l, stuck_r = solve(
                     rl, rr, k11, k12, k22,
@@ -343,8 +372,8 @@ class Plant:
                 plant.left_ticks = floor(enc_l)
                 plant.right_ticks = floor(enc_r)
             plant.battery_v = vb
-            plant.left_current_a = (dl * vb - ke * nl) * g_s if el_on else 0.0
-            plant.right_current_a = (dr * vb - ke * nr) * g_s if er_on else 0.0
+            plant.left_current_a = (dl * vb - ke_l * nl) * g_s if el_on else 0.0
+            plant.right_current_a = (dr * vb - ke_r * nr) * g_s if er_on else 0.0
             n = plant._steps + 1
             plant._steps = n
             plant.time_s = n * h
