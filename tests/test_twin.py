@@ -1,0 +1,139 @@
+"""The twin as users run it: the autopilot on the plant, `alex twin`, the
+pty, the URL, determinism, and the rescue mission."""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO_ROOT, run_alex
+from host.link import Session
+from host.twin.build import make_twin
+from host.twin.twin import TRACE_COLUMNS
+from shared.drive.config import SETPOINT_PLANS
+from shared.protocol import messages as m
+
+
+def settle(twin, timeout_ms=20000):
+    brain = twin.brain.robot.brain
+    twin.run_until(lambda t: brain.state in (m.STATE_IDLE, m.STATE_DISCONNECTED), timeout_ms)
+    return brain
+
+
+@pytest.mark.parametrize("index", range(len(m.SETPOINTS)))
+def test_the_autopilot_reaches_each_setpoint_on_flat_ground(index):
+    """Measured in the plant's truth: within 5 mm and 2 degrees."""
+    twin = make_twin("flat", seed=index)
+    twin.brain.robot.brain.start_setpoint(index, 200)
+    brain = settle(twin)
+    assert brain.state == m.STATE_IDLE
+    angle_deg, distance_mm = SETPOINT_PLANS[index]
+    plant = twin.plant
+    position_error = math.hypot(plant.x_mm - distance_mm * math.cos(math.radians(angle_deg)),
+                                plant.y_mm - distance_mm * math.sin(math.radians(angle_deg)))
+    heading_error = (math.degrees(plant.heading_rad) - angle_deg + 180) % 360 - 180
+    assert position_error <= 5 and abs(heading_error) <= 2, m.SETPOINTS[index]
+
+
+@pytest.mark.parametrize("structure", ["single", "per_wheel"])
+def test_a_held_wheel_disconnects_the_autopilot(structure):
+    twin = make_twin("flat", structure=structure, hold="left")
+    twin.brain.robot.brain.start_move(500, 200)
+    brain = settle(twin)
+    assert brain.state == m.STATE_DISCONNECTED
+    assert brain.left_pwm == brain.right_pwm == 0
+    assert twin.plant.left_ticks == 0 and abs(twin.plant.right_ticks) > 40
+
+
+def script_run(tmp_path, text, *options, name="trace.csv"):
+    script = tmp_path / "mission.txt"
+    script.write_text(text)
+    trace = tmp_path / name
+    result = run_alex(["twin", "--script", str(script), "--trace", str(trace), *options])
+    return result, trace
+
+
+def test_a_script_runs_on_simulated_time_and_traces_every_control_tick(tmp_path):
+    result, trace = script_run(tmp_path, "f 300\nwait\nl 90\nwait\nstatus\n",
+                               "--course", "hills", "--seed", "4")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert result.stdout.count("IDLE") >= 2 and "state IDLE" in result.stdout
+    rows = trace.read_text().splitlines()
+    assert rows[0] == ",".join(TRACE_COLUMNS)
+    times = [int(r.split(",")[0]) for r in rows[1:]]
+    assert times == list(range(0, 10 * len(times), 10))  # one row per 10 ms control tick
+    last = rows[-1].split(",")
+    assert abs(int(last[8]) - 90000) < 2000 and abs(float(last[11]) - 90000) < 2000
+
+
+def test_the_same_seed_gives_byte_identical_traces_and_another_seed_does_not(tmp_path):
+    text = "goto LF\nwait\nf 400\nwait\n"
+    first = script_run(tmp_path, text, "--course", "maze", "--seed", "7", name="a.csv")[1]
+    second = script_run(tmp_path, text, "--course", "maze", "--seed", "7", name="b.csv")[1]
+    other = script_run(tmp_path, text, "--course", "maze", "--seed", "8", name="c.csv")[1]
+    assert first.read_bytes() == second.read_bytes()
+    assert first.read_bytes() != other.read_bytes()
+
+
+def test_a_bad_script_line_is_an_error_with_its_line_number(tmp_path):
+    result, _ = script_run(tmp_path, "ping\nf 100\nfly 3\nstatus\n")
+    assert result.returncode == 2
+    assert "line 3" in result.stderr and "fly" in result.stderr
+    assert "Traceback" not in result.stderr and "state" not in result.stdout
+    result = run_alex(["twin", "--script", str(tmp_path / "missing.txt")])
+    assert result.returncode == 2 and "cannot read the script" in result.stderr
+    result = run_alex(["twin", "--script", "-", "--course", "nowhere"], stdin="ping\n")
+    assert result.returncode == 2 and "unknown course" not in result.stdout
+    assert "nowhere" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_the_alextwin_url_serves_a_session_on_the_wall_clock():
+    with Session("alextwin://?course=flat&speed=4", heartbeat_s=0) as robot:
+        assert robot.version["capabilities"] & m.CAP_FUZZY_PID
+        robot.move(100, 200)
+        assert robot.status()["state_name"] == "MOVING"
+
+
+def test_alex_console_drives_the_twin_over_a_real_pty(tmp_path):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    twin = subprocess.Popen([sys.executable, "-m", "host", "twin", "--pty", "--speed", "5"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=str(REPO_ROOT), env=env)
+    try:
+        from test_peer import readline_within
+        path = readline_within(twin.stdout, 10)
+        assert path.startswith("/dev/") and " " not in path
+        script = tmp_path / "drive.txt"
+        script.write_text("version\nf 200\nwait 20\nstatus\n")
+        result = run_alex(["console", path, "--script", str(script)], timeout=60)
+        assert result.returncode == 0, result.stdout + result.stderr
+        assert "fuzzy-pid" in result.stdout and "state IDLE" in result.stdout
+        ticks = [w for w in result.stdout.split("ticks L ")[1].split()][:3]
+        assert abs(int(ticks[0]) - round(200 * 192 / (math.pi * 65))) <= 1
+    finally:
+        twin.send_signal(signal.SIGTERM)
+        assert twin.wait(timeout=10) == 0
+
+
+def test_the_rescue_mission_finds_the_victims_and_writes_its_summary(tmp_path):
+    out = tmp_path / "demo.json"
+    result = run_alex(["demo", "--seed", "0", "--json", str(out)], timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = json.loads(out.read_text())
+    for key in ("victims_expected", "victims_found_correct", "disconnects", "sim_seconds"):
+        assert key in summary
+    assert summary["victims_expected"] >= 2  # every scene places both victim colours
+    assert summary["victims_found_correct"] <= summary["victims_expected"]
+    assert summary["disconnects"] == 0       # ALEX's default on the seed-0 maze
+    assert "victims found" in result.stdout and "path" in result.stdout
+    assert len(summary["legs"]) == len(summary["path"])
+
+
+def test_demo_plot_without_matplotlib_or_a_bad_path_is_one_line(tmp_path):
+    result = run_alex(["demo", "--plot", str(tmp_path / "no" / "such" / "dir.png")], timeout=120)
+    assert result.returncode == 2 and "cannot write" in result.stderr
+    assert "Traceback" not in result.stderr
