@@ -76,8 +76,9 @@ def test_integer_odometry_follows_the_float_odometry(steps):
     path_mm = sum(abs(dl) + abs(dr) for dl, dr in steps) * 1.07 / 2
     assert abs(odometry.x_um / 1000 - reference.x_mm) <= 1 + 0.002 * path_mm
     assert abs(odometry.y_um / 1000 - reference.y_mm) <= 1 + 0.002 * path_mm
-    heading_error = (odometry.heading_mdeg / 1000 - math.degrees(reference.theta_rad) + 180) \
+    heading_error = (odometry.wrapped_mdeg / 1000 - math.degrees(reference.theta_rad) + 180) \
         % 360 - 180
+    assert abs(odometry.heading_mdeg - odometry.wrapped_mdeg) % 360000 == 0
     assert abs(heading_error) < 0.01
 
 

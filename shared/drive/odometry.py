@@ -1,8 +1,8 @@
 """Integer dead reckoning from the two encoder counts, once per control tick.
 
 The brain's pose, in the seed's frame (X forward at the start, Y to the
-left, heading counter-clockwise): x_um, y_um and heading_mdeg, since the last
-reset. The firmware runs the same integers, so the twin's trace of the Python
+left, heading counter-clockwise): x_um, y_um and heading_mdeg (not wrapped:
+the heading turned), since the last reset. The firmware runs the same integers, so the twin's trace of the Python
 brain and of the firmware can be compared row for row.
 
 Per tick, with dl and dr the wheels' tick deltas:
@@ -33,6 +33,7 @@ TABLE_POS_PER_MDEG_SHIFT = 9
 WHEEL_DELTA_LIMIT = 1 << 14
 CENTRE_STEP_LIMIT_UM = 1 << 15
 UM_PER_TICK_RANGE = (4, 8192)
+HEADING_LIMIT_MDEG = (1 << 30) - 1
 
 
 def sin_q14(mdeg):
@@ -91,6 +92,7 @@ class Odometry:
         self.x_um = 0
         self.y_um = 0
         self.heading_mdeg = 0
+        self.wrapped_mdeg = 0
         self.heading_residual = 0  # the heading step's rounding remainder, fed back
 
     def update(self, left_ticks, right_ticks):
@@ -106,8 +108,12 @@ class Odometry:
         step_mdeg = shr_round(scaled, shift) if shift else scaled
         self.heading_residual = scaled - step_mdeg * (1 << shift)
         step_mdeg = saturate(step_mdeg, -MDEG_HALF_TURN, MDEG_HALF_TURN)
-        old = self.heading_mdeg
-        self.heading_mdeg = wrap_mdeg(old + step_mdeg)
+        # heading_mdeg is the heading turned since the reset, not wrapped (STATUS
+        # reports it so: two turns read 720000); the trigonometry uses it wrapped.
+        self.heading_mdeg = saturate(self.heading_mdeg + step_mdeg, -HEADING_LIMIT_MDEG,
+                                     HEADING_LIMIT_MDEG)
+        old = self.wrapped_mdeg
+        self.wrapped_mdeg = wrap_mdeg(old + step_mdeg)
         centre_um = saturate(mul_shift(left_delta + right_delta, self.um_per_tick_m,
                                        self.um_per_tick_shift + 1),
                              -CENTRE_STEP_LIMIT_UM, CENTRE_STEP_LIMIT_UM)
