@@ -220,15 +220,23 @@ def load_calibration(path=None):
 
 S_IFMT = 0o170000
 S_IFDIR = 0o040000
+S_IFREG = 0o100000
 EEXIST = 17
+MAX_FILE_BYTES = 1 << 20    # a calibration is a few kB: anything bigger is the wrong file
+
+
+def _mode(path):
+    """The st_mode of path (following a symlink), or None if there is nothing there."""
+    import os
+    try:
+        return os.stat(path)[0]
+    except OSError:
+        return None
 
 
 def _is_directory(path):
-    import os
-    try:
-        return (os.stat(path)[0] & S_IFMT) == S_IFDIR
-    except OSError:
-        return False
+    mode = _mode(path)
+    return mode is not None and (mode & S_IFMT) == S_IFDIR
 
 
 def _remove_quietly(path):
@@ -239,29 +247,113 @@ def _remove_quietly(path):
         pass
 
 
-def save_calibration(calibration, path=None):
-    """Writes the file through a temporary one renamed over it, so a failed
-    write never leaves a half-written calibration (nor the temporary) behind."""
-    from device import tomlite
-    import os
-    path = path or calibration.path or default_path()
-    if _is_directory(path):
+def read_small_file(path, what, limit=MAX_FILE_BYTES):
+    """The bytes of a regular file of at most `limit` bytes. A device, a fifo
+    or a huge file is refused (OSError with a reason), so /dev/zero is not read
+    forever."""
+    mode = _mode(path)
+    if mode is not None and (mode & S_IFMT) != S_IFREG:
+        raise OSError(21 if (mode & S_IFMT) == S_IFDIR else 22,
+                      "it is a directory" if (mode & S_IFMT) == S_IFDIR else
+                      "it is not a regular file (a device, fifo or socket)")
+    with open(path, "rb") as handle:
+        data = handle.read(limit + 1)
+    if len(data) > limit:
+        raise OSError(27, "it is larger than %d bytes, far more than any %s" % (limit, what))
+    return data
+
+
+def real_target(path):
+    """Where writing `path` should go: a symlink is followed on purpose (to its
+    final target), so the link stays a link and its target is the file updated."""
+    try:
+        from os import path as os_path     # CPython; MicroPython has no symlinks to follow
+    except ImportError:
+        return path
+    return os_path.realpath(path) if os_path.islink(path) else path
+
+
+def check_target(path, option_hint="--output FILE"):
+    """Refuses, before anything is measured or written, a target that is a
+    directory or not a regular file."""
+    mode = _mode(path)
+    if mode is None:
+        return
+    if (mode & S_IFMT) == S_IFDIR:
         raise ConfigError("cannot write the calibration to %s: it is a directory; give a file "
                           "name, such as %s/%s" % (path, path.rstrip("/"), FILE_NAME))
-    _make_parent_dirs(path)
+    if (mode & S_IFMT) != S_IFREG:
+        raise ConfigError("cannot write the calibration to %s: it is not a regular file (a device, "
+                          "fifo or socket); choose a file with %s" % (path, option_hint))
+
+
+def _new_file_mode(path):
+    import os
+    mode = _mode(path)
+    if mode is not None:
+        return mode & 0o7777
+    try:
+        umask = os.umask(0o022)
+        os.umask(umask)
+    except (AttributeError, OSError):
+        umask = 0o022
+    return 0o666 & ~umask
+
+
+def write_replacing(path, data):
+    """Writes bytes to path through a fresh temporary file in the same folder,
+    renamed over it: a failed write leaves the old file (and no temporary), and
+    nothing planted at a guessable name is followed. Raises OSError."""
+    import os
+    try:
+        import tempfile
+    except ImportError:
+        tempfile = None
+    if tempfile is None:        # MicroPython: no mkstemp; a fixed name beside the file
+        temporary = path + ".tmp"
+        try:
+            with open(temporary, "wb") as handle:
+                handle.write(data)
+            os.rename(temporary, path)
+        except OSError:
+            _remove_quietly(temporary)
+            raise
+        return
+    folder, name = os.path.split(path)
+    mode = _new_file_mode(path)
+    fd, temporary = tempfile.mkstemp(prefix="." + name + ".", suffix=".tmp", dir=folder or ".")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(temporary, mode)
+        os.replace(temporary, path)
+    except BaseException:
+        _remove_quietly(temporary)
+        raise
+
+
+def save_calibration(calibration, path=None, option_hint="--output FILE"):
+    """Writes the file through a temporary one renamed over it, so a failed
+    write never leaves a half-written calibration (nor the temporary) behind.
+    A symlinked path updates the link's target; anything but a regular file
+    (or nothing) at the path is refused. `option_hint` is the option that
+    chooses another place, named in the error."""
+    from device import tomlite
+    path = path or calibration.path or default_path()
+    check_target(path, option_hint)
+    target = real_target(path)
+    _make_parent_dirs(target, option_hint)
     text = tomlite.dumps(calibration.to_toml_data(),
                          "ALEX TCS3200 calibration, written by `alex color calibrate` on %s.\n"
                          "Frequencies in Hz at %d %% scaling; see device/calibration.py."
                          % (calibration.date, calibration.scaling_percent))
-    temporary = path + ".tmp"
     try:
-        with open(temporary, "w") as handle:
-            handle.write(text)
-        os.rename(temporary, path)
+        write_replacing(target, text.encode("utf-8"))
     except OSError as error:
-        _remove_quietly(temporary)
         raise ConfigError("cannot write the calibration to %s (%s): choose a writable place "
-                          "with --output FILE or $%s" % (path, _os_error_text(error), ENV_VAR))
+                          "with %s or $%s" % (path, _os_error_text(error), option_hint, ENV_VAR))
     calibration.path = path
     return path
 
@@ -270,7 +362,7 @@ def _os_error_text(error):
     return getattr(error, "strerror", None) or "OS error %s" % (error.args[0] if error.args else "?")
 
 
-def _make_parent_dirs(path):
+def _make_parent_dirs(path, option_hint="--output FILE"):
     """mkdir -p of the file's directory: an existing directory is fine, anything
     else in the way (a file, no permission) is an error naming it."""
     import os
@@ -294,21 +386,25 @@ def _make_parent_dirs(path):
             why = "it is a file, not a directory" if error.args and error.args[0] == EEXIST \
                 else "cannot make that directory: %s" % _os_error_text(error)
             raise ConfigError("cannot write the calibration to %s: %s, %s; choose another place "
-                              "with --output FILE or $%s" % (path, shown, why, ENV_VAR))
+                              "with %s or $%s" % (path, shown, why, option_hint, ENV_VAR))
 
 
 def backup_calibration(path):
-    """Copies an existing file to PATH.bak; returns that path, or None if there
-    was nothing to keep."""
-    try:
-        with open(path, "rb") as handle:
-            old = handle.read()
-    except OSError:
+    """Keeps the existing file as PATH.bak (written as the calibration is, so a
+    full disk leaves the old .bak, never an empty one); returns that path, or
+    None when there is no file. An old file that is there but cannot be read
+    is an error: the promise is that a recalibration is never a loss."""
+    if _mode(path) is None:
         return None
     backup = path + ".bak"
     try:
-        with open(backup, "wb") as handle:
-            handle.write(old)
+        old = read_small_file(path, "calibration file", 16 * MAX_FILE_BYTES)
+    except OSError as error:
+        raise ConfigError("cannot keep a copy of %s as %s: it cannot be read (%s); nothing was "
+                          "written: fix its permissions, move it away, or choose another file "
+                          "with --output FILE" % (path, backup, _os_error_text(error)))
+    try:
+        write_replacing(backup, old)    # a planted PATH.bak symlink is replaced, not followed
     except OSError as error:
         raise ConfigError("cannot keep a copy of %s as %s (%s): nothing was written"
                           % (path, backup, _os_error_text(error)))

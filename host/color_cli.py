@@ -199,10 +199,16 @@ def _ask(prompt, step):
         raise AlexError("stopped at the %s step; nothing was written" % step)
 
 
+MAX_SAMPLES = 100
+
+
+def _check_samples(args):
+    if not 1 <= args.samples <= MAX_SAMPLES:
+        raise AlexError("--samples must be 1..%d, not %d" % (MAX_SAMPLES, args.samples))
+
+
 def _measure(sensor, samples):
     from device.calibration import measure_reference
-    if samples < 1:
-        raise AlexError("--samples must be at least 1")
     return measure_reference(sensor, samples)
 
 
@@ -215,8 +221,13 @@ def _show(label, hz):
 
 
 def cmd_calibrate(args):
-    from device.calibration import Calibration, default_path, load_calibration, save_calibration
+    from device.calibration import (Calibration, _make_parent_dirs, backup_calibration,
+                                    check_target, default_path, load_calibration,
+                                    save_calibration)
+    from host.file_lock import FileLock
     path = args.output or default_path()
+    _check_samples(args)
+    check_target(path)              # before any prompt: a bad --output costs nothing
     hal, sensor, sim = _open(args)
     try:
         dark, white = _calibration_steps(args, sensor, sim, hal.name)
@@ -229,16 +240,18 @@ def cmd_calibrate(args):
         raise AlexError("calibration not saved: %s" % error)
     # The old file's learnt colours are kept, carried over to the new references.
     # The old file itself is kept as .bak: a recalibration is never a loss.
-    exists = _exists(path)
-    kept, unreadable = 0, None
-    if exists:
-        try:
-            kept = calibration.adopt_learnt(load_calibration(path))
-        except ConfigError as error:
-            unreadable = error
-    from device.calibration import backup_calibration
-    backup = backup_calibration(path) if exists else None
-    save_calibration(calibration, path)
+    # Under the lock, so a `learn` writing meanwhile is not lost either.
+    _make_parent_dirs(path)
+    with FileLock(path, what="calibration file"):
+        exists = _exists(path)
+        kept, unreadable = 0, None
+        if exists:
+            try:
+                kept = calibration.adopt_learnt(load_calibration(path))
+            except ConfigError as error:
+                unreadable = error
+        backup = backup_calibration(path) if exists else None
+        save_calibration(calibration, path)
     print("Saved to %s (%s)." % (path, calibration.date))
     if kept:
         print("Kept the old file's %d learnt colour(s) (%s), carried over to the new references."
@@ -293,13 +306,15 @@ def _distances(text):
 def cmd_learn(args):
     from device.calibration import load_calibration, save_calibration
     from device import tomlite
+    from host.file_lock import FileLock
     name = args.name.strip().lower()
     if not name or name == UNKNOWN or any(c not in tomlite.BARE_KEY_CHARS for c in name):
         raise AlexError("a colour name is letters, digits, _ or - (and not 'unknown'), not %r" % args.name)
     distances = _distances(args.distances)
-    calibration = load_calibration(args.calibration)
+    _check_samples(args)
+    measured_under = load_calibration(args.calibration)   # refuse a bad file before any prompt
     hal, sensor, sim = _open(args, scene_color=name)
-    before = len(calibration.learnt.get(name, []))
+    readings = []
     try:
         for distance_cm in distances:
             _ask("Hold the %s card %g cm in front of the sensor." % (name, distance_cm),
@@ -309,10 +324,21 @@ def cmd_learn(args):
                 sim.refresh()
             hz = _measure(sensor, args.samples)
             _show("%s at %g cm" % (name, distance_cm), hz)
-            calibration.learn(name, hz[:3], distance_cm)
+            readings.append((hz[:3], distance_cm))
     finally:
         hal.close()
-    path = save_calibration(calibration)
+    # Another `alex color learn` (or calibrate) may have written the file while
+    # the cards were held up: merge into what is there now, under the lock.
+    with FileLock(measured_under.path, what="calibration file"):
+        calibration = load_calibration(measured_under.path)
+        before = len(calibration.learnt.get(name, []))
+        same_refs = (calibration.dark_hz == measured_under.dark_hz and
+                     calibration.white_hz == measured_under.white_hz)
+        for hz_rgb, distance_cm in readings:
+            if not same_refs:   # recalibrated meanwhile: carry the reading over, as calibrate does
+                hz_rgb = reexpress(hz_rgb, measured_under.references(), calibration.references())
+            calibration.learn(name, hz_rgb, distance_cm)
+        path = save_calibration(calibration, option_hint="--calibration FILE")
     print("Learnt %s: %d reading(s) added (%d in all) to %s." % (
         name, len(distances), before + len(distances), path))
     return 0

@@ -179,7 +179,7 @@ def test_a_failed_write_removes_its_temporary(tmp_path, monkeypatch):
 
     def refuse(src, dst):
         raise PermissionError(13, "Permission denied")
-    monkeypatch.setattr(os, "rename", refuse)
+    monkeypatch.setattr(os, "replace", refuse)
     with pytest.raises(ConfigError) as info:
         save_calibration(sample_calibration(), path)
     assert path in str(info.value) and "Permission denied" in str(info.value)
