@@ -71,38 +71,106 @@ def _args(line, low, high, usage):
 
 
 class Recorder:
-    """Telemetry to CSV, one row per sample, header first."""
+    """Telemetry to CSV, one row per sample, header first.
 
-    def __init__(self, path):
-        try:
-            self.file = open(path, "w", newline="")
-        except OSError as error:
-            raise AlexError("cannot write the record file %s: %s (check the directory "
-                            "exists and is writable)" % (path, error.strerror or error)) from None
-        self.columns = ["host_time_s", "seq"] + list(m.BY_NAME["TELEMETRY"].field_names)
-        self.writer = csv.writer(self.file)
-        self.writer.writerow(self.columns)
-        self.file.flush()  # the header is on disk before the first sample
+    Made before the link is up, so a bad path is refused before anything
+    happens, but the file is opened only by open(), once the link is up: a
+    console that cannot connect leaves an existing file as it was. An
+    existing file is never cut down silently: it is refused unless mode is
+    "a" (append rows; a header only if the file is empty) or "w" (--force).
+    A write error (a full disk) stops the recording, is reported once, and
+    makes the console's exit code non-zero."""
+
+    def __init__(self, path, mode=None, script_path=None, on_error=None):
+        self.path = path
+        self.mode = mode
+        self.on_error = on_error
+        self.error = None
+        self.file = None
         self.lock = threading.Lock()
         self.rows = 0
+        self.columns = ["host_time_s", "seq"] + list(m.BY_NAME["TELEMETRY"].field_names)
+        self._check(script_path)
+
+    def _fail(self, why):
+        raise AlexError("cannot write the record file %s: %s" % (self.path, why))
+
+    def _check(self, script_path):
+        path = self.path
+        if script_path and script_path != "-" and _same_file(path, script_path):
+            self._fail("it is the --script file; recording would destroy the script: "
+                       "choose another name")
+        if os.path.isdir(path):
+            self._fail("it is a directory; give a file name such as %s" % os.path.join(
+                path, "run.csv"))
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            self._fail("No such file or directory: %s (check the directory exists and is "
+                       "writable)" % folder)
+        if self.mode is None and os.path.isfile(path) and os.path.getsize(path) > 0:
+            self._fail("it exists and would be overwritten: pass --append to add rows to it, "
+                       "--force to replace it, or choose another name")
+
+    def open(self):
+        mode = self.mode or "w"
+        try:
+            self.file = open(self.path, mode, newline="")
+        except OSError as error:
+            self._fail("%s (check the directory exists and is writable)"
+                       % (error.strerror or error))
+        try:
+            if mode == "w" or self.file.tell() == 0:
+                csv.writer(self.file).writerow(self.columns)
+            self.file.flush()  # the header is on disk before the first sample
+        except OSError as error:
+            try:
+                self.file.close()
+            except OSError:
+                pass
+            self._fail(error.strerror or str(error))
+        self.writer = csv.writer(self.file)
         self._flushed = time.monotonic()
+
+    def _write_failed(self, error):
+        """Called with the lock held."""
+        self.error = "recording stopped: cannot write %s (%s); %d row(s) recorded" % (
+            self.path, error.strerror or error, self.rows)
+        try:
+            self.file.close()
+        except OSError:
+            pass
+        if self.on_error:
+            self.on_error(self.error)
 
     def __call__(self, sample):
         with self.lock:
-            if self.file.closed:
+            if self.file is None or self.file.closed:
                 return
-            self.writer.writerow(["%.6f" % sample["host_time_s"]] +
-                                 [sample[c] for c in self.columns[1:]])
-            self.rows += 1
-            now = time.monotonic()
-            if now - self._flushed >= RECORD_FLUSH_S:
-                self.file.flush()
-                self._flushed = now
+            try:
+                self.writer.writerow(["%.6f" % sample["host_time_s"]] +
+                                     [sample[c] for c in self.columns[1:]])
+                self.rows += 1
+                now = time.monotonic()
+                if now - self._flushed >= RECORD_FLUSH_S:
+                    self.file.flush()
+                    self._flushed = now
+            except OSError as error:
+                self._write_failed(error)
 
     def close(self):
         with self.lock:
-            if not self.file.closed:
-                self.file.close()
+            if self.file is not None and not self.file.closed:
+                try:
+                    self.file.close()
+                except OSError as error:
+                    self._write_failed(error)
+
+
+def _same_file(a, b):
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
 
 
 class Console(cmd.Cmd):
@@ -465,14 +533,20 @@ def run_console(args):
     previous = {}
     signalled = True  # until _run returns normally: then the old handlers come back
     try:
-        recorder = Recorder(args.record) if args.record else None
+        if args.record:
+            recorder = Recorder(args.record, mode=_record_mode(args), script_path=args.script,
+                                on_error=_note)
         session = Session(args.port, baudrate=args.baud, timeout_s=args.timeout,
                           retries=args.retries, boot_wait_s=args.boot_wait,
                           on_telemetry=recorder, on_event=_note)
         previous = _install_signal_handlers()
-        code = _run(args, session, script)
+        code = _run(args, session, script, recorder)
         if code not in SIGNAL_EXIT.values():
             signalled = False
+        if recorder:
+            recorder.close()
+            if recorder.error and code == 0:
+                code = 1
         return code
     except Terminated as stop:
         # A signal before the console ran (while connecting): nothing moves yet.
@@ -495,8 +569,18 @@ def run_console(args):
                 pass
 
 
-def _run(args, session, script):
+def _record_mode(args):
+    if getattr(args, "force", False) and getattr(args, "append", False):
+        raise AlexError("--append and --force contradict each other: choose one")
+    if getattr(args, "append", False):
+        return "a"
+    return "w" if getattr(args, "force", False) else None
+
+
+def _run(args, session, script, recorder=None):
     session.open()
+    if recorder:
+        recorder.open()     # only now: a console that cannot connect leaves the file alone
     console = Console(session, speed_mm_s=args.speed, turn_speed_deg_s=args.turn_speed,
                       echo=script is not None, stdin=script,
                       color_service_factory=lambda: _open_color_service(args))

@@ -61,7 +61,13 @@ def register(subparsers):
     console.add_argument("--script", metavar="FILE",
                          help="run the commands in FILE ('-' for stdin) and exit; "
                               "the exit code is 1 if any command failed")
-    console.add_argument("--record", metavar="FILE.csv", help="record telemetry to a CSV file")
+    console.add_argument("--record", metavar="FILE.csv",
+                         help="record telemetry to a CSV file (an existing file is refused "
+                              "unless --append or --force)")
+    console.add_argument("--append", action="store_true",
+                         help="with --record: add rows to an existing file")
+    console.add_argument("--force", action="store_true",
+                         help="with --record: replace an existing file")
     console.add_argument("--speed", type=_whole(MOVE_SPEED[0], MOVE_SPEED[1], "--speed"),
                          default=150, metavar="MM_S",
                          help="speed for f/b/goto (mm/s, %d..%d, default 150)" % MOVE_SPEED)
