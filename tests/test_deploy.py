@@ -95,6 +95,29 @@ def test_bad_arguments(tmp_path, args, clue):
     assert result.returncode == 2 and clue in result.stderr
 
 
+@pytest.mark.parametrize("args, clue", [
+    (["--dir", "--dry-run", "pi@alex.local"], "not the option '--dry-run'"),
+    (["--dir", "-n", "pi@alex.local"], "not the option '-n'"),
+    (["--dir=alex", "pi@alex.local"], "with a space"),
+    (["--dir"], "--dir needs a directory"),
+    (["--dry-run", "--dir"], "--dir needs a directory"),
+    (["-oProxyCommand=x"], "unknown option"),
+])
+def test_an_option_value_that_is_an_option_runs_nothing(tmp_path, args, clue):
+    """`--dir --dry-run HOST` once rsynced into ~/--dry-run for real."""
+    path = fake_bin(tmp_path, ["ssh", "rsync"])
+    result = run([str(DEPLOY), *args], path, tmp_path)
+    assert result.returncode == 2 and clue in result.stderr, result.stderr
+    assert log(tmp_path) == [] and "Deploying" not in result.stdout
+
+
+def test_a_directory_starting_with_a_dash_can_be_given_as_dot_slash(tmp_path):
+    path = fake_bin(tmp_path, ["ssh", "rsync"])
+    result = run([str(DEPLOY), "--dry-run", "--dir", "./-odd", "pi@alex.local"], path, tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "pi@alex.local:-odd/" in result.stdout and log(tmp_path) == []
+
+
 def run_remote(tmp_path, directory="alex", groups=("gpio", "dialout"), old_venv=None):
     """The Pi side, run here against a copy of the project with fake sudo,
     systemctl, udevadm, getent and python3 (no real system is touched)."""

@@ -3,6 +3,7 @@
 # install and restart the alex systemd service.
 #
 #   tools/deploy_pi.sh [--dry-run] [--dir DIR] HOST
+#   (an option value may not start with "-": give such a DIR as ./-DIR)
 #
 #   HOST       what ssh takes: pi@alex.local, or a Host from ~/.ssh/config
 #   --dir DIR  where on the Pi, relative to the user's home (default: alex)
@@ -31,8 +32,12 @@ while [ "$#" -gt 0 ]; do
         -n|--dry-run) dry_run=1 ;;
         --dir)
             [ "$#" -ge 2 ] || die "--dir needs a directory"
+            case "$2" in
+                -*) die "--dir needs a directory, not the option '$2' (a directory starting with '-' can be given as ./$2)" ;;
+            esac
             remote_dir="$2"
             shift ;;
+        --dir=*) die "write --dir DIR, with a space: '$1' is not understood" ;;
         -h|--help) usage; exit 0 ;;
         -*) usage; die "unknown option: $1" ;;
         *)
@@ -42,6 +47,9 @@ while [ "$#" -gt 0 ]; do
     shift
 done
 [ -n "$host" ] || { usage; die "which Pi? give HOST, e.g. pi@alex.local"; }
+case "$host" in
+    -*) die "HOST must not start with '-' (ssh would take '$host' as an option)" ;;
+esac
 case "$remote_dir" in
     /*|*..*|"~"*|"") die "--dir must be a path inside the Pi user's home, not '$remote_dir'" ;;
 esac
