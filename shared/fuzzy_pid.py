@@ -21,6 +21,7 @@ from shared.fixed import SPAN_U, mantissa_shift, mul_shift, saturate, shr_round,
 from shared.fuzzy.engine_fixed import FixedEngine
 from shared.fuzzy.system import DEFAULT_POINTS, DEFUZZ_EXACT
 from shared.fuzzy_pid_rules import INPUT_NAMES, OUTPUT_NAMES, build_seed_system
+from shared.pid import PID, PIDFixed, check_inputs, check_int_inputs
 
 GAIN_NAMES = ("kp", "ki", "kd")
 MANTISSA_BITS = 17
@@ -106,18 +107,23 @@ class FuzzyPID:
         self.deltas = [0.0, 0.0, 0.0]       # last dKp, dKi, dKd in universe units
 
     def update(self, setpoint, measurement):
+        # Checked before anything changes: a rejected input leaves the state
+        # (last error, deltas, gains) as it was, so the next valid step is normal.
+        check_inputs(setpoint, measurement)
         error = setpoint - measurement
         change = 0.0 if self.last_error is None else error - self.last_error
-        self.last_error = error
         outputs = self.system.evaluate([self.tuning.ke * error, self.tuning.kec * change],
                                        self.defuzz, self.points)
         gains = []
+        deltas = []
         for g in range(3):
             delta = outputs[self.order[g]]
-            self.deltas[g] = delta
+            deltas.append(delta)
             low, high = self.tuning.ranges[g]
             gains.append(saturate(self.base_gains[g] + delta * self.tuning.scales[g], low, high))
         self.pid.set_gains(gains[0], gains[1], gains[2])
+        self.last_error = error
+        self.deltas[:] = deltas
         return self.pid.update(setpoint, measurement)
 
     def reset(self, measurement=0.0):
@@ -198,6 +204,8 @@ class FuzzyPIDFixed:
         self.started = False
 
     def update(self, setpoint, measurement):
+        if not (isinstance(setpoint, int) and isinstance(measurement, int)):
+            check_int_inputs(setpoint, measurement, "FuzzyPIDFixed")
         # Saturated first (as PIDFixed does), so error and change stay within 2**30.
         setpoint = saturate(setpoint, -INPUT_LIMIT, INPUT_LIMIT)
         measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
@@ -250,8 +258,6 @@ def seed_fuzzy_pid_fixed(axis="forward", pwm_limit=255, error_max_ticks=SEED_ERR
     encoder-tick error in, signed PWM out, the seed's gains as the base."""
     if axis not in SEED_AXES:
         raise ConfigError(f"unknown axis '{axis}' (use {' or '.join(sorted(SEED_AXES))})")
-    # Imported here: shared.pid is only needed by whoever builds a controller.
-    from shared.pid import PIDFixed
     gains = SEED_AXES[axis]
     pid = PIDFixed.from_per_sample_gains(gains[0], gains[1], gains[2], -pwm_limit, pwm_limit)
     return FuzzyPIDFixed(pid, FuzzyTuning.around(gains, error_max_ticks, error_step_max_ticks))
@@ -263,7 +269,6 @@ def seed_fuzzy_pid(axis="forward", dt_s=0.01, pwm_limit=255,
     """The same controller on the float path (per-second PID gains)."""
     if axis not in SEED_AXES:
         raise ConfigError(f"unknown axis '{axis}' (use {' or '.join(sorted(SEED_AXES))})")
-    from shared.pid import PID
     kp, ki, kd = SEED_AXES[axis]
     pid = PID.from_per_sample_gains(kp, ki, kd, dt_s, -pwm_limit, pwm_limit)
     tuning = FuzzyTuning.around((pid.kp, pid.ki, pid.kd), error_max_ticks, error_step_max_ticks)

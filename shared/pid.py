@@ -68,14 +68,69 @@ OUTPUT_FRACTION_BITS = 12
 ONE_OUTPUT_Q12 = 1 << OUTPUT_FRACTION_BITS
 
 
-FLOAT_INPUT_LIMIT = 1e300
+# The float PID's bounds. Every number that enters is checked against them,
+# and they keep every intermediate finite (no inf, so no inf - inf or 0 * inf
+# NaN): a rate is at most 2 * 1e100 / 1e-100, a term at most 1e100 * 2e200,
+# a sum of terms and limits stays below 1e301. A comparison with NaN is False,
+# so each check refuses NaN as well as inf.
+FLOAT_INPUT_LIMIT = 1e100       # setpoint, measurement, manual output
+FLOAT_GAIN_LIMIT = 1e100        # |kp|, |ki|, |kd|
+FLOAT_DT_MIN_S = 1e-100
+FLOAT_TIME_LIMIT_S = 1e100      # dt_s, d_filter_tau_s
+FLOAT_OUTPUT_LIMIT = 1e300      # |out_min|, |out_max|
 
 
 class PIDInputError(AlexError):
     """A setpoint or measurement that is not a finite number."""
 
 
-def _check_limits(out_min, out_max):
+def _is_number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_number(value, what, low, high, error=ConfigError):
+    """Refuses anything but a number in [low, high] (NaN and inf included)."""
+    if not (_is_number(value) and low <= value <= high):
+        raise error("%s must be a finite number from %g to %g, got %r" % (what, low, high, value))
+
+
+def _check_gains(kp, ki, kd, who="PID"):
+    _check_number(kp, who + " kp", -FLOAT_GAIN_LIMIT, FLOAT_GAIN_LIMIT)
+    _check_number(ki, who + " ki", -FLOAT_GAIN_LIMIT, FLOAT_GAIN_LIMIT)
+    _check_number(kd, who + " kd", -FLOAT_GAIN_LIMIT, FLOAT_GAIN_LIMIT)
+
+
+def _check_timing(dt_s, d_filter_tau_s, who="PID"):
+    _check_number(dt_s, who + " dt_s", FLOAT_DT_MIN_S, FLOAT_TIME_LIMIT_S)
+    _check_number(d_filter_tau_s, who + " d_filter_tau_s", 0.0, FLOAT_TIME_LIMIT_S)
+
+
+def check_inputs(setpoint, measurement):
+    """Refuses a setpoint or measurement that is not a finite number (within
+    +-FLOAT_INPUT_LIMIT) before anything changes."""
+    if not (_is_number(setpoint) and _is_number(measurement)
+            and -FLOAT_INPUT_LIMIT < setpoint < FLOAT_INPUT_LIMIT
+            and -FLOAT_INPUT_LIMIT < measurement < FLOAT_INPUT_LIMIT):
+        raise PIDInputError("PID setpoint and measurement must be finite numbers within "
+                            "+-%g, got %r and %r" % (FLOAT_INPUT_LIMIT, setpoint, measurement))
+
+
+def _is_int(value):
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def check_int_inputs(setpoint, measurement, who="PIDFixed"):
+    """The integer path takes ints (encoder ticks), never a float: a float would
+    end in a bare TypeError deep in a shift, or lose its fraction silently."""
+    if not (_is_int(setpoint) and _is_int(measurement)):
+        raise PIDInputError("%s setpoint and measurement must be whole numbers (int), got %r "
+                            "and %r: round them first, or use the float PID" % (
+                                who, setpoint, measurement))
+
+
+def _check_limits(out_min, out_max, limit=FLOAT_OUTPUT_LIMIT):
+    _check_number(out_min, "PID out_min", -limit, limit)
+    _check_number(out_max, "PID out_max", -limit, limit)
     if not out_min < out_max:
         raise ConfigError("PID output limits need out_min < out_max, got %r and %r"
                           % (out_min, out_max))
@@ -86,11 +141,9 @@ class PID:
 
     def __init__(self, kp, ki, kd, dt_s, out_min, out_max, d_filter_tau_s=0.0,
                  reverse=False):
-        if not dt_s > 0:
-            raise ConfigError("PID dt_s must be > 0, got %r" % (dt_s,))
-        if not d_filter_tau_s >= 0:
-            raise ConfigError("PID d_filter_tau_s must be >= 0, got %r" % (d_filter_tau_s,))
+        _check_timing(dt_s, d_filter_tau_s)
         _check_limits(out_min, out_max)
+        _check_gains(kp, ki, kd)
         self.dt_s = dt_s
         self.out_min = out_min
         self.out_max = out_max
@@ -115,11 +168,15 @@ class PID:
         """Arduino-style gains, one term per loop iteration (u = kp*e +
         ki*sum(e) + kd*(e - e_prev), here with the derivative on measurement),
         as in the seed's §2.5.2 tuning tables, turned into per-second units."""
+        _check_timing(dt_s, d_filter_tau_s)
+        _check_gains(kp, ki_per_sample, kd_per_sample, "PID per-sample")
         return cls(kp, ki_per_sample / dt_s, kd_per_sample * dt_s, dt_s, out_min,
                    out_max, d_filter_tau_s, reverse)
 
     def reset(self, measurement=0.0):
         """Back to automatic mode with an empty integral and no derivative history."""
+        _check_number(measurement, "PID reset measurement", -FLOAT_INPUT_LIMIT, FLOAT_INPUT_LIMIT,
+                      PIDInputError)
         self.auto = True
         self.integral = 0.0
         self.p_term = 0.0
@@ -138,6 +195,7 @@ class PID:
         sums, so a ki change never bumps. With bumpless=True (an operator's edit)
         the kp and kd change is folded into the integral as well, so the last
         output is unchanged; the fuzzy-PID's every-step retuning must not do this."""
+        _check_gains(kp, ki, kd)
         if bumpless and self.auto:
             new_p = kp * self.error
             new_d = -kd * self.rate
@@ -152,12 +210,15 @@ class PID:
 
     def set_manual(self, output):
         """Hold `output` (clamped); update() returns it and tracks the measurement."""
+        _check_number(output, "PID manual output", -FLOAT_INPUT_LIMIT, FLOAT_INPUT_LIMIT,
+                      PIDInputError)
         self.auto = False
         self.output = saturate(output, self.out_min, self.out_max)
 
     def set_auto(self, setpoint, measurement):
         """Bumpless manual -> auto: the integral takes what the P term leaves of
         the held output, so the first automatic step starts where manual ended."""
+        check_inputs(setpoint, measurement)
         self.error = self.direction * (setpoint - measurement)
         self.last_measurement = measurement
         # The derivative restarts from rest: a rate seen in manual would be a kick.
@@ -174,8 +235,7 @@ class PID:
         # before anything changes (the comparison is False for NaN and inf).
         if not (-FLOAT_INPUT_LIMIT < setpoint < FLOAT_INPUT_LIMIT
                 and -FLOAT_INPUT_LIMIT < measurement < FLOAT_INPUT_LIMIT):
-            raise PIDInputError("PID setpoint and measurement must be finite numbers, got "
-                                "%r and %r" % (setpoint, measurement))
+            check_inputs(setpoint, measurement)
         # Derivative on measurement: d(error)/dt = -d(measurement)/dt except at a
         # setpoint step, where the error's derivative would be a spike (a kick).
         raw_rate = self.direction * (measurement - self.last_measurement) / self.dt_s
@@ -244,6 +304,10 @@ class PIDFixed:
 
     def __init__(self, kp_q16, ki_q16, kd_q16, out_min, out_max,
                  d_filter_alpha_q15=ONE_Q15, reverse=False):
+        if not (_is_int(out_min) and _is_int(out_max) and _is_int(d_filter_alpha_q15)):
+            raise ConfigError("PIDFixed output limits and d_filter_alpha_q15 must be whole "
+                              "numbers (int), got %r, %r and %r"
+                              % (out_min, out_max, d_filter_alpha_q15))
         _check_limits(out_min, out_max)
         if out_min < -OUTPUT_LIMIT or out_max > OUTPUT_LIMIT:
             raise ConfigError("PIDFixed output limits must lie within +-%d, got %r and %r"
@@ -271,10 +335,8 @@ class PIDFixed:
     def from_float(cls, kp, ki, kd, dt_s, out_min, out_max, d_filter_tau_s=0.0,
                    reverse=False):
         """Per-second gains as for PID, converted once at configuration time."""
-        if not dt_s > 0:
-            raise ConfigError("PIDFixed dt_s must be > 0, got %r" % (dt_s,))
-        if not d_filter_tau_s >= 0:
-            raise ConfigError("PIDFixed d_filter_tau_s must be >= 0, got %r" % (d_filter_tau_s,))
+        _check_timing(dt_s, d_filter_tau_s, "PIDFixed")
+        _check_gains(kp, ki, kd, "PIDFixed")
         alpha_q15 = max(1, to_fixed(dt_s / (d_filter_tau_s + dt_s), 15))
         return cls(to_fixed(kp, 16), to_fixed(ki * dt_s, 16), to_fixed(kd / dt_s, 16),
                    out_min, out_max, alpha_q15, reverse)
@@ -283,11 +345,15 @@ class PIDFixed:
     def from_per_sample_gains(cls, kp, ki_per_sample, kd_per_sample, out_min, out_max,
                               d_filter_alpha_q15=ONE_Q15, reverse=False):
         """The seed's Arduino gains (its §2.5.2 tuning tables) are already per sample."""
+        _check_gains(kp, ki_per_sample, kd_per_sample, "PIDFixed")
         return cls(to_fixed(kp, 16), to_fixed(ki_per_sample, 16), to_fixed(kd_per_sample, 16),
                    out_min, out_max, d_filter_alpha_q15, reverse)
 
     def reset(self, measurement=0):
         """Back to automatic mode with an empty integral and no derivative history."""
+        if not _is_int(measurement):
+            raise PIDInputError("PIDFixed reset measurement must be a whole number (int), got %r"
+                                % (measurement,))
         self.auto = True
         self.integral_q12 = 0
         self.p_q12 = 0
@@ -300,6 +366,9 @@ class PIDFixed:
 
     def set_gains_q16(self, kp_q16, ki_q16, kd_q16, bumpless=False):
         """New gains from the next step on; see PID.set_gains for bumpless."""
+        if not (_is_int(kp_q16) and _is_int(ki_q16) and _is_int(kd_q16)):
+            raise ConfigError("PIDFixed Q16 gains must be whole numbers (int), got %r, %r and %r: "
+                              "use PIDFixed.from_float for float gains" % (kp_q16, ki_q16, kd_q16))
         kp_q16 = saturate(kp_q16, -GAIN_LIMIT_Q16, GAIN_LIMIT_Q16)
         ki_q16 = saturate(ki_q16, -GAIN_LIMIT_Q16, GAIN_LIMIT_Q16)
         kd_q16 = saturate(kd_q16, -GAIN_LIMIT_Q16, GAIN_LIMIT_Q16)
@@ -331,11 +400,15 @@ class PIDFixed:
 
     def set_manual(self, output):
         """Hold `output` (clamped); update() returns it and tracks the measurement."""
+        if not _is_int(output):
+            raise PIDInputError("PIDFixed manual output must be a whole number (int), got %r"
+                                % (output,))
         self.auto = False
         self.output = saturate(output, self.out_min, self.out_max)
 
     def set_auto(self, setpoint, measurement):
         """Bumpless manual -> auto, as PID.set_auto."""
+        check_int_inputs(setpoint, measurement)
         setpoint = saturate(setpoint, -INPUT_LIMIT, INPUT_LIMIT)
         measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
         self.error = saturate(self.direction * (setpoint - measurement),
@@ -352,6 +425,8 @@ class PIDFixed:
 
     def update(self, setpoint, measurement):
         """One step; returns the integer output, within [out_min, out_max]."""
+        if not (isinstance(setpoint, int) and isinstance(measurement, int)):
+            check_int_inputs(setpoint, measurement)
         setpoint = saturate(setpoint, -INPUT_LIMIT, INPUT_LIMIT)
         measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
         # Derivative on measurement (no kick on a setpoint step), low-pass filtered.
