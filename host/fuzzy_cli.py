@@ -89,7 +89,13 @@ def cmd_eval(args):
             continue
         values = parse_input_line(line, line_no, names)
         outputs = evaluate(values)
-        out.write(json.dumps({v.name: y for v, y in zip(system.outputs, outputs)}) + "\n")
+        try:   # JSON has no Infinity or NaN: never print one as if it were JSON
+            text = json.dumps({v.name: y for v, y in zip(system.outputs, outputs)},
+                              allow_nan=False)
+        except ValueError:
+            raise AlexError(f"stdin line {line_no}: the result {outputs} is not a finite "
+                            f"number, which JSON cannot carry; check the system's ranges")
+        out.write(text + "\n")
         out.flush()
     return 0
 

@@ -40,14 +40,31 @@ def u_to_value(var, u):
     return var.low + u * (var.high - var.low) / SPAN_U
 
 
+def _where(thing):
+    """'file.fis:12: ' for a variable or set read from a .fis file, else ''."""
+    where = getattr(thing, "where", None)
+    return where + ": " if where else ""
+
+
 def _term_u(var, term):
     span = var.high - var.low
+    limit = BREAKPOINT_LIMIT_U / SPAN_U
+    # Checked as floats first: a set at -1e308, or a range 5e-324 wide, would
+    # overflow the conversion to an int.
+    for p in (term.a, term.b, term.c, term.d):
+        position = (p - var.low) / span
+        if not -limit <= position <= limit:
+            raise FuzzyError(f"{_where(term)}set '{term.name}' of '{var.name}' reaches "
+                             f"{term.params} far outside the range [{var.low}, {var.high}]: the "
+                             f"fixed-point path holds sets within 3 range-widths of it (trim the "
+                             f"set, or widen a range this narrow; the float path is fine)")
     points_u = [to_fixed((p - var.low) / span, 12) for p in (term.a, term.b, term.c, term.d)]
     for p in points_u:
         if not -BREAKPOINT_LIMIT_U <= p <= BREAKPOINT_LIMIT_U:
-            raise FuzzyError(f"set '{term.name}' of '{var.name}' reaches {term.params} far outside "
-                             f"the range [{var.low}, {var.high}]: the fixed-point path holds sets "
-                             f"within 3 range-widths of it (trim the set; the float path is fine)")
+            raise FuzzyError(f"{_where(term)}set '{term.name}' of '{var.name}' reaches "
+                             f"{term.params} far outside the range [{var.low}, {var.high}]: the "
+                             f"fixed-point path holds sets within 3 range-widths of it (trim the "
+                             f"set; the float path is fine)")
     return points_u
 
 

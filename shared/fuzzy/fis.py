@@ -41,7 +41,20 @@ def _int(text, where):
         raise FisError(f"{where}: expected an integer, got '{text.strip()}'")
 
 
+def _number_suffix(text, prefix):
+    """The n of 'Input12' / 'MF3' as an int, or None. ASCII digits only: '²'
+    and other Unicode digits pass str.isdigit() but int() refuses them."""
+    if not text.startswith(prefix):
+        return None
+    digits = text[len(prefix):]
+    if not digits or any(c < "0" or c > "9" for c in digits):
+        return None
+    return int(digits)
+
+
 def read_fis(text, source="<fis>"):
+    if text.startswith("\ufeff"):     # a UTF-8 byte order mark, as some Windows editors write
+        text = text[1:]
     sections = []      # (name, line_no, {key: (value, line_no)})
     rules = []         # (line_no, text)
     current = None
@@ -89,8 +102,9 @@ def read_fis(text, source="<fis>"):
     def variables(prefix):
         found = []
         for section in sections:
-            if section[0].startswith(prefix) and section[0][len(prefix):].isdigit():
-                found.append((int(section[0][len(prefix):]), section))
+            number = _number_suffix(section[0], prefix)
+            if number is not None:
+                found.append((number, section))
         found.sort(key=lambda item: item[0])
         result = []
         for expected_number, (number, section) in enumerate(found, 1):
@@ -100,10 +114,22 @@ def read_fis(text, source="<fis>"):
             result.append(_variable(section, source, get))
         return result
 
+    for section in sections:
+        for prefix in ("Input", "Output"):
+            if section[0].startswith(prefix) and _number_suffix(section[0], prefix) is None:
+                raise FisError(f"{source}:{section[1]}: [{section[0]}] is no section name: "
+                               f"variables are [{prefix}1], [{prefix}2], ... in ASCII digits")
     inputs = variables("Input")
     outputs = variables("Output")
     if not inputs or not outputs:
         raise FisError(f"{source}: needs at least one [Input1] and one [Output1]")
+    seen = {}
+    for var in inputs + outputs:
+        if var.name in seen:
+            first_line = seen[var.name]
+            raise FisError(f"{var.where}: a second variable named '{var.name}' (the first is at "
+                           f"line {first_line}): give each a name of its own")
+        seen[var.name] = var.where[len(source) + 1:]
     for key, have in (("NumInputs", inputs), ("NumOutputs", outputs)):
         if key in system[2]:
             value, line_no = system[2][key]
@@ -131,12 +157,16 @@ def _variable(section, source, get):
     if len(bounds) != 2:
         raise FisError(f"{source}:{range_line}: Range needs 2 numbers, got {len(bounds)}")
     terms = []
-    mf_keys = sorted((k for k in section[2] if k.startswith("MF") and k[2:].isdigit()),
-                     key=lambda k: int(k[2:]))
+    for key in section[2]:
+        if key.startswith("MF") and _number_suffix(key, "MF") is None:
+            raise FisError(f"{source}:{section[2][key][1]}: '{key}' is no MF key: MF keys are "
+                           f"MF1, MF2, ... in ASCII digits")
+    mf_keys = sorted((k for k in section[2] if _number_suffix(k, "MF") is not None),
+                     key=lambda k: _number_suffix(k, "MF"))
     for expected, key in enumerate(mf_keys, 1):
         value, line_no = section[2][key]
         where = f"{source}:{line_no}"
-        if int(key[2:]) != expected:
+        if _number_suffix(key, "MF") != expected:
             raise FisError(f"{where}: {key} out of order (expected MF{expected})")
         if ":" not in value or "," not in value:
             raise FisError(f"{where}: expected MF{expected}='name':'type',[params], "
@@ -144,7 +174,9 @@ def _variable(section, source, get):
         term_name, rest = value.split(":", 1)
         shape, params = rest.split(",", 1)
         try:
-            terms.append(Term(_unquote(term_name), _unquote(shape), _numbers(params, where)))
+            term = Term(_unquote(term_name), _unquote(shape), _numbers(params, where))
+            term.where = where              # so later checks (the fixed path) can name the line
+            terms.append(term)
         except FisError:
             raise
         except FuzzyError as error:
@@ -154,9 +186,11 @@ def _variable(section, source, get):
         if _int(value, f"{source}:{line_no}") != len(terms):
             raise FisError(f"{source}:{line_no}: NumMFs={value} but {len(terms)} MF lines")
     try:
-        return Variable(_unquote(name), bounds[0], bounds[1], terms)
+        variable = Variable(_unquote(name), bounds[0], bounds[1], terms)
     except FuzzyError as error:
         raise FisError(f"{source}:{range_line}: {error}")
+    variable.where = f"{source}:{section[1]}"
+    return variable
 
 
 def _rule_index(text):

@@ -15,7 +15,7 @@ antecedent[i] is the 1-based term of input i, 0 for "don't care" and -k for
 """
 import math
 
-from shared.fuzzy.terms import FuzzyError
+from shared.fuzzy.terms import VALUE_LIMIT, FuzzyError
 
 DEFUZZ_EXACT = "exact"
 DEFUZZ_DISCRETE = "discrete"
@@ -28,6 +28,9 @@ class Variable:
             raise FuzzyError(f"variable '{name}': range [{low}, {high}] must be finite")
         if not low < high:
             raise FuzzyError(f"variable '{name}': range [{low}, {high}] is empty")
+        if not (-VALUE_LIMIT <= low and high <= VALUE_LIMIT):
+            raise FuzzyError(f"variable '{name}': range [{low}, {high}] must lie within "
+                             f"+-{VALUE_LIMIT:g} (beyond it the centroid overflows)")
         if default is not None and not (math.isfinite(default) and low <= default <= high):
             raise FuzzyError(f"variable '{name}': the default {default} must lie in "
                              f"[{low}, {high}]")

@@ -14,6 +14,10 @@ class FuzzyError(AlexError):
 
 
 SHAPES = {"trimf": 3, "trapmf": 4}
+# Ranges and set parameters beyond +-1e100 are refused: the exact centroid
+# integrates x * x over the universe, which passes the largest float (~1.8e308)
+# from about 1e154 on, and would print an infinite result.
+VALUE_LIMIT = 1e100
 
 
 class Term:
@@ -28,6 +32,9 @@ class Term:
         for p in params:
             if not math.isfinite(p):
                 raise FuzzyError(f"set '{name}': parameters must be finite numbers, got {params}")
+            if not -VALUE_LIMIT <= p <= VALUE_LIMIT:
+                raise FuzzyError(f"set '{name}': parameters must lie within +-{VALUE_LIMIT:g}, "
+                                 f"got {params}")
         for i in range(len(params) - 1):
             if params[i] > params[i + 1]:
                 raise FuzzyError(f"set '{name}': {shape} parameters must be non-decreasing, "
