@@ -201,13 +201,15 @@ def load_calibration(path=None):
     from device import tomlite
     path = path or default_path()
     try:
-        with open(path) as handle:
-            text = handle.read()
+        text = read_small_file(path, "calibration file", MAX_FILE_BYTES).decode("utf-8")
     except UnicodeError:
         raise ConfigError("calibration file %s is not UTF-8 text (is it the right file?): run "
                           "`alex color calibrate` to write a new one, or pass --calibration FILE"
                           % path)
-    except OSError:
+    except OSError as error:
+        if error.args and error.args[0] in (EISDIR, EINVAL, EFBIG):
+            raise ConfigError("calibration file %s is unusable: %s; pass --calibration FILE"
+                              % (path, _os_error_text(error)))
         raise ConfigError("calibration file %s is missing or unreadable: run `alex color "
                           "calibrate` to make it, or pass --calibration FILE" % path)
     try:
@@ -218,20 +220,11 @@ def load_calibration(path=None):
     return calibration_from_toml_data(data, path)
 
 
-S_IFMT = 0o170000
-S_IFDIR = 0o040000
-S_IFREG = 0o100000
+from device.files import (EFBIG, EINVAL, EISDIR, S_IFDIR, S_IFMT, S_IFREG, file_mode as _mode,
+                          read_small_file)
+
 EEXIST = 17
 MAX_FILE_BYTES = 1 << 20    # a calibration is a few kB: anything bigger is the wrong file
-
-
-def _mode(path):
-    """The st_mode of path (following a symlink), or None if there is nothing there."""
-    import os
-    try:
-        return os.stat(path)[0]
-    except OSError:
-        return None
 
 
 def _is_directory(path):
@@ -245,22 +238,6 @@ def _remove_quietly(path):
         os.remove(path)
     except OSError:
         pass
-
-
-def read_small_file(path, what, limit=MAX_FILE_BYTES):
-    """The bytes of a regular file of at most `limit` bytes. A device, a fifo
-    or a huge file is refused (OSError with a reason), so /dev/zero is not read
-    forever."""
-    mode = _mode(path)
-    if mode is not None and (mode & S_IFMT) != S_IFREG:
-        raise OSError(21 if (mode & S_IFMT) == S_IFDIR else 22,
-                      "it is a directory" if (mode & S_IFMT) == S_IFDIR else
-                      "it is not a regular file (a device, fifo or socket)")
-    with open(path, "rb") as handle:
-        data = handle.read(limit + 1)
-    if len(data) > limit:
-        raise OSError(27, "it is larger than %d bytes, far more than any %s" % (limit, what))
-    return data
 
 
 def real_target(path):

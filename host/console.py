@@ -207,7 +207,8 @@ class Console(cmd.Cmd):
 
     def precmd(self, line):
         stripped = line.strip()
-        if self.echo and stripped and stripped != "EOF" and not stripped.startswith("#"):
+        at_end = stripped == "EOF" and getattr(self.stdin, "at_end", True)
+        if self.echo and stripped and not at_end and not stripped.startswith("#"):
             self.say("> " + stripped)
         return line
 
@@ -240,6 +241,11 @@ class Console(cmd.Cmd):
         self.fail("unknown command %r: type help for the list" % word)
 
     def do_EOF(self, line):
+        if not self.use_rawinput and not getattr(self.stdin, "at_end", True):
+            # the word EOF written in a script, not its end: a mistyped line
+            self.fail("unknown command 'EOF': type help for the list (a script ends at its "
+                      "last line; use quit to end it early)")
+            return False
         if self.use_rawinput:
             self.say("")
         return True
@@ -517,17 +523,18 @@ def run_console(args):
     script = None
     if args.script:
         if args.script == "-":
-            script = _lenient(sys.stdin)
+            script = BoundedLines(_lenient(sys.stdin), "stdin")
         else:
             try:
                 # A byte that is not UTF-8 becomes U+FFFD: that line then gets
                 # the usual one-line error and the script goes on.
                 script = open(args.script, encoding="utf-8", errors="replace")
+                script = BoundedLines(script, args.script)
             except OSError as error:
                 raise AlexError("cannot read the script %s: %s" % (
                     args.script, error.strerror or error)) from None
     elif not sys.stdin.isatty():
-        script = _lenient(sys.stdin)
+        script = BoundedLines(_lenient(sys.stdin), "stdin")
     recorder = None
     session = None
     previous = {}
@@ -558,7 +565,7 @@ def run_console(args):
             session.close()
         if recorder:
             recorder.close()
-        if script is not None and script is not sys.stdin:
+        if script is not None and not script.is_stdin:
             script.close()
         # After a signal the process is on its way out: a second Ctrl-C or
         # SIGTERM must not kill it mid-exit, so the handlers stay ignored.
@@ -648,6 +655,34 @@ def _ignore_signals():
         signum = getattr(signal, name, None)
         if signum is not None:
             signal.signal(signum, signal.SIG_IGN)
+
+
+MAX_SCRIPT_LINE = 4096
+
+
+class BoundedLines:
+    """A script's lines, each at most MAX_SCRIPT_LINE characters: a file with
+    no newline (/dev/zero, a binary) ends the console with one clear error
+    instead of growing one line without limit."""
+
+    def __init__(self, stream, name):
+        self.stream = stream
+        self.name = name
+        self.is_stdin = stream is sys.stdin
+        self.line_number = 0
+        self.at_end = False     # cmd.Cmd turns the end into the line 'EOF': tell them apart
+
+    def readline(self):
+        line = self.stream.readline(MAX_SCRIPT_LINE + 1)
+        self.at_end = not line
+        self.line_number += 1
+        if len(line) > MAX_SCRIPT_LINE:
+            raise AlexError("script %s: line %d is longer than %d characters: is it a text file "
+                            "of console commands?" % (self.name, self.line_number, MAX_SCRIPT_LINE))
+        return line
+
+    def close(self):
+        self.stream.close()
 
 
 def _lenient(stream):

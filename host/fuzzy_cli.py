@@ -11,6 +11,7 @@ import math
 import sys
 from pathlib import Path
 
+from device.files import read_small_file
 from shared.errors import AlexError
 from shared.fuzzy.engine_fixed import MAX_DISCRETE_POINTS, FixedEngine
 from shared.fuzzy.fis import read_fis, write_fis
@@ -20,6 +21,7 @@ from shared.fuzzy_pid_rules import BUILTIN_NAME, build_seed_system
 BUILTINS = {BUILTIN_NAME: build_seed_system}
 MAX_POINTS = 10001          # the discrete centroid's cost grows with N: beyond this, use exact
 MAX_STEPS = 401
+MAX_FIS_BYTES = 1 << 20     # a .fis of hundreds of rules is tens of kB
 
 
 def register(subparsers):
@@ -57,7 +59,7 @@ def load_system(args):
     if getattr(args, "fis", None):
         path = Path(args.fis)
         try:
-            text = path.read_text()
+            text = read_small_file(str(path), ".fis file", MAX_FIS_BYTES).decode("utf-8")
         except UnicodeDecodeError:
             raise AlexError(f"{path} is not a text file: a .fis file is MATLAB's plain-text "
                             f"format")

@@ -66,6 +66,9 @@ def default_backend():
 
 CONFIG_ENV_VAR = "ALEX_CONFIG"
 CONFIG_NAME = "alex.toml"
+CONFIG_MAX_BYTES = 1 << 16
+ENOENT = 2
+ENOTDIR = 20
 
 
 def config_path():
@@ -82,14 +85,18 @@ def configured_backend(path=None):
     the key) is absent. A file that is there but unreadable is an error that
     names it: a robot must not quietly run on the wrong back-end."""
     from shared.errors import ConfigError
+    from device.files import read_small_file
     path = path or config_path()
     try:
-        with open(path) as handle:
-            text = handle.read()
+        text = read_small_file(path, "config file", CONFIG_MAX_BYTES).decode("utf-8")
     except UnicodeError:
         raise ConfigError("config file %s is not UTF-8 text" % path)
-    except OSError:
-        return None
+    except OSError as error:
+        if error.args and error.args[0] in (ENOENT, ENOTDIR):
+            return None         # no file: the defaults
+        why = getattr(error, "strerror", None) or "OS error %s" % (error.args[0] if error.args else "?")
+        raise ConfigError("config file %s cannot be read (%s): fix it, or point %s at another "
+                          "file" % (path, why, CONFIG_ENV_VAR))
     from device import tomlite
     try:
         data = tomlite.loads(text)
