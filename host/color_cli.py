@@ -23,6 +23,7 @@ from shared.color.result import UNKNOWN, result_to_dict
 from shared.errors import AlexError, ConfigError
 
 from device.color_service import DEFAULT_READINGS_PER_RESULT
+from host import stdin_text
 
 DEFAULT_DISTANCES_CM = "2,5,8"
 
@@ -92,6 +93,9 @@ def _usage(parser):
 def parse_reading(line, line_number, units):
     try:
         data = json.loads(line)
+    except RecursionError:
+        raise AlexError("line %d: nested too deeply to be a reading: expected "
+                        "{\"r\": 252, \"g\": 399, \"b\": 258}" % line_number)
     except ValueError as error:
         raise AlexError("line %d: not JSON (%s): expected {\"r\": 252, \"g\": 399, \"b\": 258}"
                         % (line_number, error))
@@ -114,7 +118,13 @@ def parse_reading(line, line_number, units):
                             % (line_number, key, unit, shown))
         values.append(number)
     if units == "us":
-        return tuple(1e6 / v for v in values)
+        hz = tuple(1e6 / v for v in values)
+        for key, value, frequency in zip("rgb", values, hz):
+            if not math.isfinite(frequency):
+                raise AlexError("line %d: \"%s\" = %g µs is too short a period: its frequency "
+                                "is beyond any float; a TCS3200 period is some µs"
+                                % (line_number, key, value))
+        return hz
     return tuple(values)
 
 
@@ -147,7 +157,7 @@ def build_classifier(name, calibration_path):
 def cmd_classify(args):
     classifier, convert = build_classifier(args.classifier, args.calibration)
     out = sys.stdout
-    for line_number, line in enumerate(sys.stdin, 1):
+    for line_number, line in stdin_text.lines():
         if not line.strip():
             continue
         hz = convert(parse_reading(line, line_number, args.units))
@@ -191,7 +201,7 @@ def _open(args, scene_color=None):
 
 def _ask(prompt, step):
     print(prompt + " [Enter to read, q to quit] ", end="", flush=True)
-    answer = sys.stdin.readline()
+    answer = stdin_text.readline("the answer at the %s step" % step)
     print()
     if not answer:
         raise AlexError("calibration stopped: no answer at the %s step (end of input)" % step)

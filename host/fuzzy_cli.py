@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from device.files import read_small_file
+from host import stdin_text
 from shared.errors import AlexError
 from shared.fuzzy.engine_fixed import MAX_DISCRETE_POINTS, FixedEngine
 from shared.fuzzy.fis import read_fis, write_fis
@@ -86,7 +87,7 @@ def cmd_eval(args):
 
     names = [v.name for v in system.inputs]
     out = sys.stdout
-    for line_no, line in enumerate(sys.stdin, 1):
+    for line_no, line in stdin_text.lines():
         if not line.strip():
             continue
         values = parse_input_line(line, line_no, names)

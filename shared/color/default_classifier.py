@@ -275,7 +275,10 @@ class FeatureClassifier:
                 best, best_share, second_share = name, share, best_share
             elif share > second_share:
                 second_share = share
-        if memberships[best] < MIN_FIRING or best_share - second_share <= TIE_SHARE:
+        # best stays UNKNOWN when no share is a positive number (a reading so far
+        # off every set that all likelihoods underflow): that is no colour.
+        if best == UNKNOWN or memberships[best] < MIN_FIRING or \
+                best_share - second_share <= TIE_SHARE:
             return ColorResult(UNKNOWN, 0.0, memberships)
         # A distractor wins, but a victim is still plausible: missing a victim
         # costs more than a second look, so say so rather than rule it out.
