@@ -8,9 +8,10 @@ function, so the groups grow independently:
 A user mistake raises shared.errors.AlexError: one line on stderr, exit 2.
 """
 import argparse
+import os
 import sys
 
-from shared.errors import AlexError
+from shared.errors import AlexError, OutputError
 
 from host import color_cli, fuzzy_cli, link_cli
 
@@ -26,7 +27,68 @@ def build_parser():
     return parser
 
 
+class _CheckedStdout:
+    """sys.stdout whose write errors are an OutputError, told apart from any
+    other OSError (which stays a bug with its traceback)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text):
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            raise
+        except OSError as error:
+            raise OutputError("cannot write to stdout: %s" % (error.strerror or error)) from None
+
+    def flush(self):
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as error:
+            raise OutputError("cannot write to stdout: %s" % (error.strerror or error)) from None
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _silence_stdout():
+    """What is still buffered cannot be written: drop it, so the interpreter's
+    own flush at exit does not fail a second time with a traceback."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, AttributeError, ValueError):
+        pass
+
+
 def main(argv=None):
+    real_stdout = sys.stdout
+    sys.stdout = _CheckedStdout(real_stdout)
+    try:
+        try:
+            code = _main(argv)
+        except SystemExit as stop:      # argparse: --help, or a usage error
+            code = stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 2)
+        sys.stdout.flush()
+        return code
+    except OutputError as error:
+        print(f"alex: error: {error}", file=sys.stderr)
+        sys.stdout = real_stdout
+        _silence_stdout()
+        return 1
+    except BrokenPipeError:
+        sys.stdout = real_stdout
+        _silence_stdout()
+        return 0
+    finally:
+        sys.stdout = real_stdout
+
+
+def _main(argv):
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -34,14 +96,14 @@ def main(argv=None):
         return 2
     try:
         return args.func(args) or 0
+    except OutputError:
+        raise
     except AlexError as error:
         print(f"alex: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("alex: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        return 0
 
 
 if __name__ == "__main__":

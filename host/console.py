@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 
-from shared.errors import AlexError
+from shared.errors import AlexError, OutputError
 from shared.protocol import messages as m
 
 from host.link.session import (GAIN_NAMES, LinkError, LinkTimeout, NackError, OutOfRange,
@@ -229,6 +229,8 @@ class Console(cmd.Cmd):
             self.fail("out of range: %s" % error)
         except LinkError as error:
             self.fail("link: %s" % error)
+        except OutputError:
+            raise                   # stdout is gone: nothing more can be said there
         except AlexError as error:
             self.fail("%s: %s" % (stripped.split()[0], error))
         return False

@@ -159,6 +159,8 @@ def cmd_surface(args):
                         f"{len(system.inputs)}")
     if not 2 <= args.steps <= MAX_STEPS:
         raise AlexError(f"--steps must be 2..{MAX_STEPS}, got {args.steps}")
+    if args.out:
+        _check_out_dir(Path(args.out))      # before the tables: a mistake costs nothing
     x_name, y_name = system.inputs[0].name, system.inputs[1].name
     for j, var in enumerate(system.outputs):
         xs, ys, table = surface_grid(system, j, args.steps)
@@ -176,6 +178,12 @@ def cmd_surface(args):
     return 0
 
 
+def _check_out_dir(out_dir):
+    if out_dir.exists() and not out_dir.is_dir():
+        raise AlexError(f"--out {out_dir} is a file, not a directory: give a directory for the "
+                        f"PNGs (it is made if missing)")
+
+
 def write_surface_pngs(system, out_dir, steps=61):
     try:
         import matplotlib
@@ -184,7 +192,12 @@ def write_surface_pngs(system, out_dir, steps=61):
     except ImportError:
         raise AlexError("the PNG surfaces need matplotlib: pip install -e '.[plot]' "
                         "(the tables above need nothing)")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    _check_out_dir(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise AlexError(f"cannot make the directory {out_dir} for --out: "
+                        f"{error.strerror or error}") from None
     written = []
     x_name, y_name = system.inputs[0].name, system.inputs[1].name
     for j, var in enumerate(system.outputs):
@@ -200,8 +213,15 @@ def write_surface_pngs(system, out_dir, steps=61):
         ax.set_zlabel(var.name)
         ax.set_title(f"{system.name}: {x_name} - {y_name} - {var.name} rules")
         path = out_dir / f"{_file_safe(system.name)}-{_file_safe(var.name)}.png"
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        try:
+            if path.is_dir():
+                raise IsADirectoryError(21, "it is a directory")
+            fig.savefig(path, dpi=100)
+        except OSError as error:
+            raise AlexError(f"cannot write {path}: {error.strerror or error}; remove what is "
+                            f"in the way or choose another --out") from None
+        finally:
+            plt.close(fig)
         written.append(path)
     return written
 

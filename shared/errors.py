@@ -11,3 +11,8 @@ class AlexError(Exception):
 
 class ConfigError(AlexError):
     """A configuration or model file (TOML, .fis, calibration) is unusable."""
+
+
+class OutputError(AlexError):
+    """stdout (or another output) cannot take what a command writes: a full
+    disk, /dev/full. It ends the command (exit 1) wherever it happens."""
