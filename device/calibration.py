@@ -197,6 +197,22 @@ def calibration_from_toml_data(data, path):
                           % (path, error))
 
 
+def sensor_calibration(path=None):
+    """The calibration for readings of the sensor, by the one rule of
+    docs/color.md ("Which calibration"): the file given (--calibration FILE),
+    which must load; else the default file, default_path() (which
+    $ALEX_COLOR_CALIBRATION moves). The default file may be absent: then None
+    (readings are compared with Tab 4.1 as they are, until `alex color
+    calibrate` writes it). A file that is there is never skipped: corrupt or
+    unreadable, it is an error."""
+    if path:
+        return load_calibration(path)
+    chosen = default_path()
+    if _mode(chosen) is None:
+        return None
+    return load_calibration(chosen)
+
+
 def load_calibration(path=None):
     from device import tomlite
     path = path or default_path()

@@ -158,6 +158,8 @@ class ColorService:
             while self.running and (count is None or done < count):
                 await self.read()
                 done += 1
+                if count is not None and done >= count:
+                    break               # the last reading: no period to wait out
                 await asyncio.sleep(period_ms / 1000)
         finally:
             self.running = False
@@ -169,22 +171,17 @@ class ColorService:
 def make_color_service(hal_name=None, pins=None, calibration_path=None, classifier="default",
                        scene=None, hal_options=None, offload=None):
     """Everything wired: (service, sim). The HAL is hal_name or $ALEX_HAL;
-    the calibration file is calibration_path or the default one, and when
-    there is none yet the readings are compared with Tab 4.1 as they are.
+    the calibration is device.calibration.sensor_calibration(calibration_path)
+    (when there is none yet the readings are compared with Tab 4.1 as they are;
+    a corrupt file is an error, never skipped).
     sim is the SimTCS3200 on the sim back-end (move sim.scene), else None.
     This is what `alex console`'s `color` command calls (and the mission runner will)."""
     from shared.color import make_classifier
-    from shared.errors import ConfigError
 
-    from device.calibration import load_calibration
+    from device.calibration import sensor_calibration
     from device.sensor_setup import open_sensor
+    calibration = sensor_calibration(calibration_path)     # before a pin is claimed
     hal, sensor, sim = open_sensor(hal_name, pins, scene, hal_options=hal_options)
-    try:
-        calibration = load_calibration(calibration_path)
-    except ConfigError:
-        if calibration_path:
-            raise                       # asked for by name: say it is missing or corrupt
-        calibration = None
     chosen = calibration.classifier(classifier) if calibration else make_classifier(classifier)
     return ColorService(sensor, chosen, calibration, offload), sim
 

@@ -18,15 +18,17 @@ except ImportError:
 from shared.color import make_classifier
 from shared.errors import AlexError
 
-from device.calibration import load_calibration
+from device.calibration import sensor_calibration
 from device.color_service import ColorService, result_to_dict
 from device.sensor_setup import open_sensor
 
 
 USAGE = "usage: python -m device.run [--period-ms MS] [--count N] [--hal NAME]"
-# option: (what it holds, converter, lowest allowed)
-OPTIONS = {"--period-ms": ("a period in ms", int, 1), "--count": ("a count", int, 1),
-           "--hal": ("a HAL back-end name", str, None)}
+MAX_PERIOD_MS = 3600 * 1000
+# option: (what it holds, converter, lowest allowed, highest allowed)
+OPTIONS = {"--period-ms": ("a period in ms", int, 1, MAX_PERIOD_MS),
+           "--count": ("a count", int, 1, None),
+           "--hal": ("a HAL back-end name", str, None, None)}
 
 
 class UsageError(AlexError):
@@ -45,7 +47,7 @@ def parse_args(argv):
             raise UsageError(USAGE)
         if name not in OPTIONS:
             raise UsageError("unknown argument %r; %s" % (name, USAGE))
-        what, kind, lowest = OPTIONS[name]
+        what, kind, lowest, highest = OPTIONS[name]
         if i + 1 >= len(argv):
             raise UsageError("%s needs %s; %s" % (name, what, USAGE))
         text = argv[i + 1]
@@ -55,6 +57,8 @@ def parse_args(argv):
             raise UsageError("%s must be %s (a whole number), not %r" % (name, what, text))
         if lowest is not None and value < lowest:
             raise UsageError("%s must be at least %d, not %r" % (name, lowest, text))
+        if highest is not None and value > highest:
+            raise UsageError("%s must be at most %d (an hour), not %r" % (name, highest, text))
         values[name] = value
         i += 2
     return values
@@ -72,13 +76,14 @@ def main(argv=None):
         _error("alex-color: error: %s" % error)
         return 2
     try:
-        hal, sensor, sim = open_sensor(options["--hal"])
-        try:
-            calibration = load_calibration()
+        calibration = sensor_calibration()      # a corrupt file is an error, never skipped
+        if calibration is None:
+            _error("alex-color: no calibration yet (run `alex color calibrate`); classifying "
+                   "against Tab 4.1's own references")
+            classifier = make_classifier("default")
+        else:
             classifier = calibration.classifier("default")
-        except AlexError as error:
-            _error("alex-color: %s; classifying against Tab 4.1's own references" % error)
-            calibration, classifier = None, make_classifier("default")
+        hal, sensor, sim = open_sensor(options["--hal"])
         service = ColorService(sensor, classifier, calibration)
         service.on_result(lambda result: print(json.dumps(result_to_dict(result))))
         try:

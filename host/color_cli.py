@@ -10,6 +10,10 @@
     alex color read [--count N] [--calibration FILE]
         reads the sensor and prints classified readings as JSON lines.
 
+Which calibration the sensor commands (read, learn, the console's `color`,
+python -m device.run) use is one rule, device.calibration.sensor_calibration
+and docs/color.md "Which calibration"; classify uses one only when given.
+
 On the sim back-end (--hal sim), calibrate and learn put the card they ask
 for in front of the simulated sensor, so they run without hardware.
 """
@@ -69,18 +73,16 @@ def register(subparsers):
                              "%d: halves the noise variance, see docs/results.md)"
                              % DEFAULT_READINGS_PER_RESULT)
             sub.add_argument("--classifier", choices=CLASSIFIER_NAMES, default="default")
-        sub.add_argument("--sim-color", default="red", help=argparse_hidden())
-        sub.add_argument("--sim-distance-cm", type=float, default=4.0, help=argparse_hidden())
+        sub.add_argument("--sim-color", default="red",
+                         help="sim only: the card in front of the simulated sensor (default red; "
+                              "calibrate and learn choose their own)")
+        sub.add_argument("--sim-distance-cm", type=float, default=4.0,
+                         help="sim only: the card's distance in cm (default 4)")
         sub.add_argument("--sim-gain", type=float, default=1.0,
                          help="sim only: illumination gain of the simulated scene")
         sub.add_argument("--sim-noise", type=float, default=0.0,
                          help="sim only: relative noise per channel")
         sub.set_defaults(func=func)
-
-
-def argparse_hidden():
-    import argparse
-    return argparse.SUPPRESS
 
 
 def _usage(parser):
@@ -355,14 +357,14 @@ def cmd_learn(args):
 
 
 def cmd_read(args):
-    from device.calibration import load_calibration
+    from device.calibration import sensor_calibration
     from device.color_service import ColorService, result_to_dict as service_dict
     import asyncio
     if args.count < 1:
         raise AlexError("--count must be at least 1")
     if not 1 <= args.average <= 50:
         raise AlexError("--average must be 1..50")
-    calibration = load_calibration(args.calibration) if args.calibration else None
+    calibration = sensor_calibration(args.calibration)
     classifier = calibration.classifier(args.classifier) if calibration else make_classifier(args.classifier)
     hal, sensor, sim = _open(args)
     service = ColorService(sensor, classifier, calibration, offload=False,
