@@ -2,4 +2,4 @@
 injector, and the in-process stand-in peer port (alexpeer://)."""
 from host.link.session import (  # noqa: F401
     LinkError, LinkLost, LinkTimeout, NackError, OutOfRange, ProtocolVersionError,
-    Reply, Session)
+    Reply, Session, SessionTaken)

@@ -60,6 +60,10 @@ class ProtocolVersionError(LinkError):
     pass
 
 
+class SessionTaken(LinkError):
+    """Another host said HELLO to the robot, which replaced this session."""
+
+
 class OutOfRange(LinkError):
     """A command value outside the table's range; nothing was sent."""
 
@@ -103,7 +107,7 @@ class Reply:
 class LinkStats:
     FIELDS = ("sent", "retries", "timeouts", "replies", "nacks", "unmatched",
               "telemetry", "lost_telemetry", "duplicate_telemetry", "dropped_telemetry",
-              "callback_errors", "reconnects", "resets_detected")
+              "callback_errors", "reconnects", "resets_detected", "sessions_taken")
 
     def __init__(self):
         for name in self.FIELDS:
@@ -180,6 +184,8 @@ class Session:
         self._last_command_time = 0.0
         self._connected = False
         self._closing = False
+        self._hello_time = None   # when our last accepted HELLO was sent (monotonic)
+        self.taken_by_another = None   # why, once another host's HELLO replaced ours
         self._reader = None
         self._heartbeat = None
         self._port_generation = 0
@@ -212,7 +218,9 @@ class Session:
             return True
         confirmed = True
         try:
-            if self._connected:
+            # A session another host took over leaves the robot to that host:
+            # a STOP now would stop the other operator's motion.
+            if self._connected and self.taken_by_another is None:
                 self.request("STOP", retries=1, timeout_s=min(self.timeout_s, 0.25))
         except LinkError as error:
             confirmed = False
@@ -305,6 +313,8 @@ class Session:
         version = None
         while version is None:
             try:
+                # When it was sent, not answered: the robot took it no earlier.
+                hello_sent = time.monotonic()
                 version = self.request("HELLO", (self.session_id,), retries=attempts,
                                        _handshake=True)
             except LinkTimeout:
@@ -321,6 +331,8 @@ class Session:
                     robot_version, m.PROTOCOL_VERSION))
         self.version = version.fields
         self._last_telemetry_seq = None
+        self._hello_time = hello_sent
+        self.taken_by_another = None
         self._connected = True
         if self.heartbeat_s:
             self.request("HEARTBEAT", (self.session_id, self.watchdog_ms), _handshake=True)
@@ -357,6 +369,8 @@ class Session:
                     name, field[0], values[bad], field[2], field[3]))
         retries = self.retries if retries is None else retries
         timeout_s = self.timeout_s if timeout_s is None else timeout_s
+        if self.taken_by_another is not None and not _handshake and name != "STOP":
+            raise SessionTaken(self.taken_by_another)
         if not _handshake:
             self._fail_fast()
         with self._lock:
@@ -393,6 +407,8 @@ class Session:
                             continue
                         if (result.error == m.ERR_NO_SESSION and not _handshake
                                 and not _after_reset):
+                            if not self._robot_rebooted():
+                                self._taken(name)       # raises SessionTaken
                             self._recover_from_reset(name)
                             return self.request(name, values, validate, retries, timeout_s,
                                                 _after_reset=True)
@@ -406,6 +422,37 @@ class Session:
                     raise LinkTimeout(
                         "no reply to %s after %d attempts of %.2f s: check the cable and "
                         "that the robot is powered" % (name, attempt, timeout_s))
+
+    def _robot_rebooted(self):
+        """After a NACK "no session": did the robot reboot since our HELLO, or
+        has it been up all along, so that another host's HELLO replaced our
+        session? Its uptime tells: a board that rebooted after our HELLO has
+        been up for less time than has passed since we sent it (1 ms is
+        allowed for the robot's whole-ms clock). When STATUS cannot be had, it
+        is taken for a reboot (the recovery then says HELLO)."""
+        if self._hello_time is None:
+            return True
+        try:
+            status = self.request("GET_STATUS", retries=1, _handshake=True)
+        except LinkError:
+            return True
+        since_hello_ms = (time.monotonic() - self._hello_time) * 1000.0
+        return status["uptime_ms"] <= since_hello_ms + 1
+
+    def _taken(self, name):
+        """Another host's HELLO replaced ours. Saying HELLO back would take the
+        robot from that host, which would take it back: two hosts stealing the
+        session from each other forever. So this session gives way: it sends
+        nothing more (no heartbeat, and no STOP on close) except a STOP the
+        operator asks for, and every other command fails with SessionTaken."""
+        self.stats.sessions_taken += 1
+        self.taken_by_another = (
+            "another host said HELLO to the robot (it NACKed %s: no session, and it has not "
+            "rebooted), so this console no longer controls it; the robot's watchdog now "
+            "follows the other host: close the other console and reconnect this one to take "
+            "it back" % name)
+        self._event(self.taken_by_another)
+        raise SessionTaken(self.taken_by_another)
 
     def _recover_from_reset(self, name):
         """The robot NACKed `name` "no session": it has reset since our HELLO."""
@@ -611,7 +658,7 @@ class Session:
             try:
                 if self._closing:
                     return
-                if not self._connected:
+                if not self._connected or self.taken_by_another is not None:
                     continue
                 self._last_heartbeat_time = time.monotonic()
                 self.request("HEARTBEAT", (self.session_id, self.watchdog_ms))
