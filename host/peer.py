@@ -111,7 +111,10 @@ class PtyPeer:
             del self.backlog[:written]
             self._sent_bytes += written
         if len(self.backlog) > MAX_BACKLOG_BYTES:
-            del self.backlog[:-MAX_BACKLOG_BYTES]
+            # Drop the oldest whole frames: a cut inside a frame would send its
+            # tail, which the host would reject as a bad CRC.
+            end = self.backlog.find(b"\x00", len(self.backlog) - MAX_BACKLOG_BYTES - 1)
+            del self.backlog[:end + 1 if end >= 0 else len(self.backlog)]
 
     def close(self):
         if self.link:

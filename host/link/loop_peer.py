@@ -43,11 +43,15 @@ class PeerLink:
         return int(time.monotonic() * 1000)
 
     def from_host(self, data):
+        # Delivered under the lock too: the clock thread's telemetry and this
+        # reply are put into the port byte by byte, and two threads doing that
+        # at once interleaved their bytes (a reply lost to a CRC error, seen
+        # about once per 16,000 PINGs with telemetry at 500 Hz).
         with self.lock:
             if self.to_peer_faults is not None:
                 data = self.to_peer_faults.apply(data)
             out = self.responder.receive(data, self.now_ms())
-        self._send(out)
+            self._send(out)
 
     def _send(self, data):
         if data and self.to_host_faults is not None:
@@ -60,7 +64,7 @@ class PeerLink:
             time.sleep(self.tick_s)
             with self.lock:
                 out = bytes(self.responder.tick(self.now_ms()))  # a view: copy it under the lock
-            self._send(out)
+                self._send(out)
 
     def reset_board(self):
         """Test hook: the board resets (all state lost, no HELLO seen)."""
