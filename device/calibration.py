@@ -271,6 +271,7 @@ def check_target(path, option_hint="--output FILE"):
     directory or not a regular file."""
     mode = _mode(path)
     if mode is None:
+        _check_ancestors(path, option_hint)
         return
     if (mode & S_IFMT) == S_IFDIR:
         raise ConfigError("cannot write the calibration to %s: it is a directory; give a file "
@@ -278,6 +279,22 @@ def check_target(path, option_hint="--output FILE"):
     if (mode & S_IFMT) != S_IFREG:
         raise ConfigError("cannot write the calibration to %s: it is not a regular file (a device, "
                           "fifo or socket); choose a file with %s" % (path, option_hint))
+
+
+def _check_ancestors(path, option_hint):
+    """The nearest folder above path that exists must be a directory: a file
+    there (cal.toml/x.toml) could never be made into one."""
+    cut = path.rfind("/")
+    while cut > 0:
+        parent = path[:cut]
+        mode = _mode(parent)
+        if mode is not None:
+            if (mode & S_IFMT) != S_IFDIR:
+                raise ConfigError("cannot write the calibration to %s: %s is a file, not a "
+                                  "directory; choose another place with %s"
+                                  % (path, parent, option_hint))
+            return
+        cut = parent.rfind("/")
 
 
 def _new_file_mode(path):

@@ -123,6 +123,14 @@ def test_a_device_node_output_is_refused_before_any_prompt(tmp_path):
     assert "not a regular file" in str(info.value)
 
 
+def test_an_output_under_a_file_is_refused_before_any_prompt(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    result = run_alex(["color", "calibrate", "--hal", "sim", "--output",
+                       str(tmp_path / "afile" / "sub" / "c.toml")], stdin="")
+    assert result.returncode == 2 and "is a file, not a directory" in result.stderr
+    assert "Dark" not in result.stdout
+
+
 def test_bad_samples_are_refused_before_any_prompt(tmp_path):
     for command in (["calibrate", "--output", str(tmp_path / "c.toml")],
                     ["learn", "red", "--calibration", str(tmp_path / "c.toml")]):
