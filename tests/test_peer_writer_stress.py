@@ -92,3 +92,23 @@ def test_back_to_back_pings_with_telemetry_at_500_hz_over_the_pty_peer_at_115200
     assert pings > 100
     assert stats["crc_errors"] == 0 and stats["resyncs"] == 0
     assert stats["retries"] == 0 and stats["timeouts"] == 0
+
+
+@pytest.mark.skipif(os.name != "posix", reason="the pty peer needs POSIX")
+def test_the_pty_peers_backlog_trim_keeps_whole_frames():
+    """Nobody reads the pty: the backlog is trimmed, by whole frames only, so
+    what is sent later never starts with the tail of a frame (a CRC reject)."""
+    from host.peer import MAX_BACKLOG_BYTES, PtyPeer
+    peer = PtyPeer()
+    try:
+        seq = 0
+        while len(peer.backlog) <= 3 * MAX_BACKLOG_BYTES:
+            seq += 1
+            peer._queue(command("PING", seq & 0xFF) + command("HEARTBEAT", seq & 0xFF, (1, 5)))
+        peer._flush()
+        assert 0 < len(peer.backlog) <= MAX_BACKLOG_BYTES
+        decoder = framing.FrameDecoder()
+        frames = list(decoder.feed(bytes(peer.backlog)))
+        assert frames and decoder.stats()["rejects"] == 0
+    finally:
+        peer.close()
