@@ -10,6 +10,10 @@
     alex color read [--count N] [--calibration FILE]
         reads the sensor and prints classified readings as JSON lines.
 
+Which calibration the sensor commands (read, learn, the console's `color`,
+python -m device.run) use is one rule, device.calibration.sensor_calibration
+and docs/color.md "Which calibration"; classify uses one only when given.
+
 On the sim back-end (--hal sim), calibrate and learn put the card they ask
 for in front of the simulated sensor, so they run without hardware.
 """
@@ -23,6 +27,7 @@ from shared.color.result import UNKNOWN, result_to_dict
 from shared.errors import AlexError, ConfigError
 
 from device.color_service import DEFAULT_READINGS_PER_RESULT
+from host import stdin_text
 
 DEFAULT_DISTANCES_CM = "2,5,8"
 
@@ -68,18 +73,16 @@ def register(subparsers):
                              "%d: halves the noise variance, see docs/results.md)"
                              % DEFAULT_READINGS_PER_RESULT)
             sub.add_argument("--classifier", choices=CLASSIFIER_NAMES, default="default")
-        sub.add_argument("--sim-color", default="red", help=argparse_hidden())
-        sub.add_argument("--sim-distance-cm", type=float, default=4.0, help=argparse_hidden())
+        sub.add_argument("--sim-color", default="red",
+                         help="sim only: the card in front of the simulated sensor (default red; "
+                              "calibrate and learn choose their own)")
+        sub.add_argument("--sim-distance-cm", type=float, default=4.0,
+                         help="sim only: the card's distance in cm (default 4)")
         sub.add_argument("--sim-gain", type=float, default=1.0,
                          help="sim only: illumination gain of the simulated scene")
         sub.add_argument("--sim-noise", type=float, default=0.0,
                          help="sim only: relative noise per channel")
         sub.set_defaults(func=func)
-
-
-def argparse_hidden():
-    import argparse
-    return argparse.SUPPRESS
 
 
 def _usage(parser):
@@ -92,6 +95,9 @@ def _usage(parser):
 def parse_reading(line, line_number, units):
     try:
         data = json.loads(line)
+    except RecursionError:
+        raise AlexError("line %d: nested too deeply to be a reading: expected "
+                        "{\"r\": 252, \"g\": 399, \"b\": 258}" % line_number)
     except ValueError as error:
         raise AlexError("line %d: not JSON (%s): expected {\"r\": 252, \"g\": 399, \"b\": 258}"
                         % (line_number, error))
@@ -114,7 +120,13 @@ def parse_reading(line, line_number, units):
                             % (line_number, key, unit, shown))
         values.append(number)
     if units == "us":
-        return tuple(1e6 / v for v in values)
+        hz = tuple(1e6 / v for v in values)
+        for key, value, frequency in zip("rgb", values, hz):
+            if not math.isfinite(frequency):
+                raise AlexError("line %d: \"%s\" = %g µs is too short a period: its frequency "
+                                "is beyond any float; a TCS3200 period is some µs"
+                                % (line_number, key, value))
+        return hz
     return tuple(values)
 
 
@@ -147,7 +159,7 @@ def build_classifier(name, calibration_path):
 def cmd_classify(args):
     classifier, convert = build_classifier(args.classifier, args.calibration)
     out = sys.stdout
-    for line_number, line in enumerate(sys.stdin, 1):
+    for line_number, line in stdin_text.lines():
         if not line.strip():
             continue
         hz = convert(parse_reading(line, line_number, args.units))
@@ -191,7 +203,7 @@ def _open(args, scene_color=None):
 
 def _ask(prompt, step):
     print(prompt + " [Enter to read, q to quit] ", end="", flush=True)
-    answer = sys.stdin.readline()
+    answer = stdin_text.readline("the answer at the %s step" % step)
     print()
     if not answer:
         raise AlexError("calibration stopped: no answer at the %s step (end of input)" % step)
@@ -199,10 +211,16 @@ def _ask(prompt, step):
         raise AlexError("stopped at the %s step; nothing was written" % step)
 
 
+MAX_SAMPLES = 100
+
+
+def _check_samples(args):
+    if not 1 <= args.samples <= MAX_SAMPLES:
+        raise AlexError("--samples must be 1..%d, not %d" % (MAX_SAMPLES, args.samples))
+
+
 def _measure(sensor, samples):
     from device.calibration import measure_reference
-    if samples < 1:
-        raise AlexError("--samples must be at least 1")
     return measure_reference(sensor, samples)
 
 
@@ -215,8 +233,13 @@ def _show(label, hz):
 
 
 def cmd_calibrate(args):
-    from device.calibration import Calibration, default_path, load_calibration, save_calibration
+    from device.calibration import (Calibration, _make_parent_dirs, backup_calibration,
+                                    check_target, default_path, load_calibration,
+                                    save_calibration)
+    from host.file_lock import FileLock
     path = args.output or default_path()
+    _check_samples(args)
+    check_target(path)              # before any prompt: a bad --output costs nothing
     hal, sensor, sim = _open(args)
     try:
         dark, white = _calibration_steps(args, sensor, sim, hal.name)
@@ -229,16 +252,18 @@ def cmd_calibrate(args):
         raise AlexError("calibration not saved: %s" % error)
     # The old file's learnt colours are kept, carried over to the new references.
     # The old file itself is kept as .bak: a recalibration is never a loss.
-    exists = _exists(path)
-    kept, unreadable = 0, None
-    if exists:
-        try:
-            kept = calibration.adopt_learnt(load_calibration(path))
-        except ConfigError as error:
-            unreadable = error
-    from device.calibration import backup_calibration
-    backup = backup_calibration(path) if exists else None
-    save_calibration(calibration, path)
+    # Under the lock, so a `learn` writing meanwhile is not lost either.
+    _make_parent_dirs(path)
+    with FileLock(path, what="calibration file"):
+        exists = _exists(path)
+        kept, unreadable = 0, None
+        if exists:
+            try:
+                kept = calibration.adopt_learnt(load_calibration(path))
+            except ConfigError as error:
+                unreadable = error
+        backup = backup_calibration(path) if exists else None
+        save_calibration(calibration, path)
     print("Saved to %s (%s)." % (path, calibration.date))
     if kept:
         print("Kept the old file's %d learnt colour(s) (%s), carried over to the new references."
@@ -293,13 +318,15 @@ def _distances(text):
 def cmd_learn(args):
     from device.calibration import load_calibration, save_calibration
     from device import tomlite
+    from host.file_lock import FileLock
     name = args.name.strip().lower()
     if not name or name == UNKNOWN or any(c not in tomlite.BARE_KEY_CHARS for c in name):
         raise AlexError("a colour name is letters, digits, _ or - (and not 'unknown'), not %r" % args.name)
     distances = _distances(args.distances)
-    calibration = load_calibration(args.calibration)
+    _check_samples(args)
+    measured_under = load_calibration(args.calibration)   # refuse a bad file before any prompt
     hal, sensor, sim = _open(args, scene_color=name)
-    before = len(calibration.learnt.get(name, []))
+    readings = []
     try:
         for distance_cm in distances:
             _ask("Hold the %s card %g cm in front of the sensor." % (name, distance_cm),
@@ -309,24 +336,35 @@ def cmd_learn(args):
                 sim.refresh()
             hz = _measure(sensor, args.samples)
             _show("%s at %g cm" % (name, distance_cm), hz)
-            calibration.learn(name, hz[:3], distance_cm)
+            readings.append((hz[:3], distance_cm))
     finally:
         hal.close()
-    path = save_calibration(calibration)
+    # Another `alex color learn` (or calibrate) may have written the file while
+    # the cards were held up: merge into what is there now, under the lock.
+    with FileLock(measured_under.path, what="calibration file"):
+        calibration = load_calibration(measured_under.path)
+        before = len(calibration.learnt.get(name, []))
+        same_refs = (calibration.dark_hz == measured_under.dark_hz and
+                     calibration.white_hz == measured_under.white_hz)
+        for hz_rgb, distance_cm in readings:
+            if not same_refs:   # recalibrated meanwhile: carry the reading over, as calibrate does
+                hz_rgb = reexpress(hz_rgb, measured_under.references(), calibration.references())
+            calibration.learn(name, hz_rgb, distance_cm)
+        path = save_calibration(calibration, option_hint="--calibration FILE")
     print("Learnt %s: %d reading(s) added (%d in all) to %s." % (
         name, len(distances), before + len(distances), path))
     return 0
 
 
 def cmd_read(args):
-    from device.calibration import load_calibration
+    from device.calibration import sensor_calibration
     from device.color_service import ColorService, result_to_dict as service_dict
     import asyncio
     if args.count < 1:
         raise AlexError("--count must be at least 1")
     if not 1 <= args.average <= 50:
         raise AlexError("--average must be 1..50")
-    calibration = load_calibration(args.calibration) if args.calibration else None
+    calibration = sensor_calibration(args.calibration)
     classifier = calibration.classifier(args.classifier) if calibration else make_classifier(args.classifier)
     hal, sensor, sim = _open(args)
     service = ColorService(sensor, classifier, calibration, offload=False,

@@ -20,7 +20,7 @@ import sys
 import threading
 import time
 
-from shared.errors import AlexError
+from shared.errors import AlexError, OutputError
 from shared.protocol import messages as m
 
 from host.link.session import (GAIN_NAMES, LinkError, LinkTimeout, NackError, OutOfRange,
@@ -71,38 +71,106 @@ def _args(line, low, high, usage):
 
 
 class Recorder:
-    """Telemetry to CSV, one row per sample, header first."""
+    """Telemetry to CSV, one row per sample, header first.
 
-    def __init__(self, path):
-        try:
-            self.file = open(path, "w", newline="")
-        except OSError as error:
-            raise AlexError("cannot write the record file %s: %s (check the directory "
-                            "exists and is writable)" % (path, error.strerror or error)) from None
-        self.columns = ["host_time_s", "seq"] + list(m.BY_NAME["TELEMETRY"].field_names)
-        self.writer = csv.writer(self.file)
-        self.writer.writerow(self.columns)
-        self.file.flush()  # the header is on disk before the first sample
+    Made before the link is up, so a bad path is refused before anything
+    happens, but the file is opened only by open(), once the link is up: a
+    console that cannot connect leaves an existing file as it was. An
+    existing file is never cut down silently: it is refused unless mode is
+    "a" (append rows; a header only if the file is empty) or "w" (--force).
+    A write error (a full disk) stops the recording, is reported once, and
+    makes the console's exit code non-zero."""
+
+    def __init__(self, path, mode=None, script_path=None, on_error=None):
+        self.path = path
+        self.mode = mode
+        self.on_error = on_error
+        self.error = None
+        self.file = None
         self.lock = threading.Lock()
         self.rows = 0
+        self.columns = ["host_time_s", "seq"] + list(m.BY_NAME["TELEMETRY"].field_names)
+        self._check(script_path)
+
+    def _fail(self, why):
+        raise AlexError("cannot write the record file %s: %s" % (self.path, why))
+
+    def _check(self, script_path):
+        path = self.path
+        if script_path and script_path != "-" and _same_file(path, script_path):
+            self._fail("it is the --script file; recording would destroy the script: "
+                       "choose another name")
+        if os.path.isdir(path):
+            self._fail("it is a directory; give a file name such as %s" % os.path.join(
+                path, "run.csv"))
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            self._fail("No such file or directory: %s (check the directory exists and is "
+                       "writable)" % folder)
+        if self.mode is None and os.path.isfile(path) and os.path.getsize(path) > 0:
+            self._fail("it exists and would be overwritten: pass --append to add rows to it, "
+                       "--force to replace it, or choose another name")
+
+    def open(self):
+        mode = self.mode or "w"
+        try:
+            self.file = open(self.path, mode, newline="")
+        except OSError as error:
+            self._fail("%s (check the directory exists and is writable)"
+                       % (error.strerror or error))
+        try:
+            if mode == "w" or self.file.tell() == 0:
+                csv.writer(self.file).writerow(self.columns)
+            self.file.flush()  # the header is on disk before the first sample
+        except OSError as error:
+            try:
+                self.file.close()
+            except OSError:
+                pass
+            self._fail(error.strerror or str(error))
+        self.writer = csv.writer(self.file)
         self._flushed = time.monotonic()
+
+    def _write_failed(self, error):
+        """Called with the lock held."""
+        self.error = "recording stopped: cannot write %s (%s); %d row(s) recorded" % (
+            self.path, error.strerror or error, self.rows)
+        try:
+            self.file.close()
+        except OSError:
+            pass
+        if self.on_error:
+            self.on_error(self.error)
 
     def __call__(self, sample):
         with self.lock:
-            if self.file.closed:
+            if self.file is None or self.file.closed:
                 return
-            self.writer.writerow(["%.6f" % sample["host_time_s"]] +
-                                 [sample[c] for c in self.columns[1:]])
-            self.rows += 1
-            now = time.monotonic()
-            if now - self._flushed >= RECORD_FLUSH_S:
-                self.file.flush()
-                self._flushed = now
+            try:
+                self.writer.writerow(["%.6f" % sample["host_time_s"]] +
+                                     [sample[c] for c in self.columns[1:]])
+                self.rows += 1
+                now = time.monotonic()
+                if now - self._flushed >= RECORD_FLUSH_S:
+                    self.file.flush()
+                    self._flushed = now
+            except OSError as error:
+                self._write_failed(error)
 
     def close(self):
         with self.lock:
-            if not self.file.closed:
-                self.file.close()
+            if self.file is not None and not self.file.closed:
+                try:
+                    self.file.close()
+                except OSError as error:
+                    self._write_failed(error)
+
+
+def _same_file(a, b):
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
 
 
 class Console(cmd.Cmd):
@@ -142,7 +210,8 @@ class Console(cmd.Cmd):
 
     def precmd(self, line):
         stripped = line.strip()
-        if self.echo and stripped and stripped != "EOF" and not stripped.startswith("#"):
+        at_end = stripped == "EOF" and getattr(self.stdin, "at_end", True)
+        if self.echo and stripped and not at_end and not stripped.startswith("#"):
             self.say("> " + stripped)
         return line
 
@@ -162,6 +231,8 @@ class Console(cmd.Cmd):
             self.fail("out of range: %s" % error)
         except LinkError as error:
             self.fail("link: %s" % error)
+        except OutputError:
+            raise                   # stdout is gone: nothing more can be said there
         except AlexError as error:
             self.fail("%s: %s" % (stripped.split()[0], error))
         return False
@@ -179,6 +250,11 @@ class Console(cmd.Cmd):
         return self.usage_error("unknown command %r: type help for the list" % word)
 
     def do_EOF(self, line):
+        if not self.use_rawinput and not getattr(self.stdin, "at_end", True):
+            # the word EOF written in a script, not its end: a mistyped line
+            self.fail("unknown command 'EOF': type help for the list (a script ends at its "
+                      "last line; use quit to end it early)")
+            return False
         if self.use_rawinput:
             self.say("")
         return True
@@ -456,30 +532,37 @@ def run_console(args):
     script = None
     if args.script:
         if args.script == "-":
-            script = _lenient(sys.stdin)
+            script = BoundedLines(_lenient(sys.stdin), "stdin")
         else:
             try:
                 # A byte that is not UTF-8 becomes U+FFFD: that line then gets
                 # the usual one-line error and the script goes on.
                 script = open(args.script, encoding="utf-8", errors="replace")
+                script = BoundedLines(script, args.script)
             except OSError as error:
                 raise AlexError("cannot read the script %s: %s" % (
                     args.script, error.strerror or error)) from None
     elif not sys.stdin.isatty():
-        script = _lenient(sys.stdin)
+        script = BoundedLines(_lenient(sys.stdin), "stdin")
     recorder = None
     session = None
     previous = {}
     signalled = True  # until _run returns normally: then the old handlers come back
     try:
-        recorder = Recorder(args.record) if args.record else None
+        if args.record:
+            recorder = Recorder(args.record, mode=_record_mode(args), script_path=args.script,
+                                on_error=_note)
         session = Session(args.port, baudrate=args.baud, timeout_s=args.timeout,
                           retries=args.retries, boot_wait_s=args.boot_wait,
                           on_telemetry=recorder, on_event=_note)
         previous = _install_signal_handlers()
-        code = _run(args, session, script)
+        code = _run(args, session, script, recorder)
         if code not in SIGNAL_EXIT.values():
             signalled = False
+        if recorder:
+            recorder.close()
+            if recorder.error and code == 0:
+                code = 1
         return code
     except Terminated as stop:
         # A signal before the console ran (while connecting): nothing moves yet.
@@ -491,7 +574,7 @@ def run_console(args):
             session.close()
         if recorder:
             recorder.close()
-        if script is not None and script is not sys.stdin:
+        if script is not None and not script.is_stdin:
             script.close()
         # After a signal the process is on its way out: a second Ctrl-C or
         # SIGTERM must not kill it mid-exit, so the handlers stay ignored.
@@ -502,8 +585,18 @@ def run_console(args):
                 pass
 
 
-def _run(args, session, script):
+def _record_mode(args):
+    if getattr(args, "force", False) and getattr(args, "append", False):
+        raise AlexError("--append and --force contradict each other: choose one")
+    if getattr(args, "append", False):
+        return "a"
+    return "w" if getattr(args, "force", False) else None
+
+
+def _run(args, session, script, recorder=None):
     session.open()
+    if recorder:
+        recorder.open()     # only now: a console that cannot connect leaves the file alone
     console = Console(session, speed_mm_s=args.speed, turn_speed_deg_s=args.turn_speed,
                       echo=script is not None, stdin=script,
                       color_service_factory=lambda: _open_color_service(args))
@@ -571,6 +664,34 @@ def _ignore_signals():
         signum = getattr(signal, name, None)
         if signum is not None:
             signal.signal(signum, signal.SIG_IGN)
+
+
+MAX_SCRIPT_LINE = 4096
+
+
+class BoundedLines:
+    """A script's lines, each at most MAX_SCRIPT_LINE characters: a file with
+    no newline (/dev/zero, a binary) ends the console with one clear error
+    instead of growing one line without limit."""
+
+    def __init__(self, stream, name):
+        self.stream = stream
+        self.name = name
+        self.is_stdin = stream is sys.stdin
+        self.line_number = 0
+        self.at_end = False     # cmd.Cmd turns the end into the line 'EOF': tell them apart
+
+    def readline(self):
+        line = self.stream.readline(MAX_SCRIPT_LINE + 1)
+        self.at_end = not line
+        self.line_number += 1
+        if len(line) > MAX_SCRIPT_LINE:
+            raise AlexError("script %s: line %d is longer than %d characters: is it a text file "
+                            "of console commands?" % (self.name, self.line_number, MAX_SCRIPT_LINE))
+        return line
+
+    def close(self):
+        self.stream.close()
 
 
 def _lenient(stream):

@@ -11,6 +11,8 @@ import math
 import sys
 from pathlib import Path
 
+from device.files import read_small_file
+from host import stdin_text
 from shared.errors import AlexError
 from shared.fuzzy.engine_fixed import MAX_DISCRETE_POINTS, FixedEngine
 from shared.fuzzy.fis import read_fis, write_fis
@@ -20,6 +22,7 @@ from shared.fuzzy_pid_rules import BUILTIN_NAME, build_seed_system
 BUILTINS = {BUILTIN_NAME: build_seed_system}
 MAX_POINTS = 10001          # the discrete centroid's cost grows with N: beyond this, use exact
 MAX_STEPS = 401
+MAX_FIS_BYTES = 1 << 20     # a .fis of hundreds of rules is tens of kB
 
 
 def register(subparsers):
@@ -57,7 +60,7 @@ def load_system(args):
     if getattr(args, "fis", None):
         path = Path(args.fis)
         try:
-            text = path.read_text()
+            text = read_small_file(str(path), ".fis file", MAX_FIS_BYTES).decode("utf-8")
         except UnicodeDecodeError:
             raise AlexError(f"{path} is not a text file: a .fis file is MATLAB's plain-text "
                             f"format")
@@ -84,12 +87,18 @@ def cmd_eval(args):
 
     names = [v.name for v in system.inputs]
     out = sys.stdout
-    for line_no, line in enumerate(sys.stdin, 1):
+    for line_no, line in stdin_text.lines():
         if not line.strip():
             continue
         values = parse_input_line(line, line_no, names)
         outputs = evaluate(values)
-        out.write(json.dumps({v.name: y for v, y in zip(system.outputs, outputs)}) + "\n")
+        try:   # JSON has no Infinity or NaN: never print one as if it were JSON
+            text = json.dumps({v.name: y for v, y in zip(system.outputs, outputs)},
+                              allow_nan=False)
+        except ValueError:
+            raise AlexError(f"stdin line {line_no}: the result {outputs} is not a finite "
+                            f"number, which JSON cannot carry; check the system's ranges")
+        out.write(text + "\n")
         out.flush()
     return 0
 
@@ -150,6 +159,8 @@ def cmd_surface(args):
                         f"{len(system.inputs)}")
     if not 2 <= args.steps <= MAX_STEPS:
         raise AlexError(f"--steps must be 2..{MAX_STEPS}, got {args.steps}")
+    if args.out:
+        _check_out_dir(Path(args.out))      # before the tables: a mistake costs nothing
     x_name, y_name = system.inputs[0].name, system.inputs[1].name
     for j, var in enumerate(system.outputs):
         xs, ys, table = surface_grid(system, j, args.steps)
@@ -167,6 +178,12 @@ def cmd_surface(args):
     return 0
 
 
+def _check_out_dir(out_dir):
+    if out_dir.exists() and not out_dir.is_dir():
+        raise AlexError(f"--out {out_dir} is a file, not a directory: give a directory for the "
+                        f"PNGs (it is made if missing)")
+
+
 def write_surface_pngs(system, out_dir, steps=61):
     try:
         import matplotlib
@@ -175,7 +192,12 @@ def write_surface_pngs(system, out_dir, steps=61):
     except ImportError:
         raise AlexError("the PNG surfaces need matplotlib: pip install -e '.[plot]' "
                         "(the tables above need nothing)")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    _check_out_dir(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise AlexError(f"cannot make the directory {out_dir} for --out: "
+                        f"{error.strerror or error}") from None
     written = []
     x_name, y_name = system.inputs[0].name, system.inputs[1].name
     for j, var in enumerate(system.outputs):
@@ -191,8 +213,15 @@ def write_surface_pngs(system, out_dir, steps=61):
         ax.set_zlabel(var.name)
         ax.set_title(f"{system.name}: {x_name} - {y_name} - {var.name} rules")
         path = out_dir / f"{_file_safe(system.name)}-{_file_safe(var.name)}.png"
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
+        try:
+            if path.is_dir():
+                raise IsADirectoryError(21, "it is a directory")
+            fig.savefig(path, dpi=100)
+        except OSError as error:
+            raise AlexError(f"cannot write {path}: {error.strerror or error}; remove what is "
+                            f"in the way or choose another --out") from None
+        finally:
+            plt.close(fig)
         written.append(path)
     return written
 

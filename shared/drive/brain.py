@@ -250,6 +250,9 @@ class DriveBrain:
         return self.state
 
     def _track(self, left_moved, right_moved):
+        if self.target_ticks == 0:  # MOVE 0 or TURN 0: done at the first tick
+            self._finish()
+            return
         left_progress = self.left_sign * (self.last_left - self.start_left)
         right_progress = self.right_sign * (self.last_right - self.start_right)
         discrepancy = left_progress - right_progress

@@ -8,7 +8,9 @@ accelerations and the motor output shaping. Configuration time only: nothing
 here runs in a control step.
 """
 from shared.fixed import to_fixed
-from shared.fuzzy_pid import SEED_FORWARD_GAINS, SEED_STEERING_GAINS, seed_tuning
+from shared.fuzzy_pid import (SEED_ERROR_MAX_TICKS, SEED_ERROR_STEP_MAX_TICKS,
+                              SEED_FORWARD_GAINS, SEED_STEERING_GAINS, FuzzyTuning,
+                              seed_tuning)
 from shared.kinematics import SetpointPlans, SETPOINT_NAMES
 
 CONTROL_PERIOD_MS = 10  # 100 Hz, the seed's Arduino loop; gains are per control tick
@@ -104,9 +106,14 @@ def gains_from_float(forward, steering, fuzzy, ke, kec, scales):
 # (docs/results.md). The seed's (8, 0.001, 1) / (20, 0, 1.35) are SEED_GAINS.
 DEFAULT_FORWARD_GAINS = (12.0, 0.25, 4.0)
 DEFAULT_STEERING_GAINS = (12.0, 0.25, 4.0)
-_FUZZY = seed_tuning("forward")
+# The fuzzy layer's defaults (off until SET_GAINS turns it on): errors up to
+# 100 ticks and changes up to 20 ticks per tick fill the [-3, 3] universes,
+# each gain may move by +-50 % of its base (Ki from 0 to twice its base).
+_SEED_FUZZY = seed_tuning("forward")
 SEED_GAINS = gains_from_float(SEED_FORWARD_GAINS, SEED_STEERING_GAINS, False,
-                              _FUZZY.ke, _FUZZY.kec, _FUZZY.scales)
+                              _SEED_FUZZY.ke, _SEED_FUZZY.kec, _SEED_FUZZY.scales)
+_FUZZY = FuzzyTuning.around(DEFAULT_FORWARD_GAINS, SEED_ERROR_MAX_TICKS,
+                            SEED_ERROR_STEP_MAX_TICKS)
 DEFAULT_GAINS = gains_from_float(DEFAULT_FORWARD_GAINS, DEFAULT_STEERING_GAINS, False,
                                  _FUZZY.ke, _FUZZY.kec, _FUZZY.scales)
 DEFAULT_PARAMS = DriveParams()
