@@ -518,3 +518,18 @@ def test_a_leading_zero_after_boot_and_after_a_reject_and_only_then():
     assert [f.seq for f in decoder.feed(second[:5] + third)] == [3]
     responder.power_on(30)  # a reset: the first frame after boot leads with 0x00 again
     assert responder.receive(hello, 30)[:1] == b"\x00"
+
+
+def test_gains_and_geometry_the_integer_path_cannot_hold_are_nacked_with_detail_255():
+    robot = Robot()
+    gains_before = robot.send("GET_GAINS")[2]
+    params_before = robot.send("GET_PARAMS")[2]
+    fuzzy_without_ke = list(DEFAULT_GAINS)
+    fuzzy_without_ke[6], fuzzy_without_ke[7] = 1, 0
+    reply = robot.send("SET_GAINS", tuple(fuzzy_without_ke))
+    assert reply[0] == "NACK" and reply[2][1:3] == (m.ERR_OUT_OF_RANGE, m.NO_DETAIL)
+    one_tick_per_turn = (10000, 140000, 1, 40, 30)   # 31 mm of travel per tick
+    reply = robot.send("SET_PARAMS", one_tick_per_turn)
+    assert reply[0] == "NACK" and reply[2][1:3] == (m.ERR_OUT_OF_RANGE, m.NO_DETAIL)
+    assert robot.send("GET_GAINS")[2] == gains_before
+    assert robot.send("GET_PARAMS")[2] == params_before
