@@ -5,6 +5,7 @@ function, so the groups grow independently:
     host/fuzzy_cli.py  alex fuzzy ...
     host/link_cli.py   alex console / alex peer
     host/color_cli.py  alex color ...
+    host/tune_cli.py   alex tune ...
 A user mistake raises shared.errors.AlexError: one line on stderr, exit 2.
 """
 import argparse
@@ -12,9 +13,9 @@ import sys
 
 from shared.errors import AlexError
 
-from host import color_cli, fuzzy_cli, link_cli
+from host import color_cli, fuzzy_cli, link_cli, tune_cli
 
-COMMAND_GROUPS = (fuzzy_cli, link_cli, color_cli)
+COMMAND_GROUPS = (fuzzy_cli, link_cli, color_cli, tune_cli)
 
 
 def build_parser():
