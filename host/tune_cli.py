@@ -14,6 +14,7 @@ no gains), 2 on a usage error. Gains are the brain's: per control tick (10 ms), 
 import json
 import math
 import sys
+import time
 from pathlib import Path
 
 from shared.drive import config
@@ -66,6 +67,18 @@ def register(subparsers):
                          "the plot extra)")
     metrics.set_defaults(func=cmd_metrics)
     p.set_defaults(func=lambda args: p.print_help(sys.stderr) or 2)
+
+    cp = subparsers.add_parser("compare", help="the controller matrix over seeded courses "
+                               "(structure x controller x gains, plus ALEX's default)")
+    cp.add_argument("--courses", type=int, default=100, metavar="N",
+                    help="courses (default 100: flat, up, down, bumps, maze in turn)")
+    cp.add_argument("--seed", type=int, default=0, metavar="S", help="course seed (default 0)")
+    cp.add_argument("--jobs", type=int, default=1, metavar="J", help="worker processes")
+    cp.add_argument("--speed", type=int, default=200, metavar="MM_S",
+                    help="the MOVE's cruise speed (default 200 mm/s)")
+    cp.add_argument("--json", metavar="FILE", help="write the matrix as JSON")
+    cp.add_argument("--quiet", action="store_true", help="no progress bar")
+    cp.set_defaults(func=cmd_compare)
 
 
 def _structure(args):
@@ -184,6 +197,39 @@ def cmd_metrics(args):
     if args.json:
         _write_json(args.json, dict(m, axis=args.axis, kp=pid[0], ki=pid[1], kd=pid[2]))
     return 0
+
+
+def cmd_compare(args):
+    from host.twin import compare
+    if not 1 <= args.courses <= 10000:
+        raise AlexError(f"--courses must be 1..10000, got {args.courses}")
+    if not 1 <= args.jobs <= 64:
+        raise AlexError(f"--jobs must be 1..64, got {args.jobs}")
+    if not 0 <= args.seed < 2 ** 31:
+        raise AlexError(f"--seed must be 0..2**31-1, got {args.seed}")
+    if not 20 <= args.speed <= 600:
+        raise AlexError(f"--speed must be 20..600 mm/s, got {args.speed}")
+    t0 = time.time()
+    result = compare.run_matrix(args.courses, args.seed, args.jobs, speed_mm_s=args.speed,
+                                progress=not args.quiet)
+    elapsed = time.time() - t0
+    print(f"alex compare: {args.courses} courses, seed {args.seed}, MOVE course length at "
+          f"{args.speed} mm/s; tuned gains (4-step, flat): forward "
+          f"{_gains_text(result['tuned_gains']['forward'])}, steering "
+          f"{_gains_text(result['tuned_gains']['steering'])}")
+    print()
+    print(compare.format_table(result))
+    print()
+    print("disconnects per course kind:")
+    print(compare.format_per_course(result))
+    print(f"\n{elapsed:.1f} s with --jobs {args.jobs}", file=sys.stderr)
+    if args.json:
+        _write_json(args.json, result)
+    return 0
+
+
+def _gains_text(g):
+    return "(" + ", ".join(f"{x:g}" for x in g) + ")"
 
 
 def plot_errors(trace, errors, out, title):
