@@ -11,7 +11,8 @@ parameters) waits 20 ms, then MOVEs the course's length (Course.length_mm,
 rounded to mm: all its features and its flat tail) at RUN_SPEED_MM_S; the run
 ends when the brain leaves MOVING (IDLE: arrived and settled, or its settle
 timeout; DISCONNECTED: the wheels disagreed by more than
-disconnect_limit_ticks, 40) or at a timeout. Reported per run:
+disconnect_limit_ticks, 40) or at a timeout; the final pose is read REST_MS
+later, when the robot has come to rest. Reported per run:
     disconnected          the autopilot disconnected
     final_error_mm        plant truth: hypot(path_mm - distance, y_mm)
     final_error_ticks     encoders: worst wheel's |target - progress|
@@ -59,6 +60,7 @@ CONTROLLERS = ("pid", "fuzzy_pid", "fuzzy_pid_mirrored", "pid_stiff")
 GAIN_SETS = ("seed", "tuned")
 RUN_SPEED_MM_S = 200
 START_MS = 20
+REST_MS = 500                # after the motion ends, before the final pose is read
 METRICS = ("final_error_mm", "final_error_ticks", "heading_error_deg", "overshoot_pct",
            "settle_ms", "peak_pwm")
 COMPLETED_ONLY = ("overshoot_pct", "settle_ms")
@@ -198,24 +200,53 @@ def run_course(configuration, kind, cseed, speed_mm_s=RUN_SPEED_MM_S, settings=N
             if rec["ref_done_ms"] is None and brain.profile.done:
                 rec["ref_done_ms"] = tw.now_ms
 
-    twin.on_tick = on_tick
     timeout = int(1000 * distance / speed_mm_s) + 20000
-    twin.run_until(lambda _: brain.state != STATE_MOVING, timeout)
+    run_lockstep(twin, on_tick, lambda: brain.state != STATE_MOVING, timeout)
+    state = brain.state
+    run_lockstep(twin, lambda tw: None, lambda: False, REST_MS)   # the robot comes to rest
     plant = twin.plant
     target = brain.target_ticks
     left = brain.last_left - brain.start_left
     right = brain.last_right - brain.start_right
-    disconnected = brain.state == STATE_DISCONNECTED
+    disconnected = state == STATE_DISCONNECTED
     out = {"course": kind, "course_seed": cseed, "disconnected": disconnected,
            "final_error_mm": math.hypot(plant.path_mm - distance, plant.y_mm),
            "final_error_ticks": max(abs(target - left), abs(target - right)),
            "heading_error_deg": abs(math.degrees(plant.heading_rad)),
            "overshoot_pct": None, "settle_ms": None, "peak_pwm": rec["peak"],
-           "timed_out": brain.state == STATE_MOVING, "sim_ms": twin.now_ms}
+           "timed_out": state == STATE_MOVING, "sim_ms": twin.now_ms}
     if not disconnected and rec["ref_done_ms"] is not None:
         out["overshoot_pct"] = max(0.0, rec["max_mean"] - target) * 100.0 / target
         out["settle_ms"] = twin.now_ms - rec["ref_done_ms"]
     return out
+
+
+def run_lockstep(twin, on_tick, done, timeout_ms):
+    """Twin.run_until's lockstep (brain first, then 1 ms of plant), with the
+    brain slot's per-millisecond UART work skipped: no bytes flow in a matrix
+    run and the robot's watchdog and telemetry are off, so Robot.tick does
+    nothing but run the brain when its control period is due. The brain
+    therefore sees the same encoder counts at the same times as in
+    Twin.run_ms (test_compare checks the two agree)."""
+    robot = twin.brain.robot
+    if robot.watchdog_ms or robot.telemetry_rate_hz or twin.brain.rx_pending:
+        raise ValueError("run_lockstep needs a robot with no link traffic")
+    plant = twin.plant
+    brain = robot.brain
+    step = plant.step
+    tick = robot.tick
+    now = twin.now_ms
+    end = now + timeout_ms
+    while now < end:
+        if now - robot.next_control_ms >= 0:
+            tick(now, plant.left_ticks, plant.right_ticks)
+            twin.now_ms = now
+            on_tick(twin)
+            if done():
+                break
+        step(brain.left_pwm, brain.right_pwm)
+        now += 1
+    twin.now_ms = now
 
 
 def _stats(runs):
