@@ -116,8 +116,8 @@ class DriveSettings:
     """What the wire does not carry: fixed when the brain is built."""
 
     def __init__(self, loop_structure=STRUCTURE_PER_WHEEL, accel_mm_s2=600,
-                 turn_accel_deg_s2=720, boost_pwm=70, slew_pwm_per_tick=60,
-                 settle_ticks=1, settle_ms=60, settle_timeout_ms=1500,
+                 turn_accel_deg_s2=720, boost_pwm=50, slew_pwm_per_tick=60,
+                 settle_ticks=1, settle_ms=150, settle_timeout_ms=1500,
                  setpoint_turn_speed_deg_s=90, fuzzy_system=None):
         if loop_structure not in STRUCTURE_NAMES:
             raise ValueError("loop_structure must be one of %r" % (sorted(STRUCTURE_NAMES),))
