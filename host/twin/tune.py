@@ -307,8 +307,9 @@ def analyse_cycle(errors, hysteresis=RELAY_HYSTERESIS_TICKS):
 
 def relay_test(axis_name="forward", amplitude=None, structure=config.STRUCTURE_PER_WHEEL,
                course="flat", seed=0):
-    """The relay experiment. amplitude None: --amplitude auto (the smallest of
-    AUTO_AMPLITUDES whose limit cycle spans >= AUTO_TARGET_TICKS of amplitude)."""
+    """The relay experiment. amplitude None: --amplitude auto, the smallest of
+    AUTO_AMPLITUDES whose limit cycle is readable (no warning) and reaches
+    AUTO_TARGET_TICKS of amplitude; if none is, the largest, with its warnings."""
     axis = axis_value(axis_name)
     if amplitude is None:
         tried = []
@@ -316,8 +317,7 @@ def relay_test(axis_name="forward", amplitude=None, structure=config.STRUCTURE_P
         for d in AUTO_AMPLITUDES:
             result = _relay_once(axis_name, axis, d, structure, course, seed)
             tried.append((d, result.osc_amplitude_ticks))
-            if result.osc_amplitude_ticks is not None and \
-                    result.osc_amplitude_ticks >= AUTO_TARGET_TICKS:
+            if result.reliable and result.osc_amplitude_ticks >= AUTO_TARGET_TICKS:
                 break
         result.tried = tried
         return result
