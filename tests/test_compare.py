@@ -96,3 +96,14 @@ def test_lockstep_runner_matches_the_twin():
         runs.append((ticks, p.left_ticks, p.right_ticks, p.x_mm, p.y_mm, p.heading_rad,
                      twin.now_ms))
     assert runs[0] == runs[1]
+
+
+def test_shared_terrain_cache_gives_the_same_run(monkeypatch):
+    conf = compare.default_configuration()
+    compare._TERRAIN.clear()
+    first = compare.run_course(conf, "maze", 8, speed_mm_s=400)
+    second = compare.run_course(conf, "maze", 8, speed_mm_s=400)   # from the shared cache
+    assert ("maze", 8) in compare._TERRAIN
+    monkeypatch.setattr(compare, "share_terrain", lambda plant, key: None)
+    plain = compare.run_course(conf, "maze", 8, speed_mm_s=400)
+    assert first == second == plain

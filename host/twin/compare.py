@@ -38,7 +38,10 @@ flat ground (per_wheel) for both axes, computed in the run.
 
 Speed: the fuzzy engine is a pure function of its two integer inputs, so a
 host-side memo (CachedEngine) returns bit-identical outputs without
-re-evaluating; the brain's code path is otherwise unchanged.
+re-evaluating; the brain's code path is otherwise unchanged. The runs of one
+course share the plant's terrain cache (share_terrain), and run_lockstep
+skips the brain slot's idle UART work. tests/test_compare.py checks each of
+these against the plain path for equality.
 """
 import math
 import multiprocessing
@@ -94,6 +97,22 @@ class CachedEngine:
 
 
 _MEMOS = {}
+_TERRAIN = {}
+TERRAIN_COURSES_KEPT = 2      # run_matrix sends all of a course's runs to one worker in a row
+
+
+def share_terrain(plant, key):
+    """The plant's per-mm terrain cache, shared by the runs of one course in
+    this process. Its entries are immutable tuples computed from the course
+    and the (default) parameters alone, so a shared cache gives the same
+    numbers; only the default parameters are ever shared."""
+    cells = _TERRAIN.get(key)
+    if cells is None:
+        if len(_TERRAIN) >= TERRAIN_COURSES_KEPT:
+            _TERRAIN.pop(next(iter(_TERRAIN)))
+        _TERRAIN[key] = plant._cells
+    else:
+        plant._cells = cells
 
 
 def memoise_fuzzy(brain, system_key):
@@ -177,6 +196,7 @@ def run_course(configuration, kind, cseed, speed_mm_s=RUN_SPEED_MM_S, settings=N
     course = make_course(kind, cseed)
     settings = settings or configuration.settings()
     twin = tune.make_twin(course, cseed, settings, configuration.gains)
+    share_terrain(twin.plant, (kind, cseed))
     brain = twin.brain.robot.brain
     if configuration.gains.fuzzy:
         memoise_fuzzy(brain, configuration.controller)
@@ -311,14 +331,16 @@ def run_matrix(n=100, seed=0, jobs=1, configurations=None, include_default=True,
     if include_default:
         configurations.append(default_configuration())
     plan = course_plan(n, seed)
-    tasks = [(ci, c, kind, cseed, speed_mm_s) for ci, c in enumerate(configurations)
-             for _, kind, cseed in plan]
+    # Course-major, one course's runs per chunk: the terrain cache then serves them all.
+    tasks = [(ci, c, kind, cseed, speed_mm_s) for _, kind, cseed in plan
+             for ci, c in enumerate(configurations)]
     results = [[] for _ in configurations]
     bar = Progress(len(tasks), enabled=progress)
     if jobs > 1:
         ctx = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
         with ctx.Pool(jobs) as pool:
-            for index, kind, run in pool.imap_unordered(_work, tasks, chunksize=4):
+            for index, kind, run in pool.imap_unordered(_work, tasks,
+                                                        chunksize=len(configurations)):
                 results[index].append(run)
                 bar.step()
     else:
