@@ -7,6 +7,7 @@ function, so the groups grow independently:
     host/color_cli.py  alex color ...
     host/twin_cli.py   alex twin
     host/demo_cli.py   alex demo
+    host/tune_cli.py   alex tune ..., alex compare
 A user mistake raises shared.errors.AlexError: one line on stderr, exit 2.
 """
 import argparse
@@ -15,9 +16,9 @@ import sys
 
 from shared.errors import AlexError, OutputError
 
-from host import color_cli, demo_cli, fuzzy_cli, link_cli, twin_cli
+from host import color_cli, demo_cli, fuzzy_cli, link_cli, tune_cli, twin_cli
 
-COMMAND_GROUPS = (fuzzy_cli, link_cli, color_cli, twin_cli, demo_cli)
+COMMAND_GROUPS = (fuzzy_cli, link_cli, color_cli, twin_cli, tune_cli, demo_cli)
 
 
 def build_parser():
