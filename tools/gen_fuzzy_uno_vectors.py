@@ -1,0 +1,207 @@
+#!/usr/bin/env python3
+"""Writes tests/vectors/fuzzy_pid_uno.json: golden vectors of the Uno's
+integer fuzzy-PID path (shared/fuzzy/uniform.py, shared/fuzzy_pid_uno.py).
+
+    "centroid": [ye_q12, yec_q12, offset_dkp, offset_dki, offset_dkd] rows of
+                the seed system's closed-form centroid (grid points, cell
+                edges, the ends, and LCG-random positions);
+    "cases":    runs of the built-in controller (seed_fuzzy_pid_uno(axis,
+                pwm_limit)), one operation per step with the state after it:
+        ["update", setpoint, measurement, output, integral_q12, kp_m, ki_m, kd_m]
+        ["gains", kp_m, ki_m, kd_m, bumpless, output, integral_q12, kp_m, ki_m, kd_m]
+        ["manual", held, output, integral_q12, kp_m, ki_m, kd_m]
+        ["auto", setpoint, measurement, output, integral_q12, kp_m, ki_m, kd_m]
+        ["reset", measurement, output, integral_q12, kp_m, ki_m, kd_m]
+CPython, MicroPython and the C++ port replay the same file. The inputs come
+from an LCG, so the file depends only on this script and shared/.
+
+    python tools/gen_fuzzy_uno_vectors.py          # rewrite the file
+    python tools/gen_fuzzy_uno_vectors.py --check  # exit 1 if it is stale
+"""
+import json
+import sys
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+if str(REPO_ROOT) not in sys.path:
+    sys.path.insert(0, str(REPO_ROOT))
+
+from shared.fuzzy.uniform import UniformCentroid  # noqa: E402
+from shared.fuzzy_pid_rules import build_seed_system  # noqa: E402
+from shared.fuzzy_pid_uno import seed_fuzzy_pid_uno  # noqa: E402
+
+VECTORS_PATH = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
+FORMAT_VERSION = 1
+TOP_Q12 = 6 * 4096
+
+
+class Lcg:
+    """Numerical Recipes' 32-bit LCG: reproducible everywhere."""
+
+    def __init__(self, seed):
+        self.state = seed & 0xFFFFFFFF
+
+    def below(self, n):
+        self.state = (1664525 * self.state + 1013904223) & 0xFFFFFFFF
+        return (self.state >> 8) % n
+
+    def between(self, low, high):
+        return low + self.below(high - low + 1)
+
+
+def centroid_rows(rng):
+    centroid = UniformCentroid(build_seed_system())
+    out = [0, 0, 0]
+    points = []
+    for i in range(7):                       # the 49 grid points: one rule each
+        for m in range(7):
+            points.append((i * 4096, m * 4096))
+    for ye in (0, 1, 2047, 2048, 2049, 4095, TOP_Q12 - 1, TOP_Q12):
+        for yec in (0, 1, 2048, 12287, 12288, 12289, TOP_Q12 - 1, TOP_Q12):
+            points.append((ye, yec))
+    points.append((-5000, 40000))            # clamped to the ends
+    while len(points) < 400:
+        points.append((rng.between(0, TOP_Q12), rng.between(0, TOP_Q12)))
+    rows = []
+    for ye, yec in points:
+        centroid.evaluate_q12(ye, yec, out)
+        rows.append([ye, yec] + out)
+    return rows
+
+
+class Recorder:
+    def __init__(self, name, axis, pwm_limit):
+        self.controller = seed_fuzzy_pid_uno(axis, pwm_limit)
+        self.case = {"name": name, "config": {"axis": axis, "pwm_limit": pwm_limit},
+                     "steps": []}
+
+    def _state(self):
+        c = self.controller
+        return [c.output, c.integral_q12] + list(c.gains)
+
+    def update(self, setpoint, measurement):
+        self.controller.update(setpoint, measurement)
+        self.case["steps"].append(["update", setpoint, measurement] + self._state())
+
+    def gains(self, kp_m, ki_m, kd_m, bumpless):
+        self.controller.set_gain_mantissas(kp_m, ki_m, kd_m, bumpless)
+        self.case["steps"].append(["gains", kp_m, ki_m, kd_m, bumpless] + self._state())
+
+    def manual(self, held):
+        self.controller.set_manual(held)
+        self.case["steps"].append(["manual", held] + self._state())
+
+    def auto(self, setpoint, measurement):
+        self.controller.set_auto(setpoint, measurement)
+        self.case["steps"].append(["auto", setpoint, measurement] + self._state())
+
+    def reset(self, measurement):
+        self.controller.reset(measurement)
+        self.case["steps"].append(["reset", measurement] + self._state())
+
+
+def track(recorder, rng, steps, target, plant_gain_q8, noise, measurement):
+    """A crude first-order plant, so errors cover the sets and outputs saturate."""
+    for _ in range(steps):
+        recorder.update(target, measurement)
+        measurement += (recorder.controller.output * plant_gain_q8) // 256
+        measurement += rng.between(-noise, noise)
+    return measurement
+
+
+def build_vectors():
+    rng = Lcg(20261217)
+    cases = []
+
+    forward = Recorder("seed-forward", "forward", 255)
+    m = track(forward, rng, 150, 2000, 40, 3, 0)
+    m = track(forward, rng, 100, -500, 40, 3, m)
+    cases.append(forward.case)
+
+    steering = Recorder("seed-steering", "steering", 255)
+    m = track(steering, rng, 120, 300, 25, 4, 0)
+    m = track(steering, rng, 80, -60, 25, 4, m)
+    cases.append(steering.case)
+
+    # Operator edits (bumpless and not), manual <-> auto, reset, saturation.
+    operator = Recorder("forward-operator", "forward", 200)
+    m = track(operator, rng, 40, 400, 30, 2, 0)
+    operator.gains(20000, 12000, 20000, True)
+    m = track(operator, rng, 40, 400, 30, 2, m)
+    operator.gains(9000, 0, 9000, False)
+    m = track(operator, rng, 20, -300, 30, 2, m)
+    operator.manual(123)
+    m = track(operator, rng, 10, -300, 30, 2, m)
+    operator.auto(-300, m)
+    m = track(operator, rng, 30, -300, 30, 2, m)
+    operator.manual(-9999)
+    operator.update(0, 100)
+    operator.auto(0, 100)
+    operator.gains(1, 99999, -5, True)       # clamped to the ranges
+    operator.update(0, 100)
+    operator.reset(-42)
+    m = track(operator, rng, 20, 100, 30, 2, -42)
+    cases.append(operator.case)
+
+    # Random and extreme inputs: clamps of error, change and delta.
+    for index, axis in enumerate(("forward", "steering")):
+        extreme = Recorder("extremes-%s" % axis, axis, 16383)
+        for step in range(100):
+            big = 1 << (29 if step % 3 == 0 else 14 if step % 3 == 1 else 7)
+            extreme.update(rng.between(-big, big), rng.between(-big, big))
+        cases.append(extreme.case)
+
+    for index in range(3):
+        axis = ("forward", "steering")[index % 2]
+        random_case = Recorder("random-%d" % index, axis, rng.between(50, 1000))
+        setpoint = 0
+        measurement = 0
+        for step in range(120):
+            if step % 29 == 0:
+                setpoint = rng.between(-300, 300)
+            measurement += rng.between(-25, 25)
+            random_case.update(setpoint, measurement)
+        cases.append(random_case.case)
+
+    return {"format": FORMAT_VERSION, "generator": "tools/gen_fuzzy_uno_vectors.py",
+            "module": "shared/fuzzy_pid_uno.py FuzzyPIDUno, shared/fuzzy/uniform.py",
+            "centroid": centroid_rows(rng), "cases": cases}
+
+
+def render(vectors):
+    """JSON with one row per line, so a diff shows which steps changed."""
+    lines = ["{", '"format": %d,' % vectors["format"],
+             '"generator": %s,' % json.dumps(vectors["generator"]),
+             '"module": %s,' % json.dumps(vectors["module"]), '"centroid": [']
+    rows = vectors["centroid"]
+    for i, row in enumerate(rows):
+        lines.append(json.dumps(row) + ("," if i + 1 < len(rows) else ""))
+    lines.append('],')
+    lines.append('"cases": [')
+    for case_index, case in enumerate(vectors["cases"]):
+        lines.append('{"name": %s, "config": %s, "steps": ['
+                     % (json.dumps(case["name"]), json.dumps(case["config"], sort_keys=True)))
+        steps = case["steps"]
+        for step_index, step in enumerate(steps):
+            lines.append(json.dumps(step) + ("," if step_index + 1 < len(steps) else ""))
+        lines.append("]}" + ("," if case_index + 1 < len(vectors["cases"]) else ""))
+    lines.append("]}")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv):
+    text = render(build_vectors())
+    if "--check" in argv:
+        if not VECTORS_PATH.exists() or VECTORS_PATH.read_text() != text:
+            print("%s is stale: run python tools/gen_fuzzy_uno_vectors.py" % VECTORS_PATH)
+            return 1
+        print("%s is up to date" % VECTORS_PATH)
+        return 0
+    VECTORS_PATH.parent.mkdir(parents=True, exist_ok=True)
+    VECTORS_PATH.write_text(text)
+    print("wrote %s" % VECTORS_PATH)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
