@@ -137,7 +137,7 @@ def build_vectors():
     operator.manual(-9999)
     operator.update(0, 100)
     operator.auto(0, 100)
-    operator.gains(1, 99999, -5, True)       # clamped to the ranges
+    operator.gains(1, 32767, -5, True)        # clamped to the ranges
     operator.update(0, 100)
     operator.reset(-42)
     m = track(operator, rng, 20, 100, 30, 2, -42)

@@ -1,0 +1,309 @@
+// The Uno's fuzzy self-tuning PID: a C++ port, operation for operation, of
+// shared/fuzzy/uniform.py (closed-form centroid) and shared/fuzzy_pid_uno.py
+// (FuzzyPIDUno). Hardware-free: it builds with avr-g++ and with the host g++.
+// No division and no variable shift: every shift is a compile-time constant
+// of the axis (the Axis structs of fuzzy_pid_uno_tables.h, made from shared/).
+// Formats and the error bound: docs/fuzzy.md, "The Uno's integer path".
+#ifndef ALEX_FUZZY_PID_UNO_H
+#define ALEX_FUZZY_PID_UNO_H
+#include <stdint.h>
+#include "fuzzy_pid_uno_tables.h"
+
+#define ALEX_INLINE static inline __attribute__((always_inline))
+
+namespace alex_uno {
+
+static const int32_t ONE_Q12 = (int32_t)1 << TERM_FRACTION_BITS;
+
+// value / 2**shift, half away from zero (shift >= 1); no '>>' of a negative value.
+ALEX_INLINE int32_t shr_round(int32_t value, uint8_t shift) {
+    const int32_t half = (int32_t)1 << (shift - 1);
+    if (value < 0) return -(int32_t)((half - value) >> shift);
+    return (value + half) >> shift;
+}
+
+ALEX_INLINE int32_t sat32(int32_t v, int32_t lo, int32_t hi) {
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+ALEX_INLINE int16_t sat16(int32_t v, int16_t lo, int16_t hi) {
+    return (int16_t)(v < lo ? lo : (v > hi ? hi : v));
+}
+
+ALEX_INLINE int32_t mul_shift(int16_t value, int16_t mantissa, uint8_t shift) {
+    const int32_t product = (int32_t)value * mantissa;
+    return shift == 0 ? product : shr_round(product, shift);
+}
+
+// mantissa * signal / 2**shift in Q12, saturated; a negative shift is a left
+// shift with a pre-limit (shared.fuzzy_pid_uno.scaled_term_q12).
+ALEX_INLINE int32_t scaled_term_q12(int16_t mantissa, int16_t signal, int8_t shift) {
+    const int32_t product = (int32_t)mantissa * signal;
+    int32_t value;
+    if (shift > 0) {
+        value = shr_round(product, (uint8_t)shift);
+    } else if (shift == 0) {
+        value = product;
+    } else {
+        const int32_t pre_limit = TERM_LIMIT_Q12 >> (uint8_t)(-shift);
+        value = sat32(product, -pre_limit, pre_limit) * ((int32_t)1 << (uint8_t)(-shift));
+    }
+    return sat32(value, -TERM_LIMIT_Q12, TERM_LIMIT_Q12);
+}
+
+ALEX_INLINE uint16_t square_q12(uint16_t w) {
+    return (uint16_t)(((uint32_t)w * w + 2048u) >> 12);
+}
+
+// 2048 * moment / area by the reciprocal table (area in [3072, 26624]).
+ALEX_INLINE int16_t divide(int32_t moment, uint16_t area) {
+    if (area < 8192u) { area <<= 2; moment *= 4; }
+    if (area < 16384u) { area <<= 1; moment *= 2; }
+    const uint8_t index = (uint8_t)((area - 16384u) >> 8);
+    const uint8_t fraction = (uint8_t)area;
+    const uint16_t upper = ALEX_READ_WORD(&RECIP_Q28[index]);
+    const uint16_t lower = ALEX_READ_WORD(&RECIP_Q28[index + 1]);
+    const uint16_t reciprocal =
+        upper - (uint16_t)(((uint16_t)(upper - lower) * fraction + 128u) >> 8);
+    const int16_t m3 = (int16_t)shr_round(moment, 3);
+    return (int16_t)shr_round((int32_t)m3 * (int16_t)reciprocal, 14);
+}
+
+// The 4 rule strengths of a cell and the terms they share across outputs.
+struct CellTerms {
+    uint16_t s[4];        // strengths, Q12
+    uint16_t square[4];   // round(s^2 / 4096)
+    uint16_t overlap[4];  // 2c - 2 c^2, c = min(s, 1/2), Q13
+};
+
+// One output: plan entries (set k, rule mask) sorted by k, then the closed form.
+ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
+    const int8_t last = N_OUT_SETS - 1;
+    uint16_t area = 0;
+    int32_t moment = 0;
+    int8_t previous_k = -2;
+    uint8_t previous_r = 0;
+    for (uint8_t e = 0; e < 4; ++e) {
+        const uint8_t entry = ALEX_READ_BYTE(plan + e);
+        if (entry == 0) break;
+        const int8_t k = (int8_t)(entry >> 4);
+        const uint8_t mask = entry & 15u;
+        // the rule of largest strength among the mask (the first on ties)
+        uint8_t r = 0;
+        uint16_t w = 0;
+        for (uint8_t q = 0; q < 4; ++q) {
+            if ((mask & (1u << q)) && t.s[q] > w) { w = t.s[q]; r = q; }
+        }
+        if (w == 0) { previous_k = -2; continue; }
+        const uint16_t square = t.square[r];
+        const int8_t position = (int8_t)(2 * k - last);
+        int16_t part;
+        if (k == 0 || k == last) {
+            part = (int16_t)(2 * w - square);
+            const uint16_t cube = (uint16_t)(((uint32_t)square * w + 2048u) >> 12);
+            const int16_t tip = (int16_t)(2 * ((int16_t)w - (int16_t)square
+                + (int16_t)(((uint32_t)cube * 21846u + 32768u) >> 16)));
+            moment += (int32_t)position * part + (k == 0 ? tip : -tip);
+        } else {
+            part = (int16_t)(4 * w - 2 * square);
+            moment += (int32_t)position * part;
+        }
+        area += (uint16_t)part;
+        if (k == previous_k + 1) {
+            // min(w_prev, w, 1/2): the overlap term of the weaker rule
+            const uint8_t low_r = t.s[previous_r] < w ? previous_r : r;
+            const uint16_t overlap = t.overlap[low_r];
+            area -= overlap;
+            moment -= (int32_t)(position - 1) * (int16_t)overlap;
+        }
+        previous_k = k;
+        previous_r = r;
+    }
+    return divide(moment, area);
+}
+
+// The closed-form centroids of all outputs at positions ye, yec (Q12 steps,
+// already within [0, (N - 1) * 4096]).
+ALEX_INLINE void offsets_from_positions(int16_t ye, int16_t yec, int16_t *offsets) {
+    uint8_t i = (uint8_t)(ye >> 12);
+    uint16_t a = (uint16_t)ye & 4095u;
+    if (i == N_E - 1) { i -= 1; a = 4096u; }
+    uint8_t m = (uint8_t)(yec >> 12);
+    uint16_t b = (uint16_t)yec & 4095u;
+    if (m == N_EC - 1) { m -= 1; b = 4096u; }
+    const uint16_t na = 4096u - a;
+    const uint16_t nb = 4096u - b;
+    CellTerms t;
+    t.s[0] = na < nb ? na : nb;
+    t.s[1] = na < b ? na : b;
+    t.s[2] = a < nb ? a : nb;
+    t.s[3] = a < b ? a : b;
+    for (uint8_t r = 0; r < 4; ++r) {
+        const uint16_t w = t.s[r];
+        const uint16_t sq = square_q12(w);
+        t.square[r] = sq;
+        t.overlap[r] = w >= 2048u ? (uint16_t)2048u : (uint16_t)(2 * w - 2 * sq);
+    }
+    const uint8_t *plan = &PLAN[i * (N_EC - 1) + m][0][0];
+    offsets[0] = centroid(plan, t);
+    offsets[1] = centroid(plan + 4, t);
+    offsets[2] = centroid(plan + 8, t);
+}
+
+// The same for any positions, clamped first (UniformCentroid.evaluate_q12).
+static inline void fuzzy_offsets(int32_t ye, int32_t yec, int16_t *offsets) {
+    ye = sat32(ye, 0, (N_E - 1) * 4096);
+    yec = sat32(yec, 0, (N_EC - 1) * 4096);
+    offsets_from_positions((int16_t)ye, (int16_t)yec, offsets);
+}
+
+struct FuzzyPidUnoState {
+    int16_t base[3];        // operator's base gains, mantissas at the axis exponents
+    int16_t gains[3];       // the mantissas in use
+    int16_t offsets[3];     // dKp, dKi, dKd: Q12 of h from each range's midpoint
+    int16_t out_min, out_max;
+    int16_t last_error, error, delta, output;
+    int32_t last_measurement;
+    int32_t integral_q12, p_q12, d_q12;
+    uint8_t auto_mode, started;
+};
+
+ALEX_INLINE int16_t input_position(int16_t value, int16_t limit, int16_t mantissa,
+                                   uint8_t shift, int16_t zero_q12, int16_t top_q12) {
+    value = value < -limit ? (int16_t)-limit : (value > limit ? limit : value);
+    const int32_t y = zero_q12 + mul_shift(value, mantissa, shift);
+    return (int16_t)(y < 0 ? 0 : (y > top_q12 ? top_q12 : y));
+}
+
+template <class Axis>
+ALEX_INLINE void retune(FuzzyPidUnoState &s) {
+    s.gains[0] = sat16(s.base[0] + (int32_t)Axis::MID_KP
+                       + mul_shift(s.offsets[Axis::OUT_KP], Axis::SLOPE_KP, Axis::SLOPE_SHIFT_KP),
+                       Axis::MIN_KP, Axis::MAX_KP);
+    s.gains[1] = sat16(s.base[1] + (int32_t)Axis::MID_KI
+                       + mul_shift(s.offsets[Axis::OUT_KI], Axis::SLOPE_KI, Axis::SLOPE_SHIFT_KI),
+                       Axis::MIN_KI, Axis::MAX_KI);
+    s.gains[2] = sat16(s.base[2] + (int32_t)Axis::MID_KD
+                       + mul_shift(s.offsets[Axis::OUT_KD], Axis::SLOPE_KD, Axis::SLOPE_SHIFT_KD),
+                       Axis::MIN_KD, Axis::MAX_KD);
+}
+
+template <class Axis>
+void fuzzy_pid_reset(FuzzyPidUnoState &s, int32_t measurement) {
+    s.auto_mode = 1;
+    s.started = 0;
+    s.last_error = s.error = s.delta = 0;
+    s.integral_q12 = s.p_q12 = s.d_q12 = 0;
+    s.last_measurement = sat32(measurement, -INPUT_LIMIT, INPUT_LIMIT);
+    s.output = sat16(0, s.out_min, s.out_max);
+    s.offsets[0] = s.offsets[1] = s.offsets[2] = 0;
+    retune<Axis>(s);
+}
+
+template <class Axis>
+void fuzzy_pid_init(FuzzyPidUnoState &s, int16_t out_min, int16_t out_max) {
+    s.out_min = out_min;
+    s.out_max = out_max;
+    s.base[0] = Axis::BASE_KP;
+    s.base[1] = Axis::BASE_KI;
+    s.base[2] = Axis::BASE_KD;
+    fuzzy_pid_reset<Axis>(s, 0);
+}
+
+template <class Axis>
+void fuzzy_pid_set_gain_mantissas(FuzzyPidUnoState &s, int16_t kp, int16_t ki, int16_t kd,
+                                  bool bumpless) {
+    s.base[0] = sat16(kp, Axis::MIN_KP, Axis::MAX_KP);
+    s.base[1] = sat16(ki, Axis::MIN_KI, Axis::MAX_KI);
+    s.base[2] = sat16(kd, Axis::MIN_KD, Axis::MAX_KD);
+    retune<Axis>(s);
+    if (bumpless && s.auto_mode) {
+        const int32_t imin = (int32_t)(s.out_min < 0 ? s.out_min : 0) * ONE_Q12;
+        const int32_t imax = (int32_t)(s.out_max > 0 ? s.out_max : 0) * ONE_Q12;
+        const int32_t new_p = scaled_term_q12(s.gains[0], s.error, Axis::TERM_SHIFT_KP);
+        const int32_t new_d = -scaled_term_q12(s.gains[2], s.delta, Axis::TERM_SHIFT_KD);
+        const int32_t integral = sat32(s.integral_q12 + (s.p_q12 - new_p), imin, imax);
+        s.integral_q12 = sat32(integral + (s.d_q12 - new_d), imin, imax);
+        s.p_q12 = new_p;
+        s.d_q12 = new_d;
+    }
+}
+
+template <class Axis>
+void fuzzy_pid_set_manual(FuzzyPidUnoState &s, int16_t output) {
+    s.auto_mode = 0;
+    s.output = sat16(output, s.out_min, s.out_max);
+}
+
+template <class Axis>
+void fuzzy_pid_set_auto(FuzzyPidUnoState &s, int32_t setpoint, int32_t measurement) {
+    setpoint = sat32(setpoint, -INPUT_LIMIT, INPUT_LIMIT);
+    measurement = sat32(measurement, -INPUT_LIMIT, INPUT_LIMIT);
+    s.error = sat16(setpoint - measurement, -ERROR_LIMIT, ERROR_LIMIT);
+    s.last_error = s.error;
+    s.started = 1;
+    s.last_measurement = measurement;
+    s.delta = 0;
+    s.d_q12 = 0;
+    s.p_q12 = scaled_term_q12(s.gains[0], s.error, Axis::TERM_SHIFT_KP);
+    const int32_t imin = (int32_t)(s.out_min < 0 ? s.out_min : 0) * ONE_Q12;
+    const int32_t imax = (int32_t)(s.out_max > 0 ? s.out_max : 0) * ONE_Q12;
+    s.integral_q12 = sat32(((int32_t)s.output * ONE_Q12) - s.p_q12, imin, imax);
+    s.auto_mode = 1;
+}
+
+// One step: setpoint and measurement in ticks, the PWM out.
+template <class Axis>
+int16_t fuzzy_pid_update(FuzzyPidUnoState &s, int32_t setpoint, int32_t measurement) {
+    setpoint = sat32(setpoint, -INPUT_LIMIT, INPUT_LIMIT);
+    measurement = sat32(measurement, -INPUT_LIMIT, INPUT_LIMIT);
+    const int16_t error = sat16(setpoint - measurement, -ERROR_LIMIT, ERROR_LIMIT);
+    int16_t change = 0;
+    if (s.started) change = sat16((int32_t)error - s.last_error, -ERROR_LIMIT, ERROR_LIMIT);
+    s.started = 1;
+    s.last_error = error;
+    const int16_t delta = sat16(measurement - s.last_measurement, -ERROR_LIMIT, ERROR_LIMIT);
+    s.last_measurement = measurement;
+    s.delta = delta;
+    if (!s.auto_mode) return s.output;
+    s.error = error;
+
+    // Fuzzify: positions on the E and EC sets, then the cell and its 4 strengths.
+    const int16_t ye = input_position(error, Axis::LIMIT_E, Axis::MANTISSA_E,
+                                      Axis::SHIFT_E, Axis::ZERO_E_Q12, (N_E - 1) * 4096);
+    const int16_t yec = input_position(change, Axis::LIMIT_EC, Axis::MANTISSA_EC,
+                                       Axis::SHIFT_EC, Axis::ZERO_EC_Q12, (N_EC - 1) * 4096);
+    offsets_from_positions(ye, yec, s.offsets);
+    retune<Axis>(s);
+
+    // The PID step: derivative on measurement, anti-windup as PIDFixed.
+    const int32_t p_q12 = scaled_term_q12(s.gains[0], error, Axis::TERM_SHIFT_KP);
+    const int32_t d_q12 = -scaled_term_q12(s.gains[2], delta, Axis::TERM_SHIFT_KD);
+    const int32_t increment_q12 = scaled_term_q12(s.gains[1], error, Axis::TERM_SHIFT_KI);
+    const int32_t out_min_q12 = (int32_t)s.out_min * ONE_Q12;
+    const int32_t out_max_q12 = (int32_t)s.out_max * ONE_Q12;
+    int32_t integral_q12 = s.integral_q12;
+    if (increment_q12 > 0) {
+        int32_t ceiling_q12 = out_max_q12 - p_q12 - d_q12;
+        if (ceiling_q12 < integral_q12) ceiling_q12 = integral_q12;
+        integral_q12 += increment_q12;
+        if (integral_q12 > ceiling_q12) integral_q12 = ceiling_q12;
+    } else if (increment_q12 < 0) {
+        int32_t floor_q12 = out_min_q12 - p_q12 - d_q12;
+        if (floor_q12 > integral_q12) floor_q12 = integral_q12;
+        integral_q12 += increment_q12;
+        if (integral_q12 < floor_q12) integral_q12 = floor_q12;
+    }
+    const int32_t imin = s.out_min < 0 ? out_min_q12 : 0;
+    const int32_t imax = s.out_max > 0 ? out_max_q12 : 0;
+    integral_q12 = sat32(integral_q12, imin, imax);
+    s.integral_q12 = integral_q12;
+    s.p_q12 = p_q12;
+    s.d_q12 = d_q12;
+    s.output = sat16(shr_round(p_q12 + integral_q12 + d_q12, TERM_FRACTION_BITS),
+                     s.out_min, s.out_max);
+    return s.output;
+}
+
+}  // namespace alex_uno
+#endif

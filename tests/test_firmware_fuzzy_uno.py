@@ -1,0 +1,46 @@
+"""The C++ port of the Uno's fuzzy-PID path (firmware_arduino/alex/src/):
+its generated tables are fresh, and it replays every golden vector of
+tests/vectors/fuzzy_pid_uno.json bit-identically under the host g++ with
+AddressSanitizer and UBSan. The AVR cycle benchmark (tools/bench/avr_fuzzy_uno.py)
+also replays the vectors on the simulated ATmega328P."""
+import json
+import subprocess
+import sys
+
+from conftest import REPO_ROOT, VECTORS_DIR, require_tool
+
+SOURCE = REPO_ROOT / "firmware_arduino" / "test" / "replay_fuzzy_uno.cpp"
+OPS = {"update": "U", "gains": "G", "manual": "M", "auto": "A", "reset": "R"}
+
+
+def vector_lines():
+    data = json.loads((VECTORS_DIR / "fuzzy_pid_uno.json").read_text())
+    lines = ["C " + " ".join(str(v) for v in row) for row in data["centroid"]]
+    for case in data["cases"]:
+        axis = 0 if case["config"]["axis"] == "forward" else 1
+        lines.append("K %d %d" % (axis, case["config"]["pwm_limit"]))
+        for step in case["steps"]:
+            lines.append(OPS[step[0]] + " " + " ".join(str(int(v)) for v in step[1:]))
+    return lines, len(data["centroid"]) + sum(len(c["steps"]) for c in data["cases"])
+
+
+def test_generated_tables_are_not_stale():
+    result = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "gen_firmware_fuzzy_uno.py"),
+                             "--check"], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_host_replay_under_sanitizers_is_bit_identical(tmp_path):
+    gxx = require_tool("g++", "the host C++ compiler (apt-get install g++)")
+    binary = tmp_path / "replay"
+    build = subprocess.run([gxx, "-std=c++11", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
+                            "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                            "-o", str(binary), str(SOURCE)],
+                           capture_output=True, text=True, timeout=300)
+    assert build.returncode == 0, build.stderr
+    lines, expected = vector_lines()
+    run = subprocess.run([str(binary)], input="\n".join(lines) + "\n", capture_output=True,
+                         text=True, timeout=300)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert "CHECKED %d MISMATCHES 0" % expected in run.stdout, run.stdout[-2000:]
+    assert run.stderr == "", run.stderr[-3000:]
