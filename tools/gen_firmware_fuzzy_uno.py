@@ -4,10 +4,12 @@ the seed system's uniform partition, its per-cell rule plans, the reciprocal
 table, and each seed axis's configuration as compile-time constants
 (shared/fuzzy_pid_uno.py's seed_fuzzy_pid_uno). Never edit the header by hand.
 
-A plan entry is (k << 4) | mask: output set k, fired by the rules of the cell
-whose bits are in mask (bit 0: (i, m), 1: (i, m+1), 2: (i+1, m), 3: (i+1, m+1)),
-sorted by k; 0 ends a plan. The aggregated strength of set k is the largest
-strength among its rules, as in shared/fuzzy/uniform.py.
+In each cell the rules are numbered r = 0: (i, m), 1: (i, m+1), 2: (i+1, m),
+3: (i+1, m+1), and the cell splits into 8 triangles in each of which the order
+of their 4 strengths is fixed. So a plan per (cell, triangle, output) names,
+for each output set that fires, the rule whose strength it takes (the largest
+of its rules, as shared/fuzzy/uniform.py aggregates) and the rule whose
+strength gives its overlap with the set before it: no comparisons at run time.
 
     python tools/gen_firmware_fuzzy_uno.py          # rewrite the header
     python tools/gen_firmware_fuzzy_uno.py --check  # exit 1 if it is stale
@@ -30,21 +32,76 @@ TYPE_RANGES = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 3
 C_MAX_SETS = 8      # the C port keeps the moment's >>3 in int16: (N - 1) * 4096 < 2**15
 
 
+def strengths(a, b):
+    return (min(1 - a, 1 - b), min(1 - a, b), min(a, 1 - b), min(a, b))
+
+
+def region(a, b):
+    """The triangle of the cell that (a, b) lies in, as the C code computes it:
+    bit 2 a < b, bit 1 a + b < 1, bit 0 b < 1/2 where a is the extreme
+    coordinate (bits 2 and 1 agree), else a < 1/2. In each of the 8 the
+    order of the 4 strengths is fixed."""
+    below = a < b
+    left = a + b < 1
+    third = (b < 0.5) if below == left else (a < 0.5)
+    return (below << 2) | (left << 1) | third
+
+
+def strength_ranks():
+    """ranks[region][r]: 0 for the largest strength in that region, ties by r."""
+    ranks = {}
+    for x in range(64):
+        for y in range(64):
+            a, b = (x + 0.5) / 64, (y + 0.5) / 64
+            if abs(a - b) < 1e-9 or abs(a + b - 1) < 1e-9:
+                continue
+            s = strengths(a, b)
+            order = sorted(range(4), key=lambda r: (-s[r], r))
+            rank = [0] * 4
+            for position, r in enumerate(order):
+                rank[r] = position
+            code = region(a, b)
+            previous = ranks.setdefault(code, rank)
+            for r in range(4):
+                for q in range(4):
+                    # one order per region: no pair swaps inside it
+                    if s[r] > s[q] + 1e-12:
+                        assert previous[r] < previous[q], (code, a, b)
+    assert sorted(ranks) == list(range(8))
+    return [ranks[code] for code in range(8)]
+
+
 def plans(centroid):
+    """PLAN[cell][region][output]: up to 4 entries (k << 4) | (r << 2) | o, sorted
+    by k, 0xFF-terminated. r is the rule whose strength is set k's (the largest of
+    its rules in that region); o is the weaker rule of k and the entry before it,
+    whose strength gives their overlap when the two sets are neighbours."""
+    ranks = strength_ranks()
     n_e, n_ec = centroid.input_sets
     rows = []
     for i in range(n_e - 1):
         for m in range(n_ec - 1):
             cells = [i * n_ec + m, i * n_ec + m + 1, (i + 1) * n_ec + m, (i + 1) * n_ec + m + 1]
-            per_output = []
-            for j in range(len(centroid.output_sets)):
-                masks = {}
-                for r, cell in enumerate(cells):
-                    k = centroid.consequents[j][cell]
-                    masks[k] = masks.get(k, 0) | (1 << r)
-                entries = [(k << 4) | masks[k] for k in sorted(masks)]
-                per_output.append(entries + [0] * (4 - len(entries)))
-            rows.append(per_output)
+            per_region = []
+            for code in range(8):
+                rank = ranks[code]
+                per_output = []
+                for j in range(len(centroid.output_sets)):
+                    best = {}
+                    for r, cell in enumerate(cells):
+                        k = centroid.consequents[j][cell]
+                        if k not in best or rank[r] < rank[best[k]]:
+                            best[k] = r
+                    entries = []
+                    previous = None
+                    for k in sorted(best):
+                        r = best[k]
+                        weaker = r if previous is None or rank[r] >= rank[previous] else previous
+                        entries.append((k << 4) | (r << 2) | weaker)
+                        previous = r
+                    per_output.append(entries + [0xFF] * (4 - len(entries)))
+                per_region.append(per_output)
+            rows.append(per_region)
     return rows
 
 
@@ -113,12 +170,16 @@ def render():
     lines.append("};")
     lines.append("")
     rows = plans(centroid)
-    lines.append("// PLAN[cell][output][entry], cell = i * (N_EC - 1) + m")
-    lines.append("static const uint8_t PLAN[%d][%d][4] ALEX_PROGMEM = {"
+    lines.append("// PLAN[cell][triangle][output][entry], cell = i * (N_EC - 1) + m;")
+    lines.append("// entry = (k << 4) | (r << 2) | o, 0xFF ends a plan (see the generator)")
+    lines.append("static const uint8_t PLAN[%d][8][%d][4] ALEX_PROGMEM = {"
                  % (len(rows), len(centroid.output_sets)))
     for row in rows:
-        lines.append("    {" + ", ".join("{" + ", ".join("0x%02x" % e for e in entries) + "}"
-                                         for entries in row) + "},")
+        lines.append("    {")
+        for per_output in row:
+            lines.append("        {" + ", ".join("{" + ", ".join("0x%02x" % e for e in entries)
+                                                 + "}" for entries in per_output) + "},")
+        lines.append("    },")
     lines.append("};")
     lines.append("")
     for axis in sorted(SEED_AXES):

@@ -15,11 +15,33 @@ namespace alex_uno {
 
 static const int32_t ONE_Q12 = (int32_t)1 << TERM_FRACTION_BITS;
 
+// t >> shift for a constant shift. avr-gcc 5.4 turns a 32-bit shift by any count
+// but 8, 16 and 24 into a bit-by-bit loop (~7 cycles a bit; 14 bits cost ~100),
+// so on the AVR it is split into byte moves and at most 3 single-bit shifts;
+// the empty asm statements keep the compiler from merging the parts again.
+ALEX_INLINE uint32_t lsr_const(uint32_t t, uint8_t shift) {
+#ifdef __AVR__
+    if (shift >= 16) { t >>= 16; __asm__("" : "+r"(t)); shift -= 16; }
+    if (shift >= 8) {
+        t >>= 8; __asm__("" : "+r"(t)); shift -= 8;
+        if (shift >= 5) {
+            // 8 bits of headroom now: up by 8 - shift, then one byte down
+            t <<= (8 - shift); __asm__("" : "+r"(t));
+            t >>= 8;
+            return t;
+        }
+    }
+    return t >> shift;
+#else
+    return t >> shift;
+#endif
+}
+
 // value / 2**shift, half away from zero (shift >= 1); no '>>' of a negative value.
 ALEX_INLINE int32_t shr_round(int32_t value, uint8_t shift) {
-    const int32_t half = (int32_t)1 << (shift - 1);
-    if (value < 0) return -(int32_t)((half - value) >> shift);
-    return (value + half) >> shift;
+    const uint32_t half = (uint32_t)1 << (shift - 1);
+    if (value < 0) return -(int32_t)lsr_const(half - (uint32_t)value, shift);
+    return (int32_t)lsr_const((uint32_t)value + half, shift);
 }
 
 ALEX_INLINE int32_t sat32(int32_t v, int32_t lo, int32_t hi) {
@@ -52,7 +74,7 @@ ALEX_INLINE int32_t scaled_term_q12(int16_t mantissa, int16_t signal, int8_t shi
 }
 
 ALEX_INLINE uint16_t square_q12(uint16_t w) {
-    return (uint16_t)(((uint32_t)w * w + 2048u) >> 12);
+    return (uint16_t)lsr_const((uint32_t)w * w + 2048u, 12);
 }
 
 // 2048 * moment / area by the reciprocal table (area in [3072, 26624]).
@@ -76,48 +98,40 @@ struct CellTerms {
     uint16_t overlap[4];  // 2c - 2 c^2, c = min(s, 1/2), Q13
 };
 
-// One output: plan entries (set k, rule mask) sorted by k, then the closed form.
-ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
+// One output: the plan's entries (set k, the rule giving its strength, the rule
+// giving its overlap with the entry before), then the closed form. A set whose
+// rule has strength 0 adds 0 to every sum, as shared/ skips it.
+static __attribute__((noinline)) int16_t centroid(const uint8_t *plan, const CellTerms &t) {
     const int8_t last = N_OUT_SETS - 1;
     uint16_t area = 0;
     int32_t moment = 0;
     int8_t previous_k = -2;
-    uint8_t previous_r = 0;
     for (uint8_t e = 0; e < 4; ++e) {
         const uint8_t entry = ALEX_READ_BYTE(plan + e);
-        if (entry == 0) break;
+        if (entry == 0xFF) break;
         const int8_t k = (int8_t)(entry >> 4);
-        const uint8_t mask = entry & 15u;
-        // the rule of largest strength among the mask (the first on ties)
-        uint8_t r = 0;
-        uint16_t w = 0;
-        for (uint8_t q = 0; q < 4; ++q) {
-            if ((mask & (1u << q)) && t.s[q] > w) { w = t.s[q]; r = q; }
-        }
-        if (w == 0) { previous_k = -2; continue; }
+        const uint8_t r = (entry >> 2) & 3u;
+        const uint16_t w = t.s[r];
         const uint16_t square = t.square[r];
         const int8_t position = (int8_t)(2 * k - last);
         int16_t part;
         if (k == 0 || k == last) {
             part = (int16_t)(2 * w - square);
-            const uint16_t cube = (uint16_t)(((uint32_t)square * w + 2048u) >> 12);
+            const uint16_t cube = (uint16_t)lsr_const((uint32_t)square * w + 2048u, 12);
             const int16_t tip = (int16_t)(2 * ((int16_t)w - (int16_t)square
                 + (int16_t)(((uint32_t)cube * 21846u + 32768u) >> 16)));
-            moment += (int32_t)position * part + (k == 0 ? tip : -tip);
+            moment += (int32_t)((int16_t)position * part) + (k == 0 ? tip : -tip);
         } else {
             part = (int16_t)(4 * w - 2 * square);
             moment += (int32_t)position * part;
         }
         area += (uint16_t)part;
         if (k == previous_k + 1) {
-            // min(w_prev, w, 1/2): the overlap term of the weaker rule
-            const uint8_t low_r = t.s[previous_r] < w ? previous_r : r;
-            const uint16_t overlap = t.overlap[low_r];
+            const uint16_t overlap = t.overlap[entry & 3u];
             area -= overlap;
             moment -= (int32_t)(position - 1) * (int16_t)overlap;
         }
         previous_k = k;
-        previous_r = r;
     }
     return divide(moment, area);
 }
@@ -144,7 +158,11 @@ ALEX_INLINE void offsets_from_positions(int16_t ye, int16_t yec, int16_t *offset
         t.square[r] = sq;
         t.overlap[r] = w >= 2048u ? (uint16_t)2048u : (uint16_t)(2 * w - 2 * sq);
     }
-    const uint8_t *plan = &PLAN[i * (N_EC - 1) + m][0][0];
+    // which of the cell's 8 triangles: there the order of the strengths is fixed
+    const uint8_t below = a < b;
+    const uint8_t left = a + b < 4096u;
+    const uint8_t third = below == left ? (uint8_t)(b < 2048u) : (uint8_t)(a < 2048u);
+    const uint8_t *plan = &PLAN[i * (N_EC - 1) + m][(below << 2) | (left << 1) | third][0][0];
     offsets[0] = centroid(plan, t);
     offsets[1] = centroid(plan + 4, t);
     offsets[2] = centroid(plan + 8, t);

@@ -40,6 +40,12 @@ __attribute__((noinline)) int16_t update_steering(int32_t sp, int32_t m) {
     return fuzzy_pid_update<AxisSteering>(state, sp, m);
 }
 
+static int32_t operand(uint16_t index, uint16_t &big) {
+    const int16_t v = (int16_t)pgm_read_word(&BENCH_AB[index]);
+    if (v != -32767 - 1) return v;
+    return (int32_t)pgm_read_dword(&BENCH_BIG[big++]);
+}
+
 static uint32_t mix(uint32_t h, int32_t v) { return h * 31u + (uint32_t)v; }
 
 template <class Axis>
@@ -64,10 +70,11 @@ int main() {
     uint8_t axis = 0;
     uint8_t case_index = 0;
     uint32_t hash = 0;
+    uint16_t big = 0;
     for (uint16_t k = 0; k < BENCH_STEPS; ++k) {
         const uint8_t op = pgm_read_byte(&BENCH_OPS[k]);
-        const int32_t a = (int32_t)pgm_read_dword(&BENCH_A[k]);
-        const int32_t b = (int32_t)pgm_read_dword(&BENCH_B[k]);
+        const int32_t a = operand(2 * k, big);
+        const int32_t b = operand(2 * k + 1, big);
         if (op == 'K') {
             if (k) { put('H'); put(' '); put_u32(case_index); put(' '); put_u32(hash); put('\n'); ++case_index; }
             axis = (uint8_t)a;
