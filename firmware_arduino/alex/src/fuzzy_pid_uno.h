@@ -73,8 +73,14 @@ ALEX_INLINE int32_t scaled_term_q12(int16_t mantissa, int16_t signal, int8_t shi
     return sat32(value, -TERM_LIMIT_Q12, TERM_LIMIT_Q12);
 }
 
+// round(x * y / 4096) for x, y <= 4096, as (4x * 4y + 2**15) >> 16: the same
+// integer, and on the AVR the shift by 16 is a move of the high word.
+ALEX_INLINE uint16_t mul_q12(uint16_t x, uint16_t y) {
+    return (uint16_t)(((uint32_t)(uint16_t)(x << 2) * (uint16_t)(y << 2) + 32768u) >> 16);
+}
+
 ALEX_INLINE uint16_t square_q12(uint16_t w) {
-    return (uint16_t)lsr_const((uint32_t)w * w + 2048u, 12);
+    return mul_q12(w, w);
 }
 
 // 2048 * moment / area by the reciprocal table (area in [3072, 26624]).
@@ -95,50 +101,56 @@ ALEX_INLINE int16_t divide(int32_t moment, uint16_t area) {
 struct CellTerms {
     uint16_t s[4];        // strengths, Q12
     uint16_t square[4];   // round(s^2 / 4096)
+    uint16_t half[4];     // an end set's half triangle, 2s - s^2 (Q13); a whole one is twice it
     uint16_t overlap[4];  // 2c - 2 c^2, c = min(s, 1/2), Q13
 };
 
 // One output: the plan's entries (set k, the rule giving its strength, the rule
 // giving its overlap with the entry before), then the closed form. A set whose
 // rule has strength 0 adds 0 to every sum, as shared/ skips it.
-static __attribute__((noinline)) int16_t centroid(const uint8_t *plan, const CellTerms &t) {
-    const int8_t last = N_OUT_SETS - 1;
+// The moment about the centre in half-steps is sum (2k - last) * part minus
+// sum (2k - 1 - last) * overlap = 2 K - last * area + sum overlap (+ the end
+// sets' tips), with K = sum k * (part - overlap): one 16-bit multiply an entry,
+// since 0 <= part - overlap <= 8192 and k <= 7.
+ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
+    const uint8_t last = N_OUT_SETS - 1;
     uint16_t area = 0;
-    int32_t moment = 0;
+    uint16_t overlaps = 0;
+    int16_t tips = 0;
+    uint32_t k_sum = 0;
     int8_t previous_k = -2;
     for (uint8_t e = 0; e < 4; ++e) {
         const uint8_t entry = ALEX_READ_BYTE(plan + e);
         if (entry == 0xFF) break;
-        const int8_t k = (int8_t)(entry >> 4);
+        const uint8_t k = entry >> 4;
         const uint8_t r = (entry >> 2) & 3u;
-        const uint16_t w = t.s[r];
-        const uint16_t square = t.square[r];
-        const int8_t position = (int8_t)(2 * k - last);
-        int16_t part;
+        uint16_t part = t.half[r];
         if (k == 0 || k == last) {
-            part = (int16_t)(2 * w - square);
-            const uint16_t cube = (uint16_t)lsr_const((uint32_t)square * w + 2048u, 12);
+            const uint16_t w = t.s[r];
+            const uint16_t square = t.square[r];
+            const uint16_t cube = mul_q12(square, w);
             const int16_t tip = (int16_t)(2 * ((int16_t)w - (int16_t)square
                 + (int16_t)(((uint32_t)cube * 21846u + 32768u) >> 16)));
-            moment += (int32_t)((int16_t)position * part) + (k == 0 ? tip : -tip);
+            tips += k == 0 ? tip : (int16_t)-tip;
         } else {
-            part = (int16_t)(4 * w - 2 * square);
-            moment += (int32_t)position * part;
+            part <<= 1;
         }
-        area += (uint16_t)part;
-        if (k == previous_k + 1) {
+        if ((int8_t)k == previous_k + 1) {
             const uint16_t overlap = t.overlap[entry & 3u];
-            area -= overlap;
-            moment -= (int32_t)(position - 1) * (int16_t)overlap;
+            overlaps += overlap;
+            part -= overlap;
         }
-        previous_k = k;
+        area += part;
+        k_sum += (uint16_t)(k * part);
+        previous_k = (int8_t)k;
     }
+    const int32_t moment = 2 * (int32_t)k_sum - (int32_t)last * area + overlaps + tips;
     return divide(moment, area);
 }
 
 // The closed-form centroids of all outputs at positions ye, yec (Q12 steps,
 // already within [0, (N - 1) * 4096]).
-ALEX_INLINE void offsets_from_positions(int16_t ye, int16_t yec, int16_t *offsets) {
+static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t yec, int16_t *offsets) {
     uint8_t i = (uint8_t)(ye >> 12);
     uint16_t a = (uint16_t)ye & 4095u;
     if (i == N_E - 1) { i -= 1; a = 4096u; }
@@ -156,6 +168,7 @@ ALEX_INLINE void offsets_from_positions(int16_t ye, int16_t yec, int16_t *offset
         const uint16_t w = t.s[r];
         const uint16_t sq = square_q12(w);
         t.square[r] = sq;
+        t.half[r] = (uint16_t)(2 * w - sq);
         t.overlap[r] = w >= 2048u ? (uint16_t)2048u : (uint16_t)(2 * w - 2 * sq);
     }
     // which of the cell's 8 triangles: there the order of the strengths is fixed
