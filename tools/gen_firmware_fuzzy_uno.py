@@ -29,7 +29,8 @@ from shared.fuzzy_pid_uno import (ERROR_LIMIT, INPUT_LIMIT, TERM_FRACTION_BITS, 
 
 HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "fuzzy_pid_uno_tables.h"
 TYPE_RANGES = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 32767)}
-C_MAX_SETS = 8      # the C port keeps the moment's >>3 in int16: (N - 1) * 4096 < 2**15
+C_MAX_SETS = 8      # k in 3 bits of a plan entry
+END_OF_PLAN = 0x01      # the C port keeps the moment's >>3 in int16: (N - 1) * 4096 < 2**15
 
 
 def strengths(a, b):
@@ -72,10 +73,11 @@ def strength_ranks():
 
 
 def plans(centroid):
-    """PLAN[cell][region][output]: up to 4 entries (k << 4) | (r << 2) | o, sorted
-    by k, 0xFF-terminated. r is the rule whose strength is set k's (the largest of
-    its rules in that region); o is the weaker rule of k and the entry before it,
-    whose strength gives their overlap when the two sets are neighbours."""
+    """PLAN[cell][region][output]: up to 4 entries (k << 5) | (r << 3) | (o << 1) | n,
+    sorted by k, ended by END_OF_PLAN. r is the rule whose strength is set k's
+    (the largest of its rules in that region); n is 1 when set k - 1 is the entry
+    before, and o is then the weaker of the two rules, whose strength gives
+    their overlap. END_OF_PLAN (k = 0 with n = 1) cannot be an entry."""
     ranks = strength_ranks()
     n_e, n_ec = centroid.input_sets
     rows = []
@@ -94,12 +96,15 @@ def plans(centroid):
                             best[k] = r
                     entries = []
                     previous = None
+                    previous_k = None
                     for k in sorted(best):
                         r = best[k]
                         weaker = r if previous is None or rank[r] >= rank[previous] else previous
-                        entries.append((k << 4) | (r << 2) | weaker)
+                        neighbour = 1 if previous_k is not None and k == previous_k + 1 else 0
+                        entries.append((k << 5) | (r << 3) | (weaker << 1) | neighbour)
                         previous = r
-                    per_output.append(entries + [0xFF] * (4 - len(entries)))
+                        previous_k = k
+                    per_output.append(entries + [END_OF_PLAN] * (4 - len(entries)))
                 per_region.append(per_output)
             rows.append(per_region)
     return rows
@@ -171,7 +176,7 @@ def render():
     lines.append("")
     rows = plans(centroid)
     lines.append("// PLAN[cell][triangle][output][entry], cell = i * (N_EC - 1) + m;")
-    lines.append("// entry = (k << 4) | (r << 2) | o, 0xFF ends a plan (see the generator)")
+    lines.append("// entry = (k << 5) | (r << 3) | (o << 1) | n, 0x01 ends a plan")
     lines.append("static const uint8_t PLAN[%d][8][%d][4] ALEX_PROGMEM = {"
                  % (len(rows), len(centroid.output_sets)))
     for row in rows:

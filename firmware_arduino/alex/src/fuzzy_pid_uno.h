@@ -10,6 +10,7 @@
 #include "fuzzy_pid_uno_tables.h"
 
 #define ALEX_INLINE static inline __attribute__((always_inline))
+#define END_OF_PLAN 0x01u
 
 namespace alex_uno {
 
@@ -83,17 +84,30 @@ ALEX_INLINE uint16_t square_q12(uint16_t w) {
     return mul_q12(w, w);
 }
 
-// 2048 * moment / area by the reciprocal table (area in [3072, 26624]).
+// 2048 * moment / area by the reciprocal table (area in [3072, 26624]): the
+// area is scaled by f in {1, 2, 4, 8} into [2**14, 2**15), and m3 =
+// round(f * moment / 8), as shared/ computes it, is taken in one step.
 ALEX_INLINE int16_t divide(int32_t moment, uint16_t area) {
-    if (area < 8192u) { area <<= 2; moment *= 4; }
-    if (area < 16384u) { area <<= 1; moment *= 2; }
-    const uint8_t index = (uint8_t)((area - 16384u) >> 8);
+    int16_t m3;
+    if (area < 8192u) {
+        area <<= 2;
+        if (area < 16384u) {
+            area <<= 1;
+            m3 = (int16_t)moment;                     // |moment| < 6 * 4096 here
+        } else {
+            m3 = (int16_t)shr_round(moment, 1);
+        }
+    } else if (area < 16384u) {
+        area <<= 1;
+        m3 = (int16_t)shr_round(moment, 2);
+    } else {
+        m3 = (int16_t)shr_round(moment, 3);
+    }
+    const uint8_t index = (uint8_t)((uint8_t)(area >> 8) - 64u);
     const uint8_t fraction = (uint8_t)area;
     const uint16_t upper = ALEX_READ_WORD(&RECIP_Q28[index]);
-    const uint16_t lower = ALEX_READ_WORD(&RECIP_Q28[index + 1]);
-    const uint16_t reciprocal =
-        upper - (uint16_t)(((uint16_t)(upper - lower) * fraction + 128u) >> 8);
-    const int16_t m3 = (int16_t)shr_round(moment, 3);
+    const uint8_t step = (uint8_t)(upper - ALEX_READ_WORD(&RECIP_Q28[index + 1]));  // <= 252
+    const uint16_t reciprocal = upper - (uint16_t)(((uint16_t)step * fraction + 128u) >> 8);
     return (int16_t)shr_round((int32_t)m3 * (int16_t)reciprocal, 14);
 }
 
@@ -118,12 +132,11 @@ ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
     uint16_t overlaps = 0;
     int16_t tips = 0;
     uint32_t k_sum = 0;
-    int8_t previous_k = -2;
     for (uint8_t e = 0; e < 4; ++e) {
         const uint8_t entry = ALEX_READ_BYTE(plan + e);
-        if (entry == 0xFF) break;
-        const uint8_t k = entry >> 4;
-        const uint8_t r = (entry >> 2) & 3u;
+        if (entry == END_OF_PLAN) break;
+        const uint8_t k = entry >> 5;
+        const uint8_t r = (entry >> 3) & 3u;
         uint16_t part = t.half[r];
         if (k == 0 || k == last) {
             const uint16_t w = t.s[r];
@@ -135,14 +148,13 @@ ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
         } else {
             part <<= 1;
         }
-        if ((int8_t)k == previous_k + 1) {
-            const uint16_t overlap = t.overlap[entry & 3u];
+        if (entry & 1u) {
+            const uint16_t overlap = t.overlap[(entry >> 1) & 3u];
             overlaps += overlap;
             part -= overlap;
         }
         area += part;
         k_sum += (uint16_t)(k * part);
-        previous_k = (int8_t)k;
     }
     const int32_t moment = 2 * (int32_t)k_sum - (int32_t)last * area + overlaps + tips;
     return divide(moment, area);
