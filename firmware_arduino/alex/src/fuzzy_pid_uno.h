@@ -205,6 +205,8 @@ struct FuzzyPidUnoState {
     int16_t gains[3];       // the mantissas in use
     int16_t offsets[3];     // dKp, dKi, dKd: Q12 of h from each range's midpoint
     int16_t out_min, out_max;
+    int32_t out_min_q12, out_max_q12;            // the limits in Q12, and the
+    int32_t integral_min_q12, integral_max_q12;  // integral's (widened to 0)
     int16_t last_error, error, delta, output;
     int32_t last_measurement;
     int32_t integral_q12, p_q12, d_q12;
@@ -247,6 +249,10 @@ template <class Axis>
 void fuzzy_pid_init(FuzzyPidUnoState &s, int16_t out_min, int16_t out_max) {
     s.out_min = out_min;
     s.out_max = out_max;
+    s.out_min_q12 = (int32_t)out_min * ONE_Q12;
+    s.out_max_q12 = (int32_t)out_max * ONE_Q12;
+    s.integral_min_q12 = out_min < 0 ? s.out_min_q12 : 0;
+    s.integral_max_q12 = out_max > 0 ? s.out_max_q12 : 0;
     s.base[0] = Axis::BASE_KP;
     s.base[1] = Axis::BASE_KI;
     s.base[2] = Axis::BASE_KD;
@@ -261,8 +267,8 @@ void fuzzy_pid_set_gain_mantissas(FuzzyPidUnoState &s, int16_t kp, int16_t ki, i
     s.base[2] = sat16(kd, Axis::MIN_KD, Axis::MAX_KD);
     retune<Axis>(s);
     if (bumpless && s.auto_mode) {
-        const int32_t imin = (int32_t)(s.out_min < 0 ? s.out_min : 0) * ONE_Q12;
-        const int32_t imax = (int32_t)(s.out_max > 0 ? s.out_max : 0) * ONE_Q12;
+        const int32_t imin = s.integral_min_q12;
+        const int32_t imax = s.integral_max_q12;
         const int32_t new_p = scaled_term_q12(s.gains[0], s.error, Axis::TERM_SHIFT_KP);
         const int32_t new_d = -scaled_term_q12(s.gains[2], s.delta, Axis::TERM_SHIFT_KD);
         const int32_t integral = sat32(s.integral_q12 + (s.p_q12 - new_p), imin, imax);
@@ -289,9 +295,8 @@ void fuzzy_pid_set_auto(FuzzyPidUnoState &s, int32_t setpoint, int32_t measureme
     s.delta = 0;
     s.d_q12 = 0;
     s.p_q12 = scaled_term_q12(s.gains[0], s.error, Axis::TERM_SHIFT_KP);
-    const int32_t imin = (int32_t)(s.out_min < 0 ? s.out_min : 0) * ONE_Q12;
-    const int32_t imax = (int32_t)(s.out_max > 0 ? s.out_max : 0) * ONE_Q12;
-    s.integral_q12 = sat32(((int32_t)s.output * ONE_Q12) - s.p_q12, imin, imax);
+    s.integral_q12 = sat32(((int32_t)s.output * ONE_Q12) - s.p_q12, s.integral_min_q12,
+                           s.integral_max_q12);
     s.auto_mode = 1;
 }
 
@@ -323,8 +328,8 @@ int16_t fuzzy_pid_update(FuzzyPidUnoState &s, int32_t setpoint, int32_t measurem
     const int32_t p_q12 = scaled_term_q12(s.gains[0], error, Axis::TERM_SHIFT_KP);
     const int32_t d_q12 = -scaled_term_q12(s.gains[2], delta, Axis::TERM_SHIFT_KD);
     const int32_t increment_q12 = scaled_term_q12(s.gains[1], error, Axis::TERM_SHIFT_KI);
-    const int32_t out_min_q12 = (int32_t)s.out_min * ONE_Q12;
-    const int32_t out_max_q12 = (int32_t)s.out_max * ONE_Q12;
+    const int32_t out_min_q12 = s.out_min_q12;
+    const int32_t out_max_q12 = s.out_max_q12;
     int32_t integral_q12 = s.integral_q12;
     if (increment_q12 > 0) {
         int32_t ceiling_q12 = out_max_q12 - p_q12 - d_q12;
@@ -337,9 +342,7 @@ int16_t fuzzy_pid_update(FuzzyPidUnoState &s, int32_t setpoint, int32_t measurem
         integral_q12 += increment_q12;
         if (integral_q12 < floor_q12) integral_q12 = floor_q12;
     }
-    const int32_t imin = s.out_min < 0 ? out_min_q12 : 0;
-    const int32_t imax = s.out_max > 0 ? out_max_q12 : 0;
-    integral_q12 = sat32(integral_q12, imin, imax);
+    integral_q12 = sat32(integral_q12, s.integral_min_q12, s.integral_max_q12);
     s.integral_q12 = integral_q12;
     s.p_q12 = p_q12;
     s.d_q12 = d_q12;
