@@ -141,9 +141,12 @@ ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
         if (k == 0 || k == last) {
             const uint16_t w = t.s[r];
             const uint16_t square = t.square[r];
-            const uint16_t cube = mul_q12(square, w);
-            const int16_t tip = (int16_t)(2 * ((int16_t)w - (int16_t)square
-                + (int16_t)(((uint32_t)cube * 21846u + 32768u) >> 16)));
+            uint16_t cube = mul_q12(square, w);
+#ifdef __AVR__
+            __asm__("" : "+r"(cube));   // a 16-bit value: a 16 x 16 multiply below
+#endif
+            const int16_t third = (int16_t)(((uint32_t)cube * 21846u + 32768u) >> 16);
+            const int16_t tip = (int16_t)(2 * ((int16_t)w - (int16_t)square + third));
             tips += k == 0 ? tip : (int16_t)-tip;
         } else {
             part <<= 1;
