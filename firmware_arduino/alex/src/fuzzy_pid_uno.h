@@ -111,13 +111,30 @@ ALEX_INLINE int16_t divide(int32_t moment, uint16_t area) {
     return (int16_t)shr_round((int32_t)m3 * (int16_t)reciprocal, 14);
 }
 
-// The 4 rule strengths of a cell and the terms they share across outputs.
-struct CellTerms {
-    uint16_t s[4];        // strengths, Q12
-    uint16_t square[4];   // round(s^2 / 4096)
-    uint16_t half[4];     // an end set's half triangle, 2s - s^2 (Q13); a whole one is twice it
-    uint16_t overlap[4];  // 2c - 2 c^2, c = min(s, 1/2), Q13
+// The 4 rule strengths of a cell and the terms they share across outputs,
+// 8 bytes a rule, so that a plan entry's bits 3-4 (r << 3) are the byte offset
+// of its rule and bits 1-2 times 4 that of its overlap's rule.
+struct RuleTerms {
+    uint16_t s;           // strength, Q12
+    uint16_t square;      // round(s^2 / 4096)
+    uint16_t half;        // an end set's half triangle, 2s - s^2 (Q13); a whole one is twice it
+    uint16_t overlap;     // 2c - 2 c^2, c = min(s, 1/2), Q13
 };
+struct CellTerms {
+    RuleTerms rule[4];
+};
+
+ALEX_INLINE const RuleTerms &rule_at(const CellTerms &t, uint8_t byte_offset) {
+    return *(const RuleTerms *)((const uint8_t *)t.rule + byte_offset);
+}
+
+ALEX_INLINE uint8_t set_of(uint8_t entry) {
+#ifdef __AVR__
+    return (uint8_t)((uint8_t)(__builtin_avr_swap(entry) >> 1) & 7u);   // entry >> 5
+#else
+    return (uint8_t)(entry >> 5);
+#endif
+}
 
 // One output: the plan's entries (set k, the rule giving its strength, the rule
 // giving its overlap with the entry before), then the closed form. A set whose
@@ -135,12 +152,12 @@ ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
     for (uint8_t e = 0; e < 4; ++e) {
         const uint8_t entry = ALEX_READ_BYTE(plan + e);
         if (entry == END_OF_PLAN) break;
-        const uint8_t k = entry >> 5;
-        const uint8_t r = (entry >> 3) & 3u;
-        uint16_t part = t.half[r];
+        const uint8_t k = set_of(entry);
+        const RuleTerms &q = rule_at(t, entry & 0x18u);
+        uint16_t part = q.half;
         if (k == 0 || k == last) {
-            const uint16_t w = t.s[r];
-            const uint16_t square = t.square[r];
+            const uint16_t w = q.s;
+            const uint16_t square = q.square;
             uint16_t cube = mul_q12(square, w);
 #ifdef __AVR__
             __asm__("" : "+r"(cube));   // a 16-bit value: a 16 x 16 multiply below
@@ -152,7 +169,7 @@ ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
             part <<= 1;
         }
         if (entry & 1u) {
-            const uint16_t overlap = t.overlap[(entry >> 1) & 3u];
+            const uint16_t overlap = rule_at(t, (uint8_t)((entry & 6u) << 2)).overlap;
             overlaps += overlap;
             part -= overlap;
         }
@@ -175,16 +192,17 @@ static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t
     const uint16_t na = 4096u - a;
     const uint16_t nb = 4096u - b;
     CellTerms t;
-    t.s[0] = na < nb ? na : nb;
-    t.s[1] = na < b ? na : b;
-    t.s[2] = a < nb ? a : nb;
-    t.s[3] = a < b ? a : b;
+    t.rule[0].s = na < nb ? na : nb;
+    t.rule[1].s = na < b ? na : b;
+    t.rule[2].s = a < nb ? a : nb;
+    t.rule[3].s = a < b ? a : b;
     for (uint8_t r = 0; r < 4; ++r) {
-        const uint16_t w = t.s[r];
+        RuleTerms &q = t.rule[r];
+        const uint16_t w = q.s;
         const uint16_t sq = square_q12(w);
-        t.square[r] = sq;
-        t.half[r] = (uint16_t)(2 * w - sq);
-        t.overlap[r] = w >= 2048u ? (uint16_t)2048u : (uint16_t)(2 * w - 2 * sq);
+        q.square = sq;
+        q.half = (uint16_t)(2 * w - sq);
+        q.overlap = w >= 2048u ? (uint16_t)2048u : (uint16_t)(2 * w - 2 * sq);
     }
     // which of the cell's 8 triangles: there the order of the strengths is fixed
     const uint8_t below = a < b;
