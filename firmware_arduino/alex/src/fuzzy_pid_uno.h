@@ -71,6 +71,9 @@ ALEX_INLINE int32_t scaled_term_q12(int16_t mantissa, int16_t signal, int8_t shi
         const int32_t pre_limit = TERM_LIMIT_Q12 >> (uint8_t)(-shift);
         value = sat32(product, -pre_limit, pre_limit) * ((int32_t)1 << (uint8_t)(-shift));
     }
+    // |product| < 2**29, so after a right shift of 2 or more, or the pre-limited
+    // left shift, the value is already within the limit (shared/ saturates anyway).
+    if (shift < 0 || shift >= 2) return value;
     return sat32(value, -TERM_LIMIT_Q12, TERM_LIMIT_Q12);
 }
 
