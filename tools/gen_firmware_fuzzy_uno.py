@@ -5,11 +5,13 @@ table, and each seed axis's configuration as compile-time constants
 (shared/fuzzy_pid_uno.py's seed_fuzzy_pid_uno). Never edit the header by hand.
 
 In each cell the rules are numbered r = 0: (i, m), 1: (i, m+1), 2: (i+1, m),
-3: (i+1, m+1), and the cell splits into 8 triangles in each of which the order
-of their 4 strengths is fixed. So a plan per (cell, triangle, output) names,
-for each output set that fires, the rule whose strength it takes (the largest
-of its rules, as shared/fuzzy/uniform.py aggregates) and the rule whose
-strength gives its overlap with the set before it: no comparisons at run time.
+3: (i+1, m+1); their 4 strengths take only 3 values, X = min(hi_a, hi_b),
+lo_a and lo_b (lo_a = min(a, 1 - a), hi_a = 1 - lo_a). The cell splits into 8
+triangles in each of which the order of the strengths, and which value each
+rule has, are fixed. So a plan per (cell, triangle, output) names, for each
+output set that fires, the value it takes (its strongest rule's, as
+shared/fuzzy/uniform.py aggregates) and the value that gives its overlap with
+the set before it: no comparisons at run time.
 
     python tools/gen_firmware_fuzzy_uno.py          # rewrite the header
     python tools/gen_firmware_fuzzy_uno.py --check  # exit 1 if it is stale
@@ -72,13 +74,46 @@ def strength_ranks():
     return [ranks[code] for code in range(8)]
 
 
+def values(a, b):
+    """The 3 values the 4 strengths take: X = min(hi_a, hi_b), lo_a, lo_b, where
+    lo_a = min(a, 1 - a) and hi_a = 1 - lo_a (likewise b)."""
+    lo_a = min(a, 1 - a)
+    lo_b = min(b, 1 - b)
+    return (min(1 - lo_a, 1 - lo_b), lo_a, lo_b)
+
+
+def value_of_rule():
+    """value_of[region][r]: which of the 3 values rule r's strength is there."""
+    mapping = {}
+    for x in range(64):
+        for y in range(64):
+            a, b = (x + 0.5) / 64, (y + 0.5) / 64
+            if abs(a - b) < 1e-9 or abs(a + b - 1) < 1e-9:
+                continue
+            s = strengths(a, b)
+            v = values(a, b)
+            code = region(a, b)
+            found = []
+            for r in range(4):
+                matches = [i for i in range(3) if abs(s[r] - v[i]) < 1e-12]
+                assert matches, (code, r)
+                found.append(matches)
+            if code not in mapping:
+                mapping[code] = [m[0] for m in found]
+            for r in range(4):
+                assert mapping[code][r] in found[r], (code, r, a, b)
+    return [mapping[code] for code in range(8)]
+
+
 def plans(centroid):
-    """PLAN[cell][region][output]: up to 4 entries (k << 5) | (r << 3) | (o << 1) | n,
-    sorted by k, ended by END_OF_PLAN. r is the rule whose strength is set k's
-    (the largest of its rules in that region); n is 1 when set k - 1 is the entry
-    before, and o is then the weaker of the two rules, whose strength gives
-    their overlap. END_OF_PLAN (k = 0 with n = 1) cannot be an entry."""
+    """PLAN[cell][region][output]: up to 4 entries (k << 5) | (v << 3) | (o << 1) | n,
+    sorted by k, ended by END_OF_PLAN. v is the value (of X, lo_a, lo_b) of the
+    rule whose strength is set k's (the largest of its rules in that region);
+    n is 1 when set k - 1 is the entry before, and o is then the value of the
+    weaker of the two rules, whose strength gives their overlap.
+    END_OF_PLAN (k = 0 with n = 1) cannot be an entry."""
     ranks = strength_ranks()
+    value_index = value_of_rule()
     n_e, n_ec = centroid.input_sets
     rows = []
     for i in range(n_e - 1):
@@ -101,7 +136,8 @@ def plans(centroid):
                         r = best[k]
                         weaker = r if previous is None or rank[r] >= rank[previous] else previous
                         neighbour = 1 if previous_k is not None and k == previous_k + 1 else 0
-                        entries.append((k << 5) | (r << 3) | (weaker << 1) | neighbour)
+                        entries.append((k << 5) | (value_index[code][r] << 3)
+                                       | (value_index[code][weaker] << 1) | neighbour)
                         previous = r
                         previous_k = k
                     per_output.append(entries + [END_OF_PLAN] * (4 - len(entries)))

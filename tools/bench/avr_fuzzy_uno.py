@@ -94,7 +94,7 @@ def build_and_run(workdir, opt):
         '"../../../firmware_arduino/alex/src/fuzzy_pid_uno.h"',
         '"%s"' % (REPO_ROOT / "firmware_arduino" / "alex" / "src" / "fuzzy_pid_uno.h")))
     elf = workdir / "bench.elf"
-    cmd = [tool("avr-g++"), "-mmcu=atmega328p", "-DF_CPU=16000000UL", opt, "-std=gnu++11",
+    cmd = [tool("avr-g++"), "-mmcu=atmega328p", "-DF_CPU=16000000UL"] + opt.split() + ["-std=gnu++11",
            "-Wall", "-Wextra", "-fno-threadsafe-statics", "-I", str(workdir), "-o", str(elf),
            str(source)]
     build = subprocess.run(cmd, capture_output=True, text=True)

@@ -114,9 +114,10 @@ ALEX_INLINE int16_t divide(int32_t moment, uint16_t area) {
     return (int16_t)shr_round((int32_t)m3 * (int16_t)reciprocal, 14);
 }
 
-// The 4 rule strengths of a cell and the terms they share across outputs,
-// 8 bytes a rule, so that a plan entry's bits 3-4 (r << 3) are the byte offset
-// of its rule and bits 1-2 times 4 that of its overlap's rule.
+// The 3 values the cell's 4 rule strengths take (X, lo_a, lo_b) and the terms
+// they share across outputs, 8 bytes a value, so that a plan entry's bits 3-4
+// (v << 3) are the byte offset of its value and bits 1-2 times 4 that of its
+// overlap's value.
 struct RuleTerms {
     uint16_t s;           // strength, Q12
     uint16_t square;      // round(s^2 / 4096)
@@ -124,7 +125,7 @@ struct RuleTerms {
     uint16_t overlap;     // 2c - 2 c^2, c = min(s, 1/2), Q13
 };
 struct CellTerms {
-    RuleTerms rule[4];
+    RuleTerms rule[3];
 };
 
 ALEX_INLINE const RuleTerms &rule_at(const CellTerms &t, uint8_t byte_offset) {
@@ -192,20 +193,28 @@ static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t
     uint8_t m = (uint8_t)(yec >> 12);
     uint16_t b = (uint16_t)yec & 4095u;
     if (m == N_EC - 1) { m -= 1; b = 4096u; }
-    const uint16_t na = 4096u - a;
-    const uint16_t nb = 4096u - b;
     CellTerms t;
-    t.rule[0].s = na < nb ? na : nb;
-    t.rule[1].s = na < b ? na : b;
-    t.rule[2].s = a < nb ? a : nb;
-    t.rule[3].s = a < b ? a : b;
-    for (uint8_t r = 0; r < 4; ++r) {
-        RuleTerms &q = t.rule[r];
-        const uint16_t w = q.s;
+    const uint16_t lo_a = a < 2048u ? a : (uint16_t)(4096u - a);
+    const uint16_t lo_b = b < 2048u ? b : (uint16_t)(4096u - b);
+    {
+        // X = min(1 - lo_a, 1 - lo_b) >= 1/2: its overlap term is the constant 2048
+        RuleTerms &q = t.rule[0];
+        const uint16_t w = (uint16_t)(4096u - (lo_a > lo_b ? lo_a : lo_b));
         const uint16_t sq = square_q12(w);
+        q.s = w;
         q.square = sq;
         q.half = (uint16_t)(2 * w - sq);
-        q.overlap = w >= 2048u ? (uint16_t)2048u : (uint16_t)(2 * w - 2 * sq);
+        q.overlap = 2048u;
+    }
+    for (uint8_t v = 1; v < 3; ++v) {
+        // lo_a, lo_b <= 1/2: the overlap term is 2w - 2w^2
+        RuleTerms &q = t.rule[v];
+        const uint16_t w = v == 1 ? lo_a : lo_b;
+        const uint16_t sq = square_q12(w);
+        q.s = w;
+        q.square = sq;
+        q.half = (uint16_t)(2 * w - sq);
+        q.overlap = (uint16_t)(2 * w - 2 * sq);
     }
     // which of the cell's 8 triangles: there the order of the strengths is fixed
     const uint8_t below = a < b;
