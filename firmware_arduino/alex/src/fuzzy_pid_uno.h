@@ -53,6 +53,19 @@ ALEX_INLINE int16_t sat16(int32_t v, int16_t lo, int16_t hi) {
     return (int16_t)(v < lo ? lo : (v > hi ? hi : v));
 }
 
+// sat32(v, -INPUT_LIMIT, INPUT_LIMIT) with a one-byte test for the usual case:
+// |v| < 2**29 - 2**24 when the top byte, offset by 0x1F, is below 0x3E.
+ALEX_INLINE int32_t sat_input(int32_t v) {
+    if ((uint8_t)((uint8_t)((uint32_t)v >> 24) + 0x1Fu) < 0x3Eu) return v;
+    return sat32(v, -INPUT_LIMIT, INPUT_LIMIT);
+}
+
+// sat16(v, -ERROR_LIMIT, ERROR_LIMIT) as one unsigned comparison for the usual case.
+ALEX_INLINE int16_t sat_error(int32_t v) {
+    if ((uint32_t)(v + ERROR_LIMIT) <= (uint32_t)(2 * ERROR_LIMIT)) return (int16_t)v;
+    return v < 0 ? (int16_t)-ERROR_LIMIT : ERROR_LIMIT;
+}
+
 ALEX_INLINE int32_t mul_shift(int16_t value, int16_t mantissa, uint8_t shift) {
     const int32_t product = (int32_t)value * mantissa;
     return shift == 0 ? product : shr_round(product, shift);
@@ -336,14 +349,14 @@ void fuzzy_pid_set_auto(FuzzyPidUnoState &s, int32_t setpoint, int32_t measureme
 // One step: setpoint and measurement in ticks, the PWM out.
 template <class Axis>
 int16_t fuzzy_pid_update(FuzzyPidUnoState &s, int32_t setpoint, int32_t measurement) {
-    setpoint = sat32(setpoint, -INPUT_LIMIT, INPUT_LIMIT);
-    measurement = sat32(measurement, -INPUT_LIMIT, INPUT_LIMIT);
-    const int16_t error = sat16(setpoint - measurement, -ERROR_LIMIT, ERROR_LIMIT);
+    setpoint = sat_input(setpoint);
+    measurement = sat_input(measurement);
+    const int16_t error = sat_error(setpoint - measurement);
     int16_t change = 0;
-    if (s.started) change = sat16((int32_t)error - s.last_error, -ERROR_LIMIT, ERROR_LIMIT);
+    if (s.started) change = sat_error((int32_t)error - s.last_error);
     s.started = 1;
     s.last_error = error;
-    const int16_t delta = sat16(measurement - s.last_measurement, -ERROR_LIMIT, ERROR_LIMIT);
+    const int16_t delta = sat_error(measurement - s.last_measurement);
     s.last_measurement = measurement;
     s.delta = delta;
     if (!s.auto_mode) return s.output;
