@@ -2,15 +2,15 @@
 """Cycles of the Uno fuzzy-PID path on an ATmega328P, in simavr, over the golden
 vectors (tests/vectors/fuzzy_pid_uno.json), and an AVR replay of them.
 
-Builds tools/bench/avr_fuzzy_uno/bench.cpp with avr-g++ (gcc-avr 5.4, -O3 by
-default) against firmware_arduino/alex/src/, runs it in simavr at 16 MHz, and
+Builds tools/bench/avr_fuzzy_uno/bench.cpp with avr-g++ (gcc-avr 5.4, flags
+DEFAULT_OPT below) against firmware_arduino/alex/src/, runs it in simavr at 16 MHz, and
 reports min / median / max cycles of the full update (3 closed-form outputs,
 the gain mapping and the PID step), timed with Timer1 at clk/1 minus the cost
 of an empty measurement. It also checks a hash of every step's state
 (output, integral, gains) against shared/'s, so the figures are of a path that
 gives the same integers.
 
-    python tools/bench/avr_fuzzy_uno.py [--opt -O3] [--json FILE] [--keep DIR]
+    python tools/bench/avr_fuzzy_uno.py [--opt='-O3 ...'] [--json FILE] [--keep DIR]
 Needs avr-g++, avr-size and simavr (Debian: gcc-avr avr-libc simavr).
 """
 import argparse
@@ -26,6 +26,10 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent
 BENCH_DIR = Path(__file__).resolve().parent / "avr_fuzzy_uno"
 VECTORS = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
+# Measured here: -O3 alone gives a median of 2,560 cycles; without tree PRE
+# (which keeps 32-bit values live across the unrolled plan loop) 2,483, and
+# with the block order kept and linker relaxation 2,464. -O2: 2,719; -Os: 3,042.
+DEFAULT_OPT = "-O3 -fno-tree-pre -fno-reorder-blocks -mrelax"
 OPS = {"update": "U", "gains": "G", "manual": "M", "auto": "A", "reset": "R"}
 
 
@@ -126,7 +130,9 @@ def stats(values):
 
 def main(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--opt", default="-O3")
+    parser.add_argument("--opt", default=DEFAULT_OPT,
+                        help="avr-g++ optimisation flags, one string (default %(default)s); "
+                             "pass as --opt='-O3 ...'")
     parser.add_argument("--json")
     parser.add_argument("--keep", help="build in this directory and keep it")
     args = parser.parse_args(argv)
