@@ -105,6 +105,21 @@ def build_and_run(workdir, opt):
     if build.returncode != 0:
         sys.exit("avr-g++ failed:\n" + build.stderr)
     size = subprocess.run([tool("avr-size"), str(elf)], capture_output=True, text=True).stdout
+    # The path alone: both seed axes' update in an otherwise empty program.
+    core = workdir / "core.cpp"
+    core.write_text(CORE_PROGRAM % (REPO_ROOT / "firmware_arduino" / "alex" / "src"
+                                    / "fuzzy_pid_uno.h"))
+    core_elf = workdir / "core.elf"
+    core_build = subprocess.run(cmd[:cmd.index("-o")] + ["-o", str(core_elf), str(core)],
+                                capture_output=True, text=True)
+    if core_build.returncode != 0:
+        sys.exit("avr-g++ failed on the core:\n" + core_build.stderr)
+    empty = workdir / "empty.cpp"
+    empty.write_text("int main() { return 0; }\n")
+    empty_elf = workdir / "empty.elf"
+    subprocess.run(cmd[:cmd.index("-o")] + ["-o", str(empty_elf), str(empty)], check=True)
+    core_size = _sizes(core_elf)
+    empty_size = _sizes(empty_elf)
     run = subprocess.run([tool("simavr"), "-m", "atmega328p", "-f", "16000000", str(elf)],
                          capture_output=True, text=True, timeout=600)
     cycles = []
@@ -120,7 +135,32 @@ def build_and_run(workdir, opt):
     names = [case["name"] for case in data["cases"]]
     return {"cycles": cycles, "per_case": per_case, "hashes_ok": [got.get(i) == h for i, h in
                                                                     enumerate(hashes)],
-            "names": names, "size": size, "simavr": run.stderr[-500:], "command": cmd}
+            "names": names, "size": size,
+            "core_flash": core_size[0] - empty_size[0], "core_ram": core_size[1] - empty_size[1], "simavr": run.stderr[-500:], "command": cmd}
+
+
+CORE_PROGRAM = """#include "%s"
+using namespace alex_uno;
+static FuzzyPidUnoState forward, steering;
+volatile long in_a, in_b;
+volatile int out;
+int main() {
+    fuzzy_pid_init<AxisForward>(forward, -255, 255);
+    fuzzy_pid_init<AxisSteering>(steering, -255, 255);
+    for (;;) {
+        out = fuzzy_pid_update<AxisForward>(forward, in_a, in_b);
+        out = fuzzy_pid_update<AxisSteering>(steering, in_a, in_b);
+    }
+}
+"""
+
+
+def _sizes(elf):
+    """(flash, static RAM) in bytes from avr-size's Berkeley output."""
+    line = subprocess.run([tool("avr-size"), str(elf)], capture_output=True,
+                          text=True).stdout.splitlines()[1].split()
+    text, data, bss = int(line[0]), int(line[1]), int(line[2])
+    return text + data, data + bss
 
 
 def stats(values):
@@ -145,11 +185,14 @@ def main(argv):
     if not result["cycles"]:
         sys.exit("no timings came back from simavr:\n" + result["simavr"])
     report = {"fuzzy_pid_update": stats(result["cycles"]), "opt": args.opt,
+              "core_flash_bytes": result["core_flash"], "core_ram_bytes": result["core_ram"],
               "replay_bit_identical": all(result["hashes_ok"]),
               "cases": {name: stats(result["per_case"][i])
                         for i, name in enumerate(result["names"]) if i in result["per_case"]}}
     print("avr-g++ %s, ATmega328P in simavr at 16 MHz" % args.opt)
     print(result["size"].strip())
+    print("the path alone (both seed axes, 2 states): %d B flash, %d B static RAM"
+          % (result["core_flash"], result["core_ram"]))
     s = report["fuzzy_pid_update"]
     print("fuzzy_pid_update over %d golden updates: min %d, median %g, max %d cycles"
           % (s["n"], s["min"], s["median"], s["max"]))

@@ -2,7 +2,8 @@
 // (simavr). bench_data.h (made by tools/bench/avr_fuzzy_uno.py from
 // tests/vectors/fuzzy_pid_uno.json) holds every step of the golden cases.
 // Each update is timed with Timer1 at clk/1; the empty measurement's cost is
-// subtracted. Prints "T case cycles" per update and "H case hash" per case
+// subtracted; updates in manual mode (which return at once) are not timed.
+// Prints "T case cycles" per timed update and "H case hash" per case
 // over UART0; simavr prints the UART and quits at the final sleep.
 #include <avr/io.h>
 #include <avr/interrupt.h>
@@ -83,7 +84,10 @@ int main() {
             else fuzzy_pid_init<AxisSteering>(state, (int16_t)-b, (int16_t)b);
             continue;
         }
-        if (op == 'U') {
+        if (op == 'U' && !state.auto_mode) {
+            // manual mode returns the held output at once: not a fuzzy-PID update
+            if (axis == 0) update_forward(a, b); else update_steering(a, b);
+        } else if (op == 'U') {
             t0 = TCNT1;
             if (axis == 0) update_forward(a, b); else update_steering(a, b);
             t1 = TCNT1;
