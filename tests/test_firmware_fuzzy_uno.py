@@ -44,3 +44,22 @@ def test_host_replay_under_sanitizers_is_bit_identical(tmp_path):
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert "CHECKED %d MISMATCHES 0" % expected in run.stdout, run.stdout[-2000:]
     assert run.stderr == "", run.stderr[-3000:]
+
+
+def test_avr_replay_is_bit_identical_and_within_the_cycle_budget(tmp_path):
+    """The golden vectors on a simulated ATmega328P (avr-g++ + simavr, which
+    counts cycles deterministically): the same integers as shared/, and the
+    full update within issue 8's budget (median <= 2,500, max <= 3,000)."""
+    for name in ("avr-g++", "avr-size", "simavr"):
+        require_tool(name, "apt-get install gcc-avr avr-libc simavr")
+    report_path = tmp_path / "avr.json"
+    run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "bench" / "avr_fuzzy_uno.py"),
+                          "--json", str(report_path)], capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    report = json.loads(report_path.read_text())
+    assert report["replay_bit_identical"] is True
+    update = report["fuzzy_pid_update"]
+    assert update["n"] > 1000
+    assert update["median"] <= 2500, update
+    assert update["max"] <= 3000, update
