@@ -133,9 +133,10 @@ def build_and_run(workdir, opt):
         else:
             got[int(case)] = int(value)
     names = [case["name"] for case in data["cases"]]
+    axes = [case["config"]["axis"] for case in data["cases"]]
     return {"cycles": cycles, "per_case": per_case, "hashes_ok": [got.get(i) == h for i, h in
                                                                     enumerate(hashes)],
-            "names": names, "size": size,
+            "names": names, "axes": axes, "size": size,
             "core_flash": core_size[0] - empty_size[0], "core_ram": core_size[1] - empty_size[1], "simavr": run.stderr[-500:], "command": cmd}
 
 
@@ -189,6 +190,10 @@ def main(argv):
               "replay_bit_identical": all(result["hashes_ok"]),
               "cases": {name: stats(result["per_case"][i])
                         for i, name in enumerate(result["names"]) if i in result["per_case"]}}
+    for axis in ("forward", "steering"):
+        values = [v for i, name in enumerate(result["names"]) if result["axes"][i] == axis
+                  for v in result["per_case"].get(i, [])]
+        report["axis_" + axis] = stats(values)
     print("avr-g++ %s, ATmega328P in simavr at 16 MHz" % args.opt)
     print(result["size"].strip())
     print("the path alone (both seed axes, 2 states): %d B flash, %d B static RAM"
@@ -196,6 +201,10 @@ def main(argv):
     s = report["fuzzy_pid_update"]
     print("fuzzy_pid_update over %d golden updates: min %d, median %g, max %d cycles"
           % (s["n"], s["min"], s["median"], s["max"]))
+    for axis in ("forward", "steering"):
+        c = report["axis_" + axis]
+        print("  %-20s n=%4d  min %5d  median %7g  max %5d" % ("axis " + axis, c["n"], c["min"],
+                                                               c["median"], c["max"]))
     for name, c in report["cases"].items():
         print("  %-20s n=%4d  min %5d  median %7g  max %5d" % (name, c["n"], c["min"],
                                                                c["median"], c["max"]))
