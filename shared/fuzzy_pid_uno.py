@@ -281,8 +281,10 @@ class FuzzyPIDUno:
         d_q12 = -scaled_term_q12(gains[2], delta, shifts[2])
         increment_q12 = scaled_term_q12(gains[1], error, shifts[1])
         integral_q12 = self.integral_q12
-        # Anti-windup as PIDFixed: never integrate further into saturation than
-        # the limit needs, and clamp the integral to the output range.
+        # Anti-windup, PIDFixed.update's rule line for line (not shared with it:
+        # PIDFixed's terms are per-step renormalised, and the C++ port copies
+        # this function): never integrate further into saturation than the
+        # limit needs, and clamp the integral to the output range.
         if increment_q12 > 0:
             ceiling_q12 = self.out_max_q12 - p_q12 - d_q12
             if ceiling_q12 < integral_q12:

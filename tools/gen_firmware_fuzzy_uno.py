@@ -50,26 +50,30 @@ def region(a, b):
     return (below << 2) | (left << 1) | third
 
 
-def strength_ranks():
-    """ranks[region][r]: 0 for the largest strength in that region, ties by r."""
-    ranks = {}
+def interior_samples():
+    """(a, b, region) over a 64 x 64 grid of the cell, off the triangles' edges."""
     for x in range(64):
         for y in range(64):
             a, b = (x + 0.5) / 64, (y + 0.5) / 64
-            if abs(a - b) < 1e-9 or abs(a + b - 1) < 1e-9:
-                continue
-            s = strengths(a, b)
-            order = sorted(range(4), key=lambda r: (-s[r], r))
-            rank = [0] * 4
-            for position, r in enumerate(order):
-                rank[r] = position
-            code = region(a, b)
-            previous = ranks.setdefault(code, rank)
-            for r in range(4):
-                for q in range(4):
-                    # one order per region: no pair swaps inside it
-                    if s[r] > s[q] + 1e-12:
-                        assert previous[r] < previous[q], (code, a, b)
+            if abs(a - b) > 1e-9 and abs(a + b - 1) > 1e-9:
+                yield a, b, region(a, b)
+
+
+def strength_ranks():
+    """ranks[region][r]: 0 for the largest strength in that region, ties by r."""
+    ranks = {}
+    for a, b, code in interior_samples():
+        s = strengths(a, b)
+        order = sorted(range(4), key=lambda r: (-s[r], r))
+        rank = [0] * 4
+        for position, r in enumerate(order):
+            rank[r] = position
+        previous = ranks.setdefault(code, rank)
+        for r in range(4):
+            for q in range(4):
+                # one order per region: no pair swaps inside it
+                if s[r] > s[q] + 1e-12:
+                    assert previous[r] < previous[q], (code, a, b)
     assert sorted(ranks) == list(range(8))
     return [ranks[code] for code in range(8)]
 
@@ -85,23 +89,18 @@ def values(a, b):
 def value_of_rule():
     """value_of[region][r]: which of the 3 values rule r's strength is there."""
     mapping = {}
-    for x in range(64):
-        for y in range(64):
-            a, b = (x + 0.5) / 64, (y + 0.5) / 64
-            if abs(a - b) < 1e-9 or abs(a + b - 1) < 1e-9:
-                continue
-            s = strengths(a, b)
-            v = values(a, b)
-            code = region(a, b)
-            found = []
-            for r in range(4):
-                matches = [i for i in range(3) if abs(s[r] - v[i]) < 1e-12]
-                assert matches, (code, r)
-                found.append(matches)
-            if code not in mapping:
-                mapping[code] = [m[0] for m in found]
-            for r in range(4):
-                assert mapping[code][r] in found[r], (code, r, a, b)
+    for a, b, code in interior_samples():
+        s = strengths(a, b)
+        v = values(a, b)
+        found = []
+        for r in range(4):
+            matches = [i for i in range(3) if abs(s[r] - v[i]) < 1e-12]
+            assert matches, (code, r)
+            found.append(matches)
+        if code not in mapping:
+            mapping[code] = [m[0] for m in found]
+        for r in range(4):
+            assert mapping[code][r] in found[r], (code, r, a, b)
     return [mapping[code] for code in range(8)]
 
 

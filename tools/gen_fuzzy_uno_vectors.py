@@ -26,6 +26,8 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
+sys.path.insert(0, str(REPO_ROOT / "tools"))
+from gen_pid_vectors import Lcg  # noqa: E402  (the same LCG as the PID vectors)
 from shared.fuzzy.uniform import UniformCentroid  # noqa: E402
 from shared.fuzzy_pid_rules import build_seed_system  # noqa: E402
 from shared.fuzzy_pid_uno import seed_fuzzy_pid_uno  # noqa: E402
@@ -33,20 +35,6 @@ from shared.fuzzy_pid_uno import seed_fuzzy_pid_uno  # noqa: E402
 VECTORS_PATH = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
 FORMAT_VERSION = 1
 TOP_Q12 = 6 * 4096
-
-
-class Lcg:
-    """Numerical Recipes' 32-bit LCG: reproducible everywhere."""
-
-    def __init__(self, seed):
-        self.state = seed & 0xFFFFFFFF
-
-    def below(self, n):
-        self.state = (1664525 * self.state + 1013904223) & 0xFFFFFFFF
-        return (self.state >> 8) % n
-
-    def between(self, low, high):
-        return low + self.below(high - low + 1)
 
 
 def centroid_rows(rng):

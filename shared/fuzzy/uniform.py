@@ -32,7 +32,7 @@ The one division is a multiplication by a reciprocal: the area is brought to
 intermediate stays within +-2**30.
 """
 from shared.errors import ConfigError
-from shared.fixed import shr_round
+from shared.fixed import saturate, shr_round
 
 MAX_SETS = 15
 ONE_Q12 = 1 << 12
@@ -138,8 +138,8 @@ class UniformCentroid:
     def evaluate_q12(self, ye_q12, yec_q12, offsets_q12):
         """Inputs as positions in Q12 steps from each input's low end (clamped
         here to [0, (N-1) * 4096]); outputs written into offsets_q12."""
-        ye_q12 = _clamp(ye_q12, 0, self.position_max_q12[0])
-        yec_q12 = _clamp(yec_q12, 0, self.position_max_q12[1])
+        ye_q12 = saturate(ye_q12, 0, self.position_max_q12[0])
+        yec_q12 = saturate(yec_q12, 0, self.position_max_q12[1])
         n_ec = self.input_sets[1]
         i = ye_q12 >> 12
         a = ye_q12 & FRACTION_MASK
@@ -171,14 +171,6 @@ class UniformCentroid:
         """The offset of output j as a float in its own units (tests, docs)."""
         var = self.system.outputs[j]
         return (var.low + var.high) / 2 + self.output_steps[j] * offset_q12 / ONE_Q12
-
-
-def _clamp(value, low, high):
-    if value < low:
-        return low
-    if value > high:
-        return high
-    return value
 
 
 def _square_q12(w):
