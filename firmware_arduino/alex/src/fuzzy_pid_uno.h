@@ -45,6 +45,65 @@ ALEX_INLINE int32_t shr_round(int32_t value, uint8_t shift) {
     return (int32_t)lsr_const((uint32_t)value + half, shift);
 }
 
+// 16 x 16 -> 32-bit products. On the AVR these are inline MUL sequences
+// (Atmel's AVR201 method) rather than calls to libgcc's __mulhisi3 and
+// __umulhisi3, which cost a call, a return and register moves each time.
+ALEX_INLINE int32_t mul16s(int16_t a, int16_t b) {
+#ifdef __AVR__
+    int32_t r;
+    uint8_t zero;
+    __asm__(
+        "clr %[z]"            "\n\t"
+        "muls %B[a], %B[b]"   "\n\t"
+        "movw %C[r], r0"      "\n\t"
+        "mul %A[a], %A[b]"    "\n\t"
+        "movw %A[r], r0"      "\n\t"
+        "mulsu %B[a], %A[b]"  "\n\t"
+        "sbc %D[r], %[z]"     "\n\t"
+        "add %B[r], r0"       "\n\t"
+        "adc %C[r], r1"       "\n\t"
+        "adc %D[r], %[z]"     "\n\t"
+        "mulsu %B[b], %A[a]"  "\n\t"
+        "sbc %D[r], %[z]"     "\n\t"
+        "add %B[r], r0"       "\n\t"
+        "adc %C[r], r1"       "\n\t"
+        "adc %D[r], %[z]"     "\n\t"
+        "clr __zero_reg__"
+        : [r] "=&r"(r), [z] "=&r"(zero)
+        : [a] "a"(a), [b] "a"(b));
+    return r;
+#else
+    return (int32_t)a * b;
+#endif
+}
+
+ALEX_INLINE uint32_t mul16u(uint16_t a, uint16_t b) {
+#ifdef __AVR__
+    uint32_t r;
+    uint8_t zero;
+    __asm__(
+        "clr %[z]"            "\n\t"
+        "mul %B[a], %B[b]"    "\n\t"
+        "movw %C[r], r0"      "\n\t"
+        "mul %A[a], %A[b]"    "\n\t"
+        "movw %A[r], r0"      "\n\t"
+        "mul %B[a], %A[b]"    "\n\t"
+        "add %B[r], r0"       "\n\t"
+        "adc %C[r], r1"       "\n\t"
+        "adc %D[r], %[z]"     "\n\t"
+        "mul %B[b], %A[a]"    "\n\t"
+        "add %B[r], r0"       "\n\t"
+        "adc %C[r], r1"       "\n\t"
+        "adc %D[r], %[z]"     "\n\t"
+        "clr __zero_reg__"
+        : [r] "=&r"(r), [z] "=&r"(zero)
+        : [a] "r"(a), [b] "r"(b));
+    return r;
+#else
+    return (uint32_t)a * b;
+#endif
+}
+
 ALEX_INLINE int32_t sat32(int32_t v, int32_t lo, int32_t hi) {
     return v < lo ? lo : (v > hi ? hi : v);
 }
@@ -67,14 +126,14 @@ ALEX_INLINE int16_t sat_error(int32_t v) {
 }
 
 ALEX_INLINE int32_t mul_shift(int16_t value, int16_t mantissa, uint8_t shift) {
-    const int32_t product = (int32_t)value * mantissa;
+    const int32_t product = mul16s(value, mantissa);
     return shift == 0 ? product : shr_round(product, shift);
 }
 
 // mantissa * signal / 2**shift in Q12, saturated; a negative shift is a left
 // shift with a pre-limit (shared.fuzzy_pid_uno.scaled_term_q12).
 ALEX_INLINE int32_t scaled_term_q12(int16_t mantissa, int16_t signal, int8_t shift) {
-    const int32_t product = (int32_t)mantissa * signal;
+    const int32_t product = mul16s(mantissa, signal);
     int32_t value;
     if (shift > 0) {
         value = shr_round(product, (uint8_t)shift);
@@ -93,7 +152,7 @@ ALEX_INLINE int32_t scaled_term_q12(int16_t mantissa, int16_t signal, int8_t shi
 // round(x * y / 4096) for x, y <= 4096, as (4x * 4y + 2**15) >> 16: the same
 // integer, and on the AVR the shift by 16 is a move of the high word.
 ALEX_INLINE uint16_t mul_q12(uint16_t x, uint16_t y) {
-    return (uint16_t)(((uint32_t)(uint16_t)(x << 2) * (uint16_t)(y << 2) + 32768u) >> 16);
+    return (uint16_t)((mul16u((uint16_t)(x << 2), (uint16_t)(y << 2)) + 32768u) >> 16);
 }
 
 ALEX_INLINE uint16_t square_q12(uint16_t w) {
@@ -124,7 +183,7 @@ ALEX_INLINE int16_t divide(int32_t moment, uint16_t area) {
     const uint16_t upper = ALEX_READ_WORD(&RECIP_Q28[index]);
     const uint8_t step = (uint8_t)(upper - ALEX_READ_WORD(&RECIP_Q28[index + 1]));  // <= 252
     const uint16_t reciprocal = upper - (uint16_t)(((uint16_t)step * fraction + 128u) >> 8);
-    return (int16_t)shr_round((int32_t)m3 * (int16_t)reciprocal, 14);
+    return (int16_t)shr_round(mul16s(m3, (int16_t)reciprocal), 14);
 }
 
 // The 3 values the cell's 4 rule strengths take (X, lo_a, lo_b) and the terms
@@ -179,7 +238,7 @@ ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
 #ifdef __AVR__
             __asm__("" : "+r"(cube));   // a 16-bit value: a 16 x 16 multiply below
 #endif
-            const int16_t third = (int16_t)(((uint32_t)cube * 21846u + 32768u) >> 16);
+            const int16_t third = (int16_t)((mul16u(cube, 21846u) + 32768u) >> 16);
             const int16_t tip = (int16_t)(2 * ((int16_t)w - (int16_t)square + third));
             tips += k == 0 ? tip : (int16_t)-tip;
         } else {
