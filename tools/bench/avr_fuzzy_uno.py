@@ -26,9 +26,9 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent
 BENCH_DIR = Path(__file__).resolve().parent / "avr_fuzzy_uno"
 VECTORS = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
-# Measured here: -O3 alone gives a median of 2,560 cycles; without tree PRE
-# (which keeps 32-bit values live across the unrolled plan loop) 2,483, and
-# with the block order kept and linker relaxation 2,464. -O2: 2,719; -Os: 3,042.
+# Measured here (median cycles, flash of the path): these flags 2,332 and
+# 15,246 B; -O3 alone 2,347 and 15,566 B; -O2 -fno-tree-pre 2,621 and 13,182 B;
+# -Os 2,821 and 12,774 B.
 DEFAULT_OPT = "-O3 -fno-tree-pre -fno-reorder-blocks -mrelax"
 OPS = {"update": "U", "gains": "G", "manual": "M", "auto": "A", "reset": "R"}
 
