@@ -28,6 +28,7 @@ if str(REPO_ROOT) not in sys.path:
 
 sys.path.insert(0, str(REPO_ROOT / "tools"))
 from gen_pid_vectors import Lcg  # noqa: E402  (the same LCG as the PID vectors)
+from gen_pid_vectors import render as render_cases  # noqa: E402
 from shared.fuzzy.uniform import UniformCentroid  # noqa: E402
 from shared.fuzzy_pid_rules import build_seed_system  # noqa: E402
 from shared.fuzzy_pid_uno import seed_fuzzy_pid_uno  # noqa: E402
@@ -157,24 +158,16 @@ def build_vectors():
 
 
 def render(vectors):
-    """JSON with one row per line, so a diff shows which steps changed."""
-    lines = ["{", '"format": %d,' % vectors["format"],
-             '"generator": %s,' % json.dumps(vectors["generator"]),
-             '"module": %s,' % json.dumps(vectors["module"]), '"centroid": [']
+    """gen_pid_vectors' layout (one step per line, so a diff shows which steps
+    changed), with the centroid rows, one per line, before the cases."""
+    text = render_cases(vectors)
     rows = vectors["centroid"]
+    block = ['"centroid": [']
     for i, row in enumerate(rows):
-        lines.append(json.dumps(row) + ("," if i + 1 < len(rows) else ""))
-    lines.append('],')
-    lines.append('"cases": [')
-    for case_index, case in enumerate(vectors["cases"]):
-        lines.append('{"name": %s, "config": %s, "steps": ['
-                     % (json.dumps(case["name"]), json.dumps(case["config"], sort_keys=True)))
-        steps = case["steps"]
-        for step_index, step in enumerate(steps):
-            lines.append(json.dumps(step) + ("," if step_index + 1 < len(steps) else ""))
-        lines.append("]}" + ("," if case_index + 1 < len(vectors["cases"]) else ""))
-    lines.append("]}")
-    return "\n".join(lines) + "\n"
+        block.append(json.dumps(row) + ("," if i + 1 < len(rows) else ""))
+    block.append("],")
+    marker = '"cases": [\n'
+    return text.replace(marker, "\n".join(block) + "\n" + marker, 1)
 
 
 def main(argv):
