@@ -31,8 +31,10 @@ from shared.fuzzy_pid_uno import (ERROR_LIMIT, INPUT_LIMIT, TERM_FRACTION_BITS, 
 
 HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "fuzzy_pid_uno_tables.h"
 TYPE_RANGES = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 32767)}
-C_MAX_SETS = 8      # k in 3 bits of a plan entry
-END_OF_PLAN = 0x01      # the C port keeps the moment's >>3 in int16: (N - 1) * 4096 < 2**15
+# k takes 3 bits of a plan entry, and the C port keeps the moment's >> 3 in
+# int16, which needs (N - 1) * 4096 < 2**15.
+C_MAX_SETS = 8
+END_OF_PLAN = 0x01
 
 
 def strengths(a, b):
@@ -211,7 +213,7 @@ def render():
     lines.append("")
     rows = plans(centroid)
     lines.append("// PLAN[cell][triangle][output][entry], cell = i * (N_EC - 1) + m;")
-    lines.append("// entry = (k << 5) | (r << 3) | (o << 1) | n, 0x01 ends a plan")
+    lines.append("// entry = (k << 5) | (v << 3) | (o << 1) | n, 0x01 ends a plan")
     lines.append("static const uint8_t PLAN[%d][8][%d][4] ALEX_PROGMEM = {"
                  % (len(rows), len(centroid.output_sets)))
     for row in rows:

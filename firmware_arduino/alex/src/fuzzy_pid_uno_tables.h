@@ -29,7 +29,7 @@ static const uint16_t RECIP_Q28[65] ALEX_PROGMEM = {
 };
 
 // PLAN[cell][triangle][output][entry], cell = i * (N_EC - 1) + m;
-// entry = (k << 5) | (r << 3) | (o << 1) | n, 0x01 ends a plan
+// entry = (k << 5) | (v << 3) | (o << 1) | n, 0x01 ends a plan
 static const uint8_t PLAN[36][8][3][4] ALEX_PROGMEM = {
     {
         {{0xc0, 0x01, 0x01, 0x01}, {0x00, 0x01, 0x01, 0x01}, {0x40, 0x94, 0x01, 0x01}},
