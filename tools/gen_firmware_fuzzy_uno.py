@@ -1,0 +1,250 @@
+#!/usr/bin/env python3
+"""Generates firmware_arduino/alex/src/fuzzy_pid_uno_tables.h from shared/:
+the seed system's uniform partition, its per-cell rule plans, the reciprocal
+table, and each seed axis's configuration as compile-time constants
+(shared/fuzzy_pid_uno.py's seed_fuzzy_pid_uno). Never edit the header by hand.
+
+In each cell the rules are numbered r = 0: (i, m), 1: (i, m+1), 2: (i+1, m),
+3: (i+1, m+1); their 4 strengths take only 3 values, X = min(hi_a, hi_b),
+lo_a and lo_b (lo_a = min(a, 1 - a), hi_a = 1 - lo_a). The cell splits into 8
+triangles in each of which the order of the strengths, and which value each
+rule has, are fixed. So a plan per (cell, triangle, output) names, for each
+output set that fires, the value it takes (its strongest rule's, as
+shared/fuzzy/uniform.py aggregates) and the value that gives its overlap with
+the set before it: no comparisons at run time.
+
+    python tools/gen_firmware_fuzzy_uno.py          # rewrite the header
+    python tools/gen_firmware_fuzzy_uno.py --check  # exit 1 if it is stale
+"""
+import sys
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+if str(REPO_ROOT) not in sys.path:
+    sys.path.insert(0, str(REPO_ROOT))
+
+from shared.fuzzy.uniform import RECIP_Q28, UniformCentroid  # noqa: E402
+from shared.fuzzy_pid import SEED_AXES  # noqa: E402
+from shared.fuzzy_pid_rules import build_seed_system  # noqa: E402
+from shared.fuzzy_pid_uno import (ERROR_LIMIT, INPUT_LIMIT, TERM_FRACTION_BITS,  # noqa: E402
+                                  TERM_LIMIT_Q12, seed_fuzzy_pid_uno)
+
+HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "fuzzy_pid_uno_tables.h"
+TYPE_RANGES = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 32767)}
+# k takes 3 bits of a plan entry, and the C port keeps the moment's >> 3 in
+# int16, which needs (N - 1) * 4096 < 2**15.
+C_MAX_SETS = 8
+END_OF_PLAN = 0x01
+
+
+def strengths(a, b):
+    return (min(1 - a, 1 - b), min(1 - a, b), min(a, 1 - b), min(a, b))
+
+
+def region(a, b):
+    """The triangle of the cell that (a, b) lies in, as the C code computes it:
+    bit 2 a < b, bit 1 a + b < 1, bit 0 b < 1/2 where a is the extreme
+    coordinate (bits 2 and 1 agree), else a < 1/2. In each of the 8 the
+    order of the 4 strengths is fixed."""
+    below = a < b
+    left = a + b < 1
+    third = (b < 0.5) if below == left else (a < 0.5)
+    return (below << 2) | (left << 1) | third
+
+
+def interior_samples():
+    """(a, b, region) over a 64 x 64 grid of the cell, off the triangles' edges."""
+    for x in range(64):
+        for y in range(64):
+            a, b = (x + 0.5) / 64, (y + 0.5) / 64
+            if abs(a - b) > 1e-9 and abs(a + b - 1) > 1e-9:
+                yield a, b, region(a, b)
+
+
+def strength_ranks():
+    """ranks[region][r]: 0 for the largest strength in that region, ties by r."""
+    ranks = {}
+    for a, b, code in interior_samples():
+        s = strengths(a, b)
+        order = sorted(range(4), key=lambda r: (-s[r], r))
+        rank = [0] * 4
+        for position, r in enumerate(order):
+            rank[r] = position
+        previous = ranks.setdefault(code, rank)
+        for r in range(4):
+            for q in range(4):
+                # one order per region: no pair swaps inside it
+                if s[r] > s[q] + 1e-12:
+                    assert previous[r] < previous[q], (code, a, b)
+    assert sorted(ranks) == list(range(8))
+    return [ranks[code] for code in range(8)]
+
+
+def values(a, b):
+    """The 3 values the 4 strengths take: X = min(hi_a, hi_b), lo_a, lo_b, where
+    lo_a = min(a, 1 - a) and hi_a = 1 - lo_a (likewise b)."""
+    lo_a = min(a, 1 - a)
+    lo_b = min(b, 1 - b)
+    return (min(1 - lo_a, 1 - lo_b), lo_a, lo_b)
+
+
+def value_of_rule():
+    """value_of[region][r]: which of the 3 values rule r's strength is there."""
+    mapping = {}
+    for a, b, code in interior_samples():
+        s = strengths(a, b)
+        v = values(a, b)
+        found = []
+        for r in range(4):
+            matches = [i for i in range(3) if abs(s[r] - v[i]) < 1e-12]
+            assert matches, (code, r)
+            found.append(matches)
+        if code not in mapping:
+            mapping[code] = [m[0] for m in found]
+        for r in range(4):
+            assert mapping[code][r] in found[r], (code, r, a, b)
+    return [mapping[code] for code in range(8)]
+
+
+def plans(centroid):
+    """PLAN[cell][region][output]: up to 4 entries (k << 5) | (v << 3) | (o << 1) | n,
+    sorted by k, ended by END_OF_PLAN. v is the value (of X, lo_a, lo_b) of the
+    rule whose strength is set k's (the largest of its rules in that region);
+    n is 1 when set k - 1 is the entry before, and o is then the value of the
+    weaker of the two rules, whose strength gives their overlap.
+    END_OF_PLAN (k = 0 with n = 1) cannot be an entry."""
+    ranks = strength_ranks()
+    value_index = value_of_rule()
+    n_e, n_ec = centroid.input_sets
+    rows = []
+    for i in range(n_e - 1):
+        for m in range(n_ec - 1):
+            cells = [i * n_ec + m, i * n_ec + m + 1, (i + 1) * n_ec + m, (i + 1) * n_ec + m + 1]
+            per_region = []
+            for code in range(8):
+                rank = ranks[code]
+                per_output = []
+                for j in range(len(centroid.output_sets)):
+                    best = {}
+                    for r, cell in enumerate(cells):
+                        k = centroid.consequents[j][cell]
+                        if k not in best or rank[r] < rank[best[k]]:
+                            best[k] = r
+                    entries = []
+                    previous = None
+                    previous_k = None
+                    for k in sorted(best):
+                        r = best[k]
+                        weaker = r if previous is None or rank[r] >= rank[previous] else previous
+                        neighbour = 1 if previous_k is not None and k == previous_k + 1 else 0
+                        entries.append((k << 5) | (value_index[code][r] << 3)
+                                       | (value_index[code][weaker] << 1) | neighbour)
+                        previous = r
+                        previous_k = k
+                    per_output.append(entries + [END_OF_PLAN] * (4 - len(entries)))
+                per_region.append(per_output)
+            rows.append(per_region)
+    return rows
+
+
+def axis_struct(name, controller):
+    c = controller
+    order = c.order
+    lines = ["struct %s {" % name]
+
+    def const(kind, key, value):
+        low, high = TYPE_RANGES[kind]
+        if not low <= value <= high:
+            raise SystemExit("%s.%s = %d does not fit %s" % (name, key, value, kind))
+        lines.append("    static const %s %s = %d;" % (kind, key, value))
+    for index, tag in enumerate(("E", "EC")):
+        const("int16_t", "ZERO_%s_Q12" % tag, c.zero_q12[index])
+        const("int16_t", "MANTISSA_%s" % tag, c.input_mantissa[index])
+        const("uint8_t", "SHIFT_%s" % tag, c.input_shift[index])
+        const("int16_t", "LIMIT_%s" % tag, c.input_limit[index])
+    for g, tag in enumerate(("KP", "KI", "KD")):
+        const("uint8_t", "OUT_%s" % tag, order[g])
+        const("int8_t", "TERM_SHIFT_%s" % tag, c.term_shifts[g])
+        const("int16_t", "SLOPE_%s" % tag, c.slope_mantissa[g])
+        const("uint8_t", "SLOPE_SHIFT_%s" % tag, c.slope_shift[g])
+        const("int16_t", "MIN_%s" % tag, c.min_mantissa[g])
+        const("int16_t", "MAX_%s" % tag, c.max_mantissa[g])
+        const("int16_t", "MID_%s" % tag, c.mid_mantissa[g])
+        const("int16_t", "BASE_%s" % tag, c.base_mantissa[g])
+        const("uint8_t", "EXPONENT_%s" % tag, c.exponents[g])
+    lines.append("};")
+    return lines
+
+
+def render():
+    system = build_seed_system()
+    centroid = UniformCentroid(system)
+    for n in centroid.input_sets + centroid.output_sets:
+        if n > C_MAX_SETS:
+            raise SystemExit("the C port supports at most %d sets per variable" % C_MAX_SETS)
+    n_e, n_ec = centroid.input_sets
+    lines = [
+        "// Generated by tools/gen_firmware_fuzzy_uno.py from shared/ -- do not edit.",
+        "// The seed system (shared/fuzzy_pid_rules.py) on the Uno's closed-form path",
+        "// (shared/fuzzy/uniform.py) and the seed axes (shared/fuzzy_pid_uno.py).",
+        "#ifndef ALEX_FUZZY_PID_UNO_TABLES_H",
+        "#define ALEX_FUZZY_PID_UNO_TABLES_H",
+        "#include <stdint.h>",
+        '#include "progmem.h"',
+        "",
+        "namespace alex_uno {",
+        "",
+        "static const uint8_t N_E = %d;" % n_e,
+        "static const uint8_t N_EC = %d;" % n_ec,
+        "static const uint8_t N_OUTPUTS = %d;" % len(centroid.output_sets),
+        "static const uint8_t N_OUT_SETS = %d;   // every output has this many sets"
+        % centroid.output_sets[0],
+        "static const int32_t INPUT_LIMIT = %d;" % INPUT_LIMIT,
+        "static const int16_t ERROR_LIMIT = %d;" % ERROR_LIMIT,
+        "static const uint8_t TERM_FRACTION_BITS = %d;" % TERM_FRACTION_BITS,
+        "static const int32_t TERM_LIMIT_Q12 = %d;" % TERM_LIMIT_Q12,
+        "",
+        "// RECIP_Q28[j] = round(2**28 / (16384 + 256 j))",
+        "static const uint16_t RECIP_Q28[%d] ALEX_PROGMEM = {" % len(RECIP_Q28),
+    ]
+    for start in range(0, len(RECIP_Q28), 10):
+        lines.append("    " + ", ".join(str(v) for v in RECIP_Q28[start:start + 10]) + ",")
+    lines.append("};")
+    lines.append("")
+    rows = plans(centroid)
+    lines.append("// PLAN[cell][triangle][output][entry], cell = i * (N_EC - 1) + m;")
+    lines.append("// entry = (k << 5) | (v << 3) | (o << 1) | n, 0x01 ends a plan")
+    lines.append("static const uint8_t PLAN[%d][8][%d][4] ALEX_PROGMEM = {"
+                 % (len(rows), len(centroid.output_sets)))
+    for row in rows:
+        lines.append("    {")
+        for per_output in row:
+            lines.append("        {" + ", ".join("{" + ", ".join("0x%02x" % e for e in entries)
+                                                 + "}" for entries in per_output) + "},")
+        lines.append("    },")
+    lines.append("};")
+    lines.append("")
+    for axis in sorted(SEED_AXES):
+        lines.extend(axis_struct("Axis" + axis.capitalize(), seed_fuzzy_pid_uno(axis)))
+        lines.append("")
+    lines.append("}  // namespace alex_uno")
+    lines.append("#endif")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv):
+    text = render()
+    if "--check" in argv:
+        if not HEADER.exists() or HEADER.read_text() != text:
+            print("%s is stale: run python tools/gen_firmware_fuzzy_uno.py" % HEADER)
+            return 1
+        print("%s is up to date" % HEADER)
+        return 0
+    HEADER.parent.mkdir(parents=True, exist_ok=True)
+    HEADER.write_text(text)
+    print("wrote %s" % HEADER)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
