@@ -44,15 +44,6 @@ def test_another_seed_gives_other_courses():
     assert {s for _, _, s in a}.isdisjoint({s for _, _, s in b})
 
 
-def test_memoised_fuzzy_engine_is_bit_identical(monkeypatch):
-    conf = [c for c in compare.matrix_configurations(TUNED)
-            if (c.structure, c.controller, c.gain_set) == ("per_wheel", "fuzzy_pid", "seed")][0]
-    cached = compare.run_course(conf, "bumps", 3, speed_mm_s=400)
-    monkeypatch.setattr(compare, "memoise_fuzzy", lambda brain, key: None)
-    plain = compare.run_course(conf, "bumps", 3, speed_mm_s=400)
-    assert cached == plain
-
-
 def test_pid_stiff_sits_at_the_top_of_the_fuzzy_range():
     base = compare.seed_base()
     stiff = compare.build_gains(base, "pid_stiff").to_wire()

@@ -36,12 +36,11 @@ builds SEED_GAINS), shared by both axes as the Gains record carries one set.
 `tuned` is the seed's 4-step method (host/twin/tune.py, four_step) run on
 flat ground (per_wheel) for both axes, computed in the run.
 
-Speed: the fuzzy engine is a pure function of its two integer inputs, so a
-host-side memo (CachedEngine) returns bit-identical outputs without
-re-evaluating; the brain's code path is otherwise unchanged. The runs of one
-course share the plant's terrain cache (share_terrain), and run_lockstep
-skips the brain slot's idle UART work. tests/test_compare.py checks each of
-these against the plain path for equality.
+Speed: the brain runs unchanged (its fuzzy-PID is the Uno's closed-form
+path, cheap enough without a memo). The runs of one course share the plant's
+terrain cache (share_terrain), and run_lockstep skips the brain slot's idle
+UART work. tests/test_compare.py checks these against the plain path for
+equality.
 """
 import math
 import multiprocessing
@@ -78,25 +77,6 @@ def course_plan(n, seed):
     return [(i, COURSE_KINDS[i % len(COURSE_KINDS)], course_seed(seed, i)) for i in range(n)]
 
 
-class CachedEngine:
-    """A memo over FixedEngine.evaluate_u: same integers in, same integers out."""
-    __slots__ = ("engine", "memo")
-
-    def __init__(self, engine, memo):
-        self.engine = engine
-        self.memo = memo
-
-    def evaluate_u(self, inputs_u, outputs_u):
-        key = (inputs_u[0], inputs_u[1])
-        hit = self.memo.get(key)
-        if hit is None:
-            self.engine.evaluate_u(inputs_u, outputs_u)
-            self.memo[key] = tuple(outputs_u)
-        else:
-            outputs_u[:] = hit
-
-
-_MEMOS = {}
 _TERRAIN = {}
 TERRAIN_COURSES_KEPT = 2      # run_matrix sends all of a course's runs to one worker in a row
 
@@ -113,15 +93,6 @@ def share_terrain(plant, key):
         _TERRAIN[key] = plant._cells
     else:
         plant._cells = cells
-
-
-def memoise_fuzzy(brain, system_key):
-    memo = _MEMOS.setdefault(system_key, {})
-    for pair in brain.controllers:
-        for controller in pair:
-            if controller.fuzzy is not None and \
-                    not isinstance(controller.fuzzy.engine, CachedEngine):
-                controller.fuzzy.engine = CachedEngine(controller.fuzzy.engine, memo)
 
 
 def build_gains(base, controller):
@@ -198,8 +169,6 @@ def run_course(configuration, kind, cseed, speed_mm_s=RUN_SPEED_MM_S, settings=N
     twin = tune.make_twin(course, cseed, settings, configuration.gains)
     share_terrain(twin.plant, (kind, cseed))
     brain = twin.brain.robot.brain
-    if configuration.gains.fuzzy:
-        memoise_fuzzy(brain, configuration.controller)
     twin.run_ms(START_MS)
     distance = int(round(course.length_mm))
     brain.start_move(distance, speed_mm_s)

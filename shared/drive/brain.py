@@ -22,7 +22,7 @@ tick() uses integers only and allocates nothing once running (tested under
 MicroPython); configuration and command methods may allocate.
 """
 from shared.drive import config
-from shared.drive.controllers import WheelController, applied_gains_q16
+from shared.drive.controllers import WheelController
 from shared.drive.motor_output import MotorOutput
 from shared.drive.odometry import Odometry
 from shared.drive.profile import FRACTION_BITS, TrapezoidProfile
@@ -107,11 +107,8 @@ class DriveBrain:
     def applied_gains(self):
         """The gains as the controllers hold them (PID mantissas), for GET_GAINS."""
         values = list(self.gains.to_wire())
-        forward = applied_gains_q16(self.controllers[config.AXIS_FORWARD][0].pid)
-        steering = applied_gains_q16(self.controllers[config.AXIS_STEERING][0].pid)
-        if not self.gains.fuzzy:
-            values[0:3] = forward
-            values[3:6] = steering
+        values[0:3] = self.controllers[config.AXIS_FORWARD][0].base_gains_q16()
+        values[3:6] = self.controllers[config.AXIS_STEERING][0].base_gains_q16()
         return config.Gains(*values)
 
     def active_axis(self):
@@ -272,15 +269,18 @@ class DriveBrain:
         limit = self.settings.settle_ticks
         left_off = self.target_ticks - left_progress
         right_off = 0 if single else self.target_ticks - right_progress
+        left_in = -limit <= left_off <= limit
+        right_in = -limit <= right_off <= limit
         if arrived:
-            # Settling: a wheel on its target is held (braked); one off it is
-            # brought in by the loop alone (its integral breaks stiction), not
-            # by the start boost, which would rock it across the target and back.
-            if left_off == 0:
+            # Settling: a wheel within settle_ticks of its target is held
+            # (braked); one off it is brought in by the loop alone (its integral
+            # breaks stiction), not by the start boost, which would rock it
+            # across the target and back.
+            if left_in:
                 left_command = 0
                 if single:
                     right_command = 0
-            if right_off == 0 and not single:
+            if right_in and not single:
                 right_command = 0
             left_moved = right_moved = True
         self.left_pwm = self.left_sign * self.left_output.shape(left_command, left_moved)
@@ -288,7 +288,7 @@ class DriveBrain:
         if not arrived:
             return
         period = config.CONTROL_PERIOD_MS
-        if -limit <= left_off <= limit and -limit <= right_off <= limit:
+        if left_in and right_in:
             self.settled_ms += period
         else:
             self.settled_ms = 0

@@ -1,16 +1,24 @@
-"""One wheel's position controller: PIDFixed, or FuzzyPIDFixed over it.
+"""One wheel's position controller: PIDFixed, or the Uno's fuzzy-PID.
 
 Setpoint and measurement are that wheel's progress in ticks along the motion
 (both start at 0); the output is the signed command that motor_output.py
-turns into a PWM. Gains are changed bumplessly on the fly (seed Ch. 3 retunes
-them every step; SET_GAINS may change them mid-motion): PIDFixed's bumpless
-set_gains_q16 moves the P and D change into the integral, and a new fuzzy
-tuner wraps the same PID, keeping its last error so EC has no spike.
+turns into a PWM. With fuzzy off it is PIDFixed; with fuzzy on it is
+FuzzyPIDUno (shared/fuzzy_pid_uno.py), the closed-form integer path the Uno
+runs in ~2,300 cycles, because the firmware ports this brain and must give the
+same integers (the general FuzzyPIDFixed stays for arbitrary .fis systems).
 
-Configuration (build, apply) may allocate; update() does not.
+Gains change on the fly bumplessly (seed Ch. 3 retunes them every step;
+SET_GAINS may change them mid-motion): the P and D change goes into the
+integral. A new fuzzy tuner (its gain ranges follow the base gains) takes over
+the running controller's state, so nothing jumps either when fuzzy is
+switched on or off mid-motion.
+
+Configuration (apply) may allocate; update() does not.
 """
 from shared.errors import ConfigError
-from shared.fuzzy_pid import FuzzyPIDFixed, FuzzyTuning
+from shared.fixed import shr_round
+from shared.fuzzy_pid import FuzzyTuning
+from shared.fuzzy_pid_uno import FuzzyPIDUno
 from shared.pid import DELTA_FRACTION_BITS, OUTPUT_FRACTION_BITS, PIDFixed
 from shared.drive.motor_output import PWM_MAX as PWM_LIMIT
 
@@ -35,14 +43,19 @@ def tuning_from_q16(base_q16, ke_q16, kec_q16, scales_q16):
 
 def applied_gains_q16(pid):
     """The gains PIDFixed really multiplies by (15-bit mantissas), as Q16."""
-    return (_applied(pid.kp_mantissa, 16 - OUTPUT_FRACTION_BITS - pid.kp_shift),
-            _applied(pid.ki_mantissa, 16 - OUTPUT_FRACTION_BITS - pid.ki_shift),
-            _applied(pid.kd_mantissa, 16 + DELTA_FRACTION_BITS - OUTPUT_FRACTION_BITS
-                     - pid.kd_shift))
+    # A term is mantissa * signal / 2**shift in Q12 output units, so the gain is
+    # mantissa / 2**(shift + 12) (and the D signal carries 4 more fraction bits).
+    return (_to_q16(pid.kp_mantissa, pid.kp_shift + OUTPUT_FRACTION_BITS),
+            _to_q16(pid.ki_mantissa, pid.ki_shift + OUTPUT_FRACTION_BITS),
+            _to_q16(pid.kd_mantissa, pid.kd_shift + OUTPUT_FRACTION_BITS
+                    - DELTA_FRACTION_BITS))
 
 
-def _applied(mantissa, exponent):
-    return mantissa * (1 << exponent) if exponent >= 0 else mantissa
+def _to_q16(mantissa, fraction_bits):
+    """mantissa / 2**fraction_bits as Q16 (exact when fraction_bits <= 16)."""
+    if fraction_bits <= 16:
+        return mantissa * (1 << (16 - fraction_bits))
+    return shr_round(mantissa, fraction_bits - 16)
 
 
 class WheelController:
@@ -51,37 +64,89 @@ class WheelController:
         self.fuzzy_system = fuzzy_system  # None: the seed's Tab 3.1-3.3
         self.pid = PIDFixed(0, 0, 0, -pwm_limit, pwm_limit)
         self.fuzzy = None
+        self.gains_q16 = [0, 0, 0]        # in use at the last step (telemetry)
 
     def apply(self, gains_q16, fuzzy, ke_q16=0, kec_q16=0, scales_q16=(0, 0, 0),
               bumpless=False):
         """New gains (kp, ki, kd in Q16); with fuzzy, a tuner around them.
-        Raises ConfigError (nothing changed) if the fixed-point path cannot hold them."""
-        tuner = None
+        Raises ConfigError (nothing changed) if the integer path cannot hold them."""
         if fuzzy:
-            probe = PIDFixed(gains_q16[0], gains_q16[1], gains_q16[2],
-                             -self.pwm_limit, self.pwm_limit)
-            tuner = FuzzyPIDFixed(probe, tuning_from_q16(gains_q16, ke_q16, kec_q16,
-                                                         scales_q16), self.fuzzy_system)
-        self.pid.set_gains_q16(gains_q16[0], gains_q16[1], gains_q16[2], bumpless)
-        if tuner is not None:
-            tuner.pid = self.pid
-            if self.fuzzy is not None and bumpless:
-                tuner.last_error = self.fuzzy.last_error
-                tuner.started = self.fuzzy.started
-        self.fuzzy = tuner
+            base = [g / GAIN_Q16 for g in gains_q16]
+            tuner = FuzzyPIDUno(base, tuning_from_q16(gains_q16, ke_q16, kec_q16, scales_q16),
+                                -self.pwm_limit, self.pwm_limit, self.fuzzy_system)
+            if bumpless:
+                self._hand_over(tuner)
+                tuner.set_gain_mantissas(tuner.base_mantissa[0], tuner.base_mantissa[1],
+                                         tuner.base_mantissa[2], True)
+            self.fuzzy = tuner
+        else:
+            running_fuzzy = self.fuzzy
+            self.fuzzy = None
+            if bumpless and running_fuzzy is not None:
+                self._take_over(running_fuzzy)
+            self.pid.set_gains_q16(gains_q16[0], gains_q16[1], gains_q16[2], bumpless)
+        self._note_gains()
+
+    def _hand_over(self, tuner):
+        """The running controller's state to a new fuzzy tuner."""
+        source = self.fuzzy
+        if source is not None:
+            tuner.error, tuner.delta = source.error, source.delta
+            tuner.last_error, tuner.started = source.last_error, source.started
+            for j in range(len(tuner.offsets_q12)):
+                tuner.offsets_q12[j] = source.offsets_q12[j]
+        else:
+            source = self.pid
+            tuner.error = source.error
+            tuner.delta = shr_round(source.delta_q4, DELTA_FRACTION_BITS)
+            tuner.last_error, tuner.started = source.error, True
+        tuner.last_measurement = source.last_measurement
+        tuner.integral_q12, tuner.p_q12, tuner.d_q12 = (source.integral_q12, source.p_q12,
+                                                        source.d_q12)
+        tuner.output, tuner.auto = source.output, source.auto
+        tuner._retune()
+
+    def _take_over(self, source):
+        """A fuzzy tuner's state to the PID that runs on without it."""
+        pid = self.pid
+        pid.error = source.error
+        pid.delta_q4 = source.delta * (1 << DELTA_FRACTION_BITS)
+        pid.delta_residual_q19 = 0
+        pid.last_measurement = source.last_measurement
+        pid.integral_q12, pid.p_q12, pid.d_q12 = (source.integral_q12, source.p_q12,
+                                                  source.d_q12)
+        pid.output, pid.auto = source.output, source.auto
 
     def reset(self):
         if self.fuzzy is not None:
             self.fuzzy.reset(0)
         else:
             self.pid.reset(0)
+        self._note_gains()
 
     def update(self, setpoint_ticks, measured_ticks):
-        if self.fuzzy is not None:
-            return self.fuzzy.update(setpoint_ticks, measured_ticks)
+        fuzzy = self.fuzzy
+        if fuzzy is not None:
+            output = fuzzy.update(setpoint_ticks, measured_ticks)
+            gains = self.gains_q16
+            for g in range(3):
+                gains[g] = _to_q16(fuzzy.gains[g], fuzzy.exponents[g])
+            return output
         return self.pid.update(setpoint_ticks, measured_ticks)
 
-    def gains_in_use_q16(self):
-        """(kp, ki, kd) of the last step: after fuzzy tuning when it is on."""
-        pid = self.pid
-        return pid.kp_q16, pid.ki_q16, pid.kd_q16
+    def _note_gains(self):
+        fuzzy = self.fuzzy
+        if fuzzy is not None:
+            for g in range(3):
+                self.gains_q16[g] = _to_q16(fuzzy.gains[g], fuzzy.exponents[g])
+        else:
+            applied = applied_gains_q16(self.pid)
+            for g in range(3):
+                self.gains_q16[g] = applied[g]
+
+    def base_gains_q16(self):
+        """The base gains as applied: PID mantissas, or the tuner's at its exponents."""
+        fuzzy = self.fuzzy
+        if fuzzy is None:
+            return applied_gains_q16(self.pid)
+        return tuple(_to_q16(fuzzy.base_mantissa[g], fuzzy.exponents[g]) for g in range(3))

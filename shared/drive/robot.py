@@ -183,13 +183,13 @@ class Robot:
             self.telemetry_skipped += 1
             return b""
         brain = self.brain
-        pid = brain.left_controller.pid  # the gains in use, after fuzzy tuning
+        gains = brain.left_controller.gains_q16  # in use, after fuzzy tuning
         struct.pack_into(
             self._telemetry_spec.layout, self._telemetry_payload, 0,
             (now_ms - self.boot_ms) & 0xFFFFFFFF, brain.state,
             brain.last_left, brain.last_right,
             _clamp16(brain.left_speed_tps), _clamp16(brain.right_speed_tps),
-            brain.left_pwm, brain.right_pwm, pid.kp_q16, pid.ki_q16, pid.kd_q16)
+            brain.left_pwm, brain.right_pwm, gains[0], gains[1], gains[2])
         return self.endpoint.telemetry(self._telemetry_payload)
 
 

@@ -7,10 +7,10 @@ Fixed set: the maze course of seed 3, MOVE its length (4922 mm) at 200 mm/s
 with ALEX's default settings, timed
   * pid          DEFAULT_GAINS (fuzzy off), through Twin.run_ms (the full
                  brain slot: UART pacing and Robot.tick every millisecond);
-  * fuzzy_pid    the same gains with the fuzzy flag on, the real FixedEngine
-                 evaluated at every control tick (no memo);
-  * fuzzy_pid + memo, lockstep: what `alex compare` runs (host/twin/compare.py:
-                 CachedEngine, run_lockstep).
+  * fuzzy_pid    the same gains with the fuzzy flag on: the brain's fuzzy-PID
+                 (the Uno's closed-form path) at every control tick;
+  * the same two through run_lockstep, as `alex compare` runs them
+                 (host/twin/compare.py: no idle UART work).
 The real-time factor is simulated seconds per CPU second of this process
 (one core; the wall-clock figure is printed too, and suffers when other work
 shares the cores), best of --rounds. With --matrix N it also times `alex compare --courses N --jobs J`
@@ -44,8 +44,6 @@ def one_run(fuzzy, fast):
     course = make_course(COURSE, SEED)
     twin = tune.make_twin(course, SEED, config.DriveSettings(), _gains(fuzzy))
     brain = twin.brain.robot.brain
-    if fast and fuzzy:
-        compare.memoise_fuzzy(brain, "bench-" + str(time.time()))   # a cold memo
     twin.run_ms(20)
     brain.start_move(int(round(course.length_mm)), SPEED)
     t0 = time.perf_counter()
@@ -95,7 +93,7 @@ def main(argv=None):
     out = {"course": COURSE, "seed": SEED, "speed_mm_s": SPEED, "load_average":
            os.getloadavg()[0] if hasattr(os, "getloadavg") else None}
     for name, fuzzy, fast in (("pid", False, False), ("fuzzy_pid", True, False),
-                              ("fuzzy_pid_memo_lockstep", True, True),
+                              ("fuzzy_pid_lockstep", True, True),
                               ("pid_lockstep", False, True)):
         r = rtf(fuzzy, fast, rounds)
         out[name] = r
