@@ -3,7 +3,6 @@ import json
 
 import pytest
 
-from conftest import run_alex
 from host.twin import compare
 from shared.drive import config
 
@@ -63,17 +62,18 @@ def test_pid_stiff_sits_at_the_top_of_the_fuzzy_range():
     assert stiff[6] == 0
 
 
-def test_compare_cli_writes_json(tmp_path):
+def test_compare_cli_writes_json(tmp_path, capsys):
+    from host.cli import main
     out = tmp_path / "m.json"
-    result = run_alex(["compare", "--courses", "1", "--seed", "2", "--jobs", "1", "--quiet", "--speed", "400",
-                       "--json", str(out)])
-    assert result.returncode == 0, result.stderr
+    assert main(["compare", "--courses", "1", "--seed", "2", "--jobs", "1", "--quiet",
+                 "--speed", "400", "--json", str(out)]) == 0
+    stdout = capsys.readouterr().out
     data = json.loads(out.read_text())
     assert data["courses"] == 1 and len(data["runs"]) == 16 and "default" in data
     assert {(r["structure"], r["controller"], r["gains"]) for r in data["runs"]} == {
         (s, c, g) for s in compare.STRUCTURES for c in compare.CONTROLLERS
         for g in compare.GAIN_SETS}
-    assert "| single | pid | seed |" in result.stdout
+    assert "| single | pid | seed |" in stdout
 
 
 def test_lockstep_runner_matches_the_twin():
@@ -107,3 +107,14 @@ def test_shared_terrain_cache_gives_the_same_run(monkeypatch):
     monkeypatch.setattr(compare, "share_terrain", lambda plant, key: None)
     plain = compare.run_course(conf, "maze", 8, speed_mm_s=400)
     assert first == second == plain
+
+
+def test_a_bump_under_one_wheel_disconnects_single_but_not_per_wheel():
+    """The matrix's headline on one course: the seed's single loop cannot see
+    the other wheel lag on a bump; per-wheel loops correct it."""
+    configs = {(c.structure, c.controller, c.gain_set): c
+               for c in compare.matrix_configurations(TUNED)}
+    single = compare.run_course(configs[("single", "pid", "seed")], "bumps", 3)
+    per_wheel = compare.run_course(configs[("per_wheel", "pid", "seed")], "bumps", 3)
+    assert single["disconnected"] and single["final_error_mm"] > 1000
+    assert not per_wheel["disconnected"] and per_wheel["final_error_ticks"] <= 5

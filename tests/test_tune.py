@@ -110,13 +110,16 @@ def test_metrics_of_a_real_step_are_consistent():
     assert not m["disconnected"]
 
 
-def test_metrics_cli_and_plot(tmp_path):
+def test_metrics_cli_and_plot(tmp_path, capsys):
     pytest.importorskip("matplotlib")
+    from host.cli import main
     png = tmp_path / "err.png"
-    result = run_alex(["tune", "metrics", "--axis", "steering", "--gains", "12,0.25,4",
-                       "--angle", "90", "--plot", str(png)])
-    assert result.returncode == 0, result.stderr
-    assert "overshoot" in result.stdout and png.stat().st_size > 1000
+    out = tmp_path / "m.json"
+    assert main(["tune", "metrics", "--axis", "steering", "--gains", "12,0.25,4",
+                 "--angle", "90", "--plot", str(png), "--json", str(out)]) == 0
+    assert "overshoot" in capsys.readouterr().out and png.stat().st_size > 1000
+    data = json.loads(out.read_text())
+    assert data["settling_ms"] >= data["rise_ms"] > 0 and data["overshoot_pct"] >= 0
 
 
 def test_four_step_follows_the_seed_method():
