@@ -31,6 +31,7 @@ from shared.fuzzy.uniform import ONE_Q12, UniformCentroid
 from shared.fuzzy_pid import GAIN_NAMES, SEED_AXES, SEED_ERROR_MAX_TICKS, \
     SEED_ERROR_STEP_MAX_TICKS, FuzzyTuning, _output_order
 from shared.fuzzy_pid_rules import build_seed_system
+from shared.pid import integrate_q12
 
 INPUT_LIMIT = (1 << 29) - 1     # setpoint and measurement, as PIDFixed's
 ERROR_LIMIT = (1 << 14) - 1     # error, its change and the measurement delta: int16
@@ -280,26 +281,8 @@ class FuzzyPIDUno:
         p_q12 = scaled_term_q12(gains[0], error, shifts[0])
         d_q12 = -scaled_term_q12(gains[2], delta, shifts[2])
         increment_q12 = scaled_term_q12(gains[1], error, shifts[1])
-        integral_q12 = self.integral_q12
-        # Anti-windup, PIDFixed.update's rule line for line (not shared with it:
-        # PIDFixed's terms are per-step renormalised, and the C++ port copies
-        # this function): never integrate further into saturation than the
-        # limit needs, and clamp the integral to the output range.
-        if increment_q12 > 0:
-            ceiling_q12 = self.out_max_q12 - p_q12 - d_q12
-            if ceiling_q12 < integral_q12:
-                ceiling_q12 = integral_q12
-            integral_q12 = integral_q12 + increment_q12
-            if integral_q12 > ceiling_q12:
-                integral_q12 = ceiling_q12
-        elif increment_q12 < 0:
-            floor_q12 = self.out_min_q12 - p_q12 - d_q12
-            if floor_q12 > integral_q12:
-                floor_q12 = integral_q12
-            integral_q12 = integral_q12 + increment_q12
-            if integral_q12 < floor_q12:
-                integral_q12 = floor_q12
-        integral_q12 = saturate(integral_q12, self.integral_min_q12, self.integral_max_q12)
+        # Anti-windup: PIDFixed's rule, the same function.
+        integral_q12 = integrate_q12(self, self.integral_q12, increment_q12, p_q12 + d_q12)
         self.integral_q12 = integral_q12
         self.p_q12 = p_q12
         self.d_q12 = d_q12

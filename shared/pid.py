@@ -267,6 +267,29 @@ class PID:
         return self.output
 
 
+def integrate_q12(limits, integral_q12, increment_q12, p_plus_d_q12):
+    """The integral after one increment, with the anti-windup of PID.update:
+    never integrate further into saturation than the output limit needs, then
+    clamp to the output range (widened to include 0). limits holds
+    out_min_q12, out_max_q12, integral_min_q12 and integral_max_q12. Shared by
+    PIDFixed and the Uno's fuzzy-PID (shared/fuzzy_pid_uno.py)."""
+    if increment_q12 > 0:
+        ceiling_q12 = limits.out_max_q12 - p_plus_d_q12
+        if ceiling_q12 < integral_q12:
+            ceiling_q12 = integral_q12
+        integral_q12 = integral_q12 + increment_q12
+        if integral_q12 > ceiling_q12:
+            integral_q12 = ceiling_q12
+    elif increment_q12 < 0:
+        floor_q12 = limits.out_min_q12 - p_plus_d_q12
+        if floor_q12 > integral_q12:
+            floor_q12 = integral_q12
+        integral_q12 = integral_q12 + increment_q12
+        if integral_q12 < floor_q12:
+            integral_q12 = floor_q12
+    return saturate(integral_q12, limits.integral_min_q12, limits.integral_max_q12)
+
+
 def _shift_round(value, shift):
     """value / 2**shift, half away from zero; shift 0 is allowed."""
     if shift == 0:
@@ -455,22 +478,7 @@ class PIDFixed:
         d_q12 = -_scaled_term_q12(self.kd_mantissa, self.kd_shift, self.delta_q4)
         # Integral as a sum of ki*e*dt, with the anti-windup of PID.update.
         increment_q12 = _scaled_term_q12(self.ki_mantissa, self.ki_shift, error)
-        integral_q12 = self.integral_q12
-        if increment_q12 > 0:
-            ceiling_q12 = self.out_max_q12 - p_q12 - d_q12
-            if ceiling_q12 < integral_q12:
-                ceiling_q12 = integral_q12
-            integral_q12 = integral_q12 + increment_q12
-            if integral_q12 > ceiling_q12:
-                integral_q12 = ceiling_q12
-        elif increment_q12 < 0:
-            floor_q12 = self.out_min_q12 - p_q12 - d_q12
-            if floor_q12 > integral_q12:
-                floor_q12 = integral_q12
-            integral_q12 = integral_q12 + increment_q12
-            if integral_q12 < floor_q12:
-                integral_q12 = floor_q12
-        integral_q12 = saturate(integral_q12, self.integral_min_q12, self.integral_max_q12)
+        integral_q12 = integrate_q12(self, self.integral_q12, increment_q12, p_q12 + d_q12)
         self.integral_q12 = integral_q12
         self.p_q12 = p_q12
         self.d_q12 = d_q12
