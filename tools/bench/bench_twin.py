@@ -68,6 +68,27 @@ def rtf(fuzzy, fast, rounds):
             "real_time_factor_wall": best[0] / best[2]}
 
 
+def update_cost_us(count=3000):
+    """One fuzzy-PID update on CPython, the Uno's path against the general
+    FixedEngine path, on the same input stream (best of 3 passes)."""
+    from shared.fuzzy_pid import seed_fuzzy_pid_fixed
+    from shared.fuzzy_pid_uno import seed_fuzzy_pid_uno
+    out = {}
+    for name, make in (("uno_closed_form", seed_fuzzy_pid_uno),
+                       ("fixed_engine", seed_fuzzy_pid_fixed)):
+        best = None
+        for _ in range(3):
+            controller = make()
+            t0 = time.perf_counter()
+            for i in range(count):
+                controller.update(1000 + (i * 37) % 200, 1000 + (i * 53) % 230)
+            us = (time.perf_counter() - t0) / count * 1e6
+            best = us if best is None else min(best, us)
+        out[name] = best
+    out["ratio"] = out["fixed_engine"] / out["uno_closed_form"]
+    return out
+
+
 def matrix(n, jobs):
     t0 = time.perf_counter()
     c0 = os.times()
@@ -100,6 +121,10 @@ def main(argv=None):
         print(f"{name:26s} {r['sim_s']:6.2f} s simulated in {r['cpu_s']:6.3f} s CPU: "
               f"{r['real_time_factor']:6.1f}x real time ({r['real_time_factor_wall']:.1f}x "
               f"by the wall clock)")
+    cost = update_cost_us()
+    out["fuzzy_pid_update_us"] = cost
+    print(f"fuzzy-PID update on CPython: Uno closed form {cost['uno_closed_form']:.1f} us, "
+          f"FixedEngine {cost['fixed_engine']:.1f} us ({cost['ratio']:.1f}x)")
     if args.matrix:
         m = matrix(args.matrix, args.jobs)
         out["matrix"] = m
