@@ -10,7 +10,7 @@ and PWM curves.
 """
 import json
 import math
-import sys
+import os
 import time
 
 from shared.errors import AlexError
@@ -51,6 +51,8 @@ def _demo(args):
     recorder = Recorder() if args.plot else None
     if args.plot:
         _require_matplotlib()
+    for path in (args.json, args.plot):
+        _check_writable(path)  # before the run, so a typo costs no mission
     started = time.perf_counter()
     print("ALEX rescue mission on the twin: course %s, seed %d" % (args.course, args.seed))
     summary = run_mission(args.seed, args.course, progress=lambda line: print(line, flush=True),
@@ -83,6 +85,16 @@ def _print_summary(s, wall_s):
         print("%-6d %-8s %-8s %-16s %s" % (
             v["leg"], v["color"], v["read"], "(%d, %d)" % tuple(v["position_mm"]),
             "(%d, %d)" % tuple(v["odometry_mm"])))
+
+
+def _check_writable(path):
+    if not path:
+        return
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path) or not os.path.isdir(folder) or not os.access(folder, os.W_OK):
+        raise AlexError("cannot write %s: %s" % (
+            path, "it is a directory" if os.path.isdir(path) else
+            "its folder %s does not exist or is not writable" % folder))
 
 
 def _write(path, text):
