@@ -6,7 +6,8 @@ sensor model of shared/color/sensor_model.py. The driver runs unchanged on it.
     sensor = SimTCS3200(hal, pins, SimScene("red", distance_cm=5))
     driver = TCS3200(hal, **pins)   # reads red at 5 cm, with noise and jitter
 
-scene.fault: None, "no_signal" (unplugged / LED off: OUT stays low),
+scene.law picks the distance law, scene.stray the stray light (both from the
+sensor model). scene.fault: None, "no_signal" (unplugged / LED off: OUT stays low),
 "stuck_high" (OUT shorted high) or a scene.forced_frequency_hz that overrides
 the model (e.g. interference far above the sensor's full scale).
 """
@@ -21,8 +22,10 @@ SETTLE_US = 1.0     # datasheet: output valid one period + 1 µs after a change
 
 class SimScene:
     def __init__(self, color="white", distance_cm=4.0, gain=1.0, ambient_hz=0.0,
-                 noise=0.0, fault=None, forced_frequency_hz=None):
+                 noise=0.0, fault=None, forced_frequency_hz=None, stray=0.0, law=None):
         self.color = color          # None: sensor covered (the dark reference)
+        self.stray = stray          # fraction of the white card's 2 cm level, on every channel
+        self.law = law              # a distance law of shared/color/laws.py; None: the model's
         self.distance_cm = distance_cm
         self.gain = gain
         self.ambient_hz = ambient_hz
@@ -60,9 +63,11 @@ class SimTCS3200:
         elif scene.forced_frequency_hz is not None:
             self.frequency_hz = scene.forced_frequency_hz
         else:
+            if scene.law and scene.law != self.model.law:
+                self.model = SensorModel(law=scene.law)
             self.frequency_hz = self.model.channels_hz(
                 scene.color, scene.distance_cm, scene.gain, scene.ambient_hz, scaling,
-                scene.noise, hal.rng)[channel]
+                scene.noise, hal.rng, stray=scene.stray)[channel]
         if self.frequency_hz > 0:
             period_us = 1e6 / self.frequency_hz
             self._next_edge_us = hal.now_us + SETTLE_US + hal.rng.uniform(0.0, period_us)

@@ -40,6 +40,7 @@ import math
 
 from shared.color.color_table import builtin_table
 from shared.color.features import normalise, tab41_references
+from shared.color.laws import LAW_NAMES, interpolate
 from shared.color.result import ColorResult, UNKNOWN
 from shared.color.table41 import VICTIMS
 
@@ -66,6 +67,20 @@ NOISE_FRACTION = 0.03
 # "unknown" (mostly orange cards that red could still explain).
 VICTIM_VETO = 0.001
 TIE_SHARE = 1e-9              # shares this close are a tie: two names for one card
+# Stray light the sets tolerate: up to 5 % of the white reference's level on
+# every channel (light that reaches the photodiodes without the card's
+# colour: the LED's glare off the lens, a lit maze), on STRAY_STEPS steps.
+STRAY_MAX = 0.05
+STRAY_STEPS = 12
+# Cloud points closer than this are merged: one noise sigma (log2 units) in
+# chromaticity, two of g's (the lighting's spread blurs brightness anyway).
+# Half these sizes gives the same answers on the benchmark at 3x the cost.
+CELL_LOG2 = NOISE_FRACTION / LN2
+CELL_LOG2_W = 2.0 * CELL_LOG2 / math.sqrt(3.0)
+# Beyond this chromaticity distance from a cloud's box a colour has degree 0
+# and a share below 1e-14: it is not evaluated at all.
+FAR_CHROMA = 0.4
+NO_WEIGHT = -1e6              # log weight of a point that counts for the degree only
 
 SQRT_2_3 = math.sqrt(2.0 / 3.0)
 SQRT_1_2 = math.sqrt(0.5)
@@ -77,36 +92,14 @@ HALF_INV_VAR = 0.5 / (SIGMA_LOG2 * SIGMA_LOG2)
 HALF_INV_VAR_W = 1.5 / (SIGMA_LOG2 * SIGMA_LOG2)
 # gain uniform in LOW..HIGH: log2(gain) has density ln2 * 2**o / (HIGH - LOW)
 LOG_GAIN_DENSITY_0 = math.log(LN2 / (LIGHT_GAIN_HIGH - LIGHT_GAIN_LOW))
-
-
-def log_brightness_likelihood(offset):
-    """log density of g - g_path = log2(gain) + noise, gain uniform over the
-    tolerated lighting: the uniform gain's density inside, Gaussian tails of
-    w's noise outside."""
-    if offset < LOG2_GAIN_LOW:
-        return LOG_GAIN_DENSITY_0 + LOG2_GAIN_LOW * LN2 \
-            - HALF_INV_VAR_W * (LOG2_GAIN_LOW - offset) ** 2
-    if offset > LOG2_GAIN_HIGH:
-        return LOG_GAIN_DENSITY_0 + LOG2_GAIN_HIGH * LN2 \
-            - HALF_INV_VAR_W * (offset - LOG2_GAIN_HIGH) ** 2
-    return LOG_GAIN_DENSITY_0 + offset * LN2
+LOG_DENSITY_LOW = LOG_GAIN_DENSITY_0 + LOG2_GAIN_LOW * LN2
+LOG_DENSITY_HIGH = LOG_GAIN_DENSITY_0 + LOG2_GAIN_HIGH * LN2
+CHROMA_RADIUS_2 = CHROMA_RADIUS * CHROMA_RADIUS
 
 
 def noise_plane(u, v):
     """(u, v) in coordinates where the noise is round (Euclidean = noise-shaped)."""
     return SQRT_2_3 * (u - 0.5 * v), SQRT_1_2 * v
-
-
-def distance_to_segment(px, py, ax, ay, bx, by):
-    dx, dy = bx - ax, by - ay
-    length2 = dx * dx + dy * dy
-    t = 0.0 if length2 == 0 else ((px - ax) * dx + (py - ay) * dy) / length2
-    if t < 0.0:
-        t = 0.0
-    elif t > 1.0:
-        t = 1.0
-    ex, ey = px - (ax + t * dx), py - (ay + t * dy)
-    return math.sqrt(ex * ex + ey * ey)
 
 
 def _levels_features(levels):
@@ -118,10 +111,10 @@ def _levels_features(levels):
             (math.log(r) + math.log(g) + math.log(b)) / (3 * LN2))
 
 
-def path_by_distance(samples, references):
-    """(u, v, w) at DISTANCE_STEPS + 1 even distance steps over the recorded
-    distances, or None when fewer than two distinct distances are recorded.
-    samples: [(distance_cm or None, (r, g, b) Hz)]."""
+def knots_by_distance(samples, references):
+    """[(distance_cm, levels)] sorted by distance, several readings at one
+    distance merged into their geometric mean; None when fewer than two
+    distinct distances are recorded. samples: [(distance_cm or None, (r, g, b) Hz)]."""
     by_distance = {}
     for distance_cm, hz in samples:
         if distance_cm is None:
@@ -129,7 +122,6 @@ def path_by_distance(samples, references):
         by_distance.setdefault(distance_cm, []).append(normalise(hz, references))
     if len(by_distance) < 2:
         return None
-    # several readings at one distance: their geometric mean
     knots = []
     for distance_cm in sorted(by_distance):
         group = by_distance[distance_cm]
@@ -138,76 +130,153 @@ def path_by_distance(samples, references):
             continue
         knots.append((distance_cm, [math.exp(sum(math.log(l[i]) for l in group) / len(group))
                                     for i in range(3)]))
+    return knots
+
+
+def levels_by_distance(knots, law, steps=DISTANCE_STEPS):
+    """The card's normalised (r, g, b) at steps + 1 even distance steps over
+    the recorded distances, each channel following `law` between neighbouring
+    knots (shared/color/laws.py)."""
     near_cm, far_cm = knots[0][0], knots[-1][0]
-    points = []
+    out = []
     segment = 0
-    for step in range(DISTANCE_STEPS + 1):
-        d = near_cm + (far_cm - near_cm) * step / DISTANCE_STEPS
+    for step in range(steps + 1):
+        d = near_cm + (far_cm - near_cm) * step / steps
         while segment < len(knots) - 2 and d > knots[segment + 1][0]:
             segment += 1
         (da, la), (db, lb) = knots[segment], knots[segment + 1]
-        t = (d - da) / (db - da)
-        if t <= 0.0 or t >= 1.0:       # a recorded reading: exactly itself
-            levels = la if t <= 0.0 else lb
+        if d <= da or d >= db:          # a recorded reading: exactly itself
+            out.append(list(la if d <= da else lb))
         else:
-            levels = []
-            for i in range(3):
-                inv_a, inv_b = la[i] ** -0.5, lb[i] ** -0.5    # 1/sqrt(level): linear in distance
-                levels.append((inv_a + t * (inv_b - inv_a)) ** -2)
-        points.append(_levels_features(levels))
-    return points
+            out.append([interpolate(law, da, la[i], db, lb[i], d) for i in range(3)])
+    return out
 
 
-def path_by_brightness(features):
-    """(u, v, w, g) straight between the readings in order of brightness.
-    features: _levels_features of each reading."""
-    ordered = sorted(features, key=lambda f: f[2])
-    points = []
+def levels_by_brightness(levels):
+    """Straight (in log levels) between the readings in order of brightness:
+    the path of a card recorded without distances."""
+    ordered = sorted(levels, key=lambda l: l[0] + l[1] + l[2])
+    out = []
     for i in range(len(ordered)):
         a = ordered[i]
         if i + 1 == len(ordered):
-            points.append(a)
+            out.append(list(a))
             break
         b = ordered[i + 1]
         for k in range(STEPS_PER_SEGMENT):
             t = k / STEPS_PER_SEGMENT
-            points.append(tuple(a[j] + t * (b[j] - a[j]) for j in range(4)))
-    return points
+            out.append([a[j] * (b[j] / a[j]) ** t for j in range(3)])
+    return out
+
+
+def stray_weights(stray_max=STRAY_MAX, steps=STRAY_STEPS):
+    """[(s, weight)]: stray light s relative to the lit card (stray / gain) on
+    an even grid over 0..stray_max / LIGHT_GAIN_LOW, weighted by how likely it
+    is with stray uniform in 0..stray_max and gain uniform in the tolerated
+    lighting (a high s needs a dim lamp)."""
+    if not stray_max > 0 or steps < 1:
+        return [(0.0, 1.0)]
+    top = stray_max / LIGHT_GAIN_LOW
+    out = []
+    for k in range(steps + 1):
+        s = top * k / steps
+        # density of s = stray / gain: integral of gain / stray_max over the gains that allow it
+        high = LIGHT_GAIN_HIGH if s * LIGHT_GAIN_HIGH <= stray_max else stray_max / s
+        weight = (high * high - LIGHT_GAIN_LOW * LIGHT_GAIN_LOW) / 2.0
+        if k in (0, steps):
+            weight *= 0.5               # trapezoid ends
+        if weight > 0:
+            out.append((s, weight))
+    return out
 
 
 class ColorSet:
-    """One colour's learnt fuzzy set: a path through (chromaticity, brightness)."""
+    """One colour's learnt fuzzy set: a cloud of points in (chromaticity,
+    brightness) where the card can be, over every distance law of the family,
+    every distance between the recorded ones and the stray light tolerated."""
 
-    def __init__(self, name, samples, references):
+    def __init__(self, name, samples, references, laws=LAW_NAMES, stray_max=STRAY_MAX):
         self.name = name
-        path = path_by_distance(samples, references)
-        if path is None:
-            path = path_by_brightness([_levels_features(normalise(hz, references))
-                                       for _, hz in samples])
-        # (p, q, w, g): chromaticity in the noise's own plane, both brightnesses
+        knots = knots_by_distance(samples, references)
+        if knots is None:
+            paths = [levels_by_brightness([normalise(hz, references) for _, hz in samples])]
+        else:
+            paths = [levels_by_distance(knots, law) for law in laws]
+        strays = stray_weights(stray_max)
+        # Points closer than CELL (in noise sigmas) are merged, their weights added:
+        # the laws agree near the recorded readings, and this keeps the cloud small.
+        cells = {}
+        for path in paths:
+            for levels in path:
+                for s, weight in strays:
+                    lit = [levels[0] + s, levels[1] + s, levels[2] + s]
+                    u, v, w, g = _levels_features(lit)
+                    p, q = noise_plane(u, v)
+                    key = (int(math.floor(p / CELL_LOG2)), int(math.floor(q / CELL_LOG2)),
+                           int(math.floor(g / CELL_LOG2_W)))
+                    cell = cells.get(key)
+                    if cell is None:
+                        cells[key] = [p * weight, q * weight, w * weight, g * weight, weight]
+                    else:
+                        cell[0] += p * weight
+                        cell[1] += q * weight
+                        cell[2] += w * weight
+                        cell[3] += g * weight
+                        cell[4] += weight
+        total = sum(c[4] for c in cells.values())
+        # (p, q, w, g, log weight): chromaticity in the noise's own plane, both brightnesses
         self.points = []
-        for u, v, w, g in path:
+        for key in sorted(cells):
+            p, q, w, g, weight = cells[key]
+            self.points.append((p / weight, q / weight, w / weight, g / weight,
+                                math.log(weight / total)))
+        # The recorded readings themselves, unmerged, for the degree only (a
+        # weight of nothing): a card read as it was recorded is fully itself.
+        for _, levels in (knots or []):
+            u, v, w, g = _levels_features(levels)
             p, q = noise_plane(u, v)
-            self.points.append((p, q, w, g))
+            self.points.append((p, q, w, g, NO_WEIGHT))
+        self.box = (min(pt[0] for pt in self.points) - FAR_CHROMA,
+                    max(pt[0] for pt in self.points) + FAR_CHROMA,
+                    min(pt[1] for pt in self.points) - FAR_CHROMA,
+                    max(pt[1] for pt in self.points) + FAR_CHROMA)
 
     def degree(self, px, py, w, g=None):
         return self.degree_and_likelihood(px, py, w, w if g is None else g)[0]
 
-    def degree_and_likelihood(self, px, py, w, g):
-        """(degree, log likelihood). The degree is the max over the path of
-        min(chroma degree, brightness degree): a reading must match the
-        chromaticity the card has at a brightness it could have under the
-        tolerated lighting, not each separately. The likelihood is the mean
-        over the path's points of the chance of this reading there."""
+    def degree_and_likelihood(self, px, py, w, g, readings=1):
+        """(degree, log likelihood) of a reading, or of the mean log levels of
+        `readings` readings of one card at one pose (their joint likelihood:
+        the noise's variance divided by their number). The degree is the max
+        over the cloud of min(chroma degree, brightness degree): a reading must
+        match the chromaticity the card has at a brightness it could have
+        under the tolerated lighting, not each separately. The likelihood is
+        the weighted mean over the cloud of the chance of this reading there.
+        None for the likelihood when the reading is far outside the cloud
+        (FAR_CHROMA: over 8 sigma away, a share below 1e-14)."""
+        box = self.box
+        if px < box[0] or px > box[1] or py < box[2] or py > box[3]:
+            return 0.0, None
+        half_inv_var = HALF_INV_VAR * readings
+        half_inv_var_w = HALF_INV_VAR_W * readings
         best = 0.0
         exponents = []
-        for ax, ay, aw, ag in self.points:
+        for ax, ay, aw, ag, log_weight in self.points:
             d2 = (px - ax) ** 2 + (py - ay) ** 2
-            offset = w - aw
-            exponents.append(log_brightness_likelihood(g - ag) - HALF_INV_VAR * d2)
+            offset = g - ag
+            if offset < LOG2_GAIN_LOW:
+                bright_log = LOG_DENSITY_LOW - half_inv_var_w * (LOG2_GAIN_LOW - offset) ** 2
+            elif offset > LOG2_GAIN_HIGH:
+                bright_log = LOG_DENSITY_HIGH - half_inv_var_w * (offset - LOG2_GAIN_HIGH) ** 2
+            else:
+                bright_log = LOG_GAIN_DENSITY_0 + offset * LN2
+            exponents.append(log_weight + bright_log - half_inv_var * d2)
+            if d2 >= CHROMA_RADIUS_2:
+                continue
             chroma = 1.0 - math.sqrt(d2) / CHROMA_RADIUS
             if chroma <= best:
                 continue
+            offset = w - aw
             if offset < LOG2_GAIN_LOW:
                 bright = 1.0 - (LOG2_GAIN_LOW - offset) / BRIGHTNESS_RAMP
             elif offset > LOG2_GAIN_HIGH:
@@ -220,17 +289,20 @@ class ColorSet:
         top = max(exponents)
         total = 0.0
         for e in exponents:
-            total += math.exp(e - top)
-        return best, top + math.log(total / len(exponents))
+            if e > top - 40.0:
+                total += math.exp(e - top)
+        return best, top + math.log(total)
 
 
 class FeatureClassifier:
     name = "default"
 
-    def __init__(self, tables=None, references=None, victims=VICTIMS):
+    def __init__(self, tables=None, references=None, victims=VICTIMS, laws=LAW_NAMES,
+                 stray_max=STRAY_MAX):
         """tables: ColorTables, later ones overriding a colour of earlier ones
         (the user's learnt colours over Tab 4.1). references: the calibration
-        the readings to classify were taken under (Tab 4.1's by default)."""
+        the readings to classify were taken under (Tab 4.1's by default).
+        laws, stray_max: the distance laws and the stray light the sets hold for."""
         tables = tables or [builtin_table()]
         self.victims = victims
         self.references = references or tab41_references()
@@ -241,30 +313,64 @@ class FeatureClassifier:
                     order.append(name)
                 sources[name] = (table.samples(name), table.references)
         self.colors = tuple(order)
-        self.sets = [ColorSet(name, sources[name][0], sources[name][1]) for name in order]
+        self.sets = [ColorSet(name, sources[name][0], sources[name][1], laws, stray_max)
+                     for name in order]
 
-    def memberships_and_shares(self, r_hz, g_hz, b_hz):
-        """({colour: degree}, {colour: share of the likelihood}) of one reading;
-        the shares sum to 1 (equal priors)."""
-        u, v, w, g = _levels_features(normalise((r_hz, g_hz, b_hz), self.references))
+    def fused_features(self, readings_hz):
+        """(p, q, w, g) of several readings of one card at one pose: the
+        features of their per-channel geometric mean level. With noise
+        Gaussian in log levels, that mean is all their joint likelihood
+        depends on (the rest is the same for every colour)."""
+        if not readings_hz:
+            raise ValueError("at least one reading is needed")
+        sums = [0.0, 0.0, 0.0]
+        for hz in readings_hz:
+            levels = normalise(hz, self.references)
+            for i in range(3):
+                sums[i] += math.log(levels[i])
+        n = len(readings_hz)
+        u, v, w, g = _levels_features([math.exp(x / n) for x in sums])
         px, py = noise_plane(u, v)
+        return px, py, w, g
+
+    def memberships_and_shares_readings(self, readings_hz):
+        """({colour: degree}, {colour: share of the joint likelihood}) of
+        readings of one card at one pose; the shares sum to 1 (equal priors),
+        or are all 0 when the readings are far from every colour."""
+        px, py, w, g = self.fused_features(readings_hz)
         memberships, log_likelihoods = {}, {}
         for colour_set in self.sets:
-            degree, log_likelihood = colour_set.degree_and_likelihood(px, py, w, g)
+            degree, log_likelihood = colour_set.degree_and_likelihood(px, py, w, g,
+                                                                      len(readings_hz))
             memberships[colour_set.name] = degree
             log_likelihoods[colour_set.name] = log_likelihood
-        top = max(log_likelihoods.values())
+        known = [x for x in log_likelihoods.values() if x is not None]
         shares = {}
+        if not known:
+            for name in log_likelihoods:
+                shares[name] = 0.0
+            return memberships, shares
+        top = max(known)
         for name in log_likelihoods:
-            shares[name] = math.exp(log_likelihoods[name] - top)
+            x = log_likelihoods[name]
+            shares[name] = 0.0 if x is None else math.exp(x - top)
         total = sum(shares.values())
         for name in shares:
             shares[name] /= total
         return memberships, shares
 
-    def classify_hz(self, r_hz, g_hz, b_hz):
-        memberships, shares = self.memberships_and_shares(r_hz, g_hz, b_hz)
+    def memberships_and_shares(self, r_hz, g_hz, b_hz):
+        """The same for one reading."""
+        return self.memberships_and_shares_readings([(r_hz, g_hz, b_hz)])
+
+    def classify_readings_hz(self, readings_hz):
+        """One ColorResult for several readings (r, g, b) Hz of one card at one
+        pose, by their joint likelihood (not by a vote of their answers)."""
+        memberships, shares = self.memberships_and_shares_readings(readings_hz)
         return self.decide(memberships, shares)
+
+    def classify_hz(self, r_hz, g_hz, b_hz):
+        return self.classify_readings_hz([(r_hz, g_hz, b_hz)])
 
     def decide(self, memberships, shares, victim_veto=VICTIM_VETO):
         """The ColorResult for one reading's memberships and likelihood shares."""
@@ -275,7 +381,8 @@ class FeatureClassifier:
                 best, best_share, second_share = name, share, best_share
             elif share > second_share:
                 second_share = share
-        if memberships[best] < MIN_FIRING or best_share - second_share <= TIE_SHARE:
+        if best == UNKNOWN or memberships[best] < MIN_FIRING \
+                or best_share - second_share <= TIE_SHARE:
             return ColorResult(UNKNOWN, 0.0, memberships)
         # A distractor wins, but a victim is still plausible: missing a victim
         # costs more than a second look, so say so rather than rule it out.

@@ -38,6 +38,21 @@ def shoulder_left(x, top, bottom):
     return (bottom - x) / (bottom - top)
 
 
+class ReadingsByMean:
+    """The seed's classifiers have no likelihood to fuse readings with: several
+    readings of one card are classified as their per-channel geometric mean."""
+
+    def classify_readings_hz(self, readings_hz):
+        n = len(readings_hz)
+        if not n:
+            raise ValueError("at least one reading is needed")
+        mean = [1.0, 1.0, 1.0]
+        for hz in readings_hz:
+            for i in range(3):
+                mean[i] *= hz[i] ** (1.0 / n)
+        return self.classify_hz(mean[0], mean[1], mean[2])
+
+
 def argmax_result(memberships, order):
     best, best_degree = UNKNOWN, 0.0
     for name in order:
@@ -46,7 +61,7 @@ def argmax_result(memberships, order):
     return ColorResult(best, best_degree, memberships)
 
 
-class SeedClassifier:
+class SeedClassifier(ReadingsByMean):
     name = "seed"
 
     def __init__(self, periods_table_us=None, margin_fraction=MARGIN_FRACTION):
@@ -87,7 +102,7 @@ def channel_ranges_hz(periods_table_us=None):
     return ranges
 
 
-class SeedRuleClassifier:
+class SeedRuleClassifier(ReadingsByMean):
     name = "seed-rules"
 
     def __init__(self, periods_table_us=None, rules=None):

@@ -1,14 +1,18 @@
 #!/usr/bin/env python3
-"""Colour-recognition benchmark (issue 4): accuracy of the seed's classifiers
-and the default one, on Tab 4.1 and on the sensor model, and the TCS3200
-driver's reading time in the sim. Prints the Markdown tables of
+"""Colour-recognition benchmark (issues 4 and 10): accuracy of the seed's
+classifiers and the default one, on Tab 4.1 and on every distance law of the
+sensor model, each beside its Bayes limit; the built-in table against one
+learnt from each law's own cards; fusion of several readings; and the
+TCS3200 driver's reading time in the sim. Prints the Markdown tables of
 docs/results.md and docs/benchmarks.md.
 
-    python tools/bench/bench_color.py [--per-color 2000] [--seed 1] [--oracle]
+    python tools/bench/bench_color.py [--per-color 500] [--seed 1] [--oracle] [--veto-sweep]
 
-Samples: distance uniform in 2-8 cm, illumination gain uniform in 0.6-1.4,
-relative noise per channel per reading Gaussian with sigma 3 % (the issue's
-"3 % noise"), drawn with shared.color.rng so the run is reproducible.
+Samples: per sample one card at one pose: distance uniform in 2-8 cm,
+illumination gain uniform in 0.6-1.4, stray light uniform in 0-5 % of the
+white card's 2 cm level; then each reading with relative noise per channel,
+Gaussian with sigma 3 % (the issue's "3 % noise"). Drawn with
+shared.color.rng, so the run is reproducible.
 """
 import argparse
 import os
@@ -22,52 +26,89 @@ from device.hal.sim_tcs3200 import SimScene, SimTCS3200  # noqa: E402
 from device.tcs3200 import TCS3200  # noqa: E402
 from shared.color import COLORS, UNKNOWN, VICTIMS, make_classifier  # noqa: E402
 from shared.color.rng import Rng  # noqa: E402
+from shared.color.color_table import ColorTable  # noqa: E402
+from shared.color.default_classifier import FeatureClassifier, STRAY_MAX, VICTIM_VETO  # noqa: E402
+from shared.color.features import References  # noqa: E402
+from shared.color.laws import DEFAULT_LAW, LAW_NAMES  # noqa: E402
 from shared.color.seed import tab42_inconsistencies  # noqa: E402
 from shared.color.sensor_model import SensorModel  # noqa: E402
 from shared.color.table41 import tab41_readings  # noqa: E402
+from device.tcs3200 import median  # noqa: E402
 
 CLASSIFIERS = ("seed", "seed-rules", "default")
 PINS = {"s0": 17, "s1": 27, "s2": 22, "s3": 23, "out": 24}
+NOISE = 0.03
+LEARN_DISTANCES_CM = (2.0, 5.0, 8.0)
+LEARN_SAMPLES = 5
 
 
 def model_samples(per_color, seed, noise, gain_range=(0.6, 1.4), distance_range=(2.0, 8.0),
-                  uniform_noise=False):
-    model, rng, samples = SensorModel(), Rng(seed), []
+                  uniform_noise=False, law=DEFAULT_LAW, stray_max=STRAY_MAX):
+    """[(colour, (r, g, b, clear) Hz)]: one reading per sample."""
+    return [(color, readings[0]) for color, readings in family_samples(
+        per_color, seed, noise, law, 1, stray_max, gain_range, distance_range, uniform_noise)]
+
+
+def family_samples(per_color, seed, noise=NOISE, law=DEFAULT_LAW, readings=1, stray_max=STRAY_MAX,
+                   gain_range=(0.6, 1.4), distance_range=(2.0, 8.0), uniform_noise=False):
+    """[(colour, [readings])]: per sample one card at one pose (distance,
+    gain and stray light drawn once), and `readings` readings of it, each
+    with its own noise."""
+    model, rng, samples = SensorModel(law=law), Rng(seed), []
     for _ in range(per_color):
         for color in COLORS:
             distance_cm = rng.uniform(*distance_range)
             gain = rng.uniform(*gain_range)
-            samples.append((color, model.channels_hz(color, distance_cm, gain, noise=noise, rng=rng,
-                                                     uniform_noise=uniform_noise)))
+            stray = rng.uniform(0.0, stray_max) if stray_max else 0.0
+            samples.append((color, [model.channels_hz(color, distance_cm, gain, noise=noise, rng=rng,
+                                                      uniform_noise=uniform_noise, stray=stray)
+                                    for _ in range(readings)]))
     return samples
 
 
-def averaged_samples(per_color, seed, noise, readings):
-    """What the colour service classifies: the mean of `readings` readings of
-    one card at one distance and gain, each with its own noise."""
-    model, rng, samples = SensorModel(), Rng(seed), []
-    for _ in range(per_color):
-        for color in COLORS:
-            distance_cm = rng.uniform(2.0, 8.0)
-            gain = rng.uniform(0.6, 1.4)
-            parts = [model.channels_hz(color, distance_cm, gain, noise=noise, rng=rng)
-                     for _ in range(readings)]
-            samples.append((color, tuple(sum(p[i] for p in parts) / readings for i in range(4))))
-    return samples
+def learnt_table(law, seed, distances_cm=LEARN_DISTANCES_CM, samples=LEARN_SAMPLES, noise=NOISE):
+    """What `alex color calibrate` then `alex color learn NAME --distances
+    2,5,8` record on a robot whose sensor follows `law`: the white card at
+    2 cm and every colour at each distance, each the median of `samples`
+    noisy readings (the CLI's default --samples), at the lighting and stray
+    light of the session (gain 1, no stray: the lab the table was learnt in)."""
+    model, rng = SensorModel(law=law), Rng(seed)
+
+    def measured(color, distance_cm):
+        readings = [model.channels_hz(color, distance_cm, noise=noise, rng=rng) for _ in range(samples)]
+        return [median([r[i] for r in readings]) for i in range(3)]
+    references = References((0.0, 0.0, 0.0), tuple(measured("white", 2.0)))
+    table = ColorTable(references)
+    for color in COLORS:
+        for distance_cm in distances_cm:
+            table.add(color, measured(color, distance_cm), distance_cm)
+    return table
 
 
 def evaluate(classifier, samples):
-    confusion = {}
+    """samples: [(colour, hz)] or [(colour, [readings])] (fused by the classifier)."""
+    pairs = []
     for color, hz in samples:
-        got = classifier.classify_hz(hz[0], hz[1], hz[2]).color
+        if isinstance(hz, list):
+            got = classifier.classify_readings_hz([r[:3] for r in hz]).color
+        else:
+            got = classifier.classify_hz(hz[0], hz[1], hz[2]).color
+        pairs.append((color, got))
+    return score(pairs)
+
+
+def score(pairs):
+    """The benchmark's measures of [(true colour, answer)]."""
+    confusion = {}
+    for color, got in pairs:
         confusion[(color, got)] = confusion.get((color, got), 0) + 1
-    n = len(samples)
+    n = len(pairs)
     correct = sum(v for (a, b), v in confusion.items() if a == b)
     unknown = sum(v for (a, b), v in confusion.items() if b == UNKNOWN)
     victims_unknown = sum(v for (a, b), v in confusion.items() if a in VICTIMS and b == UNKNOWN)
     victim_as_known = sum(v for (a, b), v in confusion.items()
                           if a in VICTIMS and b not in (a, UNKNOWN))
-    distractors = sum(1 for c, _ in samples if c not in VICTIMS)
+    distractors = sum(1 for c, _ in pairs if c not in VICTIMS)
     false_victims = sum(v for (a, b), v in confusion.items() if a not in VICTIMS and b in VICTIMS)
     per_color = {}
     for color in COLORS:
@@ -133,48 +174,136 @@ def confusion_section(out, result, title):
                                                       for c in columns)))
 
 
-def oracle_accuracy(per_color, seed, noise):
-    """The best any classifier could do on these samples: a Bayes classifier
-    that knows the sensor model exactly (likelihood integrated over distance
-    and gain on a grid). Needs numpy."""
+def oracle(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(61, 33, 11),
+           victim_veto=VICTIM_VETO):
+    """The best any classifier can do on these samples: the Bayes classifier
+    that knows the model (its law, the priors of distance, gain and stray
+    light, the noise) exactly, by the joint likelihood of a sample's readings
+    integrated over a grid of poses. Returns (its score, with no "unknown":
+    the Bayes limit of accuracy; its score under the default classifier's
+    victim veto: the limit of what that rule can reach). Needs numpy."""
     import numpy as np
-    model = SensorModel()
-    distances, gains = np.linspace(2, 8, 121), np.linspace(0.6, 1.4, 41)
-    means = {c: np.log(np.array([[model.reflected_hz(c, d, g) for g in gains] for d in distances]))
-             .reshape(-1, 3) for c in COLORS}
-    samples = model_samples(per_color, seed, noise)
-    x = np.log(np.array([hz[:3] for _, hz in samples]))
-    sigma = np.log1p(noise)
-    likelihood = np.array([np.exp(-0.5 * ((x[:, None, :] - means[c][None]) ** 2).sum(-1)
-                                  / sigma ** 2).mean(1) for c in COLORS])
-    guesses = [COLORS[i] for i in likelihood.argmax(0)]
-    right = sum(g == c for g, (c, _) in zip(guesses, samples))
-    victim_as_known = sum(c in VICTIMS and g != c for g, (c, _) in zip(guesses, samples))
-    black_purple = sum({c, g} == {"black", "purple"} for g, (c, _) in zip(guesses, samples))
-    return right / len(samples), victim_as_known, len(samples), black_purple
+    model = SensorModel(law=law)
+    distances = np.linspace(2.0, 8.0, grid[0])
+    gains = np.linspace(0.6, 1.4, grid[1])
+    strays = np.linspace(0.0, stray_max, grid[2]) if stray_max else np.zeros(1)
+    white = np.array(model.white_hz)
+    means = []
+    for color in COLORS:
+        base = np.array([model.reflected_hz(color, d) for d in distances])
+        hz = base[:, None, None, :] * gains[None, :, None, None] + strays[None, None, :, None] * white
+        means.append(np.log(hz).reshape(-1, 3))
+    means = np.array(means)                                   # (colour, pose, channel)
+    mean_norm2 = (means ** 2).sum(-1)
+    readings = len(samples[0][1])
+    x = np.array([np.log(np.array([r[:3] for r in rs])).mean(0) for _, rs in samples])
+    scale = 0.5 * readings / noise ** 2                       # the mean of n readings: sigma^2 / n
+    victims = [COLORS.index(v) for v in VICTIMS]
+    pairs, vetoed = [], []
+    for start in range(0, len(x), 50):
+        chunk = x[start:start + 50]
+        d2 = ((chunk ** 2).sum(-1)[:, None, None] - 2 * np.einsum("nk,cpk->ncp", chunk, means)
+              + mean_norm2[None])
+        exponent = -scale * d2
+        top = exponent.max(-1, keepdims=True)
+        log_likelihood = top[..., 0] + np.log(np.exp(exponent - top).mean(-1))
+        shares = np.exp(log_likelihood - log_likelihood.max(1, keepdims=True))
+        shares /= shares.sum(1, keepdims=True)
+        for i, k in enumerate(shares.argmax(1)):
+            color, guess = samples[start + i][0], COLORS[k]
+            pairs.append((color, guess))
+            # the same victim veto as the default classifier's
+            if guess not in VICTIMS and shares[i, victims].max() >= victim_veto:
+                guess = UNKNOWN
+            vetoed.append((color, guess))
+    return score(pairs), score(vetoed)
 
 
-def veto_sweep(out, vetoes=(0.0005, 0.001, 0.002, 0.005, 0.01), seeds=range(100, 110),
-               per_color=1000):
-    """How the default classifier's VICTIM_VETO trades accuracy for victims
-    kept, on samples apart from the other tables' (the seeds it was chosen on)."""
+def target_marks(result, accuracy_target):
+    """Whether one row meets the issue's targets: accuracy, victims called
+    another known colour, false victims."""
+    ok = (result["accuracy"] >= accuracy_target and result["victim_as_known"] == 0
+          and result["false_victim_rate"] <= 0.005)
+    return "yes" if ok else "no"
+
+
+def family_section(out, per_color, seed, with_oracle):
+    """Every law of the family, the built-in table (Tab 4.1) and the table
+    learnt from that law's own cards, single readings and 2 fused."""
+    builtin = make_classifier("default")
+    rows, learnt_rows = [], []
+    for index, law in enumerate(LAW_NAMES):
+        single = family_samples(per_color, seed + 10 * index, law=law, readings=1)
+        fused = family_samples(per_color, seed + 10 * index + 1, law=law, readings=2)
+        table = learnt_table(law, seed + 10 * index + 2)
+        # the robot's own calibration and cards: its readings need no conversion
+        learnt = FeatureClassifier([table], table.references)
+        r1, r2 = evaluate(builtin, single), evaluate(builtin, fused)
+        l1, l2 = evaluate(learnt, single), evaluate(learnt, fused)
+        o1, v1 = oracle(law, single) if with_oracle else (None, None)
+        o2, v2 = oracle(law, fused) if with_oracle else (None, None)
+        rows.append((law, r1, o1, v1, r2, o2, v2))
+        learnt_rows.append((law, r1, l1, r2, l2))
+    out.append("| law | readings | accuracy | Bayes limit | Bayes with the veto | victims → known "
+               "(limit's, with the veto) | victims → unknown | false victims | meets targets |")
+    out.append("|---|---|---|---|---|---|---|---|---|")
+    for law, r1, o1, v1, r2, o2, v2 in rows:
+        for readings, r, o, v, target in ((1, r1, o1, v1, 0.98), (2, r2, o2, v2, 0.993)):
+            out.append("| %s | %d | %s | %s | %s | %d%s | %d | %s | %s |" % (
+                law, readings, pct(r["accuracy"]), pct(o["accuracy"]) if o else "-",
+                pct(v["accuracy"]) if v else "-", r["victim_as_known"],
+                " (%d, %d)" % (o["victim_as_known"], v["victim_as_known"]) if o else "",
+                r["victims_unknown"], pct(r["false_victim_rate"]), target_marks(r, target)))
+    out += ["", "Learnt from the law's own cards (`alex color learn NAME --distances 2,5,8`, "
+                "median of %d readings each) against the built-in Tab 4.1:" % LEARN_SAMPLES, "",
+            "| law | 1 reading: built-in | learnt | victims → known (learnt) | false victims (learnt) "
+            "| 2 fused: built-in | learnt | victims → known (learnt) |",
+            "|---|---|---|---|---|---|---|---|"]
+    for law, r1, l1, r2, l2 in learnt_rows:
+        out.append("| %s | %s | %s | %d | %s | %s | %s | %d |" % (
+            law, pct(r1["accuracy"]), pct(l1["accuracy"]), l1["victim_as_known"],
+            pct(l1["false_victim_rate"]), pct(r2["accuracy"]), pct(l2["accuracy"]),
+            l2["victim_as_known"]))
+    return rows, learnt_rows
+
+
+def fusion_section(out, per_color, seed):
+    """Joint likelihood against the old service's arithmetic mean of Hz, on
+    the default law: the same readings, 1 to 3 per result."""
     classifier = make_classifier("default")
-    decided = []
-    for seed in seeds:
-        for color, hz in model_samples(per_color, seed, 0.03):
-            decided.append((color, classifier.memberships_and_shares(hz[0], hz[1], hz[2])))
-    out.append("| VICTIM_VETO | accuracy | victims → known | victims → unknown | false victims |")
-    out.append("|---|---|---|---|---|")
-    for veto in vetoes:
-        samples = [(color, classifier.decide(m, s, veto).color) for color, (m, s) in decided]
-        n = len(samples)
-        victims = sum(1 for c, _ in samples if c in VICTIMS)
-        out.append("| %s | %s | %d | %d | %s |" % (
-            pct(veto, 2), pct(sum(1 for c, g in samples if c == g) / n),
-            sum(1 for c, g in samples if c in VICTIMS and g not in (c, UNKNOWN)),
-            sum(1 for c, g in samples if c in VICTIMS and g == UNKNOWN),
-            pct(sum(1 for c, g in samples if c not in VICTIMS and g in VICTIMS) / (n - victims))))
-    return len(decided)
+    out.append("| readings per result | fused (joint likelihood) | victims → known | false victims "
+               "| mean of Hz, classified as one reading | victims → known |")
+    out.append("|---|---|---|---|---|---|")
+    for readings in (1, 2, 3):
+        samples = family_samples(per_color, seed + readings, readings=readings)
+        fused = evaluate(classifier, samples)
+        mean = evaluate(classifier, [(c, tuple(sum(r[i] for r in rs) / readings for i in range(4)))
+                                     for c, rs in samples])
+        out.append("| %d | %s | %d | %s | %s | %d |" % (
+            readings, pct(fused["accuracy"]), fused["victim_as_known"],
+            pct(fused["false_victim_rate"]), pct(mean["accuracy"]), mean["victim_as_known"]))
+
+
+def veto_sweep(out, vetoes=(0.0005, 0.001, 0.002, 0.005, 0.01, 0.02), seed=100, per_color=300):
+    """How the default classifier's VICTIM_VETO trades accuracy for victims
+    kept, over the whole family, on samples apart from the other tables'
+    (seeds from 100: the ones it was chosen on)."""
+    classifier = make_classifier("default")
+    out.append("| VICTIM_VETO | readings | accuracy | victims → known | victims → unknown "
+               "| false victims |")
+    out.append("|---|---|---|---|---|---|")
+    for readings in (1, 2):
+        decided = []
+        for index, law in enumerate(LAW_NAMES):
+            for color, rs in family_samples(per_color, seed + 10 * index + readings, law=law,
+                                            readings=readings):
+                decided.append((color, classifier.memberships_and_shares_readings(
+                    [r[:3] for r in rs])))
+        for veto in vetoes:
+            r = score([(color, classifier.decide(m, s, veto).color) for color, (m, s) in decided])
+            out.append("| %s | %d | %s | %d | %d | %s |" % (
+                pct(veto, 2), readings, pct(r["accuracy"]), r["victim_as_known"],
+                r["victims_unknown"], pct(r["false_victim_rate"])))
 
 
 def timing_section(out, readings=200):
@@ -253,55 +382,37 @@ def classify_cost(out):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--per-color", type=int, default=2000, help="samples per colour (default 2000)")
+    parser.add_argument("--per-color", type=int, default=500,
+                        help="samples per colour and per law (default 500)")
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--oracle", action="store_true", help="also the Bayes bound (numpy, ~1 min)")
+    parser.add_argument("--oracle", action="store_true",
+                        help="also the Bayes limit of every law (numpy, about a minute)")
     parser.add_argument("--veto-sweep", action="store_true",
-                        help="also the default classifier's victim-veto trade-off (70,000 samples)")
+                        help="also the default classifier's victim-veto trade-off (21,000 samples)")
     args = parser.parse_args(argv)
-    out = ["# bench_color.py --per-color %d --seed %d" % (args.per_color, args.seed), "",
-           "## Tab 4.1, the 14 readings", ""]
+    out = ["# bench_color.py --per-color %d --seed %d%s%s" % (
+        args.per_color, args.seed, " --oracle" if args.oracle else "",
+        " --veto-sweep" if args.veto_sweep else ""), "", "## Tab 4.1, the 14 readings", ""]
     table41_section(out)
-    out += ["", "## Sensor model, distance 2-8 cm, gain 0.6-1.4, 3 % noise", ""]
-    samples, results = model_section(out, args.per_color, args.seed, 0.03)
+    out += ["", "## Every distance law: 2-8 cm, gain 0.6-1.4, stray light 0-5 %, 3 % noise", ""]
+    family_section(out, args.per_color, args.seed, args.oracle)
+    out += ["", "## The three classifiers on the default law (%s), same conditions" % DEFAULT_LAW, ""]
+    samples, results = model_section(out, args.per_color, args.seed + 50, NOISE)
     out.append("")
     confusion_section(out, results["default"], "Default classifier")
-    out.append("")
-    confusion_section(out, results["seed"], "Seed classifier")
-    out += ["", "## Noise sweep (default classifier, same distances and gains)", "",
+    out += ["", "## Fusion against averaging (default law)", ""]
+    fusion_section(out, args.per_color // 2, args.seed + 60)
+    out += ["", "## Noise sweep (default classifier, default law, same poses)", "",
             "| noise per channel | accuracy | victims → known | victims → unknown | false victims |",
             "|---|---|---|---|---|"]
     for noise, uniform in ((0.01, False), (0.02, False), (0.03, False), (0.05, False), (0.03, True)):
-        r = evaluate(make_classifier("default"), model_samples(args.per_color // 2, args.seed + 1, noise,
+        r = evaluate(make_classifier("default"), model_samples(args.per_color // 2, args.seed + 70, noise,
                                                                uniform_noise=uniform))
         label = "uniform +-%s" % pct(noise, 0) if uniform else "Gaussian %s" % pct(noise, 0)
         out.append("| %s | %s | %d | %d | %s |" % (label, pct(r["accuracy"]), r["victim_as_known"],
                                                    r["victims_unknown"], pct(r["false_victim_rate"])))
-    out += ["", "## The colour service: readings averaged per result (3 % noise per reading)", "",
-            "| readings per result | accuracy | victims → known | victims → unknown "
-            "| false victims |", "|---|---|---|---|---|"]
-    for readings in (1, 2, 3):
-        r = evaluate(make_classifier("default"),
-                     averaged_samples(args.per_color // 2, args.seed + 3, 0.03, readings))
-        out.append("| %d | %s | %d | %d | %s |" % (
-            readings, pct(r["accuracy"]), r["victim_as_known"],
-            r["victims_unknown"], pct(r["false_victim_rate"])))
-    if args.oracle:
-        out += ["", "Bayes classifier that knows the model exactly (it has no 'unknown'), "
-                    "300 samples per colour per seed:", "",
-                "| seed | accuracy | victims → another colour | black ↔ purple errors | samples |",
-                "|---|---|---|---|---|"]
-        totals = [0.0, 0, 0, 0]
-        for seed in (args.seed + 2, 10, 11, 12, 13):
-            accuracy, victims, n, black_purple = oracle_accuracy(300, seed, 0.03)
-            out.append("| %d | %s | %d | %d of %d errors | %d |" % (
-                seed, pct(accuracy), victims, black_purple, round((1 - accuracy) * n), n))
-            totals = [totals[0] + accuracy * n, totals[1] + victims, totals[2] + n,
-                      totals[3] + black_purple]
-        out.append("| all | %s | %d | %d | %d |" % (pct(totals[0] / totals[2]), totals[1],
-                                                     totals[3], totals[2]))
     if args.veto_sweep:
-        out += ["", "## Victim veto (default classifier, seeds 100-109, 3 % noise)", ""]
+        out += ["", "## Victim veto (default classifier, every law, seeds from 100)", ""]
         veto_sweep(out)
     out += ["", "## Tab 4.2 against Tab 4.1", ""]
     for key, value in tab42_inconsistencies().items():
