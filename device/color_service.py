@@ -8,9 +8,10 @@ runs on the Pi (lgpio), on a MicroPython board and in the twin (sim HAL).
     task = asyncio.create_task(service.run(period_ms=200))
     result = await subscription.next(timeout_ms=1000)
 
-A ColorResult carries the colour, confidence and memberships, the raw
-reading (Hz and µs per channel), the normalised intensities when calibrated,
-and how long the reading took. A sensor fault is published too (result.error)
+A result carries the colour, confidence and memberships, the raw reading
+(Hz and µs per channel: the mean of the readings fused into it), the
+normalised intensities when calibrated, the readings themselves and how long
+they took. A sensor fault is published too (result.error)
 rather than killing the task: the caller (the mission runner, future twin work) decides.
 
 The console (`alex console`, command `color`), and the mission runner once it exists, call
@@ -27,14 +28,17 @@ from shared.errors import AlexError
 
 from device.tcs3200 import hz_tuple, mean_reading
 
-# Readings averaged into one result. One reading carries ~3 % noise per
-# channel, at which black and purple cards at 8 cm under a dim lamp overlap
-# (docs/results.md); the mean of two halves that noise's variance and costs
-# one more ~22 ms reading.
+# Readings fused into one result (their joint likelihood: classifier's
+# classify_readings_hz). One reading carries ~3 % noise per channel, at which
+# a dim orange card with stray light can pass for red and a dim purple for a
+# lit black (docs/results.md); two readings of the same card halve the
+# noise's variance, for one more ~20 ms reading.
 DEFAULT_READINGS_PER_RESULT = 2
 
+# reading: the readings' mean (for display); readings: each ColorReading fused
 ServiceResult = namedtuple("ServiceResult", (
-    "color", "confidence", "memberships", "reading", "normalised", "error", "sequence"))
+    "color", "confidence", "memberships", "reading", "normalised", "error", "sequence",
+    "readings"))
 
 
 class ColorServiceTimeout(AlexError):
@@ -80,7 +84,7 @@ class ColorService:
                  readings_per_result=DEFAULT_READINGS_PER_RESULT):
         """offload: run the blocking sensor read in a worker thread (default: on
         CPython, where asyncio.to_thread exists), so other tasks keep running.
-        readings_per_result: readings averaged per published result."""
+        readings_per_result: readings of the card fused into each published result."""
         if readings_per_result < 1:
             raise ValueError("readings_per_result must be >= 1, got %r" % (readings_per_result,))
         self.readings_per_result = readings_per_result
@@ -110,21 +114,26 @@ class ColorService:
         """callback(result), called for every published result."""
         self._callbacks.append(callback)
 
-    def classify_reading(self, reading):
-        hz = hz_tuple(reading)
+    def classify_readings(self, readings):
+        """(verdict, normalised, mean reading) of readings of one card at one
+        pose, fused by the classifier's joint likelihood."""
+        mean = readings[0] if len(readings) == 1 else mean_reading(readings)
+        hz = hz_tuple(mean)
         normalised = self.calibration.normalised(hz) if self.calibration else None
-        verdict = self.classifier.classify_hz(hz[0], hz[1], hz[2])
+        verdict = self.classifier.classify_readings_hz([hz_tuple(r)[:3] for r in readings])
+        return verdict, normalised, mean
+
+    def classify_reading(self, reading):
+        verdict, normalised, _ = self.classify_readings([reading])
         return verdict, normalised
 
-    def _read_averaged(self):
-        if self.readings_per_result == 1:
-            return self.sensor.read()
-        return mean_reading([self.sensor.read() for _ in range(self.readings_per_result)])
+    def _read_several(self):
+        return [self.sensor.read() for _ in range(self.readings_per_result)]
 
     async def _read_sensor(self):
         if self.offload:
-            return await asyncio.to_thread(self._read_averaged)
-        return self._read_averaged()
+            return await asyncio.to_thread(self._read_several)
+        return self._read_several()
 
     async def read(self, publish=True):
         """One reading, classified; published to subscribers unless publish=False.
@@ -132,13 +141,14 @@ class ColorService:
         async with self._lock:
             self._sequence += 1
             try:
-                reading = await self._read_sensor()
+                readings = await self._read_sensor()
             except AlexError as error:
-                result = ServiceResult("unknown", 0.0, {}, None, None, str(error), self._sequence)
+                result = ServiceResult("unknown", 0.0, {}, None, None, str(error), self._sequence,
+                                       ())
             else:
-                verdict, normalised = self.classify_reading(reading)
+                verdict, normalised, mean = self.classify_readings(readings)
                 result = ServiceResult(verdict.color, verdict.confidence, verdict.memberships,
-                                       reading, normalised, None, self._sequence)
+                                       mean, normalised, None, self._sequence, tuple(readings))
         self.last = result
         if publish:
             self._publish(result)
@@ -200,7 +210,12 @@ def result_to_dict(result, digits=3):
         reading = result.reading
         out["hz"] = dict((c.channel, round(c.frequency_hz, 1)) for c in reading[:4])
         out["period_us"] = dict((c.channel, round(c.period_us, 2)) for c in reading[:4])
-        out["reading_us"] = reading.time_us
+        # one full R, G, B and clear reading (the longest, if several were
+        # fused: the figure the 30 ms budget is for), and all of them
+        times = [r.time_us for r in result.readings] or [reading.time_us]
+        out["reading_us"] = max(times)
+        out["readings"] = len(times)
+        out["result_us"] = sum(times)
     if result.normalised is not None:
         out["normalised"] = [round(x, digits) for x in result.normalised]
     return out

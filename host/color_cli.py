@@ -2,13 +2,16 @@
 
     alex color classify [--classifier default|seed|seed-rules] [--calibration FILE] [--units us|hz]
         JSON lines in, {"r": 252, "g": 399, "b": 258} (periods in µs as Tab 4.1, or
-        --units hz), one {"color", "confidence", "memberships"} line out per line.
+        --units hz), or {"readings": [{"r": .., "g": .., "b": ..}, ...]}: several
+        readings of one card at one pose, classified together by their joint
+        likelihood. One {"color", "confidence", "memberships"} line out per line.
     alex color calibrate [--hal sim] [--output FILE]
         walks through the dark and white references and writes them, dated.
-    alex color learn NAME [--calibration FILE] [--distances 2,5,8]
+    alex color learn NAME [--calibration FILE] [--distances 2,5,8] [--samples N]
         records the card NAME at each distance into the calibration file.
-    alex color read [--count N] [--calibration FILE]
-        reads the sensor and prints classified readings as JSON lines.
+    alex color read [--count N] [--samples N] [--calibration FILE]
+        reads the sensor and prints classified results as JSON lines, each
+        fusing N readings of the card (default 2).
 
 On the sim back-end (--hal sim), calibrate and learn put the card they ask
 for in front of the simulated sensor, so they run without hardware.
@@ -19,12 +22,18 @@ import sys
 
 from shared.color import CLASSIFIER_NAMES, make_classifier
 from shared.color.features import reexpress, tab41_references
+from shared.color.laws import DEFAULT_LAW, LAW_NAMES
 from shared.color.result import UNKNOWN, result_to_dict
 from shared.errors import AlexError, ConfigError
 
 from device.color_service import DEFAULT_READINGS_PER_RESULT
 
 DEFAULT_DISTANCES_CM = "2,5,8"
+# Readings per reference or learnt card: the median of 20 full readings
+# (~0.4 s) has about a fifth of one reading's noise.
+DEFAULT_REFERENCE_SAMPLES = 20
+MAX_SAMPLES = 50
+MAX_READINGS_PER_LINE = 64
 
 
 def register(subparsers):
@@ -52,7 +61,15 @@ def register(subparsers):
         sub.add_argument("--hal", help="HAL back-end: lgpio, rpigpio, machine or sim "
                                        "(default: $ALEX_HAL, else lgpio)")
         sub.add_argument("--pins", help="s0,s1,s2,s3,out BCM numbers (default 17,27,22,23,24)")
-        sub.add_argument("--samples", type=int, default=5, help="readings per reference (median)")
+        if name == "read":
+            sub.add_argument("--samples", "--average", type=int, default=DEFAULT_READINGS_PER_RESULT,
+                             metavar="N", help="readings of the card fused into each result by "
+                             "their joint likelihood (default %d, 1..%d; --average is the old name)"
+                             % (DEFAULT_READINGS_PER_RESULT, MAX_SAMPLES))
+        else:
+            sub.add_argument("--samples", type=int, default=DEFAULT_REFERENCE_SAMPLES, metavar="N",
+                             help="readings per reference or card, their median (default %d)"
+                             % DEFAULT_REFERENCE_SAMPLES)
         if name == "calibrate":
             sub.add_argument("--output", metavar="FILE", help="where to write (default: "
                              "$ALEX_COLOR_CALIBRATION or ~/.config/alex/color_calibration.toml)")
@@ -63,10 +80,6 @@ def register(subparsers):
                              help="distances in cm to record at (default %s)" % DEFAULT_DISTANCES_CM)
         if name == "read":
             sub.add_argument("--count", type=int, default=1, help="results to print (default 1)")
-            sub.add_argument("--average", type=int, default=DEFAULT_READINGS_PER_RESULT,
-                             metavar="N", help="readings averaged into each result (default "
-                             "%d: halves the noise variance, see docs/results.md)"
-                             % DEFAULT_READINGS_PER_RESULT)
             sub.add_argument("--classifier", choices=CLASSIFIER_NAMES, default="default")
         sub.add_argument("--sim-color", default="red", help=argparse_hidden())
         sub.add_argument("--sim-distance-cm", type=float, default=4.0, help=argparse_hidden())
@@ -74,6 +87,10 @@ def register(subparsers):
                          help="sim only: illumination gain of the simulated scene")
         sub.add_argument("--sim-noise", type=float, default=0.0,
                          help="sim only: relative noise per channel")
+        sub.add_argument("--sim-stray", type=float, default=0.0,
+                         help="sim only: stray light, a fraction of the white card's 2 cm level")
+        sub.add_argument("--sim-law", choices=LAW_NAMES, default=DEFAULT_LAW,
+                         help="sim only: the distance law of the simulated sensor")
         sub.set_defaults(func=func)
 
 
@@ -89,29 +106,67 @@ def _usage(parser):
 
 # --- classify --------------------------------------------------------------
 
-def parse_reading(line, line_number, units):
+def parse_line(line, line_number, units):
+    """[(r, g, b) Hz]: the one reading of a line, or its "readings"."""
     try:
         data = json.loads(line)
     except ValueError as error:
-        raise AlexError("line %d: not JSON (%s): expected {\"r\": 252, \"g\": 399, \"b\": 258}"
-                        % (line_number, error))
+        raise AlexError("line %d: not JSON (%s): expected {\"r\": 252, \"g\": 399, \"b\": 258} "
+                        "or {\"readings\": [{\"r\": ...}, ...]}" % (line_number, error))
     if not isinstance(data, dict):
-        raise AlexError("line %d: expected a JSON object with r, g and b, got %s"
-                        % (line_number, type(data).__name__))
+        raise AlexError("line %d: expected a JSON object with r, g and b (or readings), got %s"
+                        % (line_number, _json_type(data)))
+    if "readings" not in data:
+        return [parse_reading(data, "line %d" % line_number, units)]
+    readings = data["readings"]
+    if any(key in data for key in ("r", "g", "b")):
+        raise AlexError("line %d: give either r, g and b or \"readings\", not both" % line_number)
+    if not isinstance(readings, list) or not readings:
+        raise AlexError("line %d: \"readings\" must be a non-empty list of {\"r\", \"g\", \"b\"} "
+                        "objects, got %s" % (line_number, _shown(readings)))
+    if len(readings) > MAX_READINGS_PER_LINE:
+        raise AlexError("line %d: %d readings on one line; at most %d are fused"
+                        % (line_number, len(readings), MAX_READINGS_PER_LINE))
+    out = []
+    for index, reading in enumerate(readings, 1):
+        where = "line %d, reading %d" % (line_number, index)
+        if not isinstance(reading, dict):
+            raise AlexError("%s: expected a JSON object with r, g and b, got %s"
+                            % (where, _json_type(reading)))
+        out.append(parse_reading(reading, where, units))
+    return out
+
+
+def _json_type(value):
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, str):
+        return "a string"
+    if value is None:
+        return "null"
+    return "a " + type(value).__name__
+
+
+def _shown(value):
+    shown = json.dumps(value)
+    if len(shown) > 40:       # a 400-digit number is not worth echoing whole
+        shown = shown[:20] + "..." + shown[-8:] + " (%d characters)" % len(shown)
+    return shown
+
+
+def parse_reading(data, where, units):
+    """(r, g, b) Hz of one {"r", "g", "b"} object; where: "line 3" or the like."""
     values = []
     unit = "µs" if units == "us" else "Hz"
     for key in ("r", "g", "b"):
         if key not in data:
-            raise AlexError("line %d: no \"%s\" key: each line needs r, g and b (%s)"
-                            % (line_number, key, unit))
+            raise AlexError("%s: no \"%s\" key: each reading needs r, g and b (%s)"
+                            % (where, key, unit))
         value = data[key]
         number = _finite_float(value)
         if number is None or number <= 0:
-            shown = json.dumps(value)
-            if len(shown) > 40:       # a 400-digit number is not worth echoing whole
-                shown = shown[:20] + "..." + shown[-8:] + " (%d characters)" % len(shown)
-            raise AlexError("line %d: \"%s\" must be a positive finite number of %s, got %s"
-                            % (line_number, key, unit, shown))
+            raise AlexError("%s: \"%s\" must be a positive finite number of %s, got %s"
+                            % (where, key, unit, _shown(value)))
         values.append(number)
     if units == "us":
         return tuple(1e6 / v for v in values)
@@ -150,8 +205,8 @@ def cmd_classify(args):
     for line_number, line in enumerate(sys.stdin, 1):
         if not line.strip():
             continue
-        hz = convert(parse_reading(line, line_number, args.units))
-        result = classifier.classify_hz(hz[0], hz[1], hz[2])
+        readings = [convert(hz) for hz in parse_line(line, line_number, args.units)]
+        result = classifier.classify_readings_hz(readings)
         out.write(json.dumps(result_to_dict(result)) + "\n")
         out.flush()
     return 0
@@ -174,7 +229,8 @@ def _check_sim_scene(args, scene_color):
                         "%s %r is not one of them" % (", ".join(known), option, color))
     for option, value, low, high in (("--sim-distance-cm", args.sim_distance_cm, 0.5, 50.0),
                                      ("--sim-gain", args.sim_gain, 0.01, 100.0),
-                                     ("--sim-noise", args.sim_noise, 0.0, 0.5)):
+                                     ("--sim-noise", args.sim_noise, 0.0, 0.5),
+                                     ("--sim-stray", args.sim_stray, 0.0, 1.0)):
         if not (math.isfinite(value) and low <= value <= high):
             raise AlexError("%s must be between %g and %g, not %g" % (option, low, high, value))
 
@@ -184,7 +240,7 @@ def _open(args, scene_color=None):
     from device.sensor_setup import open_sensor
     _check_sim_scene(args, scene_color)
     scene = SimScene(scene_color or args.sim_color, args.sim_distance_cm, args.sim_gain,
-                     noise=args.sim_noise)
+                     noise=args.sim_noise, stray=args.sim_stray, law=args.sim_law)
     hal_options = {"edge_jitter_us": 2.0, "seed": 1} if (args.hal or "").lower() == "sim" else None
     return open_sensor(args.hal, args.pins, scene, hal_options=hal_options)
 
@@ -201,8 +257,8 @@ def _ask(prompt, step):
 
 def _measure(sensor, samples):
     from device.calibration import measure_reference
-    if samples < 1:
-        raise AlexError("--samples must be at least 1")
+    if not 1 <= samples <= MAX_SAMPLES:
+        raise AlexError("--samples must be 1..%d, not %d" % (MAX_SAMPLES, samples))
     return measure_reference(sensor, samples)
 
 
@@ -324,13 +380,13 @@ def cmd_read(args):
     import asyncio
     if args.count < 1:
         raise AlexError("--count must be at least 1")
-    if not 1 <= args.average <= 50:
-        raise AlexError("--average must be 1..50")
+    if not 1 <= args.samples <= MAX_SAMPLES:
+        raise AlexError("--samples must be 1..%d, not %d" % (MAX_SAMPLES, args.samples))
     calibration = load_calibration(args.calibration) if args.calibration else None
     classifier = calibration.classifier(args.classifier) if calibration else make_classifier(args.classifier)
     hal, sensor, sim = _open(args)
     service = ColorService(sensor, classifier, calibration, offload=False,
-                           readings_per_result=args.average)
+                           readings_per_result=args.samples)
 
     async def read_all():
         for _ in range(args.count):

@@ -80,6 +80,8 @@ CELL_LOG2_W = 2.0 * CELL_LOG2 / math.sqrt(3.0)
 # Beyond this chromaticity distance from a cloud's box a colour has degree 0
 # and a share below 1e-14: it is not evaluated at all.
 FAR_CHROMA = 0.4
+# A law explaining a table's cards this much worse than the others is dropped.
+MIN_LAW_WEIGHT = 1e-4
 NO_WEIGHT = -1e6              # log weight of a point that counts for the degree only
 
 SQRT_2_3 = math.sqrt(2.0 / 3.0)
@@ -190,25 +192,57 @@ def stray_weights(stray_max=STRAY_MAX, steps=STRAY_STEPS):
     return out
 
 
+def law_weights(tables_samples, references, laws=LAW_NAMES):
+    """[(law, weight)]: how well each distance law explains a table's cards.
+    A sensor follows one law for every card, so readings at three or more
+    distances tell the laws apart: each law predicts every inner reading from
+    its neighbours, and is weighted by the likelihood of what was read there
+    (NOISE_FRACTION per channel). Two distances say nothing: equal weights.
+    tables_samples: {colour: [(distance_cm or None, (r, g, b) Hz)]}."""
+    log_likelihood = dict((law, 0.0) for law in laws)
+    inner = 0
+    for name in tables_samples:
+        knots = knots_by_distance(tables_samples[name], references)
+        if knots is None or len(knots) < 3:
+            continue
+        for k in range(1, len(knots) - 1):
+            (da, la), (dm, lm), (db, lb) = knots[k - 1], knots[k], knots[k + 1]
+            inner += 1
+            for law in laws:
+                for i in range(3):
+                    error = math.log(interpolate(law, da, la[i], db, lb[i], dm) / lm[i])
+                    log_likelihood[law] -= 0.5 * (error / NOISE_FRACTION) ** 2
+    if not inner:
+        return [(law, 1.0 / len(laws)) for law in laws]
+    top = max(log_likelihood.values())
+    weights = [(law, math.exp(log_likelihood[law] - top)) for law in laws]
+    total = sum(w for _, w in weights)
+    return [(law, w / total) for law, w in weights if w / total >= MIN_LAW_WEIGHT]
+
+
 class ColorSet:
     """One colour's learnt fuzzy set: a cloud of points in (chromaticity,
     brightness) where the card can be, over every distance law of the family,
     every distance between the recorded ones and the stray light tolerated."""
 
-    def __init__(self, name, samples, references, laws=LAW_NAMES, stray_max=STRAY_MAX):
+    def __init__(self, name, samples, references, laws=None, stray_max=STRAY_MAX):
+        """laws: [(law, weight)] (law_weights), equal weights over the family by default."""
         self.name = name
+        if laws is None:
+            laws = [(law, 1.0) for law in LAW_NAMES]
         knots = knots_by_distance(samples, references)
         if knots is None:
-            paths = [levels_by_brightness([normalise(hz, references) for _, hz in samples])]
+            paths = [(levels_by_brightness([normalise(hz, references) for _, hz in samples]), 1.0)]
         else:
-            paths = [levels_by_distance(knots, law) for law in laws]
+            paths = [(levels_by_distance(knots, law), weight) for law, weight in laws]
         strays = stray_weights(stray_max)
         # Points closer than CELL (in noise sigmas) are merged, their weights added:
         # the laws agree near the recorded readings, and this keeps the cloud small.
         cells = {}
-        for path in paths:
+        for path, law_weight in paths:
             for levels in path:
-                for s, weight in strays:
+                for s, stray_weight in strays:
+                    weight = law_weight * stray_weight
                     lit = [levels[0] + s, levels[1] + s, levels[2] + s]
                     u, v, w, g = _levels_features(lit)
                     p, q = noise_plane(u, v)
@@ -307,13 +341,17 @@ class FeatureClassifier:
         self.victims = victims
         self.references = references or tab41_references()
         sources, order = {}, []
+        self.law_weights = []
         for table in tables:
+            samples = dict((name, table.samples(name)) for name in table.colors())
+            weights = law_weights(samples, table.references, laws)
+            self.law_weights.append(weights)
             for name in table.colors():
                 if name not in sources:
                     order.append(name)
-                sources[name] = (table.samples(name), table.references)
+                sources[name] = (samples[name], table.references, weights)
         self.colors = tuple(order)
-        self.sets = [ColorSet(name, sources[name][0], sources[name][1], laws, stray_max)
+        self.sets = [ColorSet(name, sources[name][0], sources[name][1], sources[name][2], stray_max)
                      for name in order]
 
     def fused_features(self, readings_hz):

@@ -15,6 +15,7 @@ Gaussian with sigma 3 % (the issue's "3 % noise"). Drawn with
 shared.color.rng, so the run is reproducible.
 """
 import argparse
+import math
 import os
 import sys
 import time
@@ -32,14 +33,15 @@ from shared.color.features import References  # noqa: E402
 from shared.color.laws import DEFAULT_LAW, LAW_NAMES  # noqa: E402
 from shared.color.seed import tab42_inconsistencies  # noqa: E402
 from shared.color.sensor_model import SensorModel  # noqa: E402
-from shared.color.table41 import tab41_readings  # noqa: E402
+from shared.color.table41 import TAB41_PERIODS_US, tab41_readings  # noqa: E402
 from device.tcs3200 import median  # noqa: E402
 
 CLASSIFIERS = ("seed", "seed-rules", "default")
 PINS = {"s0": 17, "s1": 27, "s2": 22, "s3": 23, "out": 24}
 NOISE = 0.03
 LEARN_DISTANCES_CM = (2.0, 5.0, 8.0)
-LEARN_SAMPLES = 5
+LEARN_SAMPLES = 20
+ROBOT_SPREAD = 0.05
 
 
 def model_samples(per_color, seed, noise, gain_range=(0.6, 1.4), distance_range=(2.0, 8.0),
@@ -50,11 +52,12 @@ def model_samples(per_color, seed, noise, gain_range=(0.6, 1.4), distance_range=
 
 
 def family_samples(per_color, seed, noise=NOISE, law=DEFAULT_LAW, readings=1, stray_max=STRAY_MAX,
-                   gain_range=(0.6, 1.4), distance_range=(2.0, 8.0), uniform_noise=False):
+                   gain_range=(0.6, 1.4), distance_range=(2.0, 8.0), uniform_noise=False,
+                   periods_table_us=None):
     """[(colour, [readings])]: per sample one card at one pose (distance,
     gain and stray light drawn once), and `readings` readings of it, each
     with its own noise."""
-    model, rng, samples = SensorModel(law=law), Rng(seed), []
+    model, rng, samples = SensorModel(periods_table_us, law=law), Rng(seed), []
     for _ in range(per_color):
         for color in COLORS:
             distance_cm = rng.uniform(*distance_range)
@@ -66,13 +69,30 @@ def family_samples(per_color, seed, noise=NOISE, law=DEFAULT_LAW, readings=1, st
     return samples
 
 
-def learnt_table(law, seed, distances_cm=LEARN_DISTANCES_CM, samples=LEARN_SAMPLES, noise=NOISE):
+def robot_periods(seed, spread=ROBOT_SPREAD):
+    """A Tab 4.1 for another robot: its sensor, LEDs and cards are not the
+    seed's, so each card's reading on each channel differs from Tab 4.1 by
+    a factor (log-normal, sigma `spread`), the same at both distances.
+    spread 0: Tab 4.1 itself."""
+    if not spread:
+        return TAB41_PERIODS_US
+    rng, table = Rng(seed), {}
+    for color in COLORS:
+        far_us, near_us = TAB41_PERIODS_US[color]
+        factors = [math.exp(rng.gauss(0.0, spread)) for _ in range(3)]
+        table[color] = (tuple(far_us[i] * factors[i] for i in range(3)),
+                        tuple(near_us[i] * factors[i] for i in range(3)))
+    return table
+
+
+def learnt_table(law, seed, distances_cm=LEARN_DISTANCES_CM, samples=LEARN_SAMPLES, noise=NOISE,
+                 periods_table_us=None):
     """What `alex color calibrate` then `alex color learn NAME --distances
     2,5,8` record on a robot whose sensor follows `law`: the white card at
     2 cm and every colour at each distance, each the median of `samples`
     noisy readings (the CLI's default --samples), at the lighting and stray
     light of the session (gain 1, no stray: the lab the table was learnt in)."""
-    model, rng = SensorModel(law=law), Rng(seed)
+    model, rng = SensorModel(periods_table_us, law=law), Rng(seed)
 
     def measured(color, distance_cm):
         readings = [model.channels_hz(color, distance_cm, noise=noise, rng=rng) for _ in range(samples)]
@@ -175,7 +195,7 @@ def confusion_section(out, result, title):
 
 
 def oracle(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(61, 33, 11),
-           victim_veto=VICTIM_VETO):
+           victim_veto=VICTIM_VETO, periods_table_us=None):
     """The best any classifier can do on these samples: the Bayes classifier
     that knows the model (its law, the priors of distance, gain and stray
     light, the noise) exactly, by the joint likelihood of a sample's readings
@@ -183,7 +203,7 @@ def oracle(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(61, 33, 11),
     the Bayes limit of accuracy; its score under the default classifier's
     victim veto: the limit of what that rule can reach). Needs numpy."""
     import numpy as np
-    model = SensorModel(law=law)
+    model = SensorModel(periods_table_us, law=law)
     distances = np.linspace(2.0, 8.0, grid[0])
     gains = np.linspace(0.6, 1.4, grid[1])
     strays = np.linspace(0.0, stray_max, grid[2]) if stray_max else np.zeros(1)
@@ -228,43 +248,47 @@ def target_marks(result, accuracy_target):
 
 
 def family_section(out, per_color, seed, with_oracle):
-    """Every law of the family, the built-in table (Tab 4.1) and the table
-    learnt from that law's own cards, single readings and 2 fused."""
+    """Every law of the family with the built-in table (Tab 4.1), single
+    readings and 2 fused, beside the law's Bayes limit."""
     builtin = make_classifier("default")
-    rows, learnt_rows = [], []
-    for index, law in enumerate(LAW_NAMES):
-        single = family_samples(per_color, seed + 10 * index, law=law, readings=1)
-        fused = family_samples(per_color, seed + 10 * index + 1, law=law, readings=2)
-        table = learnt_table(law, seed + 10 * index + 2)
-        # the robot's own calibration and cards: its readings need no conversion
-        learnt = FeatureClassifier([table], table.references)
-        r1, r2 = evaluate(builtin, single), evaluate(builtin, fused)
-        l1, l2 = evaluate(learnt, single), evaluate(learnt, fused)
-        o1, v1 = oracle(law, single) if with_oracle else (None, None)
-        o2, v2 = oracle(law, fused) if with_oracle else (None, None)
-        rows.append((law, r1, o1, v1, r2, o2, v2))
-        learnt_rows.append((law, r1, l1, r2, l2))
     out.append("| law | readings | accuracy | Bayes limit | Bayes with the veto | victims → known "
                "(limit's, with the veto) | victims → unknown | false victims | meets targets |")
     out.append("|---|---|---|---|---|---|---|---|---|")
-    for law, r1, o1, v1, r2, o2, v2 in rows:
-        for readings, r, o, v, target in ((1, r1, o1, v1, 0.98), (2, r2, o2, v2, 0.993)):
+    for index, law in enumerate(LAW_NAMES):
+        for readings, target in ((1, 0.98), (2, 0.993)):
+            samples = family_samples(per_color, seed + 10 * index + readings, law=law, readings=readings)
+            r = evaluate(builtin, samples)
+            o, v = oracle(law, samples) if with_oracle else (None, None)
             out.append("| %s | %d | %s | %s | %s | %d%s | %d | %s | %s |" % (
                 law, readings, pct(r["accuracy"]), pct(o["accuracy"]) if o else "-",
                 pct(v["accuracy"]) if v else "-", r["victim_as_known"],
                 " (%d, %d)" % (o["victim_as_known"], v["victim_as_known"]) if o else "",
                 r["victims_unknown"], pct(r["false_victim_rate"]), target_marks(r, target)))
-    out += ["", "Learnt from the law's own cards (`alex color learn NAME --distances 2,5,8`, "
-                "median of %d readings each) against the built-in Tab 4.1:" % LEARN_SAMPLES, "",
-            "| law | 1 reading: built-in | learnt | victims → known (learnt) | false victims (learnt) "
-            "| 2 fused: built-in | learnt | victims → known (learnt) |",
-            "|---|---|---|---|---|---|---|---|"]
-    for law, r1, l1, r2, l2 in learnt_rows:
-        out.append("| %s | %s | %s | %d | %s | %s | %s | %d |" % (
-            law, pct(r1["accuracy"]), pct(l1["accuracy"]), l1["victim_as_known"],
-            pct(l1["false_victim_rate"]), pct(r2["accuracy"]), pct(l2["accuracy"]),
-            l2["victim_as_known"]))
-    return rows, learnt_rows
+
+
+def learnt_section(out, per_color, seed, with_oracle, spread):
+    """The built-in table against one learnt from the robot's own cards
+    (`alex color learn NAME --distances 2,5,8` for every colour), on each
+    law; the robot's cards are Tab 4.1's (spread 0) or differ from them."""
+    out.append("| law | readings | built-in table | learnt | Bayes limit | victims → known "
+               "(built-in, learnt) | false victims (built-in, learnt) | learnt law weights |")
+    out.append("|---|---|---|---|---|---|---|---|")
+    for index, law in enumerate(LAW_NAMES):
+        robot = robot_periods(seed + 10 * index + 7, spread)
+        table = learnt_table(law, seed + 10 * index + 5, periods_table_us=robot)
+        # the robot's own calibration: the built-in table is compared under it too
+        builtin = FeatureClassifier(None, table.references)
+        learnt = FeatureClassifier([table], table.references)
+        weights = ", ".join("%s %.2f" % lw for lw in learnt.law_weights[0])
+        for readings in (1, 2):
+            samples = family_samples(per_color, seed + 10 * index + 5 + readings, law=law,
+                                     readings=readings, periods_table_us=robot)
+            b, l = evaluate(builtin, samples), evaluate(learnt, samples)
+            o = oracle(law, samples, periods_table_us=robot)[0] if with_oracle else None
+            out.append("| %s | %d | %s | %s | %s | %d, %d | %s, %s | %s |" % (
+                law, readings, pct(b["accuracy"]), pct(l["accuracy"]),
+                pct(o["accuracy"]) if o else "-", b["victim_as_known"], l["victim_as_known"],
+                pct(b["false_victim_rate"]), pct(l["false_victim_rate"]), weights))
 
 
 def fusion_section(out, per_color, seed):
@@ -396,6 +420,12 @@ def main(argv=None):
     table41_section(out)
     out += ["", "## Every distance law: 2-8 cm, gain 0.6-1.4, stray light 0-5 %, 3 % noise", ""]
     family_section(out, args.per_color, args.seed, args.oracle)
+    out += ["", "## Learnt from the robot's own cards (median of %d readings at 2, 5 and 8 cm), "
+                "cards as Tab 4.1" % LEARN_SAMPLES, ""]
+    learnt_section(out, args.per_color, args.seed + 100, args.oracle, 0.0)
+    out += ["", "## The same, on robots whose cards read %d %% off Tab 4.1 per channel"
+            % round(100 * ROBOT_SPREAD), ""]
+    learnt_section(out, args.per_color, args.seed + 200, args.oracle, ROBOT_SPREAD)
     out += ["", "## The three classifiers on the default law (%s), same conditions" % DEFAULT_LAW, ""]
     samples, results = model_section(out, args.per_color, args.seed + 50, NOISE)
     out.append("")
