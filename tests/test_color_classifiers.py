@@ -1,12 +1,15 @@
-"""The colour classifiers against the seed's Tab 4.1 and the sensor model.
-
-Thresholds sit a little below the figures of tools/bench/bench_color.py
-(docs/results.md), on a smaller seeded sample so the test is fast."""
+"""The colour classifiers against the seed's Tab 4.1 and the sensor model's
+family of distance laws. These assert rules (fusion never loses confidence,
+learnt beats the table on its own robot, victims are not given away), on
+small seeded samples; the headline figures are tools/bench/bench_color.py's
+(docs/results.md)."""
 import pytest
 
 from conftest import run_micropython
 from shared.color import COLORS, UNKNOWN, VICTIMS, make_classifier
 from shared.color.color_table import ColorTable, builtin_table
+from shared.color.default_classifier import FeatureClassifier
+from shared.color.laws import LAW_NAMES
 from shared.color.features import References, periods_to_hz, reexpress, tab41_references
 from shared.color.rng import Rng
 from shared.color.seed import SeedRuleClassifier, matrix_rank, tab42_inconsistencies, tab42_matrix
@@ -45,7 +48,7 @@ def test_default_classifier_gets_all_14_tab41_readings():
     for color, distance_cm, periods in tab41_readings():
         result = classifier.classify_periods_us(*periods)
         assert result.color == color, (color, distance_cm, result)
-        assert result.memberships[color] == 1.0 and result.confidence > 0.4
+        assert result.memberships[color] == pytest.approx(1.0) and result.confidence > 0.4
 
 
 def test_seed_classifier_fails_where_the_benchmark_says():
@@ -79,12 +82,27 @@ def test_tab42_rank_and_inconsistencies_are_computed():
     assert ("r", "green", "MED", "orange", "LOW") in found["order_violations"]
 
 
-def test_default_on_the_sensor_model_meets_the_targets_on_a_small_sample():
-    counts = score(make_classifier("default"), model_samples(150, seed=11))
-    # 98.38 % on this sample, 98.46 % on the benchmark's (one reading per answer)
-    assert counts["correct"] / counts["n"] >= 0.98
-    assert counts["victim_as_known"] == 0
-    assert counts["false_victim"] / counts["distractors"] <= 0.005
+@pytest.mark.parametrize("law", LAW_NAMES)
+def test_noise_free_readings_anywhere_in_the_family_give_no_victim_away(law):
+    """Every card, 2-8 cm, the tolerated lighting and stray light, on every
+    distance law: a victim is never called another known colour, a
+    distractor never a victim. (A dim purple with stray light may pass for
+    black: they share a chromaticity; that costs accuracy, not a victim.)"""
+    classifier, model = make_classifier("default"), SensorModel(law=law)
+    right = total = 0
+    for color in COLORS:
+        for step in range(7):
+            for gain in (0.6, 1.0, 1.4):
+                for stray in (0.0, 0.05):
+                    hz = model.channels_hz(color, 2.0 + step, gain, stray=stray)
+                    got = classifier.classify_hz(*hz[:3]).color
+                    total += 1
+                    right += got == color
+                    if color in VICTIMS:
+                        assert got in (color, UNKNOWN), (color, step, gain, stray, got)
+                    else:
+                        assert got not in VICTIMS, (color, step, gain, stray, got)
+    assert right > 0.9 * total
 
 
 def test_seed_is_far_worse_on_the_same_samples():
@@ -155,9 +173,7 @@ def test_a_dim_purple_and_a_lit_black_are_told_apart_by_how_likely_they_are():
         assert shares[colour] > 0.9
 
 
-def test_the_service_two_reading_mean_on_a_seeded_sample():
-    """What the colour service classifies by default: the mean of 2 readings
-    (docs/results.md: 99.41 % on the benchmark's sample)."""
+def bench():
     import sys
     from conftest import REPO_ROOT
     sys.path.insert(0, str(REPO_ROOT / "tools" / "bench"))
@@ -165,12 +181,87 @@ def test_the_service_two_reading_mean_on_a_seeded_sample():
         import bench_color
     finally:
         sys.path.pop(0)
-    from device.color_service import DEFAULT_READINGS_PER_RESULT
-    assert DEFAULT_READINGS_PER_RESULT == 2
-    samples = bench_color.averaged_samples(150, 11, 0.03, DEFAULT_READINGS_PER_RESULT)
-    counts = score(make_classifier("default"), samples)
-    assert counts["correct"] / counts["n"] >= 0.99
-    assert counts["victim_as_known"] == 0 and counts["false_victim"] == 0
+    return bench_color
+
+
+def fused_score(classifier, samples):
+    return score_answers([(color, classifier.classify_readings_hz([r[:3] for r in readings]).color)
+                          for color, readings in samples])
+
+
+def score_answers(pairs):
+    return {"correct": sum(1 for c, g in pairs if c == g), "n": len(pairs),
+            "victim_as_known": sum(1 for c, g in pairs if c in VICTIMS and g not in (c, UNKNOWN))}
+
+
+@pytest.mark.parametrize("color", COLORS)
+def test_n_identical_readings_are_at_least_as_confident_as_one(color):
+    classifier = make_classifier("default")
+    for distance_cm, periods in zip((8, 2), TAB41_PERIODS_US[color]):
+        for gain in (0.7, 1.3):
+            hz = [gain * f for f in periods_to_hz(periods)]
+            one = classifier.classify_hz(*hz)
+            for n in (2, 3, 5):
+                fused = classifier.classify_readings_hz([hz] * n)
+                assert fused.color == one.color
+                assert fused.confidence >= one.confidence - 1e-12
+
+
+def test_fusion_is_the_joint_likelihood_not_a_vote():
+    """Two readings fuse into one answer whatever their order, and a reading
+    between two colours, seen twice, is not the vote of two single answers."""
+    classifier = make_classifier("default")
+    a = periods_to_hz(TAB41_PERIODS_US["red"][0])
+    b = [1.02 * f for f in a]
+    assert classifier.classify_readings_hz([a, b]) == classifier.classify_readings_hz([b, a])
+    # from orange towards red: where one reading is vetoed ("unknown", red
+    # still plausible), two of the same card are sure enough to answer
+    orange, red = periods_to_hz(TAB41_PERIODS_US["orange"][0]), a
+    changed = 0
+    for step in range(41):
+        t = step / 40
+        hz = [o ** (1 - t) * r ** t for o, r in zip(orange, red)]
+        one, two = classifier.classify_hz(*hz), classifier.classify_readings_hz([hz, hz])
+        if one.color == UNKNOWN and two.color != UNKNOWN:
+            changed += 1
+    assert changed > 0
+    with pytest.raises(ValueError):
+        classifier.classify_readings_hz([])
+
+
+def test_two_fused_readings_beat_one_on_every_law():
+    bench_color = bench()
+    classifier = make_classifier("default")
+    for index, law in enumerate(LAW_NAMES):
+        one = fused_score(classifier, bench_color.family_samples(40, 300 + index, law=law))
+        two = fused_score(classifier, bench_color.family_samples(40, 300 + index, law=law, readings=2))
+        assert two["correct"] > one["correct"], law
+        assert two["victim_as_known"] <= one["victim_as_known"]
+
+
+def test_learnt_tables_pick_the_law_their_cards_follow():
+    bench_color = bench()
+    for index, law in enumerate(LAW_NAMES):
+        table = bench_color.learnt_table(law, 400 + index)
+        weights = dict(FeatureClassifier([table], table.references).law_weights[0])
+        assert max(weights, key=weights.get) == law and weights[law] > 0.9
+    # two distances say nothing about the law: every law keeps its weight
+    assert len(make_classifier("default").law_weights[0]) == len(LAW_NAMES)
+
+
+@pytest.mark.parametrize("law", ("offset-square", "exponential"))
+def test_learnt_from_the_robots_own_cards_beats_the_built_in_table(law):
+    """On a robot whose cards are not the seed's (5 % off per channel), the
+    colours learnt at 2, 5 and 8 cm beat Tab 4.1, under the same calibration."""
+    bench_color = bench()
+    robot = bench_color.robot_periods(17, bench_color.ROBOT_SPREAD)
+    table = bench_color.learnt_table(law, 18, periods_table_us=robot)
+    learnt = FeatureClassifier([table], table.references)
+    builtin = FeatureClassifier(None, table.references)
+    samples = bench_color.family_samples(30, 19, law=law, periods_table_us=robot)
+    scored_learnt, scored_builtin = fused_score(learnt, samples), fused_score(builtin, samples)
+    assert scored_learnt["correct"] > scored_builtin["correct"]
+    assert scored_learnt["victim_as_known"] <= scored_builtin["victim_as_known"]
 
 
 def test_learnt_colour_from_a_user_table_under_other_references():

@@ -44,6 +44,56 @@ def test_bad_line_names_its_number_and_exits_2_without_traceback():
         assert "Traceback" not in result.stderr
 
 
+def readings_line(*periods):
+    return json.dumps({"readings": [dict(zip("rgb", p)) for p in periods]}) + "\n"
+
+
+def test_classify_fuses_the_readings_of_a_line():
+    red_far = TAB41_PERIODS_US["red"][0]
+    nearby = tuple(p * 1.01 for p in red_far)
+    stdin = readings_line(red_far, nearby) + json.dumps(dict(zip("rgb", red_far))) + "\n"
+    result = run_alex(["color", "classify"], stdin=stdin)
+    assert result.returncode == 0, result.stderr
+    fused, single = [json.loads(line) for line in result.stdout.splitlines()]
+    assert fused["color"] == single["color"] == "red"
+    assert set(fused) == {"color", "confidence", "memberships"}
+    # the seed's classifiers take readings too (their geometric mean)
+    seed = run_alex(["color", "classify", "--classifier", "seed"], stdin=readings_line(red_far, red_far))
+    assert seed.returncode == 0 and json.loads(seed.stdout)["color"] == "red"
+
+
+def test_bad_readings_are_named_and_exit_2_without_traceback():
+    good = readings_line(TAB41_PERIODS_US["red"][0])
+    cases = (('{"readings": []}\n', "non-empty list"),
+             ('{"readings": {"r": 1}}\n', "non-empty list"),
+             ('{"readings": [{"r": 1, "g": 2, "b": 3}, 7]}\n', "reading 2"),
+             ('{"readings": [{"r": 1, "g": 2, "b": 3}, {"r": 1, "g": 2}]}\n', 'reading 2: no "b"'),
+             ('{"readings": [{"r": 1, "g": 0, "b": 3}]}\n', 'reading 1: "g" must be a positive'),
+             ('{"readings": [{"r": 1, "g": 2, "b": 3}], "r": 5}\n', "not both"),
+             (json.dumps({"readings": [{"r": 1, "g": 2, "b": 3}] * 65}) + "\n", "at most 64"))
+    for bad, clue in cases:
+        result = run_alex(["color", "classify"], stdin=good + bad)
+        assert result.returncode == 2, (bad, result.stderr)
+        assert "line 2" in result.stderr and clue in result.stderr, (clue, result.stderr)
+        assert "Traceback" not in result.stderr and len(result.stdout.splitlines()) == 1
+
+
+def test_read_samples_is_the_number_of_fused_readings():
+    one = run_alex(["color", "read", "--hal", "sim", "--samples", "1", "--sim-color", "green"])
+    three = run_alex(["color", "read", "--hal", "sim", "--samples", "3", "--sim-color", "green",
+                      "--sim-noise", "0.03", "--sim-stray", "0.02", "--sim-law", "exponential"])
+    assert one.returncode == 0 and three.returncode == 0, one.stderr + three.stderr
+    a, b = json.loads(one.stdout), json.loads(three.stdout)
+    assert a["readings"] == 1 and b["readings"] == 3 and b["color"] == "green"
+    # reading_us is one full R, G, B and clear reading: the 30 ms budget's
+    assert a["reading_us"] <= 30000 and b["reading_us"] <= 30000
+    assert b["result_us"] >= 3 * 0.5 * b["reading_us"] and a["result_us"] == a["reading_us"]
+    for bad in ("0", "51"):
+        result = run_alex(["color", "read", "--hal", "sim", "--samples", bad])
+        assert result.returncode == 2 and "--samples must be 1..50" in result.stderr
+        assert "Traceback" not in result.stderr
+
+
 def test_calibrate_learn_read_on_the_sim_back_end(tmp_path):
     path = str(tmp_path / "cal.toml")
     calibrate = run_alex(["color", "calibrate", "--hal", "sim", "--output", path, "--samples", "3"],
@@ -63,8 +113,9 @@ def test_calibrate_learn_read_on_the_sim_back_end(tmp_path):
     assert read.returncode == 0, read.stderr
     results = [json.loads(line) for line in read.stdout.splitlines()]
     assert [r["color"] for r in results] == ["orange", "orange"]
-    # the default result averages 2 readings, each within the 30 ms budget
-    assert results[0]["reading_us"] <= 2 * 30000 and len(results[0]["normalised"]) == 4
+    # the default result fuses 2 readings, each within the 30 ms budget
+    assert results[0]["readings"] == 2 and results[0]["reading_us"] <= 30000
+    assert len(results[0]["normalised"]) == 4
 
     classify = run_alex(["color", "classify", "--calibration", path],
                         stdin=json.dumps(dict(zip("rgb", TAB41_PERIODS_US["red"][1]))) + "\n")

@@ -36,8 +36,9 @@ def test_read_on_request_classifies_and_publishes(offload):
     assert result.color == "green" and result.error is None and seen == [result]
     data = result_to_dict(result)
     assert data["color"] == "green" and set(data["hz"]) == {"r", "g", "b", "clear"}
-    # each of the readings averaged into one result meets the 30 ms budget
-    assert data["reading_us"] <= 30000 * service.readings_per_result
+    # each of the readings fused into one result meets the 30 ms budget
+    assert data["reading_us"] <= 30000 and data["readings"] == service.readings_per_result
+    assert len(result.readings) == service.readings_per_result
 
 
 def test_periodic_run_follows_the_scene_and_keeps_other_tasks_running():
@@ -168,6 +169,17 @@ def test_a_result_is_the_mean_of_its_readings():
         assert mean[index].frequency_hz == pytest.approx(expected)
         assert mean[index].period_us == pytest.approx(1e6 / expected)
     assert mean.time_us == first.time_us + second.time_us
+
+
+def test_a_result_fuses_its_readings_by_the_classifiers_joint_likelihood():
+    from device.tcs3200 import hz_tuple
+    sim, service = service_on(SimScene("orange", 7.0, gain=0.7, noise=0.03, stray=0.03))
+    service.readings_per_result = 3
+    for _ in range(5):
+        result = asyncio.run(service.read())
+        expected = service.classifier.classify_readings_hz([hz_tuple(r)[:3] for r in result.readings])
+        assert (result.color, result.confidence) == (expected.color, expected.confidence)
+        assert len(result.readings) == 3
 
 
 def test_readings_per_result_must_be_positive():
