@@ -2,18 +2,28 @@
 normalised features (shared/color/features.py), learnt from a calibration
 table (Tab 4.1 built in).
 
-A colour's fuzzy set is learnt from its reference readings:
-  * its path: where the card's (u, v, w) goes as it moves from the farthest to
-    the nearest recorded distance. With recorded distances (Tab 4.1's 2 and
-    8 cm, or `alex color learn`'s), each channel is interpolated as reflected
-    light falls off, 1/sqrt(level) linear in distance (an inverse-square law
-    with an offset, which two readings determine), at even distance steps;
-    without distances, straight between the readings in order of brightness;
-  * chromaticity: membership is 1 on the path and falls linearly to 0 at
+A colour's fuzzy set is learnt from its reference readings, as a cloud of
+points in (chromaticity, brightness): where the card can be seen.
+  * Distance: with recorded distances (Tab 4.1's 2 and 8 cm, or `alex color
+    learn`'s 2, 5 and 8), each channel is interpolated between neighbouring
+    readings at even distance steps, under every distance law of the family
+    (shared/color/laws.py: softened inverse square, inverse square plus a
+    constant, a disc source, 1/d, exponential). Nobody knows which law a
+    module follows, so the sets hold for all of them; a table recorded at
+    three or more distances weighs the laws by how well each predicts its
+    inner readings (law_weights), so a robot's own cards pick its own law.
+    Without distances, the path runs straight between the readings in order
+    of brightness.
+  * Stray light: light that reaches the photodiodes without the card's
+    colour, up to STRAY_MAX of the white reference on every channel; it
+    pulls a dim card towards white's chromaticity, so each point is repeated
+    over that range (weighted by how likely it is under the tolerated lighting).
+  * Points closer than about one noise sigma are merged (their weights added).
+  * chromaticity: membership is 1 on a point and falls linearly to 0 at
     CHROMA_RADIUS from it;
-  * brightness: 1 over the path's brightness widened by the lighting it must
+  * brightness: 1 over the point's brightness widened by the lighting it must
     tolerate (LIGHT_GAIN_LOW..HIGH), falling to 0 over BRIGHTNESS_RAMP beyond.
-A colour's degree (its membership) is the best, along the path, of the min
+A colour's degree (its membership) is the best, over the cloud, of the min
 (AND) of the two: "could this reading be that card?".
 
 Distance is measured in the shape of the sensor's noise. Each channel's noise
@@ -24,17 +34,24 @@ that would explain the offset.
 
 Fuzzy sets say what is possible, not how often. Where two sets overlap (a dim
 purple card at 8 cm looks like a lit black one), the choice is weighted by how
-likely the reading is for each colour: its likelihood, averaged over the
-path's even distance steps and over the tolerated lighting, with the noise of
-NOISE_FRACTION per channel. That weight is learnt from the same table, and
-is what the confidence reports (the winner's share of the likelihood of all
-colours, equal priors).
+likely the reading is for each colour: its likelihood, the weighted mean over
+the cloud and over the tolerated lighting, with the noise of NOISE_FRACTION
+per channel. That weight is learnt from the same table, and is what the
+confidence reports (the winner's share of the likelihood of all colours,
+equal priors).
+
+Several readings of one card at one pose are classified together by their
+joint likelihood (classify_readings_hz): with noise Gaussian in log levels it
+depends only on their per-channel geometric mean, with the noise's variance
+divided by their number. That is what `alex color classify` does with a
+line's "readings", and what the colour service does with its readings.
 
 The answer is the likeliest colour among those that fit. It is "unknown"
-when it does not fit (its degree < MIN_FIRING), when two colours tie, or when
-a distractor wins while a victim still has a share of VICTIM_VETO or more:
-a rescue robot must not guess, and a missed victim costs more than a second
-look.
+when it does not fit (its degree < MIN_FIRING), when two colours tie, when
+a distractor wins while a victim still has a share of VICTIM_VETO or more,
+or when a victim wins with less than VICTIM_MIN_SHARE: a rescue robot must
+not guess, a missed victim costs more than a second look, and a false one
+sends it to rescue a distractor.
 """
 import math
 
@@ -66,6 +83,11 @@ NOISE_FRACTION = 0.03
 # two were, at 0.5 % three. Each step down costs distractors held back as
 # "unknown" (mostly orange cards that red could still explain).
 VICTIM_VETO = 0.001
+# A victim is called only when it keeps this share of the likelihood: a
+# false victim sends the robot to rescue a distractor. Over the law family
+# (seeds 500-504, 21,000 samples) 0.8 held back 34 of 51 false victims for
+# 69 of 5,942 true ones (answered "unknown": look again).
+VICTIM_MIN_SHARE = 0.8
 TIE_SHARE = 1e-9              # shares this close are a tie: two names for one card
 # Stray light the sets tolerate: up to 5 % of the white reference's level on
 # every channel (light that reaches the photodiodes without the card's
@@ -410,7 +432,8 @@ class FeatureClassifier:
     def classify_hz(self, r_hz, g_hz, b_hz):
         return self.classify_readings_hz([(r_hz, g_hz, b_hz)])
 
-    def decide(self, memberships, shares, victim_veto=VICTIM_VETO):
+    def decide(self, memberships, shares, victim_veto=VICTIM_VETO,
+               victim_min_share=VICTIM_MIN_SHARE):
         """The ColorResult for one reading's memberships and likelihood shares."""
         best, best_share, second_share = UNKNOWN, 0.0, 0.0
         for name in self.colors:
@@ -428,6 +451,8 @@ class FeatureClassifier:
             for victim in self.victims:
                 if shares.get(victim, 0.0) >= victim_veto:
                     return ColorResult(UNKNOWN, best_share, memberships)
+        elif best_share < victim_min_share:
+            return ColorResult(UNKNOWN, best_share, memberships)
         return ColorResult(best, best_share, memberships)
 
     def classify_periods_us(self, r_us, g_us, b_us):
