@@ -78,10 +78,14 @@ MIN_FIRING = 0.3
 # The noise the likelihood assumes: the 3 % per channel per reading.
 NOISE_FRACTION = 0.03
 # A distractor is not called while a victim keeps this share of the likelihood.
-# Chosen on model samples apart from the benchmark's (seeds 100-109, 70,000
-# samples, 3 % noise): at 0.1 % no victim was called another colour; at 0.2 %
-# two were, at 0.5 % three. Each step down costs distractors held back as
-# "unknown" (mostly orange cards that red could still explain).
+# `bench_color.py --veto-sweep` measures the trade-off over the five laws with
+# stray light, on samples apart from the benchmark's (seeds from 100): two
+# fused readings lost no victim up to 0.5 %, one reading lost one in 3,000 at
+# every value from 0.05 % to 0.5 % (a 4-sigma noise draw that the exact Bayes
+# classifier also gives away). On 21,000 more victims (seeds 200-204) one
+# reading lost 5 at 0.1 %, 8 at 0.3 % and 13 at 0.5 %. The smaller veto costs
+# accuracy (distractors held back as "unknown", mostly orange cards that a
+# red one with stray light could explain): a missed victim costs more.
 VICTIM_VETO = 0.001
 # A victim is called only when it keeps this share of the likelihood: a
 # false victim sends the robot to rescue a distractor. Over the law family
