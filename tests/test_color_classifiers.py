@@ -297,3 +297,19 @@ def test_same_answers_under_micropython(micropython):
         classifier = make_classifier(name)
         expected = [classifier.classify_periods_us(*p).color for _, _, p in tab41_readings()]
         assert line == "%s %r" % (name, expected)
+
+
+def test_the_bayes_oracle_is_the_limit_of_the_default_classifier():
+    """The benchmark's oracle knows the model exactly and never answers
+    "unknown": on a small sample of two laws it is at least as accurate as
+    the default classifier, and the veto can only take victims' losses away."""
+    pytest.importorskip("numpy")
+    bench_color = bench()
+    classifier = make_classifier("default")
+    for index, law in enumerate(("offset-square", "square-stray")):
+        samples = bench_color.family_samples(30, 600 + index, law=law)
+        limit, vetoed = bench_color.oracle(law, samples, grid=(13, 9, 5))
+        ours = bench_color.evaluate(classifier, samples)
+        assert limit["accuracy"] >= ours["accuracy"]
+        assert vetoed["victim_as_known"] <= limit["victim_as_known"]
+        assert limit["unknown"] == 0

@@ -296,21 +296,41 @@ def learnt_section(out, per_color, seed, with_oracle, spread):
                 pct(b["false_victim_rate"]), pct(l["false_victim_rate"]), weights))
 
 
-def fusion_section(out, per_color, seed):
+def fusion_section(out, per_color, seed, with_oracle):
     """Joint likelihood against the old service's arithmetic mean of Hz, on
     the default law: the same readings, 1 to 3 per result."""
     classifier = make_classifier("default")
-    out.append("| readings per result | fused (joint likelihood) | victims → known | false victims "
-               "| mean of Hz, classified as one reading | victims → known |")
-    out.append("|---|---|---|---|---|---|")
+    out.append("| readings per result | fused (joint likelihood) | Bayes limit | Bayes with the veto "
+               "| victims → known | false victims | mean of Hz, classified as one reading "
+               "| victims → known |")
+    out.append("|---|---|---|---|---|---|---|---|")
     for readings in (1, 2, 3):
         samples = family_samples(per_color, seed + readings, readings=readings)
         fused = evaluate(classifier, samples)
         mean = evaluate(classifier, [(c, tuple(sum(r[i] for r in rs) / readings for i in range(4)))
                                      for c, rs in samples])
-        out.append("| %d | %s | %d | %s | %s | %d |" % (
-            readings, pct(fused["accuracy"]), fused["victim_as_known"],
+        o, v = oracle(DEFAULT_LAW, samples) if with_oracle else (None, None)
+        out.append("| %d | %s | %s | %s | %d | %s | %s | %d |" % (
+            readings, pct(fused["accuracy"]), pct(o["accuracy"]) if o else "-",
+            pct(v["accuracy"]) if v else "-", fused["victim_as_known"],
             pct(fused["false_victim_rate"]), pct(mean["accuracy"]), mean["victim_as_known"]))
+
+
+def noise_section(out, per_color, seed, with_oracle):
+    """The default classifier at other noise levels than the 3 % it assumes."""
+    classifier = make_classifier("default")
+    out.append("| noise per channel | accuracy | Bayes limit | victims → known | victims → unknown "
+               "| false victims |")
+    out.append("|---|---|---|---|---|---|")
+    for noise, uniform in ((0.01, False), (0.02, False), (0.03, False), (0.05, False), (0.03, True)):
+        samples = family_samples(per_color, seed, noise, uniform_noise=uniform)
+        r = evaluate(classifier, samples)
+        # the oracle knows Gaussian noise: for uniform noise it is no limit
+        o = oracle(DEFAULT_LAW, samples, noise=noise)[0] if with_oracle and not uniform else None
+        label = "uniform +-%s" % pct(noise, 0) if uniform else "Gaussian %s" % pct(noise, 0)
+        out.append("| %s | %s | %s | %d | %d | %s |" % (
+            label, pct(r["accuracy"]), pct(o["accuracy"]) if o else "-", r["victim_as_known"],
+            r["victims_unknown"], pct(r["false_victim_rate"])))
 
 
 def veto_sweep(out, vetoes=(0.0005, 0.001, 0.002, 0.005, 0.01, 0.02), seed=100, per_color=300):
@@ -433,19 +453,16 @@ def main(argv=None):
     learnt_section(out, args.per_color, args.seed + 200, args.oracle, ROBOT_SPREAD)
     out += ["", "## The three classifiers on the default law (%s), same conditions" % DEFAULT_LAW, ""]
     samples, results = model_section(out, args.per_color, args.seed + 50, NOISE)
+    if args.oracle:
+        o, v = oracle(DEFAULT_LAW, [(c, [hz]) for c, hz in samples])
+        out += ["", "Bayes limit on these samples: %s (%d victims → known); with the veto: %s."
+                % (pct(o["accuracy"]), o["victim_as_known"], pct(v["accuracy"]))]
     out.append("")
     confusion_section(out, results["default"], "Default classifier")
     out += ["", "## Fusion against averaging (default law)", ""]
-    fusion_section(out, args.per_color // 2, args.seed + 60)
-    out += ["", "## Noise sweep (default classifier, default law, same poses)", "",
-            "| noise per channel | accuracy | victims → known | victims → unknown | false victims |",
-            "|---|---|---|---|---|"]
-    for noise, uniform in ((0.01, False), (0.02, False), (0.03, False), (0.05, False), (0.03, True)):
-        r = evaluate(make_classifier("default"), model_samples(args.per_color // 2, args.seed + 70, noise,
-                                                               uniform_noise=uniform))
-        label = "uniform +-%s" % pct(noise, 0) if uniform else "Gaussian %s" % pct(noise, 0)
-        out.append("| %s | %s | %d | %d | %s |" % (label, pct(r["accuracy"]), r["victim_as_known"],
-                                                   r["victims_unknown"], pct(r["false_victim_rate"])))
+    fusion_section(out, args.per_color // 2, args.seed + 60, args.oracle)
+    out += ["", "## Noise sweep (default classifier, default law, same poses)", ""]
+    noise_section(out, args.per_color // 2, args.seed + 70, args.oracle)
     if args.veto_sweep:
         out += ["", "## Victim veto (default classifier, every law, seeds from 100)", ""]
         veto_sweep(out)
