@@ -371,7 +371,21 @@ def cmd_learn(args):
     path = save_calibration(calibration)
     print("Learnt %s: %d reading(s) added (%d in all) to %s." % (
         name, len(distances), before + len(distances), path))
+    print(_law_report(calibration))
     return 0
+
+
+def _law_report(calibration):
+    """Which distance laws the learnt cards follow (shared/color/laws.py)."""
+    from shared.color.default_classifier import law_weights
+    table = calibration.color_table()
+    samples = dict((name, table.samples(name)) for name in table.colors())
+    weights = sorted(law_weights(samples, table.references), key=lambda lw: -lw[1])
+    if len(weights) == len(LAW_NAMES) and max(w for _, w in weights) - min(w for _, w in weights) < 1e-9:
+        return ("Distance law: not told yet (learn cards at three distances or more, "
+                "such as --distances 2,5,8).")
+    return "Distance law your cards follow: " + ", ".join(
+        "%s %.2f" % (law, weight) for law, weight in weights if weight >= 0.01) + "."
 
 
 def cmd_read(args):

@@ -215,3 +215,17 @@ def test_recalibrating_keeps_learnt_colours_and_a_backup(tmp_path):
     read = run_alex(["color", "read", "--hal", "sim", "--calibration", str(path),
                      "--sim-color", "orange", "--sim-distance-cm", "5", "--sim-gain", "1.3"])
     assert read.returncode == 0 and json.loads(read.stdout)["color"] == "orange", read.stdout
+
+
+def test_learn_says_which_distance_law_the_cards_follow(tmp_path):
+    path = str(tmp_path / "cal.toml")
+    assert run_alex(["color", "calibrate", "--hal", "sim", "--output", path, "--samples", "3"],
+                    stdin="\n\n").returncode == 0
+    two = run_alex(["color", "learn", "blue", "--hal", "sim", "--calibration", path,
+                    "--distances", "2,8", "--samples", "3", "--sim-law", "exponential"], stdin="\n\n")
+    assert two.returncode == 0 and "not told yet" in two.stdout
+    three = run_alex(["color", "learn", "red", "--hal", "sim", "--calibration", path,
+                      "--samples", "3", "--sim-law", "exponential"], stdin="\n\n\n")
+    assert three.returncode == 0, three.stderr
+    line = [l for l in three.stdout.splitlines() if l.startswith("Distance law")][0]
+    assert line.split(": ")[1].startswith("exponential")
