@@ -161,10 +161,11 @@ def knots_by_distance(samples, references):
     return knots
 
 
-def levels_by_distance(knots, law, steps=DISTANCE_STEPS):
+def levels_by_distance(knots, law, steps=None):
     """The card's normalised (r, g, b) at steps + 1 even distance steps over
     the recorded distances, each channel following `law` between neighbouring
-    knots (shared/color/laws.py)."""
+    knots (shared/color/laws.py). steps: DISTANCE_STEPS by default."""
+    steps = steps or DISTANCE_STEPS
     near_cm, far_cm = knots[0][0], knots[-1][0]
     out = []
     segment = 0
@@ -197,12 +198,13 @@ def levels_by_brightness(levels):
     return out
 
 
-def stray_weights(stray_max=STRAY_MAX, steps=STRAY_STEPS):
+def stray_weights(stray_max=STRAY_MAX, steps=None):
     """[(s, weight)]: stray light s relative to the lit card (stray / gain) on
     an even grid over 0..stray_max / LIGHT_GAIN_LOW, weighted by how likely it
     is with stray uniform in 0..stray_max and gain uniform in the tolerated
-    lighting (a high s needs a dim lamp)."""
-    if not stray_max > 0 or steps < 1:
+    lighting (a high s needs a dim lamp). steps: STRAY_STEPS by default."""
+    steps = steps or STRAY_STEPS
+    if not stray_max > 0:
         return [(0.0, 1.0)]
     top = stray_max / LIGHT_GAIN_LOW
     out = []
