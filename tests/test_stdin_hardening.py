@@ -52,11 +52,11 @@ def test_classify_refuses_what_once_was_a_traceback(line, clue):
     assert "Traceback" not in result.stderr
 
 
-def test_parse_reading_names_deep_nesting_whatever_its_length():
-    from host.color_cli import parse_reading
+def test_parse_line_names_deep_nesting_whatever_its_length():
+    from host.color_cli import parse_line
     from shared.errors import AlexError
     with pytest.raises(AlexError, match="line 7: nested too deeply"):
-        parse_reading("[" * 100000, 7, "us")
+        parse_line("[" * 100000, 7, "us")
 
 
 @pytest.mark.parametrize("hz", [(float("inf"), 399.0, 258.0), (1e300, 1e300, 1e300),
