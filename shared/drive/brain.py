@@ -62,8 +62,8 @@ class DriveBrain:
         integer path cannot hold them."""
         geometry = DriveGeometry(params.wheel_diameter_um / 1000.0, params.track_um / 1000.0,
                                  params.ticks_per_rev)
-        odometry = Odometry()
-        odometry.configure(params.wheel_diameter_um, params.track_um, params.ticks_per_rev)
+        Odometry().configure(params.wheel_diameter_um, params.track_um,
+                             params.ticks_per_rev)   # raises before anything changes
         period_s = config.CONTROL_PERIOD_MS / 1000.0
         one_q10 = 1 << FRACTION_BITS
         ticks_per_mm = 1.0 / geometry.mm_per_tick
@@ -81,10 +81,7 @@ class DriveBrain:
         self.turn_accel_q10 = max(1, int(round(settings.turn_accel_deg_s2
                                                * geometry.ticks_per_deg * one_q10
                                                * period_s * period_s)))
-        self.odometry.um_per_tick_m = odometry.um_per_tick_m
-        self.odometry.um_per_tick_shift = odometry.um_per_tick_shift
-        self.odometry.mdeg_per_diff_m = odometry.mdeg_per_diff_m
-        self.odometry.mdeg_per_diff_shift = odometry.mdeg_per_diff_shift
+        self.odometry.configure(params.wheel_diameter_um, params.track_um, params.ticks_per_rev)
         for output in (self.left_output, self.right_output):
             output.configure(params.pwm_deadband, max(settings.boost_pwm, params.pwm_deadband),
                              settings.slew_pwm_per_tick)
