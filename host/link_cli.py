@@ -54,7 +54,7 @@ def register(subparsers):
         "console", help="operator console for the robot over a serial port",
         description="Drive the robot from a prompt (or a script). PORT is a device "
                     "(/dev/ttyACM0, COM3), a pty path, or a pyserial URL "
-                    "(socket://host:port, alexpeer:// for the in-process stand-in).")
+                    "(socket://host:port, alextwin:// or alexpeer:// for the twin in-process).")
     console.add_argument("port", metavar="PORT")
     console.add_argument("--baud", type=BAUD, default=115200,
                          help="the line's baud rate (default 115200)")

@@ -87,7 +87,7 @@ def attach_loop_peer(port, **options):
 
 
 def open_loop_peer(timeout=0.02, **options):
-    """A pyserial loop:// port with the stand-in peer behind it."""
+    """A pyserial loop:// port with the twin behind it."""
     port = serial.serial_for_url("loop://", timeout=timeout)
     attach_loop_peer(port, **options)
     return port

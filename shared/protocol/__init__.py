@@ -1,5 +1,5 @@
 """ALEX's Pi <-> Uno serial protocol: one definition, used by the host, the
-stand-in peer and (through generated tables) the firmware.
+twin and (through generated tables) the firmware.
 
     crc16.py       CRC-16/IBM-SDLC (the HDLC FCS), check 0x906E
     cobs.py        reference COBS encode/decode (whole buffers)
