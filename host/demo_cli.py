@@ -1,6 +1,7 @@
 """`alex demo`: the rescue mission in the twin, with ALEX's default configuration.
 
-    alex demo [--seed N] [--course maze] [--json FILE] [--plot FILE.png]
+    alex demo [--seed N] [--course maze] [--structure single|per_wheel] [--json FILE]
+              [--plot FILE.png]
 
 It prints a line per leg as the robot goes, then a summary: the path, the
 simulated time, disconnects, and the victims found (colour and position)
@@ -27,6 +28,9 @@ def register(subparsers):
                       help="draws the route, the cards and the terrain")
     demo.add_argument("--course", default="maze", metavar="NAME|FILE",
                       help="terrain (default maze: hills, bumps under one wheel)")
+    demo.add_argument("--structure", choices=("single", "per_wheel"), default=None,
+                      help="the brain's loop structure (default ALEX's, per_wheel; single is "
+                           "the seed's, which disconnects on bumps under one wheel)")
     demo.add_argument("--json", metavar="FILE", help="write the summary as JSON")
     demo.add_argument("--plot", metavar="FILE.png",
                       help="draw the path over the terrain and the speed/PWM curves")
@@ -54,9 +58,10 @@ def _demo(args):
     for path in (args.json, args.plot):
         _check_writable(path)  # before the run, so a typo costs no mission
     started = time.perf_counter()
-    print("ALEX rescue mission on the twin: course %s, seed %d" % (args.course, args.seed))
+    print("ALEX rescue mission on the twin: course %s, seed %d, %s loops" % (
+        args.course, args.seed, args.structure or "per_wheel"))
     summary = run_mission(args.seed, args.course, progress=lambda line: print(line, flush=True),
-                          record=recorder)
+                          record=recorder, structure=args.structure)
     wall_s = time.perf_counter() - started
     print()
     _print_summary(summary, wall_s)

@@ -137,3 +137,15 @@ def test_demo_plot_without_matplotlib_or_a_bad_path_is_one_line(tmp_path):
     result = run_alex(["demo", "--plot", str(tmp_path / "no" / "such" / "dir.png")], timeout=120)
     assert result.returncode == 2 and "cannot write" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_the_seeds_single_loop_disconnects_on_the_same_mission(tmp_path):
+    """The seed's structure on the seed-0 maze: its one-wheel bumps trip the
+    disconnect rule (the operator clears and the mission goes on)."""
+    out = tmp_path / "single.json"
+    result = run_alex(["demo", "--seed", "0", "--structure", "single", "--json", str(out)],
+                      timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = json.loads(out.read_text())
+    assert summary["structure"] == "single" and summary["disconnects"] > 0
+    assert "DISCONNECTED" in result.stdout

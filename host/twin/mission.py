@@ -79,11 +79,12 @@ class CardReader:
         self.hal.close()
 
 
-def run_mission(seed=0, course="maze", progress=None, record=None):
+def run_mission(seed=0, course="maze", progress=None, record=None, structure=None):
     """Drives the route; returns the summary dict. progress(text) gets a line
-    per leg; record(twin) is called every control tick (for plots)."""
+    per leg; record(twin) is called every control tick (for plots); structure
+    overrides ALEX's loop structure ("single" is the seed's)."""
     stops = make_scene(seed)
-    twin = make_twin(course, seed, on_tick=record)
+    twin = make_twin(course, seed, structure=structure, on_tick=record)
     port = SimTimePort(twin)
     clock = SimClock(port)
     session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0, retries=1,
@@ -117,7 +118,9 @@ def run_mission(seed=0, course="maze", progress=None, record=None):
     finally:
         session.close()
         reader.close()
-    return _summary(seed, twin, legs, disconnects)
+    summary = _summary(seed, twin, legs, disconnects)
+    summary["structure"] = structure or "per_wheel"
+    return summary
 
 
 def _wait_idle(session, clock):
