@@ -1,0 +1,72 @@
+// Consistent Overhead Byte Stuffing: a port, operation for operation, of
+// shared/protocol/cobs.py (the whole-buffer reference; frame.h uses it in
+// place). A block is a code byte n (1..255) and n-1 non-zero bytes; a block
+// with n < 255 stands for its data and one 0x00, except the last block, whose
+// implied zero is dropped. Hardware-free (avr-g++ and the host g++).
+#ifndef ALEX_COBS_H
+#define ALEX_COBS_H
+#include <stdint.h>
+
+namespace alex_uno {
+
+// Worst-case COBS length of raw_length bytes.
+static inline uint16_t cobs_encoded_length(uint16_t raw_length) {
+    return (uint16_t)(raw_length + 1 + raw_length / 254);
+}
+
+// Encodes data[0:n] into out (room for cobs_encoded_length(n)); returns the
+// encoded length. Byte-identical to cobs.py (no trailing block after a final
+// full 254-byte run). In place (data == out + 1) is allowed while n < 254:
+// every byte is then read before its position is written.
+static inline uint16_t cobs_encode_into(uint8_t *out, const uint8_t *data, uint16_t n) {
+    uint16_t code_at = 0;
+    uint16_t write = 1;
+    uint8_t code = 1;
+    for (uint16_t i = 0; i < n; ++i) {
+        const uint8_t byte = data[i];
+        if (byte) {
+            out[write] = byte;
+            ++write;
+            ++code;
+        }
+        if (!byte || code == 0xFF) {
+            out[code_at] = code;
+            code = 1;
+            code_at = write;
+            if (!byte || i + 1 < n) ++write;
+        }
+    }
+    if (code_at < write) out[code_at] = code;
+    return write;
+}
+
+// Decodes data[0:n] into out (room for n bytes); returns the decoded length,
+// or -1 if data is not valid COBS (a zero byte, or a block running past the
+// end). In place (out == data) is allowed: the write position never passes
+// the read position.
+static inline int16_t cobs_decode_into(uint8_t *out, const uint8_t *data, uint16_t n) {
+    uint16_t read = 0;
+    uint16_t write = 0;
+    while (read < n) {
+        const uint8_t code = data[read];
+        if (code == 0) return -1;
+        ++read;
+        const uint16_t block_end = (uint16_t)(read + code - 1);
+        if (block_end > n) return -1;
+        while (read < block_end) {
+            const uint8_t byte = data[read];
+            if (byte == 0) return -1;
+            out[write] = byte;
+            ++write;
+            ++read;
+        }
+        if (code != 0xFF && read < n) {
+            out[write] = 0;
+            ++write;
+        }
+    }
+    return (int16_t)write;
+}
+
+}  // namespace alex_uno
+#endif
