@@ -189,8 +189,17 @@ static void fuzz(uint32_t seed, uint32_t chunks) {
         } else if (how == 6) {  // the previous chunk again (a retransmit)
             n = previous_n;
             memcpy(chunk, previous, n);
-        } else {  // an oversized run, or telemetry
-            if (r & 0x100) {
+        } else {  // garbage under a well-formed trailer, an oversized run, or telemetry
+            if ((r & 0x300) == 0x300) {
+                n = 5 + (r >> 10) % (MAX_COBS_BYTES - 4);
+                for (unsigned i = 0; i < n; ++i) chunk[i] = (uint8_t)(1 + rnd() % 255);
+                if (rnd() % 2) { chunk[1] = PROTOCOL_VERSION; chunk[2] = KIND_COMMAND; }
+                const uint16_t crc = crc16(chunk, (uint16_t)n);
+                chunk[n++] = (uint8_t)(0x80 | (crc & 0x7F));
+                chunk[n++] = (uint8_t)(0x80 | ((crc >> 7) & 0x7F));
+                chunk[n++] = (uint8_t)(0x80 | (crc >> 14));
+                chunk[n++] = 0;
+            } else if (r & 0x100) {
                 n = 62 + (r >> 9) % 100;
                 for (unsigned i = 0; i < n; ++i) chunk[i] = (uint8_t)(1 + rnd() % 255);
                 chunk[n - 1] = 0;
