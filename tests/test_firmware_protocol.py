@@ -454,3 +454,22 @@ def test_fuzz_a_million_chunks_without_a_sanitizer_finding(host):
     print("fuzz: %.1f s, %s, per result %s" % (elapsed, figures, dict(zip(fr.RESULT_NAMES, counts))))
     assert figures["frames"] > 10000 and figures["executed"] > 10000 and figures["nacks_out"] > 1000
     assert all(c > 0 for c in counts), counts  # every reject kind was reached
+
+
+def test_avr_replay_is_bit_identical_and_reports_cycles(tmp_path):
+    """The protocol core on a simulated ATmega328P (avr-g++ + simavr): the same
+    decoded frames, counts, wire bytes and replies as shared/protocol, and a
+    delimiter (the whole chunk check) within a few byte times at 115200 baud
+    (1,389 cycles a byte at 16 MHz)."""
+    for name in ("avr-g++", "avr-size", "simavr"):
+        require_tool(name, "apt-get install gcc-avr avr-libc simavr")
+    report_path = tmp_path / "avr_protocol.json"
+    run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "bench" / "avr_protocol.py"),
+                          "--json", str(report_path)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    report = json.loads(report_path.read_text())
+    assert report["replay_bit_identical"] is True
+    assert report["frame_decode"]["n"] == report["stream_bytes"] > 1000
+    assert report["frame_decode_plain_byte"]["max"] < 200
+    assert report["frame_decode_delimiter"]["max"] < 4 * 1389
+    assert report["core_ram_bytes"] < 600

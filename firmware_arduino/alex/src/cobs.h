@@ -45,27 +45,29 @@ static inline uint16_t cobs_encode_into(uint8_t *out, const uint8_t *data, uint1
 // end). In place (out == data) is allowed: the write position never passes
 // the read position.
 static inline int16_t cobs_decode_into(uint8_t *out, const uint8_t *data, uint16_t n) {
-    uint16_t read = 0;
-    uint16_t write = 0;
-    while (read < n) {
-        const uint8_t code = data[read];
+    // cobs.py's read and write indices, as pointers (cheaper on the AVR)
+    const uint8_t *read = data;
+    const uint8_t *const end = data + n;
+    uint8_t *write = out;
+    while (read < end) {
+        const uint8_t code = *read;
         if (code == 0) return -1;
         ++read;
-        const uint16_t block_end = (uint16_t)(read + code - 1);
-        if (block_end > n) return -1;
+        if (code - 1 > end - read) return -1;  // the block runs past the end
+        const uint8_t *const block_end = read + (code - 1);
         while (read < block_end) {
-            const uint8_t byte = data[read];
+            const uint8_t byte = *read;
             if (byte == 0) return -1;
-            out[write] = byte;
+            *write = byte;
             ++write;
             ++read;
         }
-        if (code != 0xFF && read < n) {
-            out[write] = 0;
+        if (code != 0xFF && read < end) {
+            *write = 0;
             ++write;
         }
     }
-    return (int16_t)write;
+    return (int16_t)(write - out);
 }
 
 }  // namespace alex_uno
