@@ -15,7 +15,6 @@ protocol_semantics.json needs the robot's command handler (the drive brain's
 port), so it is not replayed here."""
 import json
 import random
-import struct
 import subprocess
 import sys
 import time
@@ -345,7 +344,7 @@ def wire_frames(line):
 def test_endpoint_rules_with_a_stub_handler(host):
     move = command("MOVE", 5, (100, 150))
     bad_crc = bytearray(move)
-    bad_crc[-3] ^= 0x01  # the trailer's t0: the header still decodes
+    bad_crc[-3] ^= 0x01  # the trailer's t1: the header still decodes
     lines = ["P 0",
              "X 10 " + hx(b"\x00" + command("PING", 1)),   # 1 the first frame after boot: lead 0x00
              "X 11 " + hx(command("PING", 2)),             # 2 no lead now

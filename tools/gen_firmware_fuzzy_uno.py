@@ -28,6 +28,7 @@ from shared.fuzzy_pid import SEED_AXES  # noqa: E402
 from shared.fuzzy_pid_rules import build_seed_system  # noqa: E402
 from shared.fuzzy_pid_uno import (ERROR_LIMIT, INPUT_LIMIT, TERM_FRACTION_BITS,  # noqa: E402
                                   TERM_LIMIT_Q12, seed_fuzzy_pid_uno)
+from tools.firmware_header import write_or_check  # noqa: E402
 
 HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "fuzzy_pid_uno_tables.h"
 TYPE_RANGES = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 32767)}
@@ -233,17 +234,7 @@ def render():
 
 
 def main(argv):
-    text = render()
-    if "--check" in argv:
-        if not HEADER.exists() or HEADER.read_text() != text:
-            print("%s is stale: run python tools/gen_firmware_fuzzy_uno.py" % HEADER)
-            return 1
-        print("%s is up to date" % HEADER)
-        return 0
-    HEADER.parent.mkdir(parents=True, exist_ok=True)
-    HEADER.write_text(text)
-    print("wrote %s" % HEADER)
-    return 0
+    return write_or_check(HEADER, render(), argv, "tools/gen_firmware_fuzzy_uno.py")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
 from shared.protocol import messages as m  # noqa: E402
+from tools.firmware_header import write_or_check  # noqa: E402
 
 HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "protocol_table.h"
 # struct code -> (C field type code: size in bits 0..2, bit 7 signed), and its range
@@ -146,17 +147,7 @@ def render():
 
 
 def main(argv):
-    text = render()
-    if "--check" in argv:
-        if not HEADER.exists() or HEADER.read_text() != text:
-            print("%s is stale: run python tools/gen_firmware_protocol.py" % HEADER)
-            return 1
-        print("%s is up to date" % HEADER)
-        return 0
-    HEADER.parent.mkdir(parents=True, exist_ok=True)
-    HEADER.write_text(text)
-    print("wrote %s" % HEADER)
-    return 0
+    return write_or_check(HEADER, render(), argv, "tools/gen_firmware_protocol.py")
 
 
 if __name__ == "__main__":

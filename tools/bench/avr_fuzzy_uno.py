@@ -99,7 +99,8 @@ def build_and_run(workdir, opt):
         '"%s"' % (REPO_ROOT / "firmware_arduino" / "alex" / "src" / "fuzzy_pid_uno.h")))
     elf = workdir / "bench.elf"
     cmd = [tool("avr-g++"), "-mmcu=atmega328p", "-DF_CPU=16000000UL"] + opt.split() + ["-std=gnu++11",
-           "-Wall", "-Wextra", "-fno-threadsafe-statics", "-I", str(workdir), "-o", str(elf),
+           "-Wall", "-Wextra", "-fno-threadsafe-statics", "-I", str(workdir),
+           "-I", str(BENCH_DIR.parent), "-o", str(elf),
            str(source)]
     build = subprocess.run(cmd, capture_output=True, text=True)
     if build.returncode != 0:
@@ -118,8 +119,8 @@ def build_and_run(workdir, opt):
     empty.write_text("int main() { return 0; }\n")
     empty_elf = workdir / "empty.elf"
     subprocess.run(cmd[:cmd.index("-o")] + ["-o", str(empty_elf), str(empty)], check=True)
-    core_size = _sizes(core_elf)
-    empty_size = _sizes(empty_elf)
+    core_size = sizes(core_elf)
+    empty_size = sizes(empty_elf)
     run = subprocess.run([tool("simavr"), "-m", "atmega328p", "-f", "16000000", str(elf)],
                          capture_output=True, text=True, timeout=600)
     cycles = []
@@ -156,7 +157,7 @@ int main() {
 """
 
 
-def _sizes(elf):
+def sizes(elf):
     """(flash, static RAM) in bytes from avr-size's Berkeley output."""
     line = subprocess.run([tool("avr-size"), str(elf)], capture_output=True,
                           text=True).stdout.splitlines()[1].split()
@@ -169,9 +170,11 @@ def stats(values):
             "n": len(values)}
 
 
-def main(argv):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--opt", default=DEFAULT_OPT,
+def parse_and_build(argv, description, default_opt, build):
+    """The AVR benches' command line (--opt, --json, --keep DIR) and
+    build(workdir, opt) in DIR or a temporary folder; returns (args, result)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--opt", default=default_opt,
                         help="avr-g++ optimisation flags, one string (default %(default)s); "
                              "pass as --opt='-O3 ...'")
     parser.add_argument("--json")
@@ -179,10 +182,13 @@ def main(argv):
     args = parser.parse_args(argv)
     if args.keep:
         Path(args.keep).mkdir(parents=True, exist_ok=True)
-        result = build_and_run(args.keep, args.opt)
-    else:
-        with tempfile.TemporaryDirectory() as workdir:
-            result = build_and_run(workdir, args.opt)
+        return args, build(args.keep, args.opt)
+    with tempfile.TemporaryDirectory() as workdir:
+        return args, build(workdir, args.opt)
+
+
+def main(argv):
+    args, result = parse_and_build(argv, __doc__.split("\n")[0], DEFAULT_OPT, build_and_run)
     if not result["cycles"]:
         sys.exit("no timings came back from simavr:\n" + result["simavr"])
     report = {"fuzzy_pid_update": stats(result["cycles"]), "opt": args.opt,

@@ -21,14 +21,11 @@ of a path that gives the same bytes.
     python tools/bench/avr_protocol.py [--opt='-Os'] [--json FILE] [--keep DIR]
 Needs avr-g++, avr-size and simavr (Debian: gcc-avr avr-libc simavr).
 """
-import argparse
 import json
 import re
-import shutil
 import statistics
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent
@@ -38,6 +35,7 @@ if str(REPO_ROOT) not in sys.path:
 from shared.protocol import frame as fr  # noqa: E402
 from shared.protocol import messages as m  # noqa: E402
 from shared.protocol.endpoint import Endpoint  # noqa: E402
+from avr_fuzzy_uno import parse_and_build, sizes, tool  # noqa: E402  (this folder)
 
 BENCH_DIR = Path(__file__).resolve().parent / "avr_protocol"
 VECTORS = REPO_ROOT / "tests" / "vectors"
@@ -131,21 +129,6 @@ int main() {
 """
 
 
-def tool(name):
-    path = shutil.which(name)
-    if not path:
-        sys.exit("%s not found (Debian: apt-get install gcc-avr avr-libc simavr)" % name)
-    return path
-
-
-def sizes(elf):
-    """(flash, static RAM) in bytes from avr-size's Berkeley output."""
-    line = subprocess.run([tool("avr-size"), str(elf)], capture_output=True,
-                          text=True).stdout.splitlines()[1].split()
-    text, data, bss = int(line[0]), int(line[1]), int(line[2])
-    return text + data, data + bss
-
-
 def stats(values):
     return {"min": min(values), "median": statistics.median(values), "max": max(values),
             "mean": round(sum(values) / len(values), 1), "n": len(values)}
@@ -159,7 +142,8 @@ def build_and_run(workdir, opt):
     source.write_text((BENCH_DIR / "bench.cpp").read_text().replace(
         '"../../../firmware_arduino/alex/src/endpoint.h"', '"%s"' % (SRC / "endpoint.h")))
     base = [tool("avr-g++"), "-mmcu=atmega328p", "-DF_CPU=16000000UL"] + opt.split() + [
-        "-std=gnu++11", "-Wall", "-Wextra", "-Werror", "-fno-threadsafe-statics", "-I", str(workdir)]
+        "-std=gnu++11", "-Wall", "-Wextra", "-Werror", "-fno-threadsafe-statics", "-I", str(workdir),
+        "-I", str(BENCH_DIR.parent)]
     elf = workdir / "bench.elf"
     build = subprocess.run(base + ["-o", str(elf), str(source)], capture_output=True, text=True)
     if build.returncode != 0:
@@ -216,18 +200,7 @@ def report_of(result, opt):
 
 
 def main(argv):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--opt", default=DEFAULT_OPT,
-                        help="avr-g++ optimisation flags, one string (default %(default)s)")
-    parser.add_argument("--json")
-    parser.add_argument("--keep", help="build in this directory and keep it")
-    args = parser.parse_args(argv)
-    if args.keep:
-        Path(args.keep).mkdir(parents=True, exist_ok=True)
-        result = build_and_run(args.keep, args.opt)
-    else:
-        with tempfile.TemporaryDirectory() as workdir:
-            result = build_and_run(workdir, args.opt)
+    args, result = parse_and_build(argv, __doc__.split("\n")[0], DEFAULT_OPT, build_and_run)
     report = report_of(result, args.opt)
     print("avr-g++ %s, ATmega328P in simavr at 16 MHz" % args.opt)
     print("replay bit-identical: %s" % report["replay_bit_identical"])

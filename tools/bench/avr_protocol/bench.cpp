@@ -16,25 +16,10 @@
 #include <avr/sleep.h>
 #include "../../../firmware_arduino/alex/src/endpoint.h"
 #include "bench_data.h"
+#include "avr_uart.h"
 
 using namespace alex_uno;
 
-static void uart_init() {
-    UBRR0H = 0;
-    UBRR0L = 8;
-    UCSR0B = _BV(TXEN0);
-    UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);
-}
-static void put(char c) {
-    while (!(UCSR0A & _BV(UDRE0))) {}
-    UDR0 = c;
-}
-static void put_u32(uint32_t v) {
-    char buf[11];
-    uint8_t n = 0;
-    do { buf[n++] = (char)('0' + v % 10); v /= 10; } while (v);
-    while (n) put(buf[--n]);
-}
 static void line(char tag, uint32_t a) { put(tag); put(' '); put_u32(a); put('\n'); }
 static void line2(char tag, uint32_t a, uint32_t b) {
     put(tag); put(' '); put_u32(a); put(' '); put_u32(b); put('\n');
