@@ -253,7 +253,7 @@ class StubHandler:
     """The same rules as StubHandler in protocol_host.cpp: a handler that uses
     every part of the endpoint (range NACKs, HELLO's forget_history, CLEAR's
     clear_counters, no reply at all for STOP, a STATUS full of link counters,
-    a state that moves) and nothing of the robot."""
+    GAINS as the largest reply, a state that moves) and nothing of the robot."""
 
     def __init__(self):
         self.state = 0
@@ -283,6 +283,9 @@ class StubHandler:
                 sat16(d.counts[fr.FRAME]), sat16(d.counts[fr.REJECT_CRC]),
                 sat16(d.rejects - d.counts[fr.REJECT_CRC]), sat16(ep.nacks_sent),
                 sat16(ep.duplicates), len(ep.history), 0))
+        elif spec.name == "GET_GAINS":  # the largest reply: a 54-byte frame
+            reply = ep.reply(seq, "GAINS", tuple(seq * 1000 + i + self.executed for i in range(6))
+                             + (seq & 1,) + tuple(0x01000000 * i + seq for i in range(5)))
         elif spec.name == "MOVE" and self.executed % 3 == 0:
             reply = ep.nack(seq, spec.msg_id, m.ERR_BUSY)
         else:
@@ -415,7 +418,7 @@ def random_script(rng, count):
         elif roll < 0.45:
             chunk = command("HELLO", rng.randrange(8), (rng.randrange(0, 3),))
         elif roll < 0.5:
-            chunk = command(rng.choice(("CLEAR", "GET_STATUS", "STOP")), rng.randrange(8))
+            chunk = command(rng.choice(("CLEAR", "GET_STATUS", "GET_GAINS", "STOP")), rng.randrange(8))
         else:
             chunk = random_stream(rng)
         if rng.random() < 0.3:
@@ -436,10 +439,19 @@ def test_endpoint_matches_endpoint_py_on_random_streams(host):
     out = both(host, lines)
     joined = "".join(line[2:] for line in out if line.startswith("O ") and line != "O -")
     assert len(joined) > 20000
-    nacks = fr.FrameDecoder()
-    for f in nacks.feed(bytes.fromhex(joined)):
+    decoder = fr.FrameDecoder()
+    ids, errors = set(), set()
+    for f in decoder.feed(bytes.fromhex(joined)):
         assert f.kind in (m.REPLY, m.TELEMETRY)
-    assert nacks.rejects == 0
+        ids.add(f.msg_id)
+        if f.msg_id == m.BY_NAME["NACK"].msg_id:
+            errors.add(f.payload[1])
+    assert decoder.rejects == 0
+    # every reply, each advisory NACK and the stub's own NACKs were exercised
+    assert ids == {s.msg_id for s in m.SPECS if s.kind != m.COMMAND} - {m.BY_NAME["PARAMS"].msg_id}
+    assert errors == {m.ERR_BAD_CRC, m.ERR_BAD_LENGTH, m.ERR_UNKNOWN_ID, m.ERR_OUT_OF_RANGE,
+                      m.ERR_BUSY}
+    assert sum(int(line.split()[12]) for line in out if line.startswith("Q ")) > 50  # re-answered
 
 
 def test_fuzz_a_million_chunks_without_a_sanitizer_finding(host):

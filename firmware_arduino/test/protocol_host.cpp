@@ -69,6 +69,12 @@ struct StubHandler {
             put_le16(p + 36, ep.history_size());
             put_le16(p + 38, 0);
             ep.reply(c.seq, ID_STATUS, p, SIZE_STATUS);
+        } else if (c.msg_id == ID_GET_GAINS) {  // the largest reply: a 54-byte frame
+            uint8_t p[SIZE_GAINS];
+            for (uint8_t i = 0; i < 6; ++i) put_le32(p + 4 * i, (uint32_t)c.seq * 1000u + i + executed);
+            p[24] = (uint8_t)(c.seq & 1);
+            for (uint8_t i = 0; i < 5; ++i) put_le32(p + 25 + 4 * i, 0x01000000u * i + c.seq);
+            ep.reply(c.seq, ID_GAINS, p, SIZE_GAINS);
         } else if (c.msg_id == ID_MOVE && executed % 3 == 0) {
             ep.nack(c.seq, c.msg_id, ERR_BUSY);
         } else {
