@@ -23,8 +23,8 @@ import time
 from shared.errors import AlexError, OutputError
 from shared.protocol import messages as m
 
-from host.link.session import (GAIN_NAMES, LinkError, LinkTimeout, NackError, OutOfRange,
-                               Session)
+from host.link.gains import GAIN_NAMES, parse_switch
+from host.link.session import LinkError, LinkTimeout, NackError, OutOfRange, Session
 
 HISTORY_FILE = os.path.expanduser("~/.alex_console_history")
 MOTION_STATES = ("TURNING", "MOVING", "DRIVING")
@@ -414,9 +414,9 @@ class Console(cmd.Cmd):
             if name not in GAIN_NAMES:
                 raise UsageError("unknown gain %r: known are %s" % (name, " ".join(GAIN_NAMES)))
             if name == "fuzzy":
-                if text.lower() not in ("0", "1", "on", "off", "true", "false"):
+                changes[name] = parse_switch(text)
+                if changes[name] is None:
                     raise UsageError("fuzzy takes on or off, e.g. 'gains set fuzzy=on'")
-                changes[name] = text.lower() in ("1", "on", "true")
                 continue
             try:
                 value = float(text)

@@ -235,7 +235,7 @@ def test_a_reset_robot_refuses_motion_from_a_raw_client(port):
     with session_on(port, heartbeat_s=0) as robot:
         port.alex_peer.reset_board()
         with pytest.raises(NackError, match="no session.*reset") as caught:
-            robot.request("MOVE", (100, 100), _after_reset=True)  # no recovery allowed
+            robot.request("MOVE", (100, 100), recover=False)  # no recovery allowed
         assert caught.value.error == m.ERR_NO_SESSION
         assert port.alex_peer.responder.state == m.STATE_IDLE
 

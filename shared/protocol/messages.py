@@ -102,7 +102,12 @@ U32 = (0, 0xFFFFFFFF)
 I16 = (-0x8000, 0x7FFF)
 I32 = (-0x80000000, 0x7FFFFFFF)
 
-# (name, id, kind, fields, reply name for commands)
+# (name, id, kind, fields, reply name for commands); a field is
+# (name, struct format, min, max), read through these indices:
+FIELD_NAME = 0
+FIELD_FORMAT = 1
+FIELD_MIN = 2
+FIELD_MAX = 3
 MESSAGES = (
     # id 0x01 and 0x41 are frozen for every protocol version, so that any
     # host and any robot can at least learn each other's version.
@@ -198,9 +203,9 @@ class MessageSpec:
         self.msg_id = msg_id
         self.kind = kind
         self.fields = fields
-        self.field_names = tuple(f[0] for f in fields)
+        self.field_names = tuple(f[FIELD_NAME] for f in fields)
         self.reply = reply
-        self.layout = "<" + "".join(f[1] for f in fields)
+        self.layout = "<" + "".join(f[FIELD_FORMAT] for f in fields)
         self.size = struct.calcsize(self.layout)
 
     def pack(self, values):
@@ -214,7 +219,7 @@ class MessageSpec:
         for index in range(len(self.fields)):
             field = self.fields[index]
             value = values[index]
-            if value < field[2] or value > field[3]:
+            if value < field[FIELD_MIN] or value > field[FIELD_MAX]:
                 return index
         return -1
 
