@@ -4,6 +4,7 @@
 - the `micropython` fixture: the real unix-port binary. It skips on a laptop
   that lacks it, and fails under CI=true, where a missing tool is a defect.
 - require_tool(name): the same rule for any system tool.
+- transcript(stdout): a script run's output as (command, reply lines) pairs.
 """
 import os
 import shutil
@@ -48,6 +49,24 @@ def run_alex(args, stdin=None, timeout=60, env=None):
     return subprocess.run(
         [sys.executable, "-m", "host", *args], input=stdin, capture_output=True,
         text=True, timeout=timeout, cwd=str(REPO_ROOT), env=full_env)
+
+
+def transcript(stdout):
+    """A console script's output (it echoes each command as "> command") as
+    a list of (command, [the lines printed for it]), in order."""
+    pairs = []
+    for line in stdout.splitlines():
+        if line.startswith("> "):
+            pairs.append((line[2:], []))
+        elif pairs:
+            pairs[-1][1].append(line)
+    return pairs
+
+
+def pongs(stdout):
+    """Each command of a script run, and whether a pong came back for it."""
+    return [(command, len(lines) == 1 and lines[0].startswith("pong in "))
+            for command, lines in transcript(stdout)]
 
 
 def run_micropython(binary, script, timeout=120, cwd=None):

@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from conftest import run_alex
+from conftest import pongs, run_alex
 from device.files import read_small_file
 from device.hal import configured_backend
 from shared.errors import ConfigError
@@ -66,7 +66,8 @@ def test_a_script_line_eof_is_a_mistake_not_the_end(tmp_path):
     script.write_text("ping\nEOF\nping\n")
     result = run_alex(["console", "alexpeer://", "--script", str(script)])
     assert result.returncode == 1
-    assert result.stdout.count("pong in") == 2
+    answered = [("ping", True), ("EOF", False), ("ping", True)]
+    assert pongs(result.stdout) == answered
     assert "unknown command 'EOF'" in result.stderr
     piped = run_alex(["console", "alexpeer://"], stdin="ping\nEOF\nping\n")
-    assert piped.returncode == 1 and piped.stdout.count("pong in") == 2
+    assert piped.returncode == 1 and pongs(piped.stdout) == answered

@@ -1,12 +1,16 @@
 """`alex console` as the operator uses it: scripts, stdin, --record, bad input, Ctrl-C."""
 import csv
 import os
+import re
 import signal
 import subprocess
 import sys
 
-from shared.drive.config import DEFAULT_FORWARD_GAINS, DEFAULT_STEERING_GAINS
-from conftest import REPO_ROOT, run_alex
+from host.link.gains import gains_from_wire
+from shared.drive.config import (DEFAULT_FORWARD_GAINS, DEFAULT_GAINS, DEFAULT_PARAMS,
+                                 DEFAULT_STEERING_GAINS, PARAM_FIELDS)
+from shared.protocol import messages as m
+from conftest import REPO_ROOT, pongs, run_alex, transcript
 from test_peer import readline_within, start_peer, stop_peer
 
 
@@ -24,17 +28,81 @@ def script(tmp_path, text):
     return str(path)
 
 
+def gains_lines(gains):
+    """What `gains` prints for these gains (floats, as the wire carries them)."""
+    return [
+        "forward  kp_f %g  ki_f %g  kd_f %g" % (gains["kp_f"], gains["ki_f"], gains["kd_f"]),
+        "steering kp_a %g  ki_a %g  kd_a %g" % (gains["kp_a"], gains["ki_a"], gains["kd_a"]),
+        "fuzzy %s  ke %g  kec %g  kp_scale %g  ki_scale %g  kd_scale %g" % (
+            "on" if gains["fuzzy"] else "off", gains["ke"], gains["kec"], gains["kp_scale"],
+            gains["ki_scale"], gains["kd_scale"])]
+
+
+def q16(value):
+    """The quantisation rule of the wire: the nearest Q16.16 step."""
+    return round(value * 65536) / 65536
+
+
 def test_a_good_script_runs_every_command_and_exits_0(tmp_path):
-    path = script(tmp_path, "ping\nf 200 400\nwait\nb 100 400\nwait\nl 90 180\nwait\n"
-                            "r 45 180\nwait\ngoto LF 300\nwait\nstatus\ngains\nparams\nclear\nstop\n")
+    commands = ["ping", "f 200 400", "wait", "b 100 400", "wait", "l 90 180", "wait",
+                "r 45 180", "wait", "goto LF 300", "wait", "status", "gains", "params", "clear",
+                "stop"]
+    path = script(tmp_path, "\n".join(commands) + "\n")
     result = run_alex(["console", "alexpeer://", "--script", path])
     assert result.returncode == 0, result.stdout + result.stderr
     assert result.stderr == ""
-    out = result.stdout
-    assert out.count("ok") >= 7
-    assert "state IDLE" in out and "forward  kp_f %g " % DEFAULT_FORWARD_GAINS[0] in out
-    assert "steering kp_a %g  ki_a %g  kd_a %g" % DEFAULT_STEERING_GAINS in out
-    assert "wheel_diameter_um 65000" in out
+    replies = transcript(result.stdout)
+    assert [command for command, _ in replies] == commands
+    for command, lines in replies:
+        if command in ("f 200 400", "b 100 400", "l 90 180", "r 45 180", "goto LF 300",
+                       "clear", "stop"):
+            assert lines == ["ok"], command
+        elif command == "wait":
+            assert lines == ["IDLE"]
+    reply = dict(replies)
+    assert len(reply["ping"]) == 1 and re.fullmatch(r"pong in \d+\.\d ms", reply["ping"][0])
+    assert len(reply["status"]) == 2
+    assert reply["status"][0].startswith("state IDLE  last_error none  ticks L ")
+    assert reply["status"][1].startswith("robot link: frames ")
+    wire = dict(zip(m.BY_NAME["SET_GAINS"].field_names,
+                    DEFAULT_GAINS.to_wire()))
+    assert reply["gains"] == gains_lines(gains_from_wire(wire))
+    assert reply["gains"][:2] == [  # the defaults, quantised to Q16.16 on the way
+        "forward  kp_f %g  ki_f %g  kd_f %g" % tuple(q16(g) for g in DEFAULT_FORWARD_GAINS),
+        "steering kp_a %g  ki_a %g  kd_a %g" % tuple(q16(g) for g in DEFAULT_STEERING_GAINS)]
+    assert reply["params"] == ["  ".join("%s %d" % (name, getattr(DEFAULT_PARAMS, name))
+                                         for name in PARAM_FIELDS)]
+
+
+def test_gains_set_shows_the_gains_as_the_wire_quantised_them(tmp_path):
+    """A gain that Q16.16 cannot hold exactly comes back as its nearest step,
+    and the console shows that step, after `gains set` and from the robot."""
+    path = script(tmp_path, "gains set ki_f=0.001 kd_a=0.3\ngains\n")
+    result = run_alex(["console", "alexpeer://", "--script", path])
+    assert result.returncode == 0, result.stdout + result.stderr
+    expected = gains_from_wire(dict(zip(m.BY_NAME["SET_GAINS"].field_names,
+                                        DEFAULT_GAINS.to_wire())))
+    expected.update(ki_f=q16(0.001), kd_a=q16(0.3))
+    assert q16(0.001) != 0.001 and q16(0.3) != 0.3  # neither is a Q16.16 step
+    assert transcript(result.stdout) == [("gains set ki_f=0.001 kd_a=0.3", gains_lines(expected)),
+                                         ("gains", gains_lines(expected))]
+
+
+def test_the_fuzzy_switch_takes_the_words_of_the_one_parser(tmp_path):
+    path = script(tmp_path, "gains set fuzzy=yes\ngains set fuzzy=OFF\ngains set fuzzy=on\n"
+                            "gains set fuzzy=false\ngains set fuzzy=maybe\ngains\n")
+    result = run_alex(["console", "alexpeer://", "--script", path])
+    assert result.returncode == 1
+    assert result.stderr.strip().splitlines() == [
+        "gains: fuzzy takes on or off, e.g. 'gains set fuzzy=on'"]
+    switch = [(command, lines[2].split()[:2] if lines else lines)
+              for command, lines in transcript(result.stdout)]
+    assert switch == [("gains set fuzzy=yes", ["fuzzy", "on"]),
+                      ("gains set fuzzy=OFF", ["fuzzy", "off"]),
+                      ("gains set fuzzy=on", ["fuzzy", "on"]),
+                      ("gains set fuzzy=false", ["fuzzy", "off"]),
+                      ("gains set fuzzy=maybe", []),  # refused: nothing sent
+                      ("gains", ["fuzzy", "off"])]
 
 
 def test_commands_on_stdin_run_without_a_prompt():
@@ -200,14 +268,14 @@ def test_a_script_that_is_not_utf8_gets_one_line_for_the_bad_line(tmp_path):
     assert result.returncode == 1
     assert result.stderr.strip().splitlines() == [
         "unknown command '\ufffdtat': type help for the list"]
-    assert result.stdout.count("pong in") == 2
+    assert pongs(result.stdout) == [("ping", True), ("\ufffdtat", False), ("ping", True)]
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO_ROOT)
     piped = subprocess.run([sys.executable, "-m", "host", "console", "alexpeer://", "--script", "-"],
                            input=b"ping\n\xe9tat\nping\n", capture_output=True, timeout=60,
                            cwd=str(REPO_ROOT), env=env)
     assert piped.returncode == 1 and b"Traceback" not in piped.stderr, piped.stderr
-    assert piped.stdout.count(b"pong in") == 2
+    assert pongs(piped.stdout.decode()) == [("ping", True), ("\ufffdtat", False), ("ping", True)]
 
 
 @pytest.mark.parametrize("option, message", [

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from conftest import REPO_ROOT, run_alex
+from conftest import REPO_ROOT, run_alex, transcript
 from host.link import Session
 from host.twin.build import make_twin
 from host.twin.twin import TRACE_COLUMNS
@@ -60,7 +60,11 @@ def test_a_script_runs_on_simulated_time_and_traces_every_control_tick(tmp_path)
     result, trace = script_run(tmp_path, "f 300\nwait\nl 90\nwait\nstatus\n",
                                "--course", "hills", "--seed", "4")
     assert result.returncode == 0, result.stdout + result.stderr
-    assert result.stdout.count("IDLE") >= 2 and "state IDLE" in result.stdout
+    replies = transcript(result.stdout)
+    assert [(command, lines[:1]) for command, lines in replies] == [
+        ("f 300", ["ok"]), ("wait", ["IDLE"]), ("l 90", ["ok"]), ("wait", ["IDLE"]),
+        ("status", [replies[-1][1][0]])]
+    assert replies[-1][1][0].startswith("state IDLE  last_error none  ")
     rows = trace.read_text().splitlines()
     assert rows[0] == ",".join(TRACE_COLUMNS)
     times = [int(r.split(",")[0]) for r in rows[1:]]
