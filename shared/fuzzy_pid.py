@@ -121,14 +121,14 @@ class FuzzyPID:
             deltas.append(delta)
             low, high = self.tuning.ranges[g]
             gains.append(saturate(self.base_gains[g] + delta * self.tuning.scales[g], low, high))
-        self.pid.set_gains(gains[0], gains[1], gains[2])
+        self.pid.set_tunings(gains[0], gains[1], gains[2])
         self.last_error = error
         self.deltas[:] = deltas
         return self.pid.update(setpoint, measurement)
 
     def reset(self, measurement=0.0):
         self.last_error = None
-        self.pid.set_gains(*self.base_gains)
+        self.pid.set_tunings(*self.base_gains)
         self.pid.reset(measurement)
 
 
@@ -146,7 +146,7 @@ class FuzzyPIDFixed:
     Per step: E_u = zero_u + e * ke_u_q16 / 2**16 (e first clamped so that the
     product stays below 2**28), the same for EC, then the fixed engine, then
     gain_q16 = base_q16 + dK_u * scale (scale as a 17-bit mantissa and a shift,
-    so dK_u * mantissa < 2**29), clamped and handed to PIDFixed.set_gains_q16.
+    so dK_u * mantissa < 2**29), clamped and handed to PIDFixed.set_tunings.
     """
 
     def __init__(self, pid_fixed, tuning, system=None, defuzz=DEFUZZ_EXACT,
@@ -223,13 +223,13 @@ class FuzzyPIDFixed:
             gain_q16 = self.gain_base_q16[g] + mul_shift(
                 self.outputs_u[self.order[g]], self.gain_mantissa[g], self.gain_shift[g])
             self.gains_q16[g] = saturate(gain_q16, self.gain_min_q16[g], self.gain_max_q16[g])
-        self.pid.set_gains_q16(self.gains_q16[0], self.gains_q16[1], self.gains_q16[2])
+        self.pid.set_tunings(self.gains_q16[0], self.gains_q16[1], self.gains_q16[2])
         return self.pid.update(setpoint, measurement)
 
     def reset(self, measurement=0):
         self.started = False
         self.last_error = 0
-        self.pid.set_gains_q16(self.base_gains_q16[0], self.base_gains_q16[1],
+        self.pid.set_tunings(self.base_gains_q16[0], self.base_gains_q16[1],
                                self.base_gains_q16[2])
         self.pid.reset(measurement)
 

@@ -1,5 +1,12 @@
 """Discrete PID controllers: `PID` (float) and `PIDFixed` (integers only).
 
+Both have one face, in the style of simple-pid: `tunings` (kp, ki, kd) and
+set_tunings(kp, ki, kd, bumpless), `components` (P, I, D of the last step),
+update(setpoint, measurement), reset, set_manual, set_auto and `direction`.
+The number format is the only difference: PID takes floats with per-second
+gains and has its terms in output units; PIDFixed takes ints with Q16.16
+per-sample gains and has its terms in Q12 output units.
+
 Both run at a fixed rate: one update() is one step of dt, which is passed in
 (no clock reads). They carry the refinements of Brett Beauregard's "Improving
 the Beginner's PID", each marked below by its name in a comment:
@@ -31,7 +38,7 @@ PIDFixed's number format (the C++ firmware copies it operation for operation)
                                gain_q16 ~= mantissa * 2**exponent with
                                |mantissa| < 2**15, so mantissa * signal
                                < 2**15 * 2**14 = 2**29. Renormalised in
-                               set_gains_q16 (smallest exponent >= 0 that
+                               set_tunings (smallest exponent >= 0 that
                                fits: gains below 0.5 are exact, larger ones
                                keep 15 significant bits).
     terms, integral  _q12      P, I, D and the integral in output units * 2**12.
@@ -190,7 +197,21 @@ class PID:
     def i_term(self):
         return self.integral
 
-    def set_gains(self, kp, ki, kd, bumpless=False):
+    @property
+    def tunings(self):
+        """(kp, ki, kd), per-second units."""
+        return (self.kp, self.ki, self.kd)
+
+    @tunings.setter
+    def tunings(self, gains):
+        self.set_tunings(gains[0], gains[1], gains[2])
+
+    @property
+    def components(self):
+        """(P, I, D) of the last step, in output units."""
+        return (self.p_term, self.integral, self.d_term)
+
+    def set_tunings(self, kp, ki, kd, bumpless=False):
         """New gains from the next step on. The integral already holds ki*e*dt
         sums, so a ki change never bumps. With bumpless=True (an operator's edit)
         the kp and kd change is folded into the integral as well, so the last
@@ -323,7 +344,7 @@ def _scaled_term_q12(mantissa, right_shift, signal):
 
 class PIDFixed:
     """The integer PID: integer setpoint and measurement in, integer output out.
-    update() and set_gains_q16() allocate nothing (checked under MicroPython)."""
+    update() and set_tunings() allocate nothing (checked under MicroPython)."""
 
     def __init__(self, kp_q16, ki_q16, kd_q16, out_min, out_max,
                  d_filter_alpha_q15=ONE_Q15, reverse=False):
@@ -351,7 +372,7 @@ class PIDFixed:
         self.kp_q16 = self.ki_q16 = self.kd_q16 = 0
         self.kp_mantissa = self.ki_mantissa = self.kd_mantissa = 0
         self.kp_shift = self.ki_shift = self.kd_shift = 0
-        self.set_gains_q16(kp_q16, ki_q16, kd_q16)
+        self.set_tunings(kp_q16, ki_q16, kd_q16)
         self.reset()
 
     @classmethod
@@ -387,8 +408,23 @@ class PIDFixed:
         self.last_measurement = saturate(measurement, -INPUT_LIMIT, INPUT_LIMIT)
         self.output = saturate(0, self.out_min, self.out_max)
 
-    def set_gains_q16(self, kp_q16, ki_q16, kd_q16, bumpless=False):
-        """New gains from the next step on; see PID.set_gains for bumpless."""
+    @property
+    def tunings(self):
+        """(kp_q16, ki_q16, kd_q16), Q16.16 per sample (as set, before the
+        mantissas: shared.drive.controllers.applied_gains_q16 gives those)."""
+        return (self.kp_q16, self.ki_q16, self.kd_q16)
+
+    @tunings.setter
+    def tunings(self, gains_q16):
+        self.set_tunings(gains_q16[0], gains_q16[1], gains_q16[2])
+
+    @property
+    def components(self):
+        """(P, I, D) of the last step, in Q12 output units."""
+        return (self.p_q12, self.integral_q12, self.d_q12)
+
+    def set_tunings(self, kp_q16, ki_q16, kd_q16, bumpless=False):
+        """New gains from the next step on; see PID.set_tunings for bumpless."""
         if not (_is_int(kp_q16) and _is_int(ki_q16) and _is_int(kd_q16)):
             raise ConfigError("PIDFixed Q16 gains must be whole numbers (int), got %r, %r and %r: "
                               "use PIDFixed.from_float for float gains" % (kp_q16, ki_q16, kd_q16))

@@ -17,7 +17,7 @@ def replay(case):
         if op == "update":
             pid.update(step[1], step[2])
         elif op == "gains":
-            pid.set_gains_q16(step[1], step[2], step[3], step[4])
+            pid.set_tunings(step[1], step[2], step[3], step[4])
         elif op == "manual":
             pid.set_manual(step[1])
         elif op == "auto":

@@ -115,7 +115,7 @@ def test_new_gains_mid_motion_are_bumpless():
         if change == "bumpless":
             brain.set_gains(config.Gains.from_wire(gains))
         elif change == "raw":
-            brain.controllers[config.AXIS_FORWARD][0].pid.set_gains_q16(gains[0], gains[1],
+            brain.controllers[config.AXIS_FORWARD][0].pid.set_tunings(gains[0], gains[1],
                                                                         gains[2])
         return run(brain, plant, 1)[0], error
     unchanged, error = next_pwm(None)

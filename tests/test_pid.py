@@ -184,7 +184,7 @@ def test_a_ki_change_causes_no_bump(kp, ki, kd, new_ki, dt, out_limits, tau, his
                                     setpoint, measurement):
     changed = clone(kp, ki, kd, dt, out_limits, tau, history)
     twin = clone(kp, ki, kd, dt, out_limits, tau, history)
-    changed.set_gains(kp, new_ki, kd)
+    changed.set_tunings(kp, new_ki, kd)
     error = setpoint - measurement
     # Only the new step's increment feels the new ki; a "ki * sum(e)" PID would
     # jump by (new_ki - ki) * sum(e) * dt instead.
@@ -210,7 +210,7 @@ def test_any_gain_change_with_bumpless_causes_no_bump(kp, ki, kd, new_kp, new_ki
     assume(low + margin < needed_integral < high - margin)
     assume(low + margin < twin.integral < high - margin)
     before = changed.p_term + changed.integral + changed.d_term
-    changed.set_gains(new_kp, new_ki, new_kd, bumpless=True)
+    changed.set_tunings(new_kp, new_ki, new_kd, bumpless=True)
     after = changed.p_term + changed.integral + changed.d_term
     assert after == pytest.approx(before, abs=1e-9 * (1 + abs(before)))
     # The next step with the same input: only what changes at a held input may
@@ -229,8 +229,8 @@ def test_plain_set_gains_does_not_fold_a_kp_change():
     bumpless = PID(1.0, 0.0, 0.0, 0.01, -100.0, 100.0)
     plain = PID(1.0, 0.0, 0.0, 0.01, -100.0, 100.0)
     assert bumpless.update(10.0, 0.0) == plain.update(10.0, 0.0) == 10.0
-    bumpless.set_gains(3.0, 0.0, 0.0, bumpless=True)
-    plain.set_gains(3.0, 0.0, 0.0)
+    bumpless.set_tunings(3.0, 0.0, 0.0, bumpless=True)
+    plain.set_tunings(3.0, 0.0, 0.0)
     assert plain.update(10.0, 0.0) == pytest.approx(30.0)
     assert bumpless.update(10.0, 0.0) == pytest.approx(10.0)
     assert bumpless.update(20.0, 0.0) == pytest.approx(40.0)   # new kp acts on new error

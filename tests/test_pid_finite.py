@@ -38,8 +38,8 @@ def test_a_non_finite_constructor_argument_is_refused(bad, where):
 
 @pytest.mark.parametrize("bad", BAD)
 @pytest.mark.parametrize("call", [
-    lambda p, x: p.set_gains(x, 0, 0), lambda p, x: p.set_gains(1, x, 0),
-    lambda p, x: p.set_gains(1, 0, x), lambda p, x: p.set_gains(x, 0, 0, bumpless=True),
+    lambda p, x: p.set_tunings(x, 0, 0), lambda p, x: p.set_tunings(1, x, 0),
+    lambda p, x: p.set_tunings(1, 0, x), lambda p, x: p.set_tunings(x, 0, 0, bumpless=True),
     lambda p, x: p.set_manual(x), lambda p, x: p.reset(x),
     lambda p, x: p.set_auto(x, 0.0), lambda p, x: p.set_auto(0.0, x)])
 def test_a_non_finite_value_is_refused_and_changes_nothing(bad, call):
@@ -77,7 +77,7 @@ def test_whatever_is_accepted_gives_a_finite_output_within_the_limits(gains, dt,
     p = PID(gains[0], gains[1], gains[2], dt, low, high, tau)
     for i, (setpoint, measurement) in enumerate(inputs):
         if i == 2:
-            p.set_gains(*new_gains, bumpless=True)
+            p.set_tunings(*new_gains, bumpless=True)
         if i == 4:
             p.set_manual(setpoint)
             p.set_auto(setpoint, measurement)
@@ -110,7 +110,7 @@ def test_the_fixed_path_names_a_float_input():
         with pytest.raises(PIDInputError, match="whole number"):
             call()
     with pytest.raises(ConfigError, match="whole numbers"):
-        fixed.set_gains_q16(1.5, 0, 0)
+        fixed.set_tunings(1.5, 0, 0)
     with pytest.raises(ConfigError, match="whole numbers"):
         PIDFixed(65536, 0, 0, -255.0, 255)
 

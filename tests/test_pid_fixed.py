@@ -42,7 +42,7 @@ def float_twin(fixed, reverse):
 
 def set_float_gains(float_pid, fixed):
     kp_q16, ki_q16, kd_q16 = effective_gains_q16(fixed)
-    float_pid.set_gains(kp_q16 / ONE_Q16, ki_q16 / ONE_Q16 / DT_S, kd_q16 / ONE_Q16 * DT_S)
+    float_pid.set_tunings(kp_q16 / ONE_Q16, ki_q16 / ONE_Q16 / DT_S, kd_q16 / ONE_Q16 * DT_S)
 
 
 # Stated bound, output units, k = automatic steps so far (derivation in the
@@ -98,7 +98,7 @@ def test_fixed_output_is_within_the_stated_bound_of_the_float_pid(setup, run):
     worst_kd_q16 = effective_gains_q16(fixed)[2]
     for step, (setpoint, measurement, new_gains) in enumerate(run, start=1):
         if new_gains is not None:
-            fixed.set_gains_q16(*new_gains)
+            fixed.set_tunings(*new_gains)
             set_float_gains(reference, fixed)
             worst_kd_q16 = max(worst_kd_q16, effective_gains_q16(fixed)[2])
         fixed_output = fixed.update(setpoint, measurement)
@@ -226,7 +226,7 @@ def test_fixed_manual_to_auto_and_bumpless_gains(kp_q16, ki_q16, kd_q16, out_min
     # The fold is exact while the integral it needs stays inside its clamp.
     needed_q12 = pid.integral_q12 + pid.p_q12 - new_p_q12
     assume(abs(needed_q12) < (min(-out_min, out_max) - 2) * 4096 - abs(ki_q16 * error) // 16)
-    pid.set_gains_q16(new_kp_q16, ki_q16, kd_q16 + 7, True)
+    pid.set_tunings(new_kp_q16, ki_q16, kd_q16 + 7, True)
     after = pid.update(measurement + error, measurement)
     assert abs(after - before) <= 1 + increment
 
@@ -251,7 +251,7 @@ def test_every_intermediate_stays_within_2_pow_30(kp, ki, kd, out_min, out_max, 
         pid = PIDFixed(kp, ki, kd, out_min, out_max, alpha_q15, reverse)
         for setpoint, measurement, new_gains in run:
             if new_gains is not None:
-                pid.set_gains_q16(*new_gains)
+                pid.set_tunings(*new_gains)
             pid.update(setpoint, measurement)
         pid.set_manual(out_max)
         pid.update(run[0][0], run[0][1])
@@ -290,3 +290,24 @@ def test_cpython_replays_the_golden_vectors_bit_identically():
     outputs = [step[-3] for case in vectors["cases"] for step in case["steps"]]
     assert max(outputs) == 1 << 16 and min(outputs) == -(1 << 16)
     assert any(abs(o) < 100 for o in outputs)
+
+
+def test_both_pids_have_one_face_and_differ_only_in_the_number_format():
+    """tunings, set_tunings, components (simple-pid's names) on both; PIDFixed's
+    are Q16.16 per sample and Q12 output units, PID's floats per second."""
+    float_pid = PID.from_per_sample_gains(8.0, 0.001, 1.0, DT_S, -255, 255)
+    fixed = PIDFixed.from_per_sample_gains(8.0, 0.001, 1.0, -255, 255)
+    assert fixed.tunings == (8 * ONE_Q16, round(0.001 * ONE_Q16), ONE_Q16)
+    assert float_pid.tunings == pytest.approx((8.0, 0.001 / DT_S, 1.0 * DT_S))
+    for pid, scale in ((float_pid, 1.0), (fixed, 1 << 12)):
+        for measurement in (0, 3, 9, 14):
+            output = pid.update(20, measurement)
+            p, i, d = pid.components
+            assert p == pid.kp * pid.error if pid is float_pid else p == pid.p_q12
+            assert abs((p + i + d) / scale - output) <= 0.5 + 1e-9 or output in (-255, 255)
+    fixed.tunings = (9 * ONE_Q16, 0, 0)
+    float_pid.tunings = (9.0, 0.0, 0.0)
+    assert fixed.tunings == (9 * ONE_Q16, 0, 0) and float_pid.tunings == (9.0, 0.0, 0.0)
+    fixed.set_tunings(10 * ONE_Q16, 0, 0, bumpless=True)
+    float_pid.set_tunings(10.0, 0.0, 0.0, bumpless=True)
+    assert fixed.tunings[0] == 10 * ONE_Q16 and float_pid.tunings[0] == 10.0

@@ -1,5 +1,5 @@
 """PIDFixed under the real micropython binary: the golden vectors replay
-bit-identically, and update() + set_gains_q16() allocate nothing after warm-up.
+bit-identically, and update() + set_tunings() allocate nothing after warm-up.
 Without the binary these skip on a laptop and fail under CI=true (conftest)."""
 from conftest import run_micropython
 
@@ -40,11 +40,11 @@ big = PIDFixed((1 << 29) - 1, (1 << 29) - 1, (1 << 29) - 1, -(1 << 16), 1 << 16,
 
 def control_step(i):
     # what the fuzzy-PID does every step: new gains, then one update
-    pid.set_gains_q16(300000 + 97 * (i & 1023), 66 + (i & 255), 65536 - (i & 4095))
+    pid.set_tunings(300000 + 97 * (i & 1023), 66 + (i & 255), 65536 - (i & 4095))
     pid.update(2000 + (i & 63), (i * 37) & 4095)
 
 def extreme_step(i):
-    big.set_gains_q16((1 << 29) - 1 - i, -(i << 10), 1 + i, (i & 1) == 1)
+    big.set_tunings((1 << 29) - 1 - i, -(i << 10), 1 + i, (i & 1) == 1)
     big.update((i * 1000003) & 0xFFFFFFF, -((i * 7919) & 0xFFFFFFF))
     if i % 100 == 0:
         big.set_manual(i)
@@ -89,7 +89,7 @@ outputs = []
 measurement = 0.0
 for k in range(300):
     if k == 100:
-        pid.set_gains(4.0, 0.5, 0.02, True)
+        pid.set_tunings(4.0, 0.5, 0.02, True)
     if k == 150:
         pid.set_manual(40.0)
     if k == 170:

@@ -61,7 +61,7 @@ class Recorder:
         self.case["steps"].append(["update", setpoint, measurement] + _state(self.pid))
 
     def gains(self, kp_q16, ki_q16, kd_q16, bumpless=False):
-        self.pid.set_gains_q16(kp_q16, ki_q16, kd_q16, bumpless)
+        self.pid.set_tunings(kp_q16, ki_q16, kd_q16, bumpless)
         self.case["steps"].append(["gains", kp_q16, ki_q16, kd_q16, bumpless] + _state(self.pid))
 
     def manual(self, output):

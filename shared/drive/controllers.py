@@ -84,7 +84,7 @@ class WheelController:
             self.fuzzy = None
             if bumpless and running_fuzzy is not None:
                 self._take_over(running_fuzzy)
-            self.pid.set_gains_q16(gains_q16[0], gains_q16[1], gains_q16[2], bumpless)
+            self.pid.set_tunings(gains_q16[0], gains_q16[1], gains_q16[2], bumpless)
         self._note_gains()
 
     def _hand_over(self, tuner):

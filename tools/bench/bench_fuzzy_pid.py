@@ -88,7 +88,7 @@ class AnchorPID:
         deltas = self.infer(e, ec)
         gains = [max(lo, min(hi, b + d * s)) for b, d, s, (lo, hi)
                  in zip(self.base, deltas, self.tuning.scales, self.tuning.ranges)]
-        self.pid.set_gains(*gains)
+        self.pid.set_tunings(*gains)
         return self.pid.update(sp, meas)
 
 

@@ -28,7 +28,7 @@ def updates(n):
 def gains(n):
     t0 = time.ticks_us()
     for i in range(n):
-        pid.set_gains_q16(524288 + i, 66, 65536)
+        pid.set_tunings(524288 + i, 66, 65536)
     return time.ticks_diff(time.ticks_us(), t0) / n
 updates(100)
 print(updates(20000), gains(20000))
@@ -55,14 +55,14 @@ def main(argv):
 
     def fixed_gains(n):
         for i in range(n):
-            fixed.set_gains_q16(524288 + i, 66, 65536)
+            fixed.set_tunings(524288 + i, 66, 65536)
 
     def float_updates(n):
         for i in range(n):
             floating.update(100.0, (i * 37) % 241 - 20.0)
     rows = [("float PID.update", per_call_us(float_updates, 20000, rounds)),
             ("PIDFixed.update", per_call_us(fixed_updates, 20000, rounds)),
-            ("PIDFixed.set_gains_q16", per_call_us(fixed_gains, 20000, rounds))]
+            ("PIDFixed.set_tunings", per_call_us(fixed_gains, 20000, rounds))]
     binary = shutil.which("micropython") or str(Path(sys.executable).parent / "micropython")
     mp = ["—", "—", "—"]
     if Path(binary).exists():
