@@ -28,8 +28,8 @@ import math
 from shared.errors import ConfigError
 from shared.fixed import saturate, shr_round, to_fixed
 from shared.fuzzy.uniform import ONE_Q12, UniformCentroid
-from shared.fuzzy_pid import GAIN_NAMES, SEED_AXES, SEED_ERROR_MAX_TICKS, \
-    SEED_ERROR_STEP_MAX_TICKS, FuzzyTuning, _output_order
+from shared.fuzzy_pid import GAIN_NAMES, SEED_ERROR_MAX_TICKS, SEED_ERROR_STEP_MAX_TICKS, \
+    FuzzyTuning, _output_order, seed_gains
 from shared.fuzzy_pid_rules import build_seed_system
 from shared.pid import integrate_q12
 
@@ -299,8 +299,6 @@ def seed_fuzzy_pid_uno(axis="forward", pwm_limit=255, error_max_ticks=SEED_ERROR
                        error_step_max_ticks=SEED_ERROR_STEP_MAX_TICKS):
     """The built-in seed-fuzzy-pid controller for one axis on the Uno's path:
     the seed's gains as the base, FuzzyTuning.around's ranges."""
-    if axis not in SEED_AXES:
-        raise ConfigError(f"unknown axis '{axis}' (use {' or '.join(sorted(SEED_AXES))})")
-    gains = SEED_AXES[axis]
+    gains = seed_gains(axis)
     tuning = FuzzyTuning.around(gains, error_max_ticks, error_step_max_ticks)
     return FuzzyPIDUno(gains, tuning, -pwm_limit, pwm_limit)

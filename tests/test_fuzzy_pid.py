@@ -10,10 +10,11 @@ from hypothesis import strategies as st
 from conftest import VECTORS_DIR, run_micropython
 from shared.errors import ConfigError
 from shared.fixed import from_fixed
-from shared.fuzzy_pid import (FuzzyPID, FuzzyPIDFixed, FuzzyTuning, seed_fuzzy_pid,
-                              seed_fuzzy_pid_fixed)
+from shared.fuzzy_pid import (SEED_FORWARD_GAINS, FuzzyPID, FuzzyPIDFixed, FuzzyTuning,
+                              seed_fuzzy_pid, seed_fuzzy_pid_fixed, seed_tuning)
+from shared.fuzzy_pid_uno import seed_fuzzy_pid_uno
 from shared.fuzzy_pid_rules import build_seed_system
-from shared.pid import PID
+from shared.pid import PID, PIDFixed
 
 SEED = build_seed_system()
 DT_S = 0.01
@@ -147,9 +148,11 @@ def test_zero_far_outside_a_universe_is_refused_by_the_fixed_path():
         FuzzyPIDFixed(seed_fuzzy_pid_fixed().pid, seed_fuzzy_pid_fixed().tuning, system=system)
 
 
-def test_unknown_axis_is_a_config_error():
-    with pytest.raises(ConfigError, match="unknown axis 'sideways'"):
-        seed_fuzzy_pid_fixed("sideways")
+@pytest.mark.parametrize("make", [seed_fuzzy_pid_fixed, seed_fuzzy_pid, seed_tuning,
+                                  seed_fuzzy_pid_uno])
+def test_unknown_axis_is_a_config_error(make):
+    with pytest.raises(ConfigError, match="unknown axis 'sideways' \\(use forward or steering\\)"):
+        make("sideways")
 
 
 def replay(steps, controller):
@@ -232,3 +235,26 @@ def test_every_intermediate_of_the_fixed_engine_stays_within_2_pow_30(e_u, ec_u,
     out = [0, 0, 0]
     with IntsWithin2Pow30(("engine_fixed.py", "fixed.py")):
         engine.evaluate_u([e_u, ec_u], out)
+
+
+def mirrored_pair(path, reverse):
+    kp, ki, kd = SEED_FORWARD_GAINS
+    if path == "float":
+        pid = PID.from_per_sample_gains(kp, ki, kd, 0.01, -255, 255, reverse=reverse)
+        return FuzzyPID(pid, FuzzyTuning.around(pid.tunings, 100, 20))
+    pid = PIDFixed.from_per_sample_gains(kp, ki, kd, -255, 255, reverse=reverse)
+    return FuzzyPIDFixed(pid, FuzzyTuning.around((kp, ki, kd), 100, 20))
+
+
+@pytest.mark.parametrize("path", ["float", "fixed"])
+def test_a_reverse_acting_loop_feeds_its_tuner_the_error_its_pid_sees(path):
+    """Reverse acting (more output lowers the measurement): the PID's error is
+    measurement - setpoint, and the tuner must see that error too. So on
+    (setpoint, measurement) it runs exactly as a direct-acting loop does on
+    (-setpoint, -measurement), retuned gains included."""
+    reverse, direct = mirrored_pair(path, True), mirrored_pair(path, False)
+    steps = [(100, 0), (100, 20), (100, 55), (100, 90), (100, 112), (100, 104), (40, 98),
+             (40, 60), (40, 35)]
+    for setpoint, measurement in steps:
+        assert reverse.update(setpoint, measurement) == direct.update(-setpoint, -measurement)
+        assert reverse.pid.tunings == direct.pid.tunings
