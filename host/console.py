@@ -27,7 +27,6 @@ from host.link.gains import GAIN_NAMES, parse_switch
 from host.link.session import LinkError, LinkTimeout, NackError, OutOfRange, Session
 
 HISTORY_FILE = os.path.expanduser("~/.alex_console_history")
-MOTION_STATES = ("TURNING", "MOVING", "DRIVING")
 MAX_SLEEP_S = 3600.0
 RECORD_FLUSH_S = 0.25  # the CSV reaches the disk at least this often
 
@@ -347,8 +346,9 @@ class Console(cmd.Cmd):
         timeout_s = _seconds(words[0], "the timeout", "wait 10") if words else 30.0
         deadline = self.clock.monotonic() + timeout_s
         while True:
-            state = self.session.status()["state_name"]
-            if state not in MOTION_STATES:
+            status = self.session.status()
+            state = status["state_name"]
+            if status["state"] not in m.MOTION_STATES:
                 self.say(state)
                 return
             if self.clock.monotonic() >= deadline:

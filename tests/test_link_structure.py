@@ -68,3 +68,11 @@ def test_gains_to_wire_reads_the_switch_with_the_same_parser(word):
 def test_gains_to_wire_refuses_a_word_that_is_no_switch():
     with pytest.raises(OutOfRange, match="fuzzy is a switch"):
         gains_to_wire(current_gains(), {"fuzzy": "maybe"})
+
+
+def test_motion_states_have_one_home():
+    import host.console
+    from shared.drive import brain
+    assert brain.MOTION_STATES is m.MOTION_STATES
+    assert [m.STATE_NAMES[s] for s in m.MOTION_STATES] == ["TURNING", "MOVING", "DRIVING"]
+    assert not hasattr(host.console, "MOTION_STATES")  # the console asks messages

@@ -29,10 +29,8 @@ from shared.drive.profile import FRACTION_BITS, TrapezoidProfile
 from shared.errors import ConfigError
 from shared.fixed import mantissa_shift, mul_shift, shr_round
 from shared.kinematics import DriveGeometry
-from shared.protocol.messages import (STATE_DISCONNECTED, STATE_DRIVING, STATE_IDLE,
-                                      STATE_MOVING, STATE_STOPPED, STATE_TURNING)
-
-MOTION_STATES = (STATE_TURNING, STATE_MOVING, STATE_DRIVING)
+from shared.protocol.messages import (MOTION_STATES, STATE_DISCONNECTED, STATE_DRIVING,
+                                      STATE_IDLE, STATE_MOVING, STATE_STOPPED, STATE_TURNING)
 NO_LEG = -1
 TICKS_PER_S_PER_DELTA = 1000 // config.CONTROL_PERIOD_MS
 

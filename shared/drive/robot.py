@@ -23,7 +23,7 @@ warm-up it allocates nothing, telemetry included.
 import struct
 
 from shared.drive import config
-from shared.drive.brain import MOTION_STATES, DriveBrain
+from shared.drive.brain import DriveBrain
 from shared.errors import ConfigError
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
@@ -111,7 +111,7 @@ class Robot:
             if now_ms - self.next_control_ms >= 0:  # fell behind: resynchronise, never burst
                 self.next_control_ms = now_ms + config.CONTROL_PERIOD_MS
             brain.tick(now_ms, left_ticks - self.left_offset, right_ticks - self.right_offset)
-        if (self.watchdog_ms and brain.state in MOTION_STATES
+        if (self.watchdog_ms and brain.state in m.MOTION_STATES
                 and now_ms - self.endpoint.last_rx_ms > self.watchdog_ms):
             brain.stop()
             self.watchdog_stops += 1
@@ -148,7 +148,7 @@ class Robot:
             if state in (m.STATE_TURNING, m.STATE_MOVING) or (
                     state == m.STATE_DRIVING and name != "DRIVE_OPEN_LOOP"):
                 return m.ERR_BUSY
-        elif name in ("SET_PARAMS", "CLEAR") and state in MOTION_STATES:
+        elif name in ("SET_PARAMS", "CLEAR") and state in m.MOTION_STATES:
             return m.ERR_NOT_ALLOWED
         elif name == "HEARTBEAT" and values[0] != self.session_id:
             # No HELLO since this board booted (or another host's since): the

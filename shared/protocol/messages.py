@@ -53,6 +53,8 @@ STATE_NAMES = {
     STATE_IDLE: "IDLE", STATE_TURNING: "TURNING", STATE_MOVING: "MOVING",
     STATE_DISCONNECTED: "DISCONNECTED", STATE_STOPPED: "STOPPED", STATE_DRIVING: "DRIVING",
 }
+# The states in which a motion runs (the watchdog stops them; STOP ends them).
+MOTION_STATES = (STATE_TURNING, STATE_MOVING, STATE_DRIVING)
 
 # The seed's 8 setpoints (Fig 2.3); GOTO_SETPOINT carries an index into this
 # tuple. The same order as shared.kinematics.SETPOINT_NAMES (a test checks):
