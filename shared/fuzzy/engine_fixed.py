@@ -123,7 +123,6 @@ class FixedEngine:
         self.line_term = [0] * most_terms
         self.line_g0 = [0] * most_terms
         self.line_g1 = [0] * most_terms
-        self._out = 0
         self.points_u = [div_round(i * SPAN_U, points - 1) for i in range(points)] \
             if defuzz == DEFUZZ_DISCRETE else []
 
@@ -197,8 +196,8 @@ class FixedEngine:
                 if level > strengths[c - 1]:
                     strengths[c - 1] = level
 
-    def _envelope_q15(self, n_lines, u):
-        terms = self.out_terms_u[self._out]
+    def _envelope_q15(self, terms, n_lines, u):
+        """The aggregate at u: the max over the live lines of min(grade, strength)."""
         best = 0
         for n in range(n_lines):
             t = terms[self.line_term[n]]
@@ -228,7 +227,6 @@ class FixedEngine:
         return count + 1
 
     def _exact_centroid_u(self, j):
-        self._out = j
         strengths = self.strengths_q15[j]
         terms = self.out_terms_u[j]
         intervals = self.out_intervals_u[j]
@@ -273,10 +271,10 @@ class FixedEngine:
                         count = self._add_candidate(
                             count, u0 + div_round((self.line_w[a] - gb) * du, sb), u0, u1)
             ua = u0
-            ya = self._envelope_q15(n_lines, u0)
+            ya = self._envelope_q15(terms, n_lines, u0)
             for c in range(count + 1):
                 ub = self.xs_u[c] if c < count else u1
-                yb = self._envelope_q15(n_lines, ub)
+                yb = self._envelope_q15(terms, n_lines, ub)
                 dx = ub - ua
                 height = ya + yb
                 if height > 0:
@@ -291,8 +289,8 @@ class FixedEngine:
         return div_round(moment_sum, area_sum)
 
     def _discrete_centroid_u(self, j):
-        self._out = j
         strengths = self.strengths_q15[j]
+        terms = self.out_terms_u[j]
         n_lines = 0
         for k in range(len(strengths)):
             if strengths[k] > 0:
@@ -302,7 +300,7 @@ class FixedEngine:
         weighted = 0
         total = 0
         for i in range(self.points):
-            mu = self._envelope_q15(n_lines, self.points_u[i])
+            mu = self._envelope_q15(terms, n_lines, self.points_u[i])
             weighted += mu * i
             total += mu
         if total == 0:
