@@ -43,7 +43,7 @@ from shared.color.features import normalise, tab41_references
 from shared.color.result import ColorResult, UNKNOWN
 from shared.color.table41 import VICTIMS
 
-US_PER_S = 1000000
+from shared.color.features import US_PER_S, levels_features
 LN2 = math.log(2)
 # 3 % noise per channel is 0.043 in log2 (1 sigma). A reading 0.25 from its
 # path (about 6 sigma, as a distance in the noise's own shape) no longer
@@ -114,8 +114,8 @@ def _levels_features(levels):
     (geometric brightness). Per-channel log noise splits exactly into the
     chromaticity plane and g, independently; w (log of the mean) does not."""
     r, g, b = levels
-    return (math.log(r / g) / LN2, math.log(b / g) / LN2, math.log((r + g + b) / 3) / LN2,
-            (math.log(r) + math.log(g) + math.log(b)) / (3 * LN2))
+    u, v, w = levels_features(levels)
+    return (u, v, w, (math.log(r) + math.log(g) + math.log(b)) / (3 * LN2))
 
 
 def path_by_distance(samples, references):

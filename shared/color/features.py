@@ -65,7 +65,12 @@ def normalise(hz_rgb, references):
 
 
 def features_of(hz_rgb, references):
-    r, g, b = normalise(hz_rgb, references)
+    return levels_features(normalise(hz_rgb, references))
+
+
+def levels_features(levels):
+    """(u, v, w) of normalised levels (r, g, b)."""
+    r, g, b = levels
     return Features(math.log(r / g) / math.log(2), math.log(b / g) / math.log(2),
                     math.log((r + g + b) / 3) / math.log(2))
 

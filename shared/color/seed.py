@@ -17,7 +17,7 @@ from shared.color.result import ColorResult, UNKNOWN
 from shared.color.table41 import (COLORS, LEVEL_NAMES, TAB41_PERIODS_US,
                                   TAB42_RULES, CHANNELS)
 
-US_PER_S = 1000000
+from shared.color.features import US_PER_S
 MARGIN_FRACTION = 0.1   # base widened by 10 % of the colour's span each side
 
 

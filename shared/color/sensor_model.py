@@ -24,7 +24,7 @@ and scale linearly with the S0/S1 setting.
 from shared.color.table41 import (COLORS, FAR_CM, NEAR_CM, TAB41_PERIODS_US,
                                   TABLE_SCALING_PERCENT)
 
-US_PER_S = 1000000
+from shared.color.features import US_PER_S
 FULL_SCALE_HZ_AT_100 = 600000    # TCS3200 datasheet: typ. full-scale output
 DARK_HZ_AT_100 = 2.0             # datasheet: typ. dark frequency
 CHANNEL_NAMES = ("r", "g", "b", "clear")
