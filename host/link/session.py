@@ -5,7 +5,7 @@
         for sample in robot.telemetry(rate_hz=20, timeout_s=2):
             print(sample["left_ticks"])
 
-It is made of one part per concept: the transport (port, reconnect,
+It is made of one part per concept: the transport (the port, reopening it,
 framing: transport.py), the command channel (seq, retries, reply matching:
 channel.py), the heartbeat (heartbeat.py), the telemetry stream
 (telemetry.py) and the robot's commands by name (robot_api.py). Session
