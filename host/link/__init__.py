@@ -6,6 +6,8 @@ from host.link.session import (  # noqa: F401
 
 # One concept per file: transport.py (the port, reopening it, framing),
 # channel.py (seq, retries, reply matching, the reset-recovery step),
-# heartbeat.py, telemetry.py, robot_api.py (move, turn, goto, gains, status),
-# gains.py (the wire's gains and the one on/off parser), errors.py, stats.py,
-# and session.py, which puts them together and owns the link's life cycle.
+# handshake.py (HELLO at connect and after a reset, or giving way to another
+# host), reconnect.py (a link that went down), heartbeat.py, telemetry.py,
+# robot_api.py (move, turn, goto, gains, status), gains.py (the wire's gains
+# and the one on/off parser), errors.py, stats.py, and session.py, which puts
+# them together: open, close and request().

@@ -8,9 +8,10 @@
 It is made of one part per concept: the transport (the port, reopening it,
 framing: transport.py), the command channel (seq, retries, reply matching:
 channel.py), the heartbeat (heartbeat.py), the telemetry stream
-(telemetry.py) and the robot's commands by name (robot_api.py). Session
-owns the life cycle of the link: connect, the HELLO handshake, reconnect,
-and recovery after a board reset.
+(telemetry.py), the HELLO handshake and the recovery after a board reset
+(handshake.py), reconnecting a link that went down (reconnect.py) and the
+robot's commands by name (robot_api.py). Session puts them together: open,
+close, and request(), the one way a command goes out.
 
 What it does for a flaky USB cable:
   * connect waits out the Uno's reset-on-open boot, then HELLOs (retried)
@@ -37,7 +38,6 @@ What it does for a flaky USB cable:
 import collections
 import random
 import threading
-import time
 
 from shared.protocol import messages as m
 
@@ -46,17 +46,18 @@ from host.link.channel import CommandChannel
 from host.link.errors import (  # noqa: F401  re-exported: the link's errors
     LinkError, LinkLost, LinkTimeout, NackError, OutOfRange, ProtocolVersionError, SessionTaken)
 from host.link.gains import GAIN_NAMES, gains_from_wire, gains_to_wire  # noqa: F401
+from host.link.handshake import Handshake
 from host.link.heartbeat import Heartbeat
+from host.link.reconnect import Reconnect
 from host.link.robot_api import RobotApi
 from host.link.stats import LinkStats
 from host.link.telemetry import TelemetryStream
 from host.link.transport import Transport, default_boot_wait_s  # noqa: F401
 
 STOP_ID = m.BY_NAME["STOP"].msg_id
-RESTORED_BY_NAME = (("SET_PARAMS", "the parameters"), ("SET_GAINS", "the gains"))
 
 
-class Session(RobotApi):
+class Session(Handshake, Reconnect, RobotApi):
     def __init__(self, url=None, *, port=None, baudrate=115200, timeout_s=0.25, retries=3,
                  connect_timeout_s=5.0, boot_wait_s=None, heartbeat_s=0.5,
                  watchdog_ms=1500, on_telemetry=None, auto_reconnect=True,
@@ -187,51 +188,6 @@ class Session(RobotApi):
         elif frame.kind == m.TELEMETRY:
             self.telemetry_stream.on_frame(frame)
 
-    # -- the handshake --------------------------------------------------
-    def _hello(self, timeout_s):
-        """HELLO (retried) until VERSION arrives; returns it and when it was sent."""
-        deadline = time.monotonic() + timeout_s
-        attempts = max(1, int(timeout_s / self.timeout_s))
-        try:
-            self.transport.write(b"\x00")  # ends any partial frame the robot holds
-        except Exception as error:
-            raise LinkLost("cannot write to %s: %s" % (self.url, error)) from None
-        while True:
-            try:
-                # When it was sent, not answered: the robot took it no earlier.
-                hello_sent = time.monotonic()
-                return self._send("HELLO", (self.session_id,), retries=attempts), hello_sent
-            except LinkTimeout:
-                if time.monotonic() >= deadline:
-                    raise LinkTimeout(
-                        "no answer to HELLO from %s within %.1f s: is it an ALEX robot "
-                        "running the firmware, at %d baud?" % (
-                            self.url or "the port", timeout_s, self.baudrate)) from None
-
-    def _handshake(self, timeout_s):
-        """HELLO until VERSION arrives, then arm the watchdog, restore what
-        this session had set (parameters, gains, telemetry rate)."""
-        version, hello_sent = self._hello(timeout_s)
-        robot_version = version["protocol_version"]
-        if robot_version != m.PROTOCOL_VERSION:
-            raise ProtocolVersionError(
-                "the robot speaks protocol version %d, this host speaks version %d: "
-                "flash the matching firmware or update the host software" % (
-                    robot_version, m.PROTOCOL_VERSION))
-        self.version = version.fields
-        self.telemetry_stream.restart()
-        self._hello_time = hello_sent
-        self.taken_by_another = None
-        self._connected = True
-        if self.heartbeat_s:
-            self._send("HEARTBEAT", (self.session_id, self.watchdog_ms))
-            self._heartbeat.last_time = time.monotonic()
-        for name, _ in RESTORED_BY_NAME:  # what we had set before a reset
-            if name in self._restore:
-                self._send(name, self._restore[name])
-        if self.telemetry_rate_hz:
-            self._send("SET_TELEMETRY", (self.telemetry_rate_hz,))
-
     # -- commands -------------------------------------------------------
     def request(self, name, values=(), validate=True, retries=None, timeout_s=None,
                 recover=True):
@@ -270,134 +226,6 @@ class Session(RobotApi):
     def _remember(self, name, values):
         if name in ("SET_GAINS", "SET_PARAMS"):
             self._restore[name] = values
-
-    # -- after a NACK "no session" ------------------------------------------
-    def _recover_from_reset(self, name):
-        """The robot NACKed `name` "no session". Either it has reset since our
-        HELLO (say HELLO again and restore), or another host's HELLO replaced
-        ours (give way: SessionTaken)."""
-        if not self._robot_rebooted():
-            self._taken(name)       # raises SessionTaken
-        self.stats.resets_detected += 1
-        try:
-            self._handshake(self.connect_timeout_s)
-        except LinkError as error:
-            self._lost("no answer to HELLO after a reset")
-            raise LinkLost("the robot reset (it NACKed %s: no session) and the new HELLO "
-                           "failed: %s" % (name, error)) from None
-        restored = ["the heartbeat watchdog (%d ms)" % self.watchdog_ms] if self.heartbeat_s \
-            else []
-        restored += [what for n, what in RESTORED_BY_NAME if n in self._restore]
-        if self.telemetry_rate_hz:
-            restored.append("telemetry at %d Hz" % self.telemetry_rate_hz)
-        self._event("the robot reset (it NACKed %s: no session); said HELLO again%s; "
-                    "odometry restarted at 0" % (
-                        name, ", restored " + ", ".join(restored) if restored else ""))
-
-    def _robot_rebooted(self):
-        """After a NACK "no session": did the robot reboot since our HELLO, or
-        has it been up all along, so that another host's HELLO replaced our
-        session? Its uptime tells: a board that rebooted after our HELLO has
-        been up for less time than has passed since we sent it (1 ms is
-        allowed for the robot's whole-ms clock). When STATUS cannot be had, it
-        is taken for a reboot (the recovery then says HELLO)."""
-        if self._hello_time is None:
-            return True
-        try:
-            status = self._send("GET_STATUS", retries=1)
-        except LinkError:
-            return True
-        since_hello_ms = (time.monotonic() - self._hello_time) * 1000.0
-        return status["uptime_ms"] <= since_hello_ms + 1
-
-    def _taken(self, name):
-        """Another host's HELLO replaced ours. Saying HELLO back would take the
-        robot from that host, which would take it back: two hosts stealing the
-        session from each other forever. So this session gives way: it sends
-        nothing more (no heartbeat, and no STOP on close) except a STOP the
-        operator asks for, and every other command fails with SessionTaken."""
-        self.stats.sessions_taken += 1
-        self.taken_by_another = (
-            "another host said HELLO to the robot (it NACKed %s: no session, and it has not "
-            "rebooted), so this console no longer controls it; the robot's watchdog now "
-            "follows the other host: close the other console and reconnect this one to take "
-            "it back" % name)
-        self._event(self.taken_by_another)
-        raise SessionTaken(self.taken_by_another)
-
-    # -- a link that went down ------------------------------------------------
-    def _fail_fast(self):
-        """Raises LinkLost at once if the link has been down longer than one
-        reconnect window: a command then fails in no time instead of waiting
-        out another window (the heartbeat thread keeps trying meanwhile)."""
-        if self._connected or self._closing or not self.auto_reconnect:
-            return
-        lost_at = self._lost_at
-        if lost_at is not None and time.monotonic() - lost_at > self.reconnect_timeout_s:
-            raise LinkLost("lost the robot on %s %.0f s ago (%s) and could not reconnect; "
-                           "still trying in the background: check the cable and the power" % (
-                               self.url, time.monotonic() - lost_at, self.loss_reason))
-
-    def _ensure_connected(self):
-        if self._connected:
-            return
-        if self._closing:
-            raise LinkLost("the session is closed")
-        if not self.auto_reconnect:
-            raise LinkLost("not connected to %s" % (self.url or "the robot"))
-        self._fail_fast()
-        if self._lost_at is None:
-            self._lost("not connected")
-        remaining = self.reconnect_timeout_s - (time.monotonic() - self._lost_at)
-        self._reconnect(max(0.5, remaining))
-
-    def _reconnect_in_background(self):
-        """The heartbeat thread's try while the link is down."""
-        if self._lost_at is None:
-            self._lost("not connected")
-        self._reconnect(self.reconnect_timeout_s)
-
-    def _reconnect(self, timeout_s):
-        """Reopens the port and HELLOs until it works or timeout_s is over.
-        The lock is held per attempt only, so a command waiting for it fails
-        fast (see _fail_fast) instead of queueing behind the whole window."""
-        deadline = time.monotonic() + timeout_s
-        last_error = None
-        while not self._closing:
-            with self._lock:
-                if self._connected:
-                    return
-                try:
-                    self._reopen(deadline)
-                    return
-                except LinkError as error:
-                    last_error = error
-            if time.monotonic() >= deadline:
-                break
-            time.sleep(0.2)
-        raise LinkLost("lost the robot on %s and could not reconnect within %.0f s (%s)" % (
-            self.url, timeout_s, last_error))
-
-    def _reopen(self, deadline):
-        self._connected = False
-        self.transport.reopen()
-        self._handshake(min(self.connect_timeout_s, max(0.5, deadline - time.monotonic())))
-        self.stats.reconnects += 1
-        if self._lost_at is not None:
-            self._event("link back: reconnected to %s after %.1f s" % (
-                self.url, time.monotonic() - self._lost_at))
-        self._lost_at = None
-
-    def _lost(self, why):
-        self._connected = False
-        if self._lost_at is None and not self._closing:
-            self.loss_reason = why
-            self._lost_at = time.monotonic()
-            if self.auto_reconnect:
-                self._event("link lost (%s), reconnecting for up to %.0f s..." % (
-                    why, self.reconnect_timeout_s))
-            else:
-                self._event("link lost (%s)" % why)
 
     # -- telemetry ----------------------------------------------------------
     def telemetry(self, timeout_s=1.0, rate_hz=None):

@@ -1,0 +1,113 @@
+"""Saying HELLO: the handshake at connect (HELLO until VERSION, the version
+check, the watchdog armed, what the session had set restored), and again
+after a NACK "no session", when the robot has reset since our HELLO; or,
+when another host's HELLO replaced ours, giving way to it."""
+import time
+
+from shared.protocol import messages as m
+
+from host.link.errors import LinkError, LinkLost, LinkTimeout, ProtocolVersionError, SessionTaken
+
+RESTORED_BY_NAME = (("SET_PARAMS", "the parameters"), ("SET_GAINS", "the gains"))
+
+
+class Handshake:
+    """Mixed into Session, which provides _send(), transport, the settings and
+    the link state these methods read and set."""
+
+    def _hello(self, timeout_s):
+        """HELLO (retried) until VERSION arrives; returns it and when it was sent."""
+        deadline = time.monotonic() + timeout_s
+        attempts = max(1, int(timeout_s / self.timeout_s))
+        try:
+            self.transport.write(b"\x00")  # ends any partial frame the robot holds
+        except Exception as error:
+            raise LinkLost("cannot write to %s: %s" % (self.url, error)) from None
+        while True:
+            try:
+                # When it was sent, not answered: the robot took it no earlier.
+                hello_sent = time.monotonic()
+                return self._send("HELLO", (self.session_id,), retries=attempts), hello_sent
+            except LinkTimeout:
+                if time.monotonic() >= deadline:
+                    raise LinkTimeout(
+                        "no answer to HELLO from %s within %.1f s: is it an ALEX robot "
+                        "running the firmware, at %d baud?" % (
+                            self.url or "the port", timeout_s, self.baudrate)) from None
+
+    def _handshake(self, timeout_s):
+        """HELLO until VERSION arrives, then arm the watchdog, restore what
+        this session had set (parameters, gains, telemetry rate)."""
+        version, hello_sent = self._hello(timeout_s)
+        robot_version = version["protocol_version"]
+        if robot_version != m.PROTOCOL_VERSION:
+            raise ProtocolVersionError(
+                "the robot speaks protocol version %d, this host speaks version %d: "
+                "flash the matching firmware or update the host software" % (
+                    robot_version, m.PROTOCOL_VERSION))
+        self.version = version.fields
+        self.telemetry_stream.restart()
+        self._hello_time = hello_sent
+        self.taken_by_another = None
+        self._connected = True
+        if self.heartbeat_s:
+            self._send("HEARTBEAT", (self.session_id, self.watchdog_ms))
+            self._heartbeat.last_time = time.monotonic()
+        for name, _ in RESTORED_BY_NAME:  # what we had set before a reset
+            if name in self._restore:
+                self._send(name, self._restore[name])
+        if self.telemetry_rate_hz:
+            self._send("SET_TELEMETRY", (self.telemetry_rate_hz,))
+
+    def _recover_from_reset(self, name):
+        """The robot NACKed `name` "no session". Either it has reset since our
+        HELLO (say HELLO again and restore), or another host's HELLO replaced
+        ours (give way: SessionTaken)."""
+        if not self._robot_rebooted():
+            self._taken(name)       # raises SessionTaken
+        self.stats.resets_detected += 1
+        try:
+            self._handshake(self.connect_timeout_s)
+        except LinkError as error:
+            self._lost("no answer to HELLO after a reset")
+            raise LinkLost("the robot reset (it NACKed %s: no session) and the new HELLO "
+                           "failed: %s" % (name, error)) from None
+        restored = ["the heartbeat watchdog (%d ms)" % self.watchdog_ms] if self.heartbeat_s \
+            else []
+        restored += [what for n, what in RESTORED_BY_NAME if n in self._restore]
+        if self.telemetry_rate_hz:
+            restored.append("telemetry at %d Hz" % self.telemetry_rate_hz)
+        self._event("the robot reset (it NACKed %s: no session); said HELLO again%s; "
+                    "odometry restarted at 0" % (
+                        name, ", restored " + ", ".join(restored) if restored else ""))
+
+    def _robot_rebooted(self):
+        """After a NACK "no session": did the robot reboot since our HELLO, or
+        has it been up all along, so that another host's HELLO replaced our
+        session? Its uptime tells: a board that rebooted after our HELLO has
+        been up for less time than has passed since we sent it (1 ms is
+        allowed for the robot's whole-ms clock). When STATUS cannot be had, it
+        is taken for a reboot (the recovery then says HELLO)."""
+        if self._hello_time is None:
+            return True
+        try:
+            status = self._send("GET_STATUS", retries=1)
+        except LinkError:
+            return True
+        since_hello_ms = (time.monotonic() - self._hello_time) * 1000.0
+        return status["uptime_ms"] <= since_hello_ms + 1
+
+    def _taken(self, name):
+        """Another host's HELLO replaced ours. Saying HELLO back would take the
+        robot from that host, which would take it back: two hosts stealing the
+        session from each other forever. So this session gives way: it sends
+        nothing more (no heartbeat, and no STOP on close) except a STOP the
+        operator asks for, and every other command fails with SessionTaken."""
+        self.stats.sessions_taken += 1
+        self.taken_by_another = (
+            "another host said HELLO to the robot (it NACKed %s: no session, and it has not "
+            "rebooted), so this console no longer controls it; the robot's watchdog now "
+            "follows the other host: close the other console and reconnect this one to take "
+            "it back" % name)
+        self._event(self.taken_by_another)
+        raise SessionTaken(self.taken_by_another)
