@@ -101,10 +101,12 @@ class DriveBrain:
 
     def applied_gains(self):
         """The gains as the controllers hold them (PID mantissas), for GET_GAINS."""
-        values = list(self.gains.to_wire())
-        values[0:3] = self.controllers[config.AXIS_FORWARD][0].base_gains_q16()
-        values[3:6] = self.controllers[config.AXIS_STEERING][0].base_gains_q16()
-        return config.Gains(*values)
+        applied = self.gains.copy()
+        kp, ki, kd = self.controllers[config.AXIS_FORWARD][0].base_gains_q16()
+        applied.kp_f_q16, applied.ki_f_q16, applied.kd_f_q16 = kp, ki, kd
+        kp, ki, kd = self.controllers[config.AXIS_STEERING][0].base_gains_q16()
+        applied.kp_a_q16, applied.ki_a_q16, applied.kd_a_q16 = kp, ki, kd
+        return applied
 
     def active_axis(self):
         if self.state == STATE_TURNING:
