@@ -173,8 +173,14 @@ def test_heartbeat_keeps_a_long_motion_alive_and_silence_stops_it(port):
         assert responder.state == m.STATE_MOVING  # 1.2 s > 800 ms: heartbeats kept it going
         assert responder.executed["HEARTBEAT"] >= 4
         robot._closing = True  # the host process hangs: no more heartbeats
-        time.sleep(1.5)
+        # The twin keeps the wall clock, unless a loaded machine starves its
+        # thread: then its time slips, so wait for the stop rather than sleep.
+        deadline = time.monotonic() + 5.0
+        while responder.state != m.STATE_STOPPED and time.monotonic() < deadline:
+            time.sleep(0.05)
         assert responder.state == m.STATE_STOPPED and responder.watchdog_stops == 1
+        # the watchdog's 800 ms ran on the twin's clock after the last heartbeat
+        assert port.alex_peer.twin.now_ms - responder.endpoint.last_rx_ms > 800
         robot._closing = False
 
 
