@@ -56,7 +56,7 @@ def _demo(args):
     if args.plot:
         _require_matplotlib()
     for path in (args.json, args.plot):
-        _check_writable(path)  # before the run, so a typo costs no mission
+        _check_writable(path)
     started = time.perf_counter()
     print("ALEX rescue mission on the twin: course %s, seed %d, %s loops" % (
         args.course, args.seed, args.structure or "per_wheel"))
@@ -93,13 +93,20 @@ def _print_summary(s, wall_s):
 
 
 def _check_writable(path):
+    """Makes the file's folder if need be; refuses a directory or a folder it
+    cannot write to, before the run, so a typo costs no mission."""
     if not path:
         return
+    if os.path.isdir(path):
+        raise AlexError("cannot write %s: it is a directory" % path)
     folder = os.path.dirname(os.path.abspath(path))
-    if os.path.isdir(path) or not os.path.isdir(folder) or not os.access(folder, os.W_OK):
-        raise AlexError("cannot write %s: %s" % (
-            path, "it is a directory" if os.path.isdir(path) else
-            "its folder %s does not exist or is not writable" % folder))
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as error:
+        raise AlexError("cannot write %s: cannot make its folder %s: %s" % (
+            path, folder, error.strerror or error)) from None
+    if not os.access(folder, os.W_OK):
+        raise AlexError("cannot write %s: its folder %s is not writable" % (path, folder))
 
 
 def _write(path, text):

@@ -124,7 +124,7 @@ def test_alex_console_drives_the_twin_over_a_real_pty(tmp_path):
 
 
 def test_the_rescue_mission_finds_the_victims_and_writes_its_summary(tmp_path):
-    out = tmp_path / "demo.json"
+    out = tmp_path / "out" / "demo.json"   # a folder not made yet, as in the quick start
     result = run_alex(["demo", "--seed", "0", "--json", str(out)], timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
     summary = json.loads(out.read_text())
