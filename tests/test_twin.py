@@ -137,10 +137,13 @@ def test_the_rescue_mission_finds_the_victims_and_writes_its_summary(tmp_path):
     assert len(summary["legs"]) == len(summary["path"])
 
 
-def test_demo_plot_without_matplotlib_or_a_bad_path_is_one_line(tmp_path):
-    result = run_alex(["demo", "--plot", str(tmp_path / "no" / "such" / "dir.png")], timeout=120)
-    assert result.returncode == 2 and "cannot write" in result.stderr
-    assert "Traceback" not in result.stderr
+def test_a_demo_output_path_that_cannot_be_written_is_one_line_before_the_run(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    for option, path in (("--plot", blocker / "plot.png"), ("--json", tmp_path)):
+        result = run_alex(["demo", option, str(path)], timeout=120)
+        assert result.returncode == 2 and "cannot write" in result.stderr
+        assert "Traceback" not in result.stderr and "leg" not in result.stdout
 
 
 def test_the_seeds_single_loop_disconnects_on_the_same_mission(tmp_path):
