@@ -105,7 +105,9 @@ def test_new_gains_mid_motion_are_bumpless():
     old gains (the change of P goes into the integral), where a raw gain
     change kicks it by the change of Kp times the error."""
     def next_pwm(change):
-        brain = DriveBrain(config.DriveSettings(accel_mm_s2=3000), gains=config.DEFAULT_GAINS)
+        # No feedforward: the loop must track with a real error for the kick to show.
+        brain = DriveBrain(config.DriveSettings(accel_mm_s2=3000, speed_feedforward_pwm=0),
+                           gains=config.DEFAULT_GAINS)
         plant = UnitPlant()
         brain.start_move(2000, 600)
         run(brain, plant, 60)

@@ -74,8 +74,11 @@ def axis_value(name):
 
 def tuning_settings(structure=config.STRUCTURE_PER_WHEEL, hold=True, fuzzy_system=None):
     """ALEX's default settings, with the end of motion switched off when the
-    tuner watches the hold (settle_ticks -1 never holds)."""
+    tuner watches the hold (settle_ticks -1 never holds). The speed
+    feedforward is off: the seed's methods tune the feedback loop alone, and
+    the feedforward only adds the PWM the reference's speed needs on top."""
     settings = config.DriveSettings(loop_structure=structure, fuzzy_system=fuzzy_system)
+    settings.speed_feedforward_pwm = 0
     if hold:
         settings.settle_ticks = -1
         settings.settle_timeout_ms = 10 ** 9

@@ -256,12 +256,18 @@ class DriveBrain:
             return
         reference = shr_round(self.profile.step(), FRACTION_BITS)
         self.reference_ticks = reference
-        left_command = self.left_controller.update(reference, left_progress)
+        # Speed feedforward: the PWM the reference's speed needs, so the loop
+        # corrects only what the motor does not do by itself; without it the
+        # wheel lags while braking and ends a few ticks past the target.
+        feedforward = shr_round(self.profile.speed_q10 * self.settings.speed_feedforward_pwm,
+                                FRACTION_BITS)
+        left_command = self.left_controller.update(reference, left_progress) + feedforward
         single = self.settings.loop_structure == config.STRUCTURE_SINGLE
         if single:
             right_command = left_command
         else:
-            right_command = self.right_controller.update(reference, right_progress)
+            right_command = (self.right_controller.update(reference, right_progress)
+                             + feedforward)
         arrived = self.profile.done
         limit = self.settings.settle_ticks
         left_off = self.target_ticks - left_progress

@@ -125,7 +125,7 @@ class DriveSettings:
     def __init__(self, loop_structure=STRUCTURE_PER_WHEEL, accel_mm_s2=600,
                  turn_accel_deg_s2=720, boost_pwm=70, slew_pwm_per_tick=60,
                  settle_ticks=0, settle_ms=60, settle_timeout_ms=1500,
-                 setpoint_turn_speed_deg_s=90, fuzzy_system=None):
+                 setpoint_turn_speed_deg_s=90, speed_feedforward_pwm=38, fuzzy_system=None):
         if loop_structure not in STRUCTURE_NAMES:
             raise ValueError("loop_structure must be one of %r" % (sorted(STRUCTURE_NAMES),))
         self.loop_structure = loop_structure
@@ -137,6 +137,10 @@ class DriveSettings:
         self.settle_ms = settle_ms              # ... held this long
         self.settle_timeout_ms = settle_timeout_ms  # or this long after the reference stops
         self.setpoint_turn_speed_deg_s = setpoint_turn_speed_deg_s
+        # PWM per (tick per control tick) of reference speed, above the deadband:
+        # the motor's slope. 38 for the twin's TT motor on 65 mm wheels at 192
+        # ticks/rev (0.355 PWM per mm/s, host/twin/figures.py); 0 turns it off.
+        self.speed_feedforward_pwm = speed_feedforward_pwm
         self.fuzzy_system = fuzzy_system        # None: the seed's Tab 3.1-3.3 (fuzzy_pid_rules.py)
 
 
