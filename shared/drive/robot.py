@@ -35,7 +35,6 @@ TELEMETRY_FRAME_BYTES = framing.frame_length(m.BY_NAME["TELEMETRY"].size)
 # Refused with ERR_NO_SESSION while no HELLO has been seen since boot.
 SESSION_COMMANDS = m.MOTION_COMMANDS + ("SET_GAINS", "SET_PARAMS", "SET_TELEMETRY")
 _SESSION_IDS = tuple(m.BY_NAME[name].msg_id for name in SESSION_COMMANDS)
-_MOTION_IDS = tuple(m.BY_NAME[name].msg_id for name in m.MOTION_COMMANDS)
 _ID = dict((spec.name, spec.msg_id) for spec in m.SPECS)
 
 
