@@ -1,0 +1,53 @@
+# The Uno firmware on Debian's toolchain (gcc-avr, avr-libc, arduino-core-avr,
+# arduino-mk):
+#   make -C firmware_arduino         build/alex.elf and build/alex.hex
+#   make -C firmware_arduino test    the hardware-free core under the host g++
+#                                    with sanitizers: replay and fuzz (below)
+#   make -C firmware_arduino clean
+# docs/firmware.md also covers the Arduino IDE, arduino-cli and flashing.
+
+ARDUINO_DIR   ?= /usr/share/arduino
+ARDMK_DIR     ?= /usr/share/arduino
+AVR_TOOLS_DIR ?= /usr
+BOARD_TAG      = uno
+# No library: the sketch uses avr-libc and the core only. (arduino-mk would
+# otherwise scan the sources for #include names.)
+ARDUINO_LIBS   =
+TARGET         = alex
+OBJDIR         = build
+LOCAL_INO_SRCS = alex/alex.ino
+LOCAL_CPP_SRCS = $(wildcard alex/src/hal/*.cpp)
+LOCAL_C_SRCS   =
+LOCAL_CC_SRCS  =
+LOCAL_AS_SRCS  =
+LOCAL_PDE_SRCS =
+
+# VERSION's build_id: the commit the firmware was built from (its first 8 hex
+# digits), 0 outside a git checkout.
+ALEX_BUILD_ID ?= 0x$(or $(shell git rev-parse --short=8 HEAD 2>/dev/null),0)
+# gcc-avr 5.4's float.h lacks DECIMAL_DIG, which the core's WString.cpp needs.
+CPPFLAGS += -DDECIMAL_DIG=17 -DALEX_BUILD_ID=$(ALEX_BUILD_ID)UL
+
+include $(ARDMK_DIR)/Arduino.mk
+
+# Our files, and only ours (the core has warnings of its own), at -Wextra.
+$(LOCAL_OBJS): CPPFLAGS += -Wextra
+
+HOST_CXX     ?= g++
+HOST_FLAGS    = -std=c++11 -O1 -g -Wall -Wextra -Werror -fsanitize=address,undefined \
+                -fno-sanitize-recover=all
+HOST_BUILD    = build/host
+PYTHON       ?= $(firstword $(wildcard ../.venv/bin/python) python3)
+
+# The host drivers in test/ answer requests on stdin; the replay vectors and
+# the reference answers come from shared/, so the drivers are run by the
+# pytest modules that own them (tests/test_firmware_*.py). This target builds
+# each driver here first, so a compile error or warning shows without pytest,
+# then runs those modules, which compile them again with the same flags.
+.PHONY: test host_drivers
+host_drivers: $(HOST_BUILD)/replay_fuzzy_uno $(HOST_BUILD)/protocol_host
+$(HOST_BUILD)/%: test/%.cpp $(wildcard alex/src/*.h)
+	@mkdir -p $(HOST_BUILD)
+	$(HOST_CXX) $(HOST_FLAGS) -o $@ $<
+test: host_drivers
+	cd .. && $(PYTHON) -m pytest -q $(sort $(wildcard ../tests/test_firmware_*.py))

@@ -1,0 +1,51 @@
+// ALEX's Arduino Uno firmware: the hardware layer (src/hal/) around the robot
+// (src/robot.h, the C++ port of shared/drive/robot.py and its drive brain).
+//
+// Each loop pass: feed the watchdog, hand every received byte to the robot,
+// run robot.tick() with the encoder counts (the brain runs when its 10 ms
+// period is due), put its PWMs on the motors, then sleep until the next
+// interrupt (at most 1 ms: the clock's). No delay(), String, float or printf.
+//
+// What runs at reset, in order: hal/reset.cpp (.init3: motor inputs low,
+// drivers asleep, watchdog off), the C++ constructors (the robot), the
+// Arduino core's init(), then setup(). docs/firmware.md: wiring, timers,
+// safety, how to build and flash.
+#include "src/hal/clock.h"
+#include "src/hal/encoders.h"
+#include "src/hal/markers.h"
+#include "src/hal/motors.h"
+#include "src/hal/sleep.h"
+#include "src/hal/uart.h"
+#include "src/hal/watchdog.h"
+#include "src/robot.h"
+
+using namespace alex_hal;
+
+static alex_uno::Robot robot;
+static UartSink uart_sink;
+
+void setup() {
+    motors_init();
+    markers_init();
+    encoders_init();
+    clock_init();
+    uart_init();
+    robot.power_on(clock_ms());
+    watchdog_start();
+}
+
+void loop() {
+    watchdog_feed();
+    uint8_t received[UART_RX_CAPACITY];
+    const uint8_t n = uart_read(received, sizeof received);
+    const uint32_t now_ms = clock_ms();
+    if (n) robot.receive(received, n, now_ms, uart_sink);
+    int32_t left_ticks;
+    int32_t right_ticks;
+    encoders_read(left_ticks, right_ticks);
+    marker_tick_begin();
+    robot.tick(now_ms, left_ticks, right_ticks, uart_tx_room(), uart_sink);
+    marker_tick_end(robot.ticked());
+    motors_write(robot.left_pwm(), robot.right_pwm());
+    idle_until_interrupt();
+}

@@ -1,0 +1,36 @@
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <util/atomic.h>
+#include "clock.h"
+
+#if F_CPU != 16000000UL
+#error "the clock's OCR2A and the UART's UBRR assume a 16 MHz Uno"
+#endif
+
+namespace alex_hal {
+
+static volatile uint32_t elapsed_ms;
+
+void clock_init() {
+    TIMSK2 = 0;
+    TCCR2A = _BV(WGM21);            // CTC, TOP = OCR2A, no compare outputs
+    TCCR2B = 0;
+    TCNT2 = 0;
+    OCR2A = 249;                    // 250 counts of 4 us
+    TIFR2 = _BV(OCF2A);
+    TIMSK2 = _BV(OCIE2A);
+    TCCR2B = _BV(CS22);             // clk/64 (Timer2's CS bits differ from Timer0's)
+}
+
+uint32_t clock_ms() {
+    uint32_t copy;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { copy = elapsed_ms; }
+    return copy;
+}
+
+}  // namespace alex_hal
+
+ISR(TIMER2_COMPA_vect) {
+    // A volatile read-modify-write of 4 bytes; the ISR is never interrupted.
+    alex_hal::elapsed_ms = alex_hal::elapsed_ms + 1;
+}
