@@ -8,6 +8,7 @@ function, so the groups grow independently:
     host/twin_cli.py   alex twin
     host/demo_cli.py   alex demo
     host/tune_cli.py   alex tune ..., alex compare
+    host/firmware_cli.py  alex firmware build|size|flash|cycles
 A user mistake raises shared.errors.AlexError: one line on stderr, exit 2.
 """
 import argparse
@@ -16,9 +17,9 @@ import sys
 
 from shared.errors import AlexError, OutputError
 
-from host import color_cli, demo_cli, fuzzy_cli, link_cli, tune_cli, twin_cli
+from host import color_cli, demo_cli, firmware_cli, fuzzy_cli, link_cli, tune_cli, twin_cli
 
-COMMAND_GROUPS = (fuzzy_cli, link_cli, color_cli, twin_cli, tune_cli, demo_cli)
+COMMAND_GROUPS = (fuzzy_cli, link_cli, color_cli, twin_cli, tune_cli, demo_cli, firmware_cli)
 
 
 def build_parser():

@@ -1,0 +1,110 @@
+"""`alex firmware`: the Uno firmware from this machine.
+
+    alex firmware build [-v]                    make -C firmware_arduino
+    alex firmware size [--elf PATH] [--json]    flash and static RAM against the budgets
+    alex firmware flash [--port P] [--attempts N] [--timeout S]
+    alex firmware cycles [--elf PATH] [--json FILE]   cycles in simavr (tools/uno_sim)
+
+size exits 1 when the ELF is over a budget (flash 16 KB, static RAM 1 KB).
+docs/firmware.md: wiring, building with the Arduino IDE or arduino-cli, flashing.
+"""
+import importlib
+import json
+import sys
+
+from shared.errors import AlexError
+
+from host.firmware import build
+from host.link_cli import _whole
+
+
+def register(subparsers):
+    firmware = subparsers.add_parser(
+        "firmware", help="the Uno firmware: build, size, flash, cycles",
+        description="Build the Arduino Uno firmware (firmware_arduino/) on Debian's "
+                    "arduino-mk, check its size, flash it with avrdude, or count its "
+                    "cycles in simavr.")
+    commands = firmware.add_subparsers(dest="firmware_command", metavar="COMMAND")
+    firmware.set_defaults(func=lambda args: _usage(firmware))
+
+    build_cmd = commands.add_parser("build", help="make -C firmware_arduino: build/alex.elf, .hex")
+    build_cmd.add_argument("-v", "--verbose", action="store_true", help="show make's output")
+    build_cmd.set_defaults(func=_build)
+
+    size = commands.add_parser("size", help="flash and static RAM against the Uno budgets")
+    size.add_argument("--elf", default=None, metavar="PATH",
+                      help="the ELF (default firmware_arduino/build/alex.elf)")
+    size.add_argument("--json", action="store_true", help="print the figures as JSON")
+    size.set_defaults(func=_size)
+
+    flash = commands.add_parser("flash", help="write build/alex.hex to an Uno with avrdude")
+    flash.add_argument("--port", default=None, metavar="P",
+                       help="the Uno's serial port (default: /dev/alex-uno, else the one "
+                            "/dev/ttyACM* or /dev/ttyUSB*)")
+    flash.add_argument("--hex", default=None, metavar="PATH",
+                       help="the HEX file (default firmware_arduino/build/alex.hex)")
+    flash.add_argument("--attempts", type=_whole(1, 100, "--attempts"), default=None,
+                       help="times avrdude tries to reach the bootloader (avrdude 7+; "
+                            "its default is 10)")
+    flash.add_argument("--timeout", type=_whole(1, 3600, "--timeout"),
+                       default=build.FLASH_TIMEOUT_S, metavar="S",
+                       help="give up after S seconds (default %d)" % build.FLASH_TIMEOUT_S)
+    flash.set_defaults(func=_flash)
+
+    cycles = commands.add_parser("cycles", help="cycles per update in simavr (tools/uno_sim)")
+    cycles.add_argument("--elf", default=None, metavar="PATH", help="the ELF to measure")
+    cycles.add_argument("--json", default=None, metavar="FILE",
+                        help="also write min/median/max per measurement to FILE")
+    cycles.set_defaults(func=_cycles)
+
+
+def _usage(parser):
+    parser.print_help(sys.stderr)
+    return 2
+
+
+def _build(args):
+    try:
+        elf = build.build_firmware(verbose=args.verbose)
+    except build.FirmwareError as error:
+        output = getattr(error, "output", "")
+        if output:
+            print(output, file=sys.stderr)
+        raise
+    print("built %s and %s" % (elf.relative_to(build.REPO_ROOT),
+                               build.HEX.relative_to(build.REPO_ROOT)))
+    for line in build.size_lines(build.size_report(build.elf_sizes(elf))):
+        print(line)
+    return 0
+
+
+def _size(args):
+    elf = args.elf or build.ELF
+    report = build.size_report(build.elf_sizes(elf))
+    if args.json:
+        print(json.dumps(dict(report, elf=str(elf)), indent=2, sort_keys=True))
+    else:
+        print(str(elf))
+        for line in build.size_lines(report):
+            print(line)
+    return 0 if report["within_budget"] else 1
+
+
+def _flash(args):
+    port = build.flash(hex_path=args.hex or build.HEX, port=args.port, attempts=args.attempts,
+                       timeout_s=args.timeout)
+    print("flashed %s to the Uno on %s" % (args.hex or build.HEX.relative_to(build.REPO_ROOT), port))
+    return 0
+
+
+def _cycles(args):
+    # The simavr harness is tools/uno_sim's; imported only when asked for, so
+    # the rest of `alex firmware` works without it.
+    try:
+        cycles = importlib.import_module("host.firmware.cycles")
+    except ModuleNotFoundError as error:
+        if error.name not in ("host.firmware.cycles",):
+            raise
+        raise AlexError("alex firmware cycles: the simavr harness is not built yet "
+                        "(host/firmware/cycles.py and tools/uno_sim/ are missing)") from None
+    return cycles.cycles_command(args)
