@@ -14,7 +14,7 @@ BOARD_TAG      = uno
 # otherwise scan the sources for #include names.)
 ARDUINO_LIBS   =
 TARGET         = alex
-OBJDIR         = build
+OBJDIR        ?= build
 LOCAL_INO_SRCS = alex/alex.ino
 LOCAL_CPP_SRCS = $(wildcard alex/src/hal/*.cpp)
 LOCAL_C_SRCS   =

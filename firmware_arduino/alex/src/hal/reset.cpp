@@ -10,11 +10,6 @@
 #include <avr/io.h>
 #include <avr/wdt.h>
 #include "pins.h"
-#include "reset.h"
-
-namespace alex_hal {
-uint8_t reset_flags __attribute__((section(".noinit")));
-}
 
 extern "C" void alex_reset_safe(void) __attribute__((naked, used, section(".init3")));
 
@@ -28,7 +23,6 @@ void alex_reset_safe(void) {
     DDRD |= _BV(LEFT_IN1_BIT) | _BV(LEFT_IN2_BIT);
     PORTB &= (uint8_t)~(_BV(RIGHT_IN1_BIT) | _BV(RIGHT_IN2_BIT) | _BV(MOTOR_SLEEP_BIT));
     DDRB |= _BV(RIGHT_IN1_BIT) | _BV(RIGHT_IN2_BIT) | _BV(MOTOR_SLEEP_BIT);
-    reset_flags = MCUSR;
     MCUSR = 0;
     wdt_disable();
 }

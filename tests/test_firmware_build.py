@@ -1,0 +1,243 @@
+"""The Uno firmware's AVR build (firmware_arduino/Makefile on Debian's
+arduino-mk) and `alex firmware build|size|flash|cycles`:
+  * a clean build of the whole sketch (the real robot.h, the hardware layer,
+    the Arduino core) succeeds, and our files give no warning under
+    -Wall -Wextra (the core's own warnings are not ours);
+  * avr-size within issue 8's budgets: flash <= 16 KB, static RAM <= 1 KB,
+    the figures printed; `alex firmware size` agrees with the HEX's bytes;
+  * the CLI's failures are one line on stderr and exit 2: avrdude or the
+    build tools missing, no port given and none found, no board answering,
+    no ELF, the simavr harness absent.
+"""
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO_ROOT, in_ci, require_tool, run_alex
+from host import cli
+from host.firmware import build
+
+FIRMWARE = REPO_ROOT / "firmware_arduino"
+OUR_SOURCES = sorted([FIRMWARE / "alex" / "alex.ino"]
+                     + list((FIRMWARE / "alex" / "src" / "hal").glob("*.cpp")))
+
+
+def require_path(path, why):
+    if Path(path).exists():
+        return
+    reason = "%s not found: %s" % (path, why)
+    if in_ci():
+        pytest.fail(reason + " (CI=true: a missing tool is a failure, not a skip)")
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def avr_build(tmp_path_factory):
+    """A clean build into a fresh OBJDIR (the user's build/ is not touched)."""
+    require_tool("make", "apt-get install make")
+    require_tool("avr-g++", "apt-get install gcc-avr avr-libc")
+    require_tool("avr-size", "apt-get install binutils-avr")
+    require_path(build.ARDUINO_MK, "apt-get install arduino-mk")
+    require_path(build.ARDUINO_CORE, "apt-get install arduino-core-avr")
+    objdir = tmp_path_factory.mktemp("avr_build")
+    result = subprocess.run(["make", "-C", str(FIRMWARE), "OBJDIR=%s" % objdir],
+                            capture_output=True, text=True, timeout=600)
+    return objdir, result
+
+
+def test_avr_build_succeeds_and_leaves_the_elf_and_hex(avr_build):
+    objdir, result = avr_build
+    assert result.returncode == 0, (result.stdout + result.stderr)[-4000:]
+    assert (objdir / "alex.elf").is_file()
+    assert (objdir / "alex.hex").is_file()
+
+
+def test_no_warning_in_our_files_under_wall_wextra(avr_build):
+    objdir, result = avr_build
+    assert result.returncode == 0, result.stderr[-4000:]
+    log = result.stdout + result.stderr
+    # Each of our sources was compiled, with -Wall -Wextra on its command line.
+    for source in OUR_SOURCES:
+        relative = source.relative_to(FIRMWARE).as_posix()
+        lines = [line for line in log.splitlines()
+                 if line.startswith("/usr/bin/avr-g++") and line.endswith(" " + relative
+                                                                          + " -o " + str(
+                                                                              objdir / relative)
+                                                                          + ".o")]
+        assert len(lines) == 1, relative
+        assert " -Wall " in lines[0] and " -Wextra" in lines[0], lines[0]
+    # Any warning that does not come from the Arduino core is ours.
+    core = str(build.ARDUINO_DIR)
+    ours = [line for line in log.splitlines() if re.search(r"\bwarning\b", line, re.I)
+            and not line.startswith(core) and "--no-change-warnings" not in line]
+    assert ours == [], "\n".join(ours)
+
+
+def test_size_within_the_uno_budgets(avr_build, capsys):
+    objdir, result = avr_build
+    assert result.returncode == 0, result.stderr[-4000:]
+    sizes = build.elf_sizes(objdir / "alex.elf")
+    with capsys.disabled():
+        print("\nUno firmware: flash %d B (.text %d + .data %d), static RAM %d B "
+              "(.data %d + .bss %d + .noinit %d)"
+              % (sizes["flash"], sizes["text"], sizes["data"], sizes["ram"], sizes["data"],
+                 sizes["bss"], sizes["noinit"]))
+    assert sizes["flash"] <= build.FLASH_BUDGET_BYTES, sizes
+    assert sizes["ram"] <= build.RAM_BUDGET_BYTES, sizes
+
+
+def hex_data_bytes(path):
+    """Data bytes in an Intel HEX file: what avrdude writes to the flash."""
+    total = 0
+    for line in Path(path).read_text().split():
+        assert line.startswith(":"), line
+        record = bytes.fromhex(line[1:])
+        assert sum(record) & 0xFF == 0, line         # the record's checksum
+        if record[3] == 0x00:
+            total += record[0]
+    return total
+
+
+def test_size_command_agrees_with_the_hex_and_berkeley_figures(avr_build):
+    objdir, result = avr_build
+    assert result.returncode == 0, result.stderr[-4000:]
+    elf = objdir / "alex.elf"
+    out = run_alex(["firmware", "size", "--elf", str(elf), "--json"])
+    report = json.loads(out.stdout)
+    assert out.returncode == (0 if report["within_budget"] else 1), out.stderr
+    assert report["flash_bytes"] == hex_data_bytes(objdir / "alex.hex")
+    berkeley = subprocess.run(["avr-size", "-B", str(elf)], capture_output=True, text=True,
+                              timeout=60).stdout.splitlines()[1].split()
+    text, data, bss = (int(v) for v in berkeley[:3])
+    # Berkeley counts .noinit inside bss on the AVR; -A lists it apart.
+    assert report["sections"]["text"] == text
+    assert report["ram_bytes"] == data + bss
+    assert report["flash_budget_bytes"] == 16384 and report["ram_budget_bytes"] == 1024
+    text_out = run_alex(["firmware", "size", "--elf", str(elf)])
+    assert "flash" in text_out.stdout and "static RAM" in text_out.stdout
+
+
+def test_size_report_budget_edges():
+    at = build.size_report({"text": 16384, "data": 0, "bss": 1024, "noinit": 0,
+                            "flash": 16384, "ram": 1024})
+    assert at["within_budget"] and not at["within_goal"]
+    over = build.size_report({"text": 16385, "data": 0, "bss": 0, "noinit": 0,
+                              "flash": 16385, "ram": 0})
+    assert not over["within_budget"]
+    goal = build.size_report({"text": 12000, "data": 288, "bss": 700, "noinit": 68,
+                              "flash": 12288, "ram": 768})
+    assert goal["within_goal"]
+
+
+# -- the CLI's failures: one line, exit 2 -------------------------------------------------
+def one_line_error(result, *words):
+    assert result.returncode == 2, result.stdout + result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("alex: error: "), lines[0]
+    assert "Traceback" not in result.stderr
+    for word in words:
+        assert word in lines[0], lines[0]
+    return lines[0]
+
+
+def test_flash_without_avrdude(tmp_path):
+    result = run_alex(["firmware", "flash", "--port", "/dev/null"], env={"PATH": str(tmp_path)})
+    one_line_error(result, "avrdude not found", "apt-get install avrdude")
+
+
+def test_build_without_the_toolchain(tmp_path):
+    result = run_alex(["firmware", "build"], env={"PATH": str(tmp_path)})
+    one_line_error(result, "avr-g++", "gcc-avr", "arduino-mk", "arduino-core-avr")
+
+
+class _Captured:
+    def __init__(self, code, out, err):
+        self.returncode, self.stdout, self.stderr = code, out, err
+
+
+def alex_in_process(args, capsys):
+    code = cli.main(args)
+    captured = capsys.readouterr()
+    return _Captured(code, captured.out, captured.err)
+
+
+def test_flash_with_no_port_given_and_none_found(tmp_path, monkeypatch, capsys):
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    fake = bin_dir / "avrdude"          # must never run: the port is checked first
+    fake.write_text("#!/bin/sh\nexit 99\n")
+    fake.chmod(0o755)
+    firmware_hex = tmp_path / "alex.hex"
+    firmware_hex.write_text(":00000001FF\n")
+    (tmp_path / "dev").mkdir()
+    monkeypatch.setenv("PATH", str(bin_dir))
+    monkeypatch.setattr(build, "DEV_DIR", tmp_path / "dev")
+    result = alex_in_process(["firmware", "flash", "--hex", str(firmware_hex)], capsys)
+    one_line_error(result, "no serial port given and none found", "--port")
+    # Two candidates and no udev name: the user must choose.
+    (tmp_path / "dev" / "ttyACM0").touch()
+    (tmp_path / "dev" / "ttyUSB0").touch()
+    result = alex_in_process(["firmware", "flash", "--hex", str(firmware_hex)], capsys)
+    one_line_error(result, "several serial ports", "ttyACM0", "ttyUSB0")
+
+
+def test_flash_when_no_board_answers(tmp_path):
+    """A pty with nothing behind it stands for a port where no bootloader answers."""
+    require_tool("avrdude", "apt-get install avrdude")
+    firmware_hex = tmp_path / "alex.hex"
+    firmware_hex.write_text(":0400000000000000FC\n:00000001FF\n")
+    master, slave = os.openpty()
+    port = os.ttyname(slave)
+    try:
+        result = run_alex(["firmware", "flash", "--port", port, "--hex",
+                           str(firmware_hex), "--attempts", "1", "--timeout", "60"],
+                          timeout=120)
+    finally:
+        os.close(master)
+        os.close(slave)
+    one_line_error(result, "no board answered on " + port)
+
+
+def test_flash_a_port_that_does_not_exist(tmp_path):
+    require_tool("avrdude", "apt-get install avrdude")
+    firmware_hex = tmp_path / "alex.hex"
+    firmware_hex.write_text(":00000001FF\n")
+    result = run_alex(["firmware", "flash", "--port", str(tmp_path / "ttyACM7"), "--hex",
+                       str(firmware_hex)], timeout=120)
+    one_line_error(result, "cannot open", "ttyACM7")
+
+
+def test_flash_and_size_without_a_build(tmp_path):
+    result = run_alex(["firmware", "size", "--elf", str(tmp_path / "none.elf")])
+    one_line_error(result, "no ELF at", "alex firmware build")
+    if require_tool("avrdude", "apt-get install avrdude"):
+        result = run_alex(["firmware", "flash", "--port", "/dev/null", "--hex",
+                           str(tmp_path / "none.hex")])
+        one_line_error(result, "no firmware at", "alex firmware build")
+
+
+def test_cycles_without_the_harness(monkeypatch, capsys):
+    # As if host/firmware/cycles.py were absent, whether or not it exists yet.
+    monkeypatch.setitem(sys.modules, "host.firmware.cycles", None)
+    result = alex_in_process(["firmware", "cycles"], capsys)
+    one_line_error(result, "simavr harness is not built yet")
+
+
+def test_cycles_dispatches_to_the_harness(monkeypatch, capsys):
+    seen = []
+
+    class Harness:
+        @staticmethod
+        def cycles_command(args):
+            seen.append((args.elf, args.json))
+            return 0
+    monkeypatch.setitem(sys.modules, "host.firmware.cycles", Harness)
+    result = alex_in_process(["firmware", "cycles", "--elf", "x.elf", "--json", "c.json"], capsys)
+    assert result.returncode == 0, result.stderr
+    assert seen == [("x.elf", "c.json")]
