@@ -37,17 +37,23 @@ HOST_CXX     ?= g++
 HOST_FLAGS    = -std=c++11 -O1 -g -Wall -Wextra -Werror -fsanitize=address,undefined \
                 -fno-sanitize-recover=all
 HOST_BUILD    = build/host
-PYTHON       ?= $(firstword $(wildcard ../.venv/bin/python) python3)
+# The repository's venv if there is one (python3 -m venv .venv; dev.py makes it),
+# else python3 with pytest and hypothesis; `make test PYTHON=...` picks another.
+PYTHON       ?= $(firstword $(abspath $(wildcard ../.venv/bin/python)) python3)
 
 # The host drivers in test/ answer requests on stdin; the replay vectors and
 # the reference answers come from shared/, so the drivers are run by the
 # pytest modules that own them (tests/test_firmware_*.py). This target builds
-# each driver here first, so a compile error or warning shows without pytest,
+# each driver (every test/*.cpp) here first, so a compile error or warning shows without pytest,
 # then runs those modules, which compile them again with the same flags.
+# Every firmware test module but the AVR build's own (tests/test_firmware_build.py:
+# avr-gcc, not the host g++).
+HOST_TESTS    = $(filter-out tests/test_firmware_build.py,\
+                  $(patsubst ../%,%,$(sort $(wildcard ../tests/test_firmware_*.py))))
 .PHONY: test host_drivers
-host_drivers: $(HOST_BUILD)/replay_fuzzy_uno $(HOST_BUILD)/protocol_host
+host_drivers: $(patsubst test/%.cpp,$(HOST_BUILD)/%,$(wildcard test/*.cpp))
 $(HOST_BUILD)/%: test/%.cpp $(wildcard alex/src/*.h)
 	@mkdir -p $(HOST_BUILD)
 	$(HOST_CXX) $(HOST_FLAGS) -o $@ $<
 test: host_drivers
-	cd .. && $(PYTHON) -m pytest -q $(sort $(wildcard ../tests/test_firmware_*.py))
+	cd .. && $(PYTHON) -m pytest -q $(HOST_TESTS)
