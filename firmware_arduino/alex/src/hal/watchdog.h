@@ -2,8 +2,8 @@
 // resets the board, and the reset code (hal/reset.cpp) then stops the motors
 // before anything else runs.
 //
-// 60 ms (nominal; the watchdog's 128 kHz oscillator varies with voltage and
-// temperature) is six control periods: a pass normally takes well under
+// WDTO_60MS: 8K cycles of the watchdog's own 128 kHz oscillator, 64 ms
+// nominal (it varies with voltage and temperature), about six control periods: a pass normally takes well under
 // 1 ms, and the one long operation, an EEPROM write at 3.4 ms per byte, feeds
 // the watchdog byte by byte (hal/storage.cpp).
 #ifndef ALEX_HAL_WATCHDOG_H
