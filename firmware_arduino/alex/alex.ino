@@ -1,15 +1,18 @@
 // ALEX's Arduino Uno firmware: the hardware layer (src/hal/) around the robot
 // (src/robot.h, the C++ port of shared/drive/robot.py and its drive brain).
 //
-// Each loop pass: feed the watchdog, hand every received byte to the robot,
+// Each loop pass: feed the watchdog, hand the received bytes to the robot,
 // run robot.tick() with the encoder counts (the brain runs when its 10 ms
 // period is due), put its PWMs on the motors, then sleep until the next
 // interrupt (at most 1 ms: the clock's). No delay(), String, float or printf.
 //
 // What runs at reset, in order: hal/reset.cpp (.init3: motor inputs low,
-// drivers asleep, watchdog off), the C++ constructors (the robot), the
-// Arduino core's init(), then setup(). docs/firmware.md: wiring, timers,
-// safety, how to build and flash.
+// drivers asleep, watchdog off), the C++ constructors (the robot), main().
+// The sketch has its own main(): the Arduino core's would first call init(),
+// which starts Timer0's millis() interrupt and the ADC, neither used here
+// (272 B of flash and 9 B of RAM). docs/firmware.md: wiring, timers, safety,
+// how to build and flash.
+#include <avr/interrupt.h>
 #include "src/hal/clock.h"
 #include "src/hal/encoders.h"
 #include "src/hal/markers.h"
@@ -30,16 +33,23 @@ void setup() {
     encoders_init();
     clock_init();
     uart_init();
+    sei();
     robot.power_on(clock_ms());
     watchdog_start();
 }
 
 void loop() {
     watchdog_feed();
-    uint8_t received[UART_RX_CAPACITY];
-    const uint8_t n = uart_read(received, sizeof received);
     const uint32_t now_ms = clock_ms();
-    if (n) robot.receive(received, n, now_ms, uart_sink);
+    // A full ring is at most two runs of bytes (before and after its wrap);
+    // what arrives meanwhile waits for the next pass.
+    for (uint8_t run = 0; run < 2; ++run) {
+        const uint8_t *received;
+        const uint8_t n = uart_peek(received);
+        if (!n) break;
+        robot.receive(received, n, now_ms, uart_sink);
+        uart_consume(n);
+    }
     int32_t left_ticks;
     int32_t right_ticks;
     encoders_read(left_ticks, right_ticks);
@@ -48,4 +58,9 @@ void loop() {
     marker_tick_end(robot.ticked());
     motors_write(robot.left_pwm(), robot.right_pwm());
     idle_until_interrupt();
+}
+
+int main() {
+    setup();
+    for (;;) loop();
 }

@@ -9,7 +9,7 @@ static const int16_t PWM_MAX = 255;
 void motors_init() {
     // Outputs already driven low by hal/reset.cpp; the compare outputs stay
     // disconnected until a wheel gets a non-zero PWM.
-    TIMSK0 = 0;                          // the core's millis() interrupt: one time base only (Timer2)
+    TIMSK0 = 0;                          // no timer interrupt here: Timer2 is the one time base
     TCCR0A = _BV(WGM01) | _BV(WGM00);    // fast PWM, TOP 0xFF
     TCCR0B = _BV(CS01) | _BV(CS00);      // clk/64
     OCR0A = 0;

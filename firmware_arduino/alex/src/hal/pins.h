@@ -3,9 +3,9 @@
 //
 // Timers:
 //   Timer0  fast PWM, clk/64 (976.6 Hz): the left motor, OC0B = D5 and OC0A = D6.
-//           Its overflow interrupt (the Arduino core's millis()) is turned off:
-//           the firmware keeps one time base, Timer2, so millis(), micros() and
-//           delay() must not be used.
+//           The Arduino core's millis() does not run (the sketch's main() never
+//           calls the core's init()): the firmware keeps one time base, Timer2,
+//           so millis(), micros() and delay() must not be used.
 //   Timer1  8-bit fast PWM, clk/64 (976.6 Hz, the same as Timer0 so both wheels
 //           see the same driver behaviour): the right motor, OC1A = D9, OC1B = D10.
 //   Timer2  CTC, clk/64, OCR2A = 249: an interrupt every 1.000 ms exactly, the

@@ -27,20 +27,18 @@ void uart_init() {
     UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
 }
 
-uint8_t uart_read(uint8_t *data, uint8_t max_n) {
-    uint8_t tail = rx_tail;
+uint8_t uart_peek(const uint8_t *&data) {
+    const uint8_t tail = rx_tail;
     const uint8_t head = rx_head;
-    uint8_t n = 0;
-    while (tail != head && n < max_n) {
-        data[n++] = rx_ring[tail];
-        tail = (uint8_t)((tail + 1) & MASK);
-    }
-    rx_tail = tail;
-    return n;
+    data = &rx_ring[tail];
+    // Up to the head, or to the ring's end when the bytes wrap round.
+    return (uint8_t)(head >= tail ? head - tail : UART_RING_BYTES - tail);
 }
 
+void uart_consume(uint8_t n) { rx_tail = (uint8_t)((rx_tail + n) & MASK); }
+
 uint8_t uart_tx_room() {
-    return (uint8_t)(UART_RX_CAPACITY - ((uint8_t)(tx_head - tx_tail) & MASK));
+    return (uint8_t)(UART_RING_CAPACITY - ((uint8_t)(tx_head - tx_tail) & MASK));
 }
 
 // One byte from the TX ring into the data register (the UDRE ISR's work).

@@ -14,11 +14,15 @@
 namespace alex_hal {
 
 static const uint8_t UART_RING_BYTES = 64;  // a power of two: indices wrap by masking
-static const uint8_t UART_RX_CAPACITY = UART_RING_BYTES - 1;
+static const uint8_t UART_RING_CAPACITY = UART_RING_BYTES - 1;
 
 void uart_init();
-// Moves up to max_n received bytes into data; returns how many.
-uint8_t uart_read(uint8_t *data, uint8_t max_n);
+// The oldest received bytes, in place: points data at them and returns how
+// many lie contiguous in the ring (0: none). They stay valid, and the ISR
+// does not touch them, until uart_consume() gives them back; so the robot
+// reads them where they are, without a copy on the stack.
+uint8_t uart_peek(const uint8_t *&data);
+void uart_consume(uint8_t n);
 // Free bytes in the TX ring: what can be written without waiting.
 uint8_t uart_tx_room();
 // Queues n bytes; waits for room while the ring is full. The wait is bounded
