@@ -1,6 +1,7 @@
 // The first code after any reset (power-on, the reset button, the bootloader
-// jumping in, the watchdog): before RAM is initialised, before C++
-// constructors and main(), the motor inputs are driven low and the drivers put to sleep, and the watchdog is turned off.
+// jumping in, the watchdog): before RAM is initialised, before the C++
+// constructors and main(), the motor inputs are driven low, the drivers put
+// to sleep and the watchdog turned off.
 //
 // Why .init3: after a watchdog reset the watchdog stays enabled at its
 // shortest timeout (15 ms) until software clears WDRF in MCUSR; without this
