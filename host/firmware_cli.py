@@ -1,7 +1,8 @@
 """`alex firmware`: the Uno firmware from this machine.
 
     alex firmware build [-v]                    make -C firmware_arduino
-    alex firmware size [--elf PATH] [--json]    flash and static RAM against the budgets
+    alex firmware size [--elf PATH] [--json] [--symbols N]   flash and static RAM against
+                                                the budgets, and the N largest symbols
     alex firmware flash [--port P] [--attempts N] [--timeout S]
     alex firmware cycles [--elf PATH] [--json FILE]   cycles in simavr (tools/uno_sim)
 
@@ -35,6 +36,8 @@ def register(subparsers):
     size.add_argument("--elf", default=None, metavar="PATH",
                       help="the ELF (default firmware_arduino/build/alex.elf)")
     size.add_argument("--json", action="store_true", help="print the figures as JSON")
+    size.add_argument("--symbols", type=_whole(1, 10000, "--symbols"), default=0, metavar="N",
+                      help="also list the N largest symbols (avr-nm --size-sort)")
     size.set_defaults(func=_size)
 
     flash = commands.add_parser("flash", help="write build/alex.hex to an Uno with avrdude")
@@ -81,12 +84,18 @@ def _build(args):
 def _size(args):
     elf = args.elf or build.ELF
     report = build.size_report(build.elf_sizes(elf))
+    symbols = build.largest_symbols(elf, args.symbols) if args.symbols else []
     if args.json:
+        if args.symbols:
+            report["symbols"] = [{"bytes": n, "kind": kind, "name": name}
+                                 for n, kind, name in symbols]
         print(json.dumps(dict(report, elf=str(elf)), indent=2, sort_keys=True))
     else:
         print(str(elf))
         for line in build.size_lines(report):
             print(line)
+        for n, kind, name in symbols:
+            print("%7d %s %s" % (n, kind, name))
     return 0 if report["within_budget"] else 1
 
 

@@ -241,3 +241,21 @@ def test_cycles_dispatches_to_the_harness(monkeypatch, capsys):
     result = alex_in_process(["firmware", "cycles", "--elf", "x.elf", "--json", "c.json"], capsys)
     assert result.returncode == 0, result.stderr
     assert seen == [("x.elf", "c.json")]
+
+
+def test_size_lists_the_largest_symbols(avr_build):
+    objdir, result = avr_build
+    assert result.returncode == 0, result.stderr[-4000:]
+    elf = objdir / "alex.elf"
+    out = run_alex(["firmware", "size", "--elf", str(elf), "--json", "--symbols", "6"])
+    symbols = json.loads(out.stdout)["symbols"]
+    assert len(symbols) == 6
+    sizes = [s["bytes"] for s in symbols]
+    assert sizes == sorted(sizes, reverse=True) and sizes[0] > 0
+    # The vectors and the robot are there under their own names.
+    everything = build.largest_symbols(elf, 10000)
+    names = [name for _, _, name in everything]
+    assert any(name.startswith("__vector_") for name in names)
+    assert sum(n for n, kind, _ in everything if kind in "Bb") <= json.loads(out.stdout)["ram_bytes"]
+    text_out = run_alex(["firmware", "size", "--elf", str(elf), "--symbols", "3"])
+    assert len(text_out.stdout.splitlines()) == 3 + 3, text_out.stdout

@@ -121,6 +121,27 @@ def elf_sizes(elf=ELF):
     return sizes
 
 
+def largest_symbols(elf=ELF, count=20):
+    """The count largest symbols of the ELF, largest first: (bytes, kind, name)
+    from avr-nm --size-sort -C; kind is nm's letter (T/t code, B/b RAM, D/d
+    initialised data)."""
+    avr_nm = _tool("avr-nm", "binutils-avr")
+    try:
+        result = subprocess.run([avr_nm, "--size-sort", "-C", "-r", "-S", str(elf)],
+                                capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        raise FirmwareError("avr-nm did not finish within 60 s") from None
+    if result.returncode != 0:
+        raise FirmwareError("avr-nm cannot read %s: %s"
+                            % (elf, (result.stderr.strip().splitlines() or ["?"])[-1]))
+    symbols = []
+    for line in result.stdout.splitlines():
+        match = re.match(r"^[0-9a-f]+ ([0-9a-f]+) (\w) (.+)$", line)
+        if match:
+            symbols.append((int(match.group(1), 16), match.group(2), match.group(3)))
+    return symbols[:count]
+
+
 def size_report(sizes):
     """The figures against the budgets and goals, as a dict ready for JSON."""
     return {
