@@ -289,26 +289,34 @@ class PID:
 
 
 def integrate_q12(limits, integral_q12, increment_q12, p_plus_d_q12):
+    """integrate_within in Q12, with limits.out_min_q12, out_max_q12,
+    integral_min_q12 and integral_max_q12 (PIDFixed's)."""
+    return integrate_within(integral_q12, increment_q12, p_plus_d_q12, limits.out_min_q12,
+                            limits.out_max_q12, limits.integral_min_q12, limits.integral_max_q12)
+
+
+def integrate_within(integral, increment, p_plus_d, out_min, out_max, integral_min,
+                     integral_max):
     """The integral after one increment, with the anti-windup of PID.update:
     never integrate further into saturation than the output limit needs, then
-    clamp to the output range (widened to include 0). limits holds
-    out_min_q12, out_max_q12, integral_min_q12 and integral_max_q12. Shared by
-    PIDFixed and the Uno's fuzzy-PID (shared/fuzzy_pid_uno.py)."""
-    if increment_q12 > 0:
-        ceiling_q12 = limits.out_max_q12 - p_plus_d_q12
-        if ceiling_q12 < integral_q12:
-            ceiling_q12 = integral_q12
-        integral_q12 = integral_q12 + increment_q12
-        if integral_q12 > ceiling_q12:
-            integral_q12 = ceiling_q12
-    elif increment_q12 < 0:
-        floor_q12 = limits.out_min_q12 - p_plus_d_q12
-        if floor_q12 > integral_q12:
-            floor_q12 = integral_q12
-        integral_q12 = integral_q12 + increment_q12
-        if integral_q12 < floor_q12:
-            integral_q12 = floor_q12
-    return saturate(integral_q12, limits.integral_min_q12, limits.integral_max_q12)
+    clamp to the output range (widened to include 0). Any one fixed-point
+    format for every argument. Shared by PIDFixed and the Uno's PID
+    (shared/pid_uno.py)."""
+    if increment > 0:
+        ceiling = out_max - p_plus_d
+        if ceiling < integral:
+            ceiling = integral
+        integral = integral + increment
+        if integral > ceiling:
+            integral = ceiling
+    elif increment < 0:
+        floor = out_min - p_plus_d
+        if floor > integral:
+            floor = integral
+        integral = integral + increment
+        if integral < floor:
+            integral = floor
+    return saturate(integral, integral_min, integral_max)
 
 
 def _shift_round(value, shift):

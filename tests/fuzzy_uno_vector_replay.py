@@ -5,7 +5,7 @@ micropython binary runs the very same functions (tests/test_fuzzy_pid_uno.py).
 """
 from shared.fuzzy.uniform import UniformCentroid
 from shared.fuzzy_pid_rules import build_seed_system
-from shared.fuzzy_pid_uno import seed_fuzzy_pid_uno
+from shared.fuzzy_pid_uno import uno_controller
 
 
 def replay_centroid(rows):
@@ -24,7 +24,8 @@ def replay_centroid(rows):
 def replay_case(case):
     """None, or (step index, step, state) at the first mismatch."""
     c = case["config"]
-    controller = seed_fuzzy_pid_uno(c["axis"], c["pwm_limit"])
+    controller = uno_controller(c["pwm_limit"], c["gains_q16"], c["ke_q16"], c["kec_q16"],
+                                c["scales_q16"], c["fuzzy"])
     index = 0
     for step in case["steps"]:
         op = step[0]
@@ -32,6 +33,8 @@ def replay_case(case):
             controller.update(step[1], step[2])
         elif op == "gains":
             controller.set_gain_mantissas(step[1], step[2], step[3], step[4])
+        elif op == "configure":
+            controller.configure_q16(step[1:4], step[4], step[5], step[6:9], step[9], step[10])
         elif op == "manual":
             controller.set_manual(step[1])
         elif op == "auto":
@@ -40,7 +43,7 @@ def replay_case(case):
             controller.reset(step[1])
         else:
             return index, step, "unknown op"
-        state = [controller.output, controller.integral_q12] + list(controller.gains)
+        state = [controller.output, controller.integral_q16] + list(controller.gains)
         if state != step[-5:]:
             return index, step, state
         index += 1

@@ -3,6 +3,8 @@ import json
 
 import pytest
 
+from shared.pid_uno import GAIN_FRACTION_BITS
+
 from host.twin import compare
 from shared.drive import config
 
@@ -49,7 +51,10 @@ def test_pid_stiff_sits_at_the_top_of_the_fuzzy_range():
     plain = compare.build_gains(base, "pid").to_wire()
     scales = [s / 65536.0 for s in plain[9:12]]
     for g in range(3):
-        assert stiff[g] / 65536.0 == pytest.approx(base[0][g] + 3 * scales[g], abs=1e-4)
+        # base + 3 scales, each rounded to the gain's binary point (shared/pid_uno.py)
+        resolution = 1.0 / (1 << GAIN_FRACTION_BITS[g])
+        assert stiff[g] / 65536.0 == pytest.approx(base[0][g] + 3 * scales[g],
+                                                   abs=4 * resolution)
     assert stiff[6] == 0
 
 

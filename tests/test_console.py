@@ -74,16 +74,17 @@ def test_a_good_script_runs_every_command_and_exits_0(tmp_path):
                                          for name in PARAM_FIELDS)]
 
 
-def test_gains_set_shows_the_gains_as_the_wire_quantised_them(tmp_path):
+def test_gains_set_shows_the_gains_as_the_robot_applied_them(tmp_path):
     """A gain that Q16.16 cannot hold exactly comes back as its nearest step,
-    and the console shows that step, after `gains set` and from the robot."""
+    and one finer than the robot's binary point (Kd at 2**-8) as the robot's;
+    the console shows what the robot applied, after `gains set` and from GET_GAINS."""
     path = script(tmp_path, "gains set ki_f=0.001 kd_a=0.3\ngains\n")
     result = run_alex(["console", "alexpeer://", "--script", path])
     assert result.returncode == 0, result.stdout + result.stderr
     expected = gains_from_wire(dict(zip(m.BY_NAME["SET_GAINS"].field_names,
                                         DEFAULT_GAINS.to_wire())))
-    expected.update(ki_f=q16(0.001), kd_a=q16(0.3))
-    assert q16(0.001) != 0.001 and q16(0.3) != 0.3  # neither is a Q16.16 step
+    expected.update(ki_f=q16(0.001), kd_a=round(0.3 * 256) / 256.0)
+    assert q16(0.001) != 0.001 and q16(0.3) != round(0.3 * 256) / 256.0
     assert transcript(result.stdout) == [("gains set ki_f=0.001 kd_a=0.3", gains_lines(expected)),
                                          ("gains", gains_lines(expected))]
 

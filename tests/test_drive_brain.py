@@ -10,6 +10,7 @@ from shared.drive.odometry import Odometry, cos_q14, sin_q14
 from shared.drive.profile import ONE_Q10, SPEED_LIMIT_Q10, TrapezoidProfile
 from shared.kinematics import DriveGeometry, Odometry as FloatOdometry
 from shared.protocol import messages as m
+from shared.pid_uno import mantissa_from_q16
 from unit_plant import UnitPlant
 
 
@@ -117,8 +118,9 @@ def test_new_gains_mid_motion_are_bumpless():
         if change == "bumpless":
             brain.set_gains(config.Gains.from_wire(gains))
         elif change == "raw":
-            brain.controllers[config.AXIS_FORWARD][0].pid.set_tunings(gains[0], gains[1],
-                                                                        gains[2])
+            brain.controllers[config.AXIS_FORWARD][0].controller.set_gain_mantissas(
+                mantissa_from_q16(gains[0], 0), mantissa_from_q16(gains[1], 1),
+                mantissa_from_q16(gains[2], 2), False)
         return run(brain, plant, 1)[0], error
     unchanged, error = next_pwm(None)
     bumpless, _ = next_pwm("bumpless")
@@ -132,14 +134,17 @@ def test_new_gains_mid_motion_are_bumpless():
 def test_get_gains_reports_the_gains_as_applied():
     brain = DriveBrain()
     gains = list(config.DEFAULT_GAINS.to_wire())
-    gains[0] = 1000 * 65536 - 7   # 26 significant bits: PIDFixed keeps 15
+    gains[0] = 12 * 65536 + 100   # kp is held at 2**-8: the 100 / 65536 is rounded off
+    gains[2] = 4 * 65536 + 200    # kd too, to 4 + 256 / 65536
     brain.set_gains(config.Gains.from_wire(gains))
     applied = brain.applied_gains().to_wire()
-    assert applied[0] != gains[0] and abs(applied[0] - gains[0]) <= 1 << 11
-    assert applied[1:] == tuple(gains[1:])
+    assert applied[0] == 12 * 65536 and applied[2] == 4 * 65536 + 256
+    assert applied[1] == gains[1] and applied[3:] == tuple(gains[3:])
 
 
 def test_gains_the_fixed_path_cannot_hold_are_refused_and_nothing_changes():
+    # (On the wire, SET_GAINS's field ranges already refuse these: the brain
+    # refuses them too when they come another way.)
     brain = DriveBrain()
     before = brain.applied_gains().to_wire()
     gains = list(config.DEFAULT_GAINS.to_wire())

@@ -10,15 +10,16 @@ import sys
 from conftest import REPO_ROOT, VECTORS_DIR, require_tool
 
 SOURCE = REPO_ROOT / "firmware_arduino" / "test" / "replay_fuzzy_uno.cpp"
-OPS = {"update": "U", "gains": "G", "manual": "M", "auto": "A", "reset": "R"}
+OPS = {"update": "U", "gains": "G", "configure": "F", "manual": "M", "auto": "A", "reset": "R"}
 
 
 def vector_lines():
     data = json.loads((VECTORS_DIR / "fuzzy_pid_uno.json").read_text())
     lines = ["C " + " ".join(str(v) for v in row) for row in data["centroid"]]
     for case in data["cases"]:
-        axis = 0 if case["config"]["axis"] == "forward" else 1
-        lines.append("K %d %d" % (axis, case["config"]["pwm_limit"]))
+        c = case["config"]
+        lines.append("K %d " % c["pwm_limit"] + " ".join(str(v) for v in c["gains_q16"] + [
+            c["ke_q16"], c["kec_q16"]] + c["scales_q16"] + [c["fuzzy"]]))
         for step in case["steps"]:
             lines.append(OPS[step[0]] + " " + " ".join(str(int(v)) for v in step[1:]))
     return lines, len(data["centroid"]) + sum(len(c["steps"]) for c in data["cases"])
@@ -63,3 +64,6 @@ def test_avr_replay_is_bit_identical_and_within_the_cycle_budget(tmp_path):
     assert update["n"] > 1000
     assert update["median"] <= 2500, update
     assert update["max"] <= 3000, update
+    pid = report["pid_step"]                       # the brain with the fuzzy layer off
+    assert pid["n"] > 100
+    assert pid["median"] <= 500, pid

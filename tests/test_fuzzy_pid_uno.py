@@ -18,9 +18,13 @@ from shared.fuzzy.system import FuzzySystem, Rule, Variable
 from shared.fuzzy.terms import Term
 from shared.fuzzy.uniform import (AREA_MAX_Q13, AREA_MIN_Q13, RECIP_Q28, NotUniformError,
                                   UniformCentroid)
-from shared.fuzzy_pid import FuzzyTuning, seed_fuzzy_pid_fixed
+from shared.fixed import to_fixed
+from shared.fuzzy_pid import (SEED_ERROR_MAX_TICKS, SEED_ERROR_STEP_MAX_TICKS, FuzzyTuning,
+                              seed_fuzzy_pid_fixed, seed_gains)
 from shared.fuzzy_pid_rules import build_seed_system
-from shared.fuzzy_pid_uno import FuzzyPIDUno, seed_fuzzy_pid_uno
+from shared.fuzzy_pid_uno import (INPUT_Q16_MAX, INPUT_Q16_MIN, FuzzyPIDUno, seed_fuzzy_pid_uno,
+                                  uno_controller)
+from shared.pid_uno import GAIN_FRACTION_BITS, GAIN_MAX_Q16, mantissa_from_q16
 
 VECTORS = VECTORS_DIR / "fuzzy_pid_uno.json"
 SEED = build_seed_system()
@@ -87,14 +91,19 @@ errors = st.lists(st.tuples(st.integers(-130, 130), st.integers(-30, 30)),
 @given(errors)
 def test_controller_deltas_are_within_half_a_percent_from_ticks(pairs):
     """End to end: integer error and change in ticks, through the input mapping
-    and the closed form, against the float exact centroid at ke*e and kec*change."""
+    and the closed form, against the float exact centroid at ke*e and kec*change,
+    with ke and kec as the controller holds them (whole Q12 steps per tick: the
+    wire's ke of 0.03 is held as 123 / 4096, 0.1 % off; docs/protocol.md)."""
     controller = seed_fuzzy_pid_uno("forward")
-    tuning = controller.tuning
+    ke, kec = (m / 4096.0 for m in controller.input_m)
+    tuning = FuzzyTuning.around(seed_gains("forward"), SEED_ERROR_MAX_TICKS,
+                                SEED_ERROR_STEP_MAX_TICKS)
+    assert abs(ke - tuning.ke) <= 0.5 / 4096 and abs(kec - tuning.kec) <= 0.5 / 4096
     for e, change in pairs:
         controller.reset(0)
         controller.update(0, -(e - change))          # first step: error e - change
         controller.update(0, -e)                     # error e, change `change`
-        expected = SEED.evaluate([tuning.ke * e, tuning.kec * change], "exact")
+        expected = SEED.evaluate([ke * e, kec * change], "exact")
         for g in range(3):
             j = controller.order[g]
             got = controller.centroid.output_value(j, controller.offsets_q12[j])
@@ -178,7 +187,7 @@ def test_refuses_partitions_that_are_not_uniform(index, terms, words):
     assert "not-uniform" in str(caught.value)            # it names the system
     assert isinstance(caught.value, ConfigError)
     with pytest.raises(NotUniformError):
-        FuzzyPIDUno((8.0, 0.001, 1.0), seed_fuzzy_pid_uno().tuning, -255, 255, system)
+        FuzzyPIDUno(-255, 255, system)
 
 
 def test_refuses_rule_bases_that_are_not_a_full_grid_of_and_rules():
@@ -224,9 +233,10 @@ def test_every_step_keeps_ints_within_2_pow_30_and_the_documented_int16_ranges()
 
     for case in data["cases"]:
         c = case["config"]
-        controller = seed_fuzzy_pid_uno(c["axis"], c["pwm_limit"])
+        controller = uno_controller(c["pwm_limit"], c["gains_q16"], c["ke_q16"], c["kec_q16"],
+                                    c["scales_q16"], c["fuzzy"])
         old = sys.gettrace()
-        with IntsWithin2Pow30(("uniform.py", "fuzzy_pid_uno.py", "fixed.py")):
+        with IntsWithin2Pow30(("uniform.py", "fuzzy_pid_uno.py", "pid_uno.py", "fixed.py")):
             tracer = sys.gettrace()
 
             def both(frame, event, arg):
@@ -234,6 +244,9 @@ def test_every_step_keeps_ints_within_2_pow_30_and_the_documented_int16_ranges()
                 return tracer(frame, event, arg)
             sys.settrace(both)
             for step in case["steps"]:
+                if step[0] == "configure":
+                    controller.configure_q16(step[1:4], step[4], step[5], step[6:9], step[9],
+                                             step[10])
                 if step[0] == "update":
                     controller.update(step[1], step[2])
                     for value in (controller.offsets_q12 + controller.gains
@@ -289,27 +302,45 @@ def test_interface_and_bumpless_gain_change():
     output = controller.update(50, 0)
     assert isinstance(output, int) and -255 <= output <= 255
     controller.update(50, 10)
-    total = controller.p_q12 + controller.integral_q12 + controller.d_q12
-    controller.set_gains(10.0, 0.0015, 1.2)            # bumpless by default
-    assert controller.p_q12 + controller.integral_q12 + controller.d_q12 == pytest.approx(
+    total = controller.p_q16 + controller.integral_q16 + controller.d_q16
+    controller.set_gain_mantissas(2560, 100, 300)         # bumpless by default
+    assert controller.p_q16 + controller.integral_q16 + controller.d_q16 == pytest.approx(
         total, abs=2)
-    with pytest.raises(ConfigError, match="outside its range"):
-        controller.set_gains(13.0, 0.001, 1.0)          # kp's range is [4, 12]
+    assert controller.base_m == [2560, 100, 300]
+    controller.set_gain_mantissas(9000, 0, 0)              # clamped to kp's reach [4, 12]
+    assert controller.base_m[0] == controller.max_m[0] == 8 * 256 + 3 * controller.slope_m[0]
+    assert 12 * 256 - 3 <= controller.max_m[0] <= 12 * 256 + 3
+    controller.set_gain_mantissas(2560, 100, 300)
     controller.set_manual(77)
     assert controller.update(50, 20) == 77
     controller.set_auto(50, 20)
-    assert controller.p_q12 + controller.integral_q12 == 77 << 12
+    assert controller.p_q16 + controller.integral_q16 == 77 << 16
     controller.reset(5)
-    assert controller.output == 0 and controller.integral_q12 == 0
+    assert controller.output == 0 and controller.integral_q16 == 0
 
 
-def test_exponents_are_fixed_by_the_ranges():
+def test_gain_formats_are_fixed_and_the_ranges_refused_whole():
+    """Every gain at its fixed binary point, whatever its value: a configuration
+    outside what the formats hold is refused and changes nothing."""
+    assert GAIN_FRACTION_BITS == (8, 16, 8)
     forward = seed_fuzzy_pid_uno("forward")
-    # kp in [4, 12]: 12 * 2**11 < 2**15; ki in [0, 0.002]: 2**23; kd in [0.5, 1.5]: 2**14
-    assert forward.exponents == [11, 23, 14]
-    tuning = FuzzyTuning(0.03, 0.15, (1.0, 0.0, 0.1), ((0.0, 40000.0), (0, 0), (0, 1)))
-    with pytest.raises(ConfigError, match="int16 mantissa"):
-        FuzzyPIDUno((1.0, 0.0, 0.5), tuning, -255, 255)
+    kp_q16, ki_q16, kd_q16 = (to_fixed(g, 16) for g in seed_gains("forward"))
+    assert forward.base_m == [mantissa_from_q16(kp_q16, 0), mantissa_from_q16(ki_q16, 1),
+                              mantissa_from_q16(kd_q16, 2)] == [2048, 66, 256]
+    before = (list(forward.base_m), list(forward.min_m), list(forward.max_m),
+              list(forward.input_m), forward.fuzzy)
+    for gains, ke, kec, scales in (((GAIN_MAX_Q16[0] + 1, 0, 0), 8, 8, (0, 0, 0)),
+                                   ((0, GAIN_MAX_Q16[1] + 1, 0), 8, 8, (0, 0, 0)),
+                                   ((0, 0, 0), INPUT_Q16_MIN - 1, 8, (0, 0, 0)),
+                                   ((0, 0, 0), 8, INPUT_Q16_MAX + 1, (0, 0, 0)),
+                                   ((0, 0, 0), 8, 8, (0, 0, -1))):
+        with pytest.raises(ConfigError, match="outside"):
+            forward.configure_q16(gains, ke, kec, scales, False)
+        assert (forward.base_m, forward.min_m, forward.max_m, forward.input_m,
+                forward.fuzzy) == before
+    top = FuzzyPIDUno(-255, 255)
+    top.configure_q16(GAIN_MAX_Q16, INPUT_Q16_MAX, INPUT_Q16_MAX, GAIN_MAX_Q16, True)
+    assert top.base_m == [32767, 32767, 32767] and top.input_m == [32767, 32767]
 
 
 # -- golden vectors -------------------------------------------------------------------------

@@ -56,7 +56,8 @@ def test_anything_else_is_no_switch(value):
 
 
 def current_gains():
-    return dict((name, 0) for name in m.BY_NAME["SET_GAINS"].field_names)
+    from shared.drive.config import DEFAULT_GAINS
+    return dict(zip(m.BY_NAME["SET_GAINS"].field_names, DEFAULT_GAINS.to_wire()))
 
 
 @pytest.mark.parametrize("word", ["on", "yes", "true", "1"])

@@ -333,9 +333,13 @@ def test_a_frame_too_short_for_a_header_gets_no_answer_but_is_counted():
 
 def test_set_and_get_gains_and_params_round_trip():
     robot = Robot()
-    gains = (9 << 16, 70, 2 << 16, 21 << 16, 5, 90000, 1, 1 << 15, 1 << 14, 3 << 16, 1, 2)
+    gains = (9 << 16, 72, 2 << 16, 21 << 16, 4, 90112, 1, 1 << 15, 1 << 14, 3 << 16, 1, 2)
     assert robot.send("SET_GAINS", gains)[0] == "ACK"
     assert robot.send("GET_GAINS")[2] == gains
+    # kp and kd are held at 2**-8 (ki at 2**-16): GET_GAINS tells what was applied.
+    finer = (9 << 16, 70, (2 << 16) + 100) + gains[3:]
+    assert robot.send("SET_GAINS", finer)[0] == "ACK"
+    assert robot.send("GET_GAINS")[2] == (9 << 16, 70, 2 << 16) + gains[3:]
     params = (66000, 150000, 390, 60, 25)
     assert robot.send("SET_PARAMS", params)[0] == "ACK"
     assert robot.send("GET_PARAMS")[2] == params
@@ -429,7 +433,7 @@ print("turning+telemetry", measure(1500, 400), m.STATE_NAMES[r.state], r.endpoin
 cmd(7, "STOP", (), 2000)
 cmd(8, "SET_GAINS", (12 << 16, 16384, 4 << 16, 12 << 16, 16384, 4 << 16, 1, 1966, 9830, 87381, 22, 43690), 2000)
 cmd(9, "MOVE", (3000, 150), 2000)
-print("fuzzy+telemetry", measure(2000, 400), m.STATE_NAMES[r.state], r.brain.left_controller.fuzzy is not None)
+print("fuzzy+telemetry", measure(2000, 400), m.STATE_NAMES[r.state], r.brain.left_controller.controller.fuzzy)
 cmd(10, "STOP", (), 2500)
 cmd(11, "DRIVE_OPEN_LOOP", (120, -90, 0), 2500)
 print("driving+telemetry", measure(2500, 400), m.STATE_NAMES[r.state], r.brain.last_left)
@@ -520,14 +524,20 @@ def test_a_leading_zero_after_boot_and_after_a_reject_and_only_then():
     assert responder.receive(hello, 30)[:1] == b"\x00"
 
 
-def test_gains_and_geometry_the_integer_path_cannot_hold_are_nacked_with_detail_255():
+def test_gains_beyond_the_uno_and_geometry_it_cannot_hold_are_nacked():
+    """Gains: SET_GAINS's ranges are what the Uno's formats hold, so the field
+    is named. Geometry: no one field is at fault, so detail 255."""
     robot = Robot()
     gains_before = robot.send("GET_GAINS")[2]
     params_before = robot.send("GET_PARAMS")[2]
     fuzzy_without_ke = list(DEFAULT_GAINS)
-    fuzzy_without_ke[6], fuzzy_without_ke[7] = 1, 0
+    fuzzy_without_ke[6], fuzzy_without_ke[7] = 1, 7   # ke below 1/8192
     reply = robot.send("SET_GAINS", tuple(fuzzy_without_ke))
-    assert reply[0] == "NACK" and reply[2][1:3] == (m.ERR_OUT_OF_RANGE, m.NO_DETAIL)
+    assert reply[0] == "NACK" and reply[2][1:3] == (m.ERR_OUT_OF_RANGE, 7)
+    too_stiff = list(DEFAULT_GAINS)
+    too_stiff[0] = m.Q16_MAX_KP_KD + 1
+    reply = robot.send("SET_GAINS", tuple(too_stiff))
+    assert reply[0] == "NACK" and reply[2][1:3] == (m.ERR_OUT_OF_RANGE, 0)
     one_tick_per_turn = (10000, 140000, 1, 40, 30)   # 31 mm of travel per tick
     reply = robot.send("SET_PARAMS", one_tick_per_turn)
     assert reply[0] == "NACK" and reply[2][1:3] == (m.ERR_OUT_OF_RANGE, m.NO_DETAIL)

@@ -130,12 +130,17 @@ def test_four_step_follows_the_seed_method():
     assert records[1].pid == (kp1 / 2.0, 0.0, 0.0)
     assert records[2].pid[0] == kp1 / 2.0 and records[2].pid[1] > 0
     assert records[3].pid[:2] == records[2].pid[:2]
-    # Step 1 stopped at the first Kp that oscillates: the one before did not.
+    # Step 1 stopped at the first Kp that oscillates, the one before did not;
+    # or no Kp up to the ladder's top (the Uno's limit) oscillates, and it says so.
     at = tune.KP_LADDER.index(kp1)
     if at:
         before = tune.run_step(config.AXIS_FORWARD, (tune.KP_LADDER[at - 1], 0, 0))
         assert not tune.oscillates(before)
-    assert tune.oscillates(tune.run_step(config.AXIS_FORWARD, (kp1, 0, 0)))
+    if "no oscillation up to" in records[0].text:
+        assert kp1 == tune.KP_LADDER[-1]
+        assert not tune.oscillates(tune.run_step(config.AXIS_FORWARD, (kp1, 0, 0)))
+    else:
+        assert tune.oscillates(tune.run_step(config.AXIS_FORWARD, (kp1, 0, 0)))
     # Step 3's Ki corrects the offset to within a tick.
     assert records[2].metrics["steady_state_error_ticks"] <= 1
     table = tune.format_step_table(records, "forward")

@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""Generates firmware_arduino/alex/src/fuzzy_pid_uno_tables.h from shared/:
-the seed system's uniform partition, its per-cell rule plans, the reciprocal
-table, and each seed axis's configuration as compile-time constants
-(shared/fuzzy_pid_uno.py's seed_fuzzy_pid_uno). Never edit the header by hand.
+"""Generates two firmware headers from shared/ (never edit them by hand):
+  firmware_arduino/alex/src/pid_uno_formats.h: the Uno PID's fixed binary
+      points, term shifts and limits (shared/pid_uno.py);
+  firmware_arduino/alex/src/fuzzy_pid_uno_tables.h: the seed system's uniform
+      partition, its per-cell rule plans, the reciprocal table and the fuzzy
+      layer's formats (shared/fuzzy/uniform.py, shared/fuzzy_pid_uno.py).
 
 In each cell the rules are numbered r = 0: (i, m), 1: (i, m+1), 2: (i+1, m),
 3: (i+1, m+1); their 4 strengths take only 3 values, X = min(hi_a, hi_b),
@@ -24,14 +26,17 @@ if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
 from shared.fuzzy.uniform import RECIP_Q28, UniformCentroid  # noqa: E402
-from shared.fuzzy_pid import SEED_AXES  # noqa: E402
 from shared.fuzzy_pid_rules import build_seed_system  # noqa: E402
-from shared.fuzzy_pid_uno import (ERROR_LIMIT, INPUT_LIMIT, TERM_FRACTION_BITS,  # noqa: E402
-                                  TERM_LIMIT_Q12, seed_fuzzy_pid_uno)
+from shared.fuzzy_pid_uno import (INPUT_FRACTION_BITS, INPUT_Q16_MAX,  # noqa: E402
+                                  INPUT_Q16_MIN, SLOPE_FRACTION_BITS, FuzzyPIDUno)
+from shared.pid_uno import (ERROR_LIMIT, GAIN_FRACTION_BITS, GAIN_MAX_Q16,  # noqa: E402
+                            INPUT_LIMIT, MANTISSA_LIMIT, TERM_FRACTION_BITS, TERM_LIMIT_Q16,
+                            TERM_SHIFTS)
 from tools.firmware_header import write_or_check  # noqa: E402
 
-HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "fuzzy_pid_uno_tables.h"
-TYPE_RANGES = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 32767)}
+SOURCE_DIR = REPO_ROOT / "firmware_arduino" / "alex" / "src"
+HEADER = SOURCE_DIR / "fuzzy_pid_uno_tables.h"
+FORMATS_HEADER = SOURCE_DIR / "pid_uno_formats.h"
 # k takes 3 bits of a plan entry, and the C port keeps the moment's >> 3 in
 # int16, which needs (N - 1) * 4096 < 2**15.
 C_MAX_SETS = 8
@@ -148,33 +153,62 @@ def plans(centroid):
     return rows
 
 
-def axis_struct(name, controller):
-    c = controller
-    order = c.order
-    lines = ["struct %s {" % name]
+def fuzzy_formats(system, centroid):
+    """The fuzzy layer's compile-time constants; the C port supports what the
+    seed system is (unit steps, symmetric outputs), and refuses anything else."""
+    controller = FuzzyPIDUno(-255, 255, system)
+    for h in centroid.input_steps + centroid.output_steps:
+        if h != 1:
+            raise SystemExit("the C port assumes unit set steps (the seed's), got %g" % h)
+    for var in system.outputs:
+        if var.low + var.high != 0:
+            raise SystemExit("the C port assumes outputs centred on 0, not %s" % var.name)
+    if INPUT_FRACTION_BITS != 0:
+        raise SystemExit("fuzzy_pid_uno.h takes ke and kec as whole numbers (no shift)")
+    reach = set(controller.reach_steps)
+    if len(reach) != 1:
+        raise SystemExit("the C port assumes one reach for every gain, got %r" % (reach,))
+    order = controller.order
+    return [
+        "// The fuzzy layer's formats (shared/fuzzy_pid_uno.py): positions are",
+        "// zero + e * input_m (INPUT_FRACTION_BITS = 0: no shift); a gain is base +",
+        "// round(offset * slope / 2**SLOPE_FRACTION_BITS) within base -+ REACH_STEPS * slope.",
+        "static const uint8_t INPUT_FRACTION_BITS = %d;" % INPUT_FRACTION_BITS,
+        "static const uint8_t SLOPE_FRACTION_BITS = %d;" % SLOPE_FRACTION_BITS,
+        "static const int32_t INPUT_Q16_MIN = %d;" % INPUT_Q16_MIN,
+        "static const int32_t INPUT_Q16_MAX = %d;" % INPUT_Q16_MAX,
+        "static const int16_t ZERO_E_Q12 = %d;" % controller.zero_q12[0],
+        "static const int16_t ZERO_EC_Q12 = %d;" % controller.zero_q12[1],
+        "static const int16_t REACH_STEPS = %d;" % reach.pop(),
+        "static const uint8_t OUT_KP = %d;   // which output is dKp, dKi, dKd" % order[0],
+        "static const uint8_t OUT_KI = %d;" % order[1],
+        "static const uint8_t OUT_KD = %d;" % order[2],
+    ]
 
-    def const(kind, key, value):
-        low, high = TYPE_RANGES[kind]
-        if not low <= value <= high:
-            raise SystemExit("%s.%s = %d does not fit %s" % (name, key, value, kind))
-        lines.append("    static const %s %s = %d;" % (kind, key, value))
-    for index, tag in enumerate(("E", "EC")):
-        const("int16_t", "ZERO_%s_Q12" % tag, c.zero_q12[index])
-        const("int16_t", "MANTISSA_%s" % tag, c.input_mantissa[index])
-        const("uint8_t", "SHIFT_%s" % tag, c.input_shift[index])
-        const("int16_t", "LIMIT_%s" % tag, c.input_limit[index])
+
+def render_formats():
+    lines = [
+        "// Generated by tools/gen_firmware_fuzzy_uno.py from shared/pid_uno.py -- do not edit.",
+        "// The Uno PID's fixed binary points: a gain is mantissa / 2**bits, and a",
+        "// term is mantissa * signal >> TERM_SHIFT (Q16; negative: a left shift).",
+        "#ifndef ALEX_PID_UNO_FORMATS_H",
+        "#define ALEX_PID_UNO_FORMATS_H",
+        "#include <stdint.h>",
+        "",
+        "namespace alex_uno {",
+        "",
+        "static const int32_t INPUT_LIMIT = %d;" % INPUT_LIMIT,
+        "static const int16_t ERROR_LIMIT = %d;" % ERROR_LIMIT,
+        "static const int16_t MANTISSA_LIMIT = %d;" % MANTISSA_LIMIT,
+        "static const uint8_t TERM_FRACTION_BITS = %d;" % TERM_FRACTION_BITS,
+        "static const int32_t TERM_LIMIT_Q16 = %d;" % TERM_LIMIT_Q16,
+    ]
     for g, tag in enumerate(("KP", "KI", "KD")):
-        const("uint8_t", "OUT_%s" % tag, order[g])
-        const("int8_t", "TERM_SHIFT_%s" % tag, c.term_shifts[g])
-        const("int16_t", "SLOPE_%s" % tag, c.slope_mantissa[g])
-        const("uint8_t", "SLOPE_SHIFT_%s" % tag, c.slope_shift[g])
-        const("int16_t", "MIN_%s" % tag, c.min_mantissa[g])
-        const("int16_t", "MAX_%s" % tag, c.max_mantissa[g])
-        const("int16_t", "MID_%s" % tag, c.mid_mantissa[g])
-        const("int16_t", "BASE_%s" % tag, c.base_mantissa[g])
-        const("uint8_t", "EXPONENT_%s" % tag, c.exponents[g])
-    lines.append("};")
-    return lines
+        lines.append("static const uint8_t %s_FRACTION_BITS = %d;" % (tag, GAIN_FRACTION_BITS[g]))
+        lines.append("static const int8_t TERM_SHIFT_%s = %d;" % (tag, TERM_SHIFTS[g]))
+        lines.append("static const int32_t GAIN_MAX_Q16_%s = %d;" % (tag, GAIN_MAX_Q16[g]))
+    lines += ["", "}  // namespace alex_uno", "#endif"]
+    return "\n".join(lines) + "\n"
 
 
 def render():
@@ -187,7 +221,7 @@ def render():
     lines = [
         "// Generated by tools/gen_firmware_fuzzy_uno.py from shared/ -- do not edit.",
         "// The seed system (shared/fuzzy_pid_rules.py) on the Uno's closed-form path",
-        "// (shared/fuzzy/uniform.py) and the seed axes (shared/fuzzy_pid_uno.py).",
+        "// (shared/fuzzy/uniform.py) and the fuzzy layer's formats (shared/fuzzy_pid_uno.py).",
         "#ifndef ALEX_FUZZY_PID_UNO_TABLES_H",
         "#define ALEX_FUZZY_PID_UNO_TABLES_H",
         "#include <stdint.h>",
@@ -200,10 +234,6 @@ def render():
         "static const uint8_t N_OUTPUTS = %d;" % len(centroid.output_sets),
         "static const uint8_t N_OUT_SETS = %d;   // every output has this many sets"
         % centroid.output_sets[0],
-        "static const int32_t INPUT_LIMIT = %d;" % INPUT_LIMIT,
-        "static const int16_t ERROR_LIMIT = %d;" % ERROR_LIMIT,
-        "static const uint8_t TERM_FRACTION_BITS = %d;" % TERM_FRACTION_BITS,
-        "static const int32_t TERM_LIMIT_Q12 = %d;" % TERM_LIMIT_Q12,
         "",
         "// RECIP_Q28[j] = round(2**28 / (16384 + 256 j))",
         "static const uint16_t RECIP_Q28[%d] ALEX_PROGMEM = {" % len(RECIP_Q28),
@@ -225,16 +255,17 @@ def render():
         lines.append("    },")
     lines.append("};")
     lines.append("")
-    for axis in sorted(SEED_AXES):
-        lines.extend(axis_struct("Axis" + axis.capitalize(), seed_fuzzy_pid_uno(axis)))
-        lines.append("")
+    lines.extend(fuzzy_formats(system, centroid))
+    lines.append("")
     lines.append("}  // namespace alex_uno")
     lines.append("#endif")
     return "\n".join(lines) + "\n"
 
 
 def main(argv):
-    return write_or_check(HEADER, render(), argv, "tools/gen_firmware_fuzzy_uno.py")
+    tool = "tools/gen_firmware_fuzzy_uno.py"
+    stale = write_or_check(FORMATS_HEADER, render_formats(), argv, tool)
+    return write_or_check(HEADER, render(), argv, tool) or stale
 
 
 if __name__ == "__main__":

@@ -5,13 +5,17 @@ integer fuzzy-PID path (shared/fuzzy/uniform.py, shared/fuzzy_pid_uno.py).
     "centroid": [ye_q12, yec_q12, offset_dkp, offset_dki, offset_dkd] rows of
                 the seed system's closed-form centroid (grid points, cell
                 edges, the ends, and LCG-random positions);
-    "cases":    runs of the built-in controller (seed_fuzzy_pid_uno(axis,
-                pwm_limit)), one operation per step with the state after it:
-        ["update", setpoint, measurement, output, integral_q12, kp_m, ki_m, kd_m]
-        ["gains", kp_m, ki_m, kd_m, bumpless, output, integral_q12, kp_m, ki_m, kd_m]
-        ["manual", held, output, integral_q12, kp_m, ki_m, kd_m]
-        ["auto", setpoint, measurement, output, integral_q12, kp_m, ki_m, kd_m]
-        ["reset", measurement, output, integral_q12, kp_m, ki_m, kd_m]
+    "cases":    runs of the controller (uno_controller(pwm_limit, gains_q16,
+                ke_q16, kec_q16, scales_q16, fuzzy) from "config": the seed's axes,
+                the brain's default gains, fuzzy on and off), one operation per
+                step with the state after it:
+        ["update", setpoint, measurement, output, integral_q16, kp_m, ki_m, kd_m]
+        ["gains", kp_m, ki_m, kd_m, bumpless, output, integral_q16, kp_m, ki_m, kd_m]
+        ["configure", kp_q16, ki_q16, kd_q16, ke_q16, kec_q16, kp_scale_q16,
+                      ki_scale_q16, kd_scale_q16, fuzzy, bumpless, output, ...]
+        ["manual", held, output, integral_q16, kp_m, ki_m, kd_m]
+        ["auto", setpoint, measurement, output, integral_q16, kp_m, ki_m, kd_m]
+        ["reset", measurement, output, integral_q16, kp_m, ki_m, kd_m]
 CPython, MicroPython and the C++ port replay the same file. The inputs come
 from an LCG, so the file depends only on this script and shared/.
 
@@ -31,10 +35,13 @@ from gen_pid_vectors import Lcg  # noqa: E402  (the same LCG as the PID vectors)
 from gen_pid_vectors import render as render_cases  # noqa: E402
 from shared.fuzzy.uniform import UniformCentroid  # noqa: E402
 from shared.fuzzy_pid_rules import build_seed_system  # noqa: E402
-from shared.fuzzy_pid_uno import seed_fuzzy_pid_uno  # noqa: E402
+from shared.fixed import to_fixed  # noqa: E402
+from shared.fuzzy_pid import SEED_ERROR_MAX_TICKS, SEED_ERROR_STEP_MAX_TICKS, FuzzyTuning, \
+    seed_gains  # noqa: E402
+from shared.fuzzy_pid_uno import tuning_q16, uno_controller  # noqa: E402
 
 VECTORS_PATH = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 TOP_Q12 = 6 * 4096
 
 
@@ -58,15 +65,30 @@ def centroid_rows(rng):
     return rows
 
 
+def wire_config(base_gains, pwm_limit, fuzzy=True):
+    """The wire's values for base gains (floats per tick) with the seed's
+    fuzzy tuning around them (FuzzyTuning.around)."""
+    tuning = FuzzyTuning.around(base_gains, SEED_ERROR_MAX_TICKS, SEED_ERROR_STEP_MAX_TICKS)
+    ke_q16, kec_q16, scales_q16 = tuning_q16(tuning)
+    return {"pwm_limit": pwm_limit, "gains_q16": [to_fixed(g, 16) for g in base_gains],
+            "ke_q16": ke_q16, "kec_q16": kec_q16, "scales_q16": list(scales_q16),
+            "fuzzy": 1 if fuzzy else 0}
+
+
+def seed_config(axis, pwm_limit, fuzzy=True):
+    return wire_config(seed_gains(axis), pwm_limit, fuzzy)
+
+
 class Recorder:
-    def __init__(self, name, axis, pwm_limit):
-        self.controller = seed_fuzzy_pid_uno(axis, pwm_limit)
-        self.case = {"name": name, "config": {"axis": axis, "pwm_limit": pwm_limit},
-                     "steps": []}
+    def __init__(self, name, config):
+        c = config
+        self.controller = uno_controller(c["pwm_limit"], c["gains_q16"], c["ke_q16"],
+                                         c["kec_q16"], c["scales_q16"], c["fuzzy"])
+        self.case = {"name": name, "config": config, "steps": []}
 
     def _state(self):
         c = self.controller
-        return [c.output, c.integral_q12] + list(c.gains)
+        return [c.output, c.integral_q16] + list(c.gains)
 
     def update(self, setpoint, measurement):
         self.controller.update(setpoint, measurement)
@@ -75,6 +97,11 @@ class Recorder:
     def gains(self, kp_m, ki_m, kd_m, bumpless):
         self.controller.set_gain_mantissas(kp_m, ki_m, kd_m, bumpless)
         self.case["steps"].append(["gains", kp_m, ki_m, kd_m, bumpless] + self._state())
+
+    def configure(self, gains_q16, ke_q16, kec_q16, scales_q16, fuzzy, bumpless):
+        self.controller.configure_q16(gains_q16, ke_q16, kec_q16, scales_q16, fuzzy, bumpless)
+        self.case["steps"].append(["configure"] + list(gains_q16) + [ke_q16, kec_q16]
+                                  + list(scales_q16) + [fuzzy, bumpless] + self._state())
 
     def manual(self, held):
         self.controller.set_manual(held)
@@ -102,18 +129,18 @@ def build_vectors():
     rng = Lcg(20261217)
     cases = []
 
-    forward = Recorder("seed-forward", "forward", 255)
+    forward = Recorder("seed-forward", seed_config("forward", 255))
     m = track(forward, rng, 150, 2000, 40, 3, 0)
     m = track(forward, rng, 100, -500, 40, 3, m)
     cases.append(forward.case)
 
-    steering = Recorder("seed-steering", "steering", 255)
+    steering = Recorder("seed-steering", seed_config("steering", 255))
     m = track(steering, rng, 120, 300, 25, 4, 0)
     m = track(steering, rng, 80, -60, 25, 4, m)
     cases.append(steering.case)
 
     # Operator edits (bumpless and not), manual <-> auto, reset, saturation.
-    operator = Recorder("forward-operator", "forward", 200)
+    operator = Recorder("forward-operator", seed_config("forward", 200))
     m = track(operator, rng, 40, 400, 30, 2, 0)
     operator.gains(20000, 12000, 20000, True)
     m = track(operator, rng, 40, 400, 30, 2, m)
@@ -134,7 +161,7 @@ def build_vectors():
 
     # Random and extreme inputs: clamps of error, change and delta.
     for index, axis in enumerate(("forward", "steering")):
-        extreme = Recorder("extremes-%s" % axis, axis, 16383)
+        extreme = Recorder("extremes-%s" % axis, seed_config(axis, 4095))
         for step in range(100):
             big = 1 << (29 if step % 3 == 0 else 14 if step % 3 == 1 else 7)
             extreme.update(rng.between(-big, big), rng.between(-big, big))
@@ -142,7 +169,7 @@ def build_vectors():
 
     for index in range(3):
         axis = ("forward", "steering")[index % 2]
-        random_case = Recorder("random-%d" % index, axis, rng.between(50, 1000))
+        random_case = Recorder("random-%d" % index, seed_config(axis, rng.between(50, 1000)))
         setpoint = 0
         measurement = 0
         for step in range(120):
@@ -152,8 +179,28 @@ def build_vectors():
             random_case.update(setpoint, measurement)
         cases.append(random_case.case)
 
+    # The brain's default gains (shared/drive/config.py), PID alone and fuzzy,
+    # and the fuzzy layer switched on and off mid-run, bumpless and not.
+    default = (12.0, 0.25, 4.0)
+    pid = Recorder("default-pid", wire_config(default, 255, fuzzy=False))
+    m = track(pid, rng, 120, 1500, 30, 2, 0)
+    m = track(pid, rng, 60, 1200, 30, 2, m)
+    cases.append(pid.case)
+    switching = Recorder("default-switching", wire_config(default, 255, fuzzy=True))
+    c = switching.case["config"]
+    m = track(switching, rng, 50, 800, 30, 2, 0)
+    switching.configure(c["gains_q16"], c["ke_q16"], c["kec_q16"], c["scales_q16"], 0, True)
+    m = track(switching, rng, 30, 800, 30, 2, m)
+    switching.configure([6 << 16, 1 << 12, 2 << 16], c["ke_q16"], c["kec_q16"],
+                        c["scales_q16"], 1, True)
+    m = track(switching, rng, 30, 600, 30, 2, m)
+    switching.configure([20 << 16, 0, 8 << 16], 524272, 8, [1 << 22, (1 << 15) - 1, 1 << 20], 1, False)
+    m = track(switching, rng, 30, -200, 30, 2, m)
+    cases.append(switching.case)
+
     return {"format": FORMAT_VERSION, "generator": "tools/gen_fuzzy_uno_vectors.py",
-            "module": "shared/fuzzy_pid_uno.py FuzzyPIDUno, shared/fuzzy/uniform.py",
+            "module": "shared/fuzzy_pid_uno.py FuzzyPIDUno, shared/pid_uno.py, "
+                      "shared/fuzzy/uniform.py",
             "centroid": centroid_rows(rng), "cases": cases}
 
 

@@ -44,8 +44,7 @@ def gain_to_q16(name, value):
     except (TypeError, ValueError):
         raise OutOfRange("gain %s must be a number, got %r" % (name, value)) from None
     if not math.isfinite(value) or abs(value) * ONE_Q16 > 2 ** 40:
-        raise OutOfRange("gain %s must be a finite number in %g..%g, got %r" % (
-            name, 0, m.Q16_MAX_GAIN / ONE_Q16, value))
+        raise OutOfRange("gain %s must be a finite number, got %r" % (name, value))
     return int(round(value * ONE_Q16))
 
 

@@ -48,10 +48,12 @@ class RobotApi:
         return gains_from_wire(self.gains_raw())
 
     def set_gains(self, **changes):
-        """Changes some gains (floats, by name without _q16); the rest stay."""
+        """Changes some gains (floats, by name without _q16); the rest stay.
+        Returns the gains as the robot applied them (read back: its PID holds
+        each gain at a fixed binary point, docs/protocol.md)."""
         values = gains_to_wire(self.gains_raw(), changes)
         self.request("SET_GAINS", values)
-        return gains_from_wire(dict(zip(m.BY_NAME["SET_GAINS"].field_names, values)))
+        return self.gains()
 
     def params(self):
         return dict(self.request("GET_PARAMS").fields)

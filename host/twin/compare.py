@@ -50,7 +50,7 @@ import time
 from host.twin import tune
 from host.twin.courses import make_course
 from shared.drive import config
-from shared.drive.controllers import tuning_from_q16
+from shared.drive.controllers import tuned_range_q16
 from shared.fuzzy_pid import FuzzyTuning, SEED_ERROR_MAX_TICKS, SEED_ERROR_STEP_MAX_TICKS, \
     seed_tuning
 from shared.fuzzy_pid_rules import build_seed_system
@@ -107,9 +107,8 @@ def build_gains(base, controller):
         wire = list(gains.to_wire())
         scales_q16 = wire[9:12]
         for at in (0, 3):
-            ranges = tuning_from_q16(wire[at:at + 3], wire[7], wire[8], scales_q16).ranges
             for g in range(3):
-                wire[at + g] = int(round(ranges[g][1] * 65536))
+                wire[at + g] = tuned_range_q16(wire[at + g], scales_q16[g], g)[1]
         gains = config.Gains(*wire)
     return gains
 

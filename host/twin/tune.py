@@ -31,6 +31,7 @@ from shared.drive import config
 from shared.drive.brain import DriveBrain
 from shared.drive.robot import Robot
 from shared.errors import AlexError
+from shared.pid_uno import GAIN_MAX_Q16, KD, KI
 from shared.protocol.messages import STATE_DISCONNECTED, STATE_IDLE
 
 AXES = {"forward": config.AXIS_FORWARD, "steering": config.AXIS_STEERING}
@@ -63,7 +64,10 @@ WARN_NO_CYCLE = "NO_LIMIT_CYCLE"
 WARN_IRREGULAR = "IRREGULAR_CYCLE"
 WARN_SAMPLING = "SAMPLING"
 
-KP_LADDER = (1, 1.5, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128)
+# Kp up to what the Uno's PID holds (127.996 per tick, shared/pid_uno.py).
+KP_LADDER = (1, 1.5, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 127)
+KI_MAX = GAIN_MAX_Q16[KI] / 65536.0
+KD_MAX = GAIN_MAX_Q16[KD] / 65536.0
 
 
 def axis_value(name):
@@ -479,7 +483,7 @@ def four_step(axis_name="forward", structure=config.STRUCTURE_PER_WHEEL, course=
     ki = 0.0
     best = metrics
     candidate = kp / 1000.0
-    while candidate <= kp / 2.0:
+    while candidate <= min(kp / 2.0, KI_MAX):
         trace, m = trial((kp, candidate, 0.0))
         if m["steady_state_error_ticks"] is not None and m["steady_state_error_ticks"] <= 1 \
                 and not oscillates(trace) and not m["disconnected"]:
@@ -500,7 +504,7 @@ def four_step(axis_name="forward", structure=config.STRUCTURE_PER_WHEEL, course=
     kd = 0.0
     kd_best = best
     candidate = kp / 64.0
-    while candidate <= 4 * kp:
+    while candidate <= min(4 * kp, KD_MAX):
         trace, m = trial((kp, ki, candidate))
         if score(m) < score(kd_best) and not oscillates(trace):
             kd, kd_best = candidate, m

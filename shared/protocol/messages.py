@@ -72,24 +72,31 @@ CAPABILITY_NAMES = {
     CAP_WATCHDOG: "watchdog", CAP_SETPOINTS: "setpoints",
 }
 
-Q16_MAX_GAIN = 1000 << 16
+# SET_GAINS ranges: what the Uno's integer PID holds (shared/pid_uno.py puts
+# kp and kd at 2**-8 and ki at 2**-16 in int16 mantissas; shared/fuzzy_pid_uno.py
+# holds ke and kec in whole Q12 steps per tick). Kept here as numbers, so that
+# this module imports nothing of the controllers; a test checks they agree.
+Q16_MAX_KP_KD = 32767 << 8      # 127.996 per control tick
+Q16_MAX_KI = 32767              # 0.49998 per control tick
+Q16_MIN_FUZZY_INPUT = 8         # ke, kec: 1/8192 ...
+Q16_MAX_FUZZY_INPUT = 32767 << 4  # ... to 7.9998 universe units per tick
 
 # Field: (name, struct code, lowest, highest). Ranges are inclusive; a
 # command field outside its range is NACKed with ERR_OUT_OF_RANGE and
 # NACK.detail = the field's index.
 _GAIN_FIELDS = (
-    ("kp_f_q16", "i", 0, Q16_MAX_GAIN),
-    ("ki_f_q16", "i", 0, Q16_MAX_GAIN),
-    ("kd_f_q16", "i", 0, Q16_MAX_GAIN),
-    ("kp_a_q16", "i", 0, Q16_MAX_GAIN),
-    ("ki_a_q16", "i", 0, Q16_MAX_GAIN),
-    ("kd_a_q16", "i", 0, Q16_MAX_GAIN),
+    ("kp_f_q16", "i", 0, Q16_MAX_KP_KD),
+    ("ki_f_q16", "i", 0, Q16_MAX_KI),
+    ("kd_f_q16", "i", 0, Q16_MAX_KP_KD),
+    ("kp_a_q16", "i", 0, Q16_MAX_KP_KD),
+    ("ki_a_q16", "i", 0, Q16_MAX_KI),
+    ("kd_a_q16", "i", 0, Q16_MAX_KP_KD),
     ("fuzzy", "B", 0, 1),
-    ("ke_q16", "i", 0, Q16_MAX_GAIN),
-    ("kec_q16", "i", 0, Q16_MAX_GAIN),
-    ("kp_scale_q16", "i", 0, Q16_MAX_GAIN),
-    ("ki_scale_q16", "i", 0, Q16_MAX_GAIN),
-    ("kd_scale_q16", "i", 0, Q16_MAX_GAIN),
+    ("ke_q16", "i", Q16_MIN_FUZZY_INPUT, Q16_MAX_FUZZY_INPUT),
+    ("kec_q16", "i", Q16_MIN_FUZZY_INPUT, Q16_MAX_FUZZY_INPUT),
+    ("kp_scale_q16", "i", 0, Q16_MAX_KP_KD),
+    ("ki_scale_q16", "i", 0, Q16_MAX_KI),
+    ("kd_scale_q16", "i", 0, Q16_MAX_KP_KD),
 )
 _PARAM_FIELDS = (
     ("wheel_diameter_um", "I", 10000, 500000),

@@ -30,20 +30,28 @@ VECTORS = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
 # 15,246 B; -O3 alone 2,347 and 15,566 B; -O2 -fno-tree-pre 2,621 and 13,182 B;
 # -Os 2,821 and 12,774 B.
 DEFAULT_OPT = "-O3 -fno-tree-pre -fno-reorder-blocks -mrelax"
-OPS = {"update": "U", "gains": "G", "manual": "M", "auto": "A", "reset": "R"}
+OPS = {"update": "U", "gains": "G", "configure": "F", "manual": "M", "auto": "A", "reset": "R"}
 
 
 def records(data):
-    """(op, a, b) per step, 'K' opening each case; and the expected hash per case."""
+    """(op, a, b) per step, 'K' (pwm_limit, config) opening each case, the
+    configurations (kp, ki, kd, ke, kec, 3 scales, fuzzy; Q16) that 'K' and
+    'F' (config, bumpless) name, and the expected hash per case."""
     rows = []
     hashes = []
+    configs = []
     for case in data["cases"]:
-        axis = 0 if case["config"]["axis"] == "forward" else 1
-        rows.append(("K", axis, case["config"]["pwm_limit"]))
+        c = case["config"]
+        configs.append(c["gains_q16"] + [c["ke_q16"], c["kec_q16"]] + c["scales_q16"]
+                       + [c["fuzzy"]])
+        rows.append(("K", c["pwm_limit"], len(configs) - 1))
         h = 0
         for step in case["steps"]:
             op = OPS[step[0]]
-            if op == "U" or op == "A":
+            if op == "F":
+                configs.append(list(step[1:10]))
+                a, b = len(configs) - 1, 1 if step[10] else 0
+            elif op == "U" or op == "A":
                 a, b = step[1], step[2]
             elif op == "G":
                 a = (step[1] & 0xFFFF) | ((step[2] & 0xFFFF) << 16)
@@ -54,10 +62,10 @@ def records(data):
             for value in step[-5:]:
                 h = (h * 31 + value) & 0xFFFFFFFF
         hashes.append(h)
-    return rows, hashes
+    return rows, hashes, configs
 
 
-def data_header(rows):
+def data_header(rows, configs):
     """Operands as int16, and -32768 meaning "the next value of BENCH_BIG" (int32),
     so that the data of every case fits the 32 KB flash beside the code."""
     small = []
@@ -77,7 +85,10 @@ def data_header(rows):
              "static const int16_t BENCH_AB[] PROGMEM = {%s};"
              % ", ".join(str(v) if v != -32768 else "-32767 - 1" for v in small),
              "static const uint32_t BENCH_BIG[] PROGMEM = {%s};"
-             % ", ".join("0x%08xUL" % (v & 0xFFFFFFFF) for v in big + [0])]
+             % ", ".join("0x%08xUL" % (v & 0xFFFFFFFF) for v in big + [0]),
+             "static const uint32_t BENCH_CONFIGS[][9] PROGMEM = {%s};"
+             % ", ".join("{%s}" % ", ".join("0x%08xUL" % (v & 0xFFFFFFFF) for v in row)
+                         for row in configs)]
     return "\n".join(lines) + "\n"
 
 
@@ -90,9 +101,9 @@ def tool(name):
 
 def build_and_run(workdir, opt):
     data = json.loads(VECTORS.read_text())
-    rows, hashes = records(data)
+    rows, hashes, configs = records(data)
     workdir = Path(workdir)
-    (workdir / "bench_data.h").write_text(data_header(rows))
+    (workdir / "bench_data.h").write_text(data_header(rows, configs))
     source = workdir / "bench.cpp"
     source.write_text((BENCH_DIR / "bench.cpp").read_text().replace(
         '"../../../firmware_arduino/alex/src/fuzzy_pid_uno.h"',
@@ -124,34 +135,34 @@ def build_and_run(workdir, opt):
     run = subprocess.run([tool("simavr"), "-m", "atmega328p", "-f", "16000000", str(elf)],
                          capture_output=True, text=True, timeout=600)
     cycles = []
+    pid_cycles = []
     per_case = {}
     got = {}
     # simavr prints each UART line with colour codes and a trailing '.'
-    for kind, case, value in re.findall(r"([TH]) (\d+) (\d+)", run.stdout + run.stderr):
-        if kind == "T":
-            cycles.append(int(value))
-            per_case.setdefault(int(case), []).append(int(value))
-        else:
-            got[int(case)] = int(value)
+    output = run.stdout + run.stderr
+    for case, value, fuzzy in re.findall(r"T (\d+) (\d+) ([01])", output):
+        (cycles if fuzzy == "1" else pid_cycles).append(int(value))
+        per_case.setdefault(int(case), []).append(int(value))
+    for case, value in re.findall(r"H (\d+) (\d+)", output):
+        got[int(case)] = int(value)
     names = [case["name"] for case in data["cases"]]
-    axes = [case["config"]["axis"] for case in data["cases"]]
-    return {"cycles": cycles, "per_case": per_case, "hashes_ok": [got.get(i) == h for i, h in
-                                                                    enumerate(hashes)],
-            "names": names, "axes": axes, "size": size,
+    return {"cycles": cycles, "pid_cycles": pid_cycles, "per_case": per_case,
+            "hashes_ok": [got.get(i) == h for i, h in enumerate(hashes)],
+            "names": names, "size": size,
             "core_flash": core_size[0] - empty_size[0], "core_ram": core_size[1] - empty_size[1], "simavr": run.stderr[-500:], "command": cmd}
 
 
 CORE_PROGRAM = """#include "%s"
 using namespace alex_uno;
-static FuzzyPidUnoState forward, steering;
-volatile long in_a, in_b;
+static FuzzyPidUno wheels[2];
+volatile long in_a, in_b, gain;
 volatile int out;
 int main() {
-    fuzzy_pid_init<AxisForward>(forward, -255, 255);
-    fuzzy_pid_init<AxisSteering>(steering, -255, 255);
+    const int32_t gains[3] = {gain, gain, gain};
+    for (uint8_t w = 0; w < 2; ++w) fuzzy_pid_init(wheels[w], 255, gains, gain, gain, gains, true);
     for (;;) {
-        out = fuzzy_pid_update<AxisForward>(forward, in_a, in_b);
-        out = fuzzy_pid_update<AxisSteering>(steering, in_a, in_b);
+        out = fuzzy_pid_update(wheels[0], in_a, in_b);
+        out = fuzzy_pid_update(wheels[1], in_a, in_b);
     }
 }
 """
@@ -191,26 +202,22 @@ def main(argv):
     args, result = parse_and_build(argv, __doc__.split("\n")[0], DEFAULT_OPT, build_and_run)
     if not result["cycles"]:
         sys.exit("no timings came back from simavr:\n" + result["simavr"])
-    report = {"fuzzy_pid_update": stats(result["cycles"]), "opt": args.opt,
+    report = {"fuzzy_pid_update": stats(result["cycles"]),
+              "pid_step": stats(result["pid_cycles"]), "opt": args.opt,
               "core_flash_bytes": result["core_flash"], "core_ram_bytes": result["core_ram"],
               "replay_bit_identical": all(result["hashes_ok"]),
               "cases": {name: stats(result["per_case"][i])
                         for i, name in enumerate(result["names"]) if i in result["per_case"]}}
-    for axis in ("forward", "steering"):
-        values = [v for i, name in enumerate(result["names"]) if result["axes"][i] == axis
-                  for v in result["per_case"].get(i, [])]
-        report["axis_" + axis] = stats(values)
     print("avr-g++ %s, ATmega328P in simavr at 16 MHz" % args.opt)
     print(result["size"].strip())
-    print("the path alone (both seed axes, 2 states): %d B flash, %d B static RAM"
+    print("the path alone (two wheels' controllers): %d B flash, %d B static RAM"
           % (result["core_flash"], result["core_ram"]))
     s = report["fuzzy_pid_update"]
     print("fuzzy_pid_update over %d golden updates: min %d, median %g, max %d cycles"
           % (s["n"], s["min"], s["median"], s["max"]))
-    for axis in ("forward", "steering"):
-        c = report["axis_" + axis]
-        print("  %-20s n=%4d  min %5d  median %7g  max %5d" % ("axis " + axis, c["n"], c["min"],
-                                                               c["median"], c["max"]))
+    s = report["pid_step"]
+    print("the PID step alone (fuzzy off) over %d golden updates: min %d, median %g, max %d"
+          % (s["n"], s["min"], s["median"], s["max"]))
     for name, c in report["cases"].items():
         print("  %-20s n=%4d  min %5d  median %7g  max %5d" % (name, c["n"], c["min"],
                                                                c["median"], c["max"]))

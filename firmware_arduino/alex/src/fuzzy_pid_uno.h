@@ -1,153 +1,23 @@
 // The Uno's fuzzy self-tuning PID: a C++ port, operation for operation, of
 // shared/fuzzy/uniform.py (closed-form centroid) and shared/fuzzy_pid_uno.py
-// (FuzzyPIDUno). Hardware-free: it builds with avr-g++ and with the host g++.
-// No division and no variable shift: every shift is a compile-time constant
-// of the axis (the Axis structs of fuzzy_pid_uno_tables.h, made from shared/).
+// (FuzzyPIDUno) over pid_uno.h (shared/pid_uno.py). Hardware-free: it builds
+// with avr-g++ and with the host g++. No division and no variable shift in a
+// step: every shift is a compile-time constant (fuzzy_pid_uno_tables.h and
+// pid_uno_formats.h, generated from shared/), and SET_GAINS changes only the
+// run-time mantissas (fuzzy_pid_configure_q16).
 // Formats and the error bound: docs/fuzzy.md, "The Uno's integer path".
 #ifndef ALEX_FUZZY_PID_UNO_H
 #define ALEX_FUZZY_PID_UNO_H
 #include <stdint.h>
+#include "fixed_uno.h"
+#include "pid_uno.h"
 #include "fuzzy_pid_uno_tables.h"
 
-#define ALEX_INLINE static inline __attribute__((always_inline))
 #define END_OF_PLAN 0x01u
+// Configuration-time functions: small rather than fast, one copy.
+#define ALEX_CONFIG_TIME static __attribute__((noinline, optimize("Os")))
 
 namespace alex_uno {
-
-static const int32_t ONE_Q12 = (int32_t)1 << TERM_FRACTION_BITS;
-
-// t >> shift for a constant shift. avr-gcc 5.4 turns a 32-bit shift by any count
-// but 8, 16 and 24 into a bit-by-bit loop (~7 cycles a bit; 14 bits cost ~100),
-// so on the AVR it is split into byte moves and at most 3 single-bit shifts;
-// the empty asm statements keep the compiler from merging the parts again.
-ALEX_INLINE uint32_t lsr_const(uint32_t t, uint8_t shift) {
-#ifdef __AVR__
-    if (shift >= 16) { t >>= 16; __asm__("" : "+r"(t)); shift -= 16; }
-    if (shift >= 8) {
-        t >>= 8; __asm__("" : "+r"(t)); shift -= 8;
-        if (shift >= 5) {
-            // 8 bits of headroom now: up by 8 - shift, then one byte down
-            t <<= (8 - shift); __asm__("" : "+r"(t));
-            t >>= 8;
-            return t;
-        }
-    }
-    return t >> shift;
-#else
-    return t >> shift;
-#endif
-}
-
-// value / 2**shift, half away from zero (shift >= 1); no '>>' of a negative value.
-ALEX_INLINE int32_t shr_round(int32_t value, uint8_t shift) {
-    const uint32_t half = (uint32_t)1 << (shift - 1);
-    if (value < 0) return -(int32_t)lsr_const(half - (uint32_t)value, shift);
-    return (int32_t)lsr_const((uint32_t)value + half, shift);
-}
-
-// 16 x 16 -> 32-bit products. On the AVR these are inline MUL sequences
-// (Atmel's AVR201 method) rather than calls to libgcc's __mulhisi3 and
-// __umulhisi3, which cost a call, a return and register moves each time.
-ALEX_INLINE int32_t mul16s(int16_t a, int16_t b) {
-#ifdef __AVR__
-    int32_t r;
-    uint8_t zero;
-    __asm__(
-        "clr %[z]"            "\n\t"
-        "muls %B[a], %B[b]"   "\n\t"
-        "movw %C[r], r0"      "\n\t"
-        "mul %A[a], %A[b]"    "\n\t"
-        "movw %A[r], r0"      "\n\t"
-        "mulsu %B[a], %A[b]"  "\n\t"
-        "sbc %D[r], %[z]"     "\n\t"
-        "add %B[r], r0"       "\n\t"
-        "adc %C[r], r1"       "\n\t"
-        "adc %D[r], %[z]"     "\n\t"
-        "mulsu %B[b], %A[a]"  "\n\t"
-        "sbc %D[r], %[z]"     "\n\t"
-        "add %B[r], r0"       "\n\t"
-        "adc %C[r], r1"       "\n\t"
-        "adc %D[r], %[z]"     "\n\t"
-        "clr __zero_reg__"
-        : [r] "=&r"(r), [z] "=&r"(zero)
-        : [a] "a"(a), [b] "a"(b));
-    return r;
-#else
-    return (int32_t)a * b;
-#endif
-}
-
-ALEX_INLINE uint32_t mul16u(uint16_t a, uint16_t b) {
-#ifdef __AVR__
-    uint32_t r;
-    uint8_t zero;
-    __asm__(
-        "clr %[z]"            "\n\t"
-        "mul %B[a], %B[b]"    "\n\t"
-        "movw %C[r], r0"      "\n\t"
-        "mul %A[a], %A[b]"    "\n\t"
-        "movw %A[r], r0"      "\n\t"
-        "mul %B[a], %A[b]"    "\n\t"
-        "add %B[r], r0"       "\n\t"
-        "adc %C[r], r1"       "\n\t"
-        "adc %D[r], %[z]"     "\n\t"
-        "mul %B[b], %A[a]"    "\n\t"
-        "add %B[r], r0"       "\n\t"
-        "adc %C[r], r1"       "\n\t"
-        "adc %D[r], %[z]"     "\n\t"
-        "clr __zero_reg__"
-        : [r] "=&r"(r), [z] "=&r"(zero)
-        : [a] "r"(a), [b] "r"(b));
-    return r;
-#else
-    return (uint32_t)a * b;
-#endif
-}
-
-ALEX_INLINE int32_t sat32(int32_t v, int32_t lo, int32_t hi) {
-    return v < lo ? lo : (v > hi ? hi : v);
-}
-
-ALEX_INLINE int16_t sat16(int32_t v, int16_t lo, int16_t hi) {
-    return (int16_t)(v < lo ? lo : (v > hi ? hi : v));
-}
-
-// sat32(v, -INPUT_LIMIT, INPUT_LIMIT) with a one-byte test for the usual case:
-// |v| < 2**29 - 2**24 when the top byte, offset by 0x1F, is below 0x3E.
-ALEX_INLINE int32_t sat_input(int32_t v) {
-    if ((uint8_t)((uint8_t)((uint32_t)v >> 24) + 0x1Fu) < 0x3Eu) return v;
-    return sat32(v, -INPUT_LIMIT, INPUT_LIMIT);
-}
-
-// sat16(v, -ERROR_LIMIT, ERROR_LIMIT) as one unsigned comparison for the usual case.
-ALEX_INLINE int16_t sat_error(int32_t v) {
-    if ((uint32_t)(v + ERROR_LIMIT) <= (uint32_t)(2 * ERROR_LIMIT)) return (int16_t)v;
-    return v < 0 ? (int16_t)-ERROR_LIMIT : ERROR_LIMIT;
-}
-
-ALEX_INLINE int32_t mul_shift(int16_t value, int16_t mantissa, uint8_t shift) {
-    const int32_t product = mul16s(value, mantissa);
-    return shift == 0 ? product : shr_round(product, shift);
-}
-
-// mantissa * signal / 2**shift in Q12, saturated; a negative shift is a left
-// shift with a pre-limit (shared.fuzzy_pid_uno.scaled_term_q12).
-ALEX_INLINE int32_t scaled_term_q12(int16_t mantissa, int16_t signal, int8_t shift) {
-    const int32_t product = mul16s(mantissa, signal);
-    int32_t value;
-    if (shift > 0) {
-        value = shr_round(product, (uint8_t)shift);
-    } else if (shift == 0) {
-        value = product;
-    } else {
-        const int32_t pre_limit = TERM_LIMIT_Q12 >> (uint8_t)(-shift);
-        value = sat32(product, -pre_limit, pre_limit) * ((int32_t)1 << (uint8_t)(-shift));
-    }
-    // |product| < 2**29, so after a right shift of 2 or more, or the pre-limited
-    // left shift, the value is already within the limit (shared/ saturates anyway).
-    if (shift < 0 || shift >= 2) return value;
-    return sat32(value, -TERM_LIMIT_Q12, TERM_LIMIT_Q12);
-}
 
 // round(x * y / 4096) for x, y <= 4096, as (4x * 4y + 2**15) >> 16: the same
 // integer, and on the AVR the shift by 16 is a move of the high word.
@@ -295,9 +165,14 @@ static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t
     const uint8_t left = a + b < 4096u;
     const uint8_t third = below == left ? (uint8_t)(b < 2048u) : (uint8_t)(a < 2048u);
     const uint8_t *plan = &PLAN[i * (N_EC - 1) + m][(below << 2) | (left << 1) | third][0][0];
-    offsets[0] = centroid(plan, t);
-    offsets[1] = centroid(plan + 4, t);
-    offsets[2] = centroid(plan + 8, t);
+    // One copy of the centroid for the 3 outputs: the empty asm hides the
+    // count from the optimiser, which would otherwise lay the centroid out
+    // three times over (measured: 3.8 KB more flash for ~20 cycles less).
+    uint8_t outputs = N_OUTPUTS;
+#ifdef __AVR__
+    __asm__("" : "+r"(outputs));
+#endif
+    for (uint8_t o = 0; o < outputs; ++o, plan += 4) offsets[o] = centroid(plan, t);
 }
 
 // The same for any positions, clamped first (UniformCentroid.evaluate_q12).
@@ -307,156 +182,165 @@ static inline void fuzzy_offsets(int32_t ye, int32_t yec, int16_t *offsets) {
     offsets_from_positions((int16_t)ye, (int16_t)yec, offsets);
 }
 
-struct FuzzyPidUnoState {
-    int16_t base[3];        // operator's base gains, mantissas at the axis exponents
-    int16_t gains[3];       // the mantissas in use
+struct FuzzyPidUno {
+    PidUno pid;
+    int16_t base[3];        // the operator's base gains, mantissas (KP_FRACTION_BITS, ...)
+    int16_t min[3], max[3]; // where the tuner may take each gain
+    int16_t slope[3];       // each gain's scale, in the gain's own format
+    int16_t input_m[2];     // ke, kec as whole Q12 steps per tick (INPUT_FRACTION_BITS = 0)
+    int16_t input_limit[2]; // beyond this |error| (|change|) the position is clipped anyway
     int16_t offsets[3];     // dKp, dKi, dKd: Q12 of h from each range's midpoint
-    int16_t out_min, out_max;
-    int32_t out_min_q12, out_max_q12;            // the limits in Q12, and the
-    int32_t integral_min_q12, integral_max_q12;  // integral's (widened to 0)
-    int16_t last_error, error, delta, output;
-    int32_t last_measurement;
-    int32_t integral_q12, p_q12, d_q12;
-    uint8_t auto_mode, started;
+    int16_t last_error;
+    uint8_t started, fuzzy;
 };
 
 ALEX_INLINE int16_t input_position(int16_t value, int16_t limit, int16_t mantissa,
-                                   uint8_t shift, int16_t zero_q12, int16_t top_q12) {
+                                   int16_t zero_q12, int16_t top_q16) {
     value = value < -limit ? (int16_t)-limit : (value > limit ? limit : value);
-    const int32_t y = zero_q12 + mul_shift(value, mantissa, shift);
-    return (int16_t)(y < 0 ? 0 : (y > top_q12 ? top_q12 : y));
+    const int32_t y = zero_q12 + mul16s(value, mantissa);   // INPUT_FRACTION_BITS = 0
+    return (int16_t)(y < 0 ? 0 : (y > top_q16 ? top_q16 : y));
 }
 
-template <class Axis>
-ALEX_INLINE void retune(FuzzyPidUnoState &s) {
-    s.gains[0] = sat16(s.base[0] + (int32_t)Axis::MID_KP
-                       + mul_shift(s.offsets[Axis::OUT_KP], Axis::SLOPE_KP, Axis::SLOPE_SHIFT_KP),
-                       Axis::MIN_KP, Axis::MAX_KP);
-    s.gains[1] = sat16(s.base[1] + (int32_t)Axis::MID_KI
-                       + mul_shift(s.offsets[Axis::OUT_KI], Axis::SLOPE_KI, Axis::SLOPE_SHIFT_KI),
-                       Axis::MIN_KI, Axis::MAX_KI);
-    s.gains[2] = sat16(s.base[2] + (int32_t)Axis::MID_KD
-                       + mul_shift(s.offsets[Axis::OUT_KD], Axis::SLOPE_KD, Axis::SLOPE_SHIFT_KD),
-                       Axis::MIN_KD, Axis::MAX_KD);
-}
-
-template <class Axis>
-void fuzzy_pid_reset(FuzzyPidUnoState &s, int32_t measurement) {
-    s.auto_mode = 1;
-    s.started = 0;
-    s.last_error = s.error = s.delta = 0;
-    s.integral_q12 = s.p_q12 = s.d_q12 = 0;
-    s.last_measurement = sat32(measurement, -INPUT_LIMIT, INPUT_LIMIT);
-    s.output = sat16(0, s.out_min, s.out_max);
-    s.offsets[0] = s.offsets[1] = s.offsets[2] = 0;
-    retune<Axis>(s);
-}
-
-template <class Axis>
-void fuzzy_pid_init(FuzzyPidUnoState &s, int16_t out_min, int16_t out_max) {
-    s.out_min = out_min;
-    s.out_max = out_max;
-    s.out_min_q12 = (int32_t)out_min * ONE_Q12;
-    s.out_max_q12 = (int32_t)out_max * ONE_Q12;
-    s.integral_min_q12 = out_min < 0 ? s.out_min_q12 : 0;
-    s.integral_max_q12 = out_max > 0 ? s.out_max_q12 : 0;
-    s.base[0] = Axis::BASE_KP;
-    s.base[1] = Axis::BASE_KI;
-    s.base[2] = Axis::BASE_KD;
-    fuzzy_pid_reset<Axis>(s, 0);
-}
-
-template <class Axis>
-void fuzzy_pid_set_gain_mantissas(FuzzyPidUnoState &s, int16_t kp, int16_t ki, int16_t kd,
-                                  bool bumpless) {
-    s.base[0] = sat16(kp, Axis::MIN_KP, Axis::MAX_KP);
-    s.base[1] = sat16(ki, Axis::MIN_KI, Axis::MAX_KI);
-    s.base[2] = sat16(kd, Axis::MIN_KD, Axis::MAX_KD);
-    retune<Axis>(s);
-    if (bumpless && s.auto_mode) {
-        const int32_t imin = s.integral_min_q12;
-        const int32_t imax = s.integral_max_q12;
-        const int32_t new_p = scaled_term_q12(s.gains[0], s.error, Axis::TERM_SHIFT_KP);
-        const int32_t new_d = -scaled_term_q12(s.gains[2], s.delta, Axis::TERM_SHIFT_KD);
-        const int32_t integral = sat32(s.integral_q12 + (s.p_q12 - new_p), imin, imax);
-        s.integral_q12 = sat32(integral + (s.d_q12 - new_d), imin, imax);
-        s.p_q12 = new_p;
-        s.d_q12 = new_d;
+// The gains the next step runs with: tuned by the offsets, or the base.
+ALEX_INLINE void fuzzy_pid_retune(FuzzyPidUno &s) {
+    int16_t *gains = s.pid.gains;
+    if (!s.fuzzy) {
+        gains[0] = s.base[0];
+        gains[1] = s.base[1];
+        gains[2] = s.base[2];
+        return;
     }
+    gains[0] = sat16(s.base[0] + shr_round(mul16s(s.offsets[OUT_KP], s.slope[0]),
+                                           SLOPE_FRACTION_BITS), s.min[0], s.max[0]);
+    gains[1] = sat16(s.base[1] + shr_round(mul16s(s.offsets[OUT_KI], s.slope[1]),
+                                           SLOPE_FRACTION_BITS), s.min[1], s.max[1]);
+    gains[2] = sat16(s.base[2] + shr_round(mul16s(s.offsets[OUT_KD], s.slope[2]),
+                                           SLOPE_FRACTION_BITS), s.min[2], s.max[2]);
 }
 
-template <class Axis>
-void fuzzy_pid_set_manual(FuzzyPidUnoState &s, int16_t output) {
-    s.auto_mode = 0;
-    s.output = sat16(output, s.out_min, s.out_max);
+ALEX_CONFIG_TIME void fuzzy_pid_reset(FuzzyPidUno &s, int32_t measurement) {
+    pid_uno_reset(s.pid, measurement);
+    s.started = 0;
+    s.last_error = 0;
+    s.offsets[0] = s.offsets[1] = s.offsets[2] = 0;
+    fuzzy_pid_retune(s);
 }
 
-template <class Axis>
-void fuzzy_pid_set_auto(FuzzyPidUnoState &s, int32_t setpoint, int32_t measurement) {
-    setpoint = sat32(setpoint, -INPUT_LIMIT, INPUT_LIMIT);
-    measurement = sat32(measurement, -INPUT_LIMIT, INPUT_LIMIT);
-    s.error = sat16(setpoint - measurement, -ERROR_LIMIT, ERROR_LIMIT);
-    s.last_error = s.error;
+// New base gains (clamped to [min, max]) from the next step on; bumpless folds
+// the P and D change into the integral.
+ALEX_CONFIG_TIME void fuzzy_pid_set_gain_mantissas(FuzzyPidUno &s, int16_t kp, int16_t ki,
+                                                int16_t kd, bool bumpless) {
+    s.base[0] = sat16(kp, s.min[0], s.max[0]);
+    s.base[1] = sat16(ki, s.min[1], s.max[1]);
+    s.base[2] = sat16(kd, s.min[2], s.max[2]);
+    fuzzy_pid_retune(s);
+    pid_uno_set_gains(s.pid, s.pid.gains[0], s.pid.gains[1], s.pid.gains[2], bumpless);
+}
+
+// Gain g's (0 kp, 1 ki, 2 kd) format and range, without a table in RAM.
+ALEX_INLINE uint8_t gain_bits(uint8_t g) {
+    return g == 0 ? KP_FRACTION_BITS : (g == 1 ? KI_FRACTION_BITS : KD_FRACTION_BITS);
+}
+ALEX_INLINE int32_t gain_max_q16(uint8_t g) {
+    return g == 0 ? GAIN_MAX_Q16_KP : (g == 1 ? GAIN_MAX_Q16_KI : GAIN_MAX_Q16_KD);
+}
+
+// mantissa_from_q16: a Q16.16 value at `bits` fraction bits.
+ALEX_INLINE int32_t q16_to_format(int32_t value_q16, uint8_t bits) {
+    return bits == 16 ? value_q16 : shr_round(value_q16, (uint8_t)(16 - bits));
+}
+
+// The wire's values (SET_GAINS: Q16.16 per control tick). Returns false, and
+// changes nothing, for a value outside what the formats hold (SET_GAINS's
+// field ranges already refuse those on the wire).
+ALEX_CONFIG_TIME bool fuzzy_pid_configure_q16(FuzzyPidUno &s, const int32_t *gains_q16,
+                                           int32_t ke_q16, int32_t kec_q16,
+                                           const int32_t *scales_q16, bool fuzzy,
+                                           bool bumpless) {
+    for (uint8_t g = 0; g < 3; ++g) {
+        const int32_t top = gain_max_q16(g);
+        if (gains_q16[g] < 0 || gains_q16[g] > top) return false;
+        if (scales_q16[g] < 0 || scales_q16[g] > top) return false;
+    }
+    if (ke_q16 < INPUT_Q16_MIN || ke_q16 > INPUT_Q16_MAX) return false;
+    if (kec_q16 < INPUT_Q16_MIN || kec_q16 > INPUT_Q16_MAX) return false;
+    // Nothing can fail from here on.
+    for (uint8_t k = 0; k < 2; ++k) {
+        const int32_t k_q16 = k == 0 ? ke_q16 : kec_q16;
+        const int16_t zero = k == 0 ? ZERO_E_Q12 : ZERO_EC_Q12;
+        const int16_t top = k == 0 ? (N_E - 1) * 4096 : (N_EC - 1) * 4096;
+        const int16_t mantissa = (int16_t)shr_round(k_q16, 16 - 12 + INPUT_FRACTION_BITS);
+        const int32_t reach = zero > top - zero ? zero : top - zero;
+        // a 32-bit division, at configuration only
+        const int32_t limit = ((reach + 1) / mantissa) + 1;
+        s.input_m[k] = mantissa;
+        s.input_limit[k] = (int16_t)(limit < ERROR_LIMIT ? limit : ERROR_LIMIT);
+    }
+    int16_t base[3];
+    for (uint8_t g = 0; g < 3; ++g) {
+        base[g] = (int16_t)q16_to_format(gains_q16[g], gain_bits(g));
+        const int16_t slope = (int16_t)q16_to_format(scales_q16[g], gain_bits(g));
+        const int32_t reach = (int32_t)REACH_STEPS * slope;
+        s.slope[g] = slope;
+        s.min[g] = sat16(base[g] - reach, 0, MANTISSA_LIMIT);
+        s.max[g] = sat16(base[g] + reach, 0, MANTISSA_LIMIT);
+    }
+    s.fuzzy = fuzzy ? 1 : 0;
+    fuzzy_pid_set_gain_mantissas(s, base[0], base[1], base[2], bumpless);
+    return true;
+}
+
+// Out on +-pwm_limit, configured from the wire's values and reset
+// (shared.fuzzy_pid_uno.uno_controller).
+ALEX_CONFIG_TIME bool fuzzy_pid_init(FuzzyPidUno &s, int16_t pwm_limit, const int32_t *gains_q16,
+                                  int32_t ke_q16, int32_t kec_q16, const int32_t *scales_q16,
+                                  bool fuzzy) {
+    pid_uno_init(s.pid, (int16_t)-pwm_limit, pwm_limit);
+    s.offsets[0] = s.offsets[1] = s.offsets[2] = 0;
+    s.started = 0;
+    s.last_error = 0;
+    for (uint8_t g = 0; g < 3; ++g) s.base[g] = s.min[g] = s.max[g] = s.slope[g] = 0;
+    s.input_m[0] = s.input_m[1] = 1;
+    s.input_limit[0] = s.input_limit[1] = ERROR_LIMIT;
+    s.fuzzy = 1;
+    const bool ok = fuzzy_pid_configure_q16(s, gains_q16, ke_q16, kec_q16, scales_q16, fuzzy,
+                                            false);
+    fuzzy_pid_reset(s, 0);
+    return ok;
+}
+
+ALEX_CONFIG_TIME void fuzzy_pid_set_manual(FuzzyPidUno &s, int16_t output) {
+    pid_uno_set_manual(s.pid, output);
+}
+
+ALEX_CONFIG_TIME void fuzzy_pid_set_auto(FuzzyPidUno &s, int32_t setpoint, int32_t measurement) {
+    pid_uno_set_auto(s.pid, setpoint, measurement);
+    s.last_error = s.pid.error;
     s.started = 1;
-    s.last_measurement = measurement;
-    s.delta = 0;
-    s.d_q12 = 0;
-    s.p_q12 = scaled_term_q12(s.gains[0], s.error, Axis::TERM_SHIFT_KP);
-    s.integral_q12 = sat32(((int32_t)s.output * ONE_Q12) - s.p_q12, s.integral_min_q12,
-                           s.integral_max_q12);
-    s.auto_mode = 1;
 }
 
 // One step: setpoint and measurement in ticks, the PWM out.
-template <class Axis>
-int16_t fuzzy_pid_update(FuzzyPidUnoState &s, int32_t setpoint, int32_t measurement) {
-    setpoint = sat_input(setpoint);
-    measurement = sat_input(measurement);
-    const int16_t error = sat_error(setpoint - measurement);
-    int16_t change = 0;
-    if (s.started) change = sat_error((int32_t)error - s.last_error);
+// Not inlined: the brain calls it for each wheel, and one copy keeps the flash small.
+static __attribute__((noinline)) int16_t fuzzy_pid_update(FuzzyPidUno &s, int32_t setpoint,
+                                                         int32_t measurement) {
+    const int16_t error = pid_uno_measure(s.pid, setpoint, measurement);
+    const int16_t last_error = s.last_error;
+    const uint8_t started = s.started;
     s.started = 1;
     s.last_error = error;
-    const int16_t delta = sat_error(measurement - s.last_measurement);
-    s.last_measurement = measurement;
-    s.delta = delta;
-    if (!s.auto_mode) return s.output;
-    s.error = error;
-
-    // Fuzzify: positions on the E and EC sets, then the cell and its 4 strengths.
-    const int16_t ye = input_position(error, Axis::LIMIT_E, Axis::MANTISSA_E,
-                                      Axis::SHIFT_E, Axis::ZERO_E_Q12, (N_E - 1) * 4096);
-    const int16_t yec = input_position(change, Axis::LIMIT_EC, Axis::MANTISSA_EC,
-                                       Axis::SHIFT_EC, Axis::ZERO_EC_Q12, (N_EC - 1) * 4096);
-    offsets_from_positions(ye, yec, s.offsets);
-    retune<Axis>(s);
-
-    // The PID step: derivative on measurement, anti-windup as PIDFixed.
-    const int32_t p_q12 = scaled_term_q12(s.gains[0], error, Axis::TERM_SHIFT_KP);
-    const int32_t d_q12 = -scaled_term_q12(s.gains[2], delta, Axis::TERM_SHIFT_KD);
-    const int32_t increment_q12 = scaled_term_q12(s.gains[1], error, Axis::TERM_SHIFT_KI);
-    const int32_t out_min_q12 = s.out_min_q12;
-    const int32_t out_max_q12 = s.out_max_q12;
-    int32_t integral_q12 = s.integral_q12;
-    if (increment_q12 > 0) {
-        int32_t ceiling_q12 = out_max_q12 - p_q12 - d_q12;
-        if (ceiling_q12 < integral_q12) ceiling_q12 = integral_q12;
-        integral_q12 += increment_q12;
-        if (integral_q12 > ceiling_q12) integral_q12 = ceiling_q12;
-    } else if (increment_q12 < 0) {
-        int32_t floor_q12 = out_min_q12 - p_q12 - d_q12;
-        if (floor_q12 > integral_q12) floor_q12 = integral_q12;
-        integral_q12 += increment_q12;
-        if (integral_q12 < floor_q12) integral_q12 = floor_q12;
+    if (!s.pid.auto_mode) return s.pid.output;
+    if (s.fuzzy) {
+        // the change of the error: only the fuzzy layer reads it
+        const int16_t change = started ? sat_error((int32_t)error - last_error) : (int16_t)0;
+        // Fuzzify: positions on the E and EC sets, then the cell and its 4 strengths.
+        const int16_t ye = input_position(error, s.input_limit[0], s.input_m[0], ZERO_E_Q12,
+                                          (N_E - 1) * 4096);
+        const int16_t yec = input_position(change, s.input_limit[1], s.input_m[1],
+                                           ZERO_EC_Q12, (N_EC - 1) * 4096);
+        offsets_from_positions(ye, yec, s.offsets);
+        fuzzy_pid_retune(s);
     }
-    integral_q12 = sat32(integral_q12, s.integral_min_q12, s.integral_max_q12);
-    s.integral_q12 = integral_q12;
-    s.p_q12 = p_q12;
-    s.d_q12 = d_q12;
-    s.output = sat16(shr_round(p_q12 + integral_q12 + d_q12, TERM_FRACTION_BITS),
-                     s.out_min, s.out_max);
-    return s.output;
+    return pid_uno_step(s.pid);
 }
-
 }  // namespace alex_uno
 #endif

@@ -153,18 +153,18 @@ static const FieldRange COMMAND_FIELDS[30] ALEX_PROGMEM = {
     {2, 0x02, 0x00000005u, 0x000002d0u},  // TURN.speed_deg_s 5..720
     {0, 0x01, 0x00000000u, 0x00000007u},  // GOTO_SETPOINT.setpoint 0..7
     {1, 0x02, 0x0000000au, 0x000003e8u},  // GOTO_SETPOINT.speed_mm_s 10..1000
-    {0, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.kp_f_q16 0..65536000
-    {4, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.ki_f_q16 0..65536000
-    {8, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.kd_f_q16 0..65536000
-    {12, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.kp_a_q16 0..65536000
-    {16, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.ki_a_q16 0..65536000
-    {20, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.kd_a_q16 0..65536000
+    {0, 0x84, 0x00000000u, 0x007fff00u},  // SET_GAINS.kp_f_q16 0..8388352
+    {4, 0x84, 0x00000000u, 0x00007fffu},  // SET_GAINS.ki_f_q16 0..32767
+    {8, 0x84, 0x00000000u, 0x007fff00u},  // SET_GAINS.kd_f_q16 0..8388352
+    {12, 0x84, 0x00000000u, 0x007fff00u},  // SET_GAINS.kp_a_q16 0..8388352
+    {16, 0x84, 0x00000000u, 0x00007fffu},  // SET_GAINS.ki_a_q16 0..32767
+    {20, 0x84, 0x00000000u, 0x007fff00u},  // SET_GAINS.kd_a_q16 0..8388352
     {24, 0x01, 0x00000000u, 0x00000001u},  // SET_GAINS.fuzzy 0..1
-    {25, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.ke_q16 0..65536000
-    {29, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.kec_q16 0..65536000
-    {33, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.kp_scale_q16 0..65536000
-    {37, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.ki_scale_q16 0..65536000
-    {41, 0x84, 0x00000000u, 0x03e80000u},  // SET_GAINS.kd_scale_q16 0..65536000
+    {25, 0x84, 0x00000008u, 0x0007fff0u},  // SET_GAINS.ke_q16 8..524272
+    {29, 0x84, 0x00000008u, 0x0007fff0u},  // SET_GAINS.kec_q16 8..524272
+    {33, 0x84, 0x00000000u, 0x007fff00u},  // SET_GAINS.kp_scale_q16 0..8388352
+    {37, 0x84, 0x00000000u, 0x00007fffu},  // SET_GAINS.ki_scale_q16 0..32767
+    {41, 0x84, 0x00000000u, 0x007fff00u},  // SET_GAINS.kd_scale_q16 0..8388352
     {0, 0x04, 0x00002710u, 0x0007a120u},  // SET_PARAMS.wheel_diameter_um 10000..500000
     {4, 0x04, 0x00004e20u, 0x000f4240u},  // SET_PARAMS.track_um 20000..1000000
     {8, 0x02, 0x00000001u, 0x00004e20u},  // SET_PARAMS.ticks_per_rev 1..20000

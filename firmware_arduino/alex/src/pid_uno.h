@@ -1,0 +1,132 @@
+// The Uno's PID step: a C++ port, operation for operation, of shared/pid_uno.py
+// (PIDUno). Each gain is an int16 mantissa at a binary point fixed in advance
+// (KP_FRACTION_BITS, ... in pid_uno_formats.h, generated from shared/), so the
+// terms' shifts are compile-time constants and SET_GAINS changes only mantissas.
+// Refinements, as shared/: derivative on measurement (a setpoint step gives no
+// kick), conditional integration and an integral clamp (anti-windup), bumpless
+// gain changes and bumpless manual -> auto. Hardware-free.
+#ifndef ALEX_PID_UNO_H
+#define ALEX_PID_UNO_H
+#include <stdint.h>
+#include "fixed_uno.h"
+
+namespace alex_uno {
+
+struct PidUno {
+    int16_t gains[3];       // kp, ki, kd mantissas in use
+    int16_t out_min, out_max;
+    int32_t out_min_q16, out_max_q16;            // the limits in Q12, and the
+    int32_t integral_min_q16, integral_max_q16;  // integral's (widened to 0)
+    int16_t error, delta, output;
+    int32_t last_measurement;
+    int32_t integral_q16, p_q16, d_q16;
+    uint8_t auto_mode;
+};
+
+static inline void pid_uno_reset(PidUno &s, int32_t measurement) {
+    s.auto_mode = 1;
+    s.error = s.delta = 0;
+    s.integral_q16 = s.p_q16 = s.d_q16 = 0;
+    s.last_measurement = sat32(measurement, -INPUT_LIMIT, INPUT_LIMIT);
+    s.output = sat16(0, s.out_min, s.out_max);
+}
+
+static inline void pid_uno_init(PidUno &s, int16_t out_min, int16_t out_max) {
+    s.out_min = out_min;
+    s.out_max = out_max;
+    s.out_min_q16 = (int32_t)out_min * TERM_ONE;
+    s.out_max_q16 = (int32_t)out_max * TERM_ONE;
+    s.integral_min_q16 = out_min < 0 ? s.out_min_q16 : 0;
+    s.integral_max_q16 = out_max > 0 ? s.out_max_q16 : 0;
+    s.gains[0] = s.gains[1] = s.gains[2] = 0;
+    pid_uno_reset(s, 0);
+}
+
+// New gains from the next step on. Bumpless: the P and D change goes into the
+// integral, so the last output stands (SET_GAINS may come mid-motion).
+static inline void pid_uno_set_gains(PidUno &s, int16_t kp, int16_t ki, int16_t kd,
+                                     bool bumpless) {
+    s.gains[0] = sat16(kp, -MANTISSA_LIMIT, MANTISSA_LIMIT);
+    s.gains[1] = sat16(ki, -MANTISSA_LIMIT, MANTISSA_LIMIT);
+    s.gains[2] = sat16(kd, -MANTISSA_LIMIT, MANTISSA_LIMIT);
+    if (bumpless && s.auto_mode) {
+        const int32_t imin = s.integral_min_q16;
+        const int32_t imax = s.integral_max_q16;
+        const int32_t new_p = scaled_term_q16(s.gains[0], s.error, TERM_SHIFT_KP);
+        const int32_t new_d = -scaled_term_q16(s.gains[2], s.delta, TERM_SHIFT_KD);
+        const int32_t integral = sat32(s.integral_q16 + (s.p_q16 - new_p), imin, imax);
+        s.integral_q16 = sat32(integral + (s.d_q16 - new_d), imin, imax);
+        s.p_q16 = new_p;
+        s.d_q16 = new_d;
+    }
+}
+
+static inline void pid_uno_set_manual(PidUno &s, int16_t output) {
+    s.auto_mode = 0;
+    s.output = sat16(output, s.out_min, s.out_max);
+}
+
+// Bumpless manual -> auto: the integral takes what P leaves of the held output.
+static inline void pid_uno_set_auto(PidUno &s, int32_t setpoint, int32_t measurement) {
+    setpoint = sat32(setpoint, -INPUT_LIMIT, INPUT_LIMIT);
+    measurement = sat32(measurement, -INPUT_LIMIT, INPUT_LIMIT);
+    s.error = sat16(setpoint - measurement, -ERROR_LIMIT, ERROR_LIMIT);
+    s.last_measurement = measurement;
+    s.delta = 0;
+    s.d_q16 = 0;
+    s.p_q16 = scaled_term_q16(s.gains[0], s.error, TERM_SHIFT_KP);
+    s.integral_q16 = sat32(((int32_t)s.output * TERM_ONE) - s.p_q16, s.integral_min_q16,
+                           s.integral_max_q16);
+    s.auto_mode = 1;
+}
+
+// The first half of a step: this step's error (returned) and the measurement's
+// change; the terms are not touched (a fuzzy tuner sets the gains in between).
+ALEX_INLINE int16_t pid_uno_measure(PidUno &s, int32_t setpoint, int32_t measurement) {
+    setpoint = sat_input(setpoint);
+    measurement = sat_input(measurement);
+    const int16_t error = sat_error(setpoint - measurement);
+    s.delta = sat_error(measurement - s.last_measurement);
+    s.last_measurement = measurement;
+    if (s.auto_mode) s.error = error;
+    return error;
+}
+
+// The second half: the terms and the output with the gains in use.
+ALEX_INLINE int16_t pid_uno_step(PidUno &s) {
+    if (!s.auto_mode) return s.output;
+    const int16_t error = s.error;
+    const int32_t p_q16 = scaled_term_q16(s.gains[0], error, TERM_SHIFT_KP);
+    const int32_t d_q16 = -scaled_term_q16(s.gains[2], s.delta, TERM_SHIFT_KD);
+    const int32_t increment_q16 = scaled_term_q16(s.gains[1], error, TERM_SHIFT_KI);
+    // Anti-windup (shared.pid.integrate_within): never integrate further into
+    // saturation than the output limit needs, then clamp the integral.
+    int32_t integral_q16 = s.integral_q16;
+    if (increment_q16 > 0) {
+        int32_t ceiling_q16 = s.out_max_q16 - p_q16 - d_q16;
+        if (ceiling_q16 < integral_q16) ceiling_q16 = integral_q16;
+        integral_q16 += increment_q16;
+        if (integral_q16 > ceiling_q16) integral_q16 = ceiling_q16;
+    } else if (increment_q16 < 0) {
+        int32_t floor_q16 = s.out_min_q16 - p_q16 - d_q16;
+        if (floor_q16 > integral_q16) floor_q16 = integral_q16;
+        integral_q16 += increment_q16;
+        if (integral_q16 < floor_q16) integral_q16 = floor_q16;
+    }
+    integral_q16 = sat32(integral_q16, s.integral_min_q16, s.integral_max_q16);
+    s.integral_q16 = integral_q16;
+    s.p_q16 = p_q16;
+    s.d_q16 = d_q16;
+    s.output = sat16(shr_round(p_q16 + integral_q16 + d_q16, TERM_FRACTION_BITS),
+                     s.out_min, s.out_max);
+    return s.output;
+}
+
+// One step: setpoint and measurement in ticks, the PWM out.
+static inline int16_t pid_uno_update(PidUno &s, int32_t setpoint, int32_t measurement) {
+    pid_uno_measure(s, setpoint, measurement);
+    return pid_uno_step(s);
+}
+
+}  // namespace alex_uno
+#endif
