@@ -34,7 +34,9 @@ void setup() {
     clock_init();
     uart_init();
     sei();
-    robot.power_on(clock_ms());
+    // No robot.power_on() here: the robot's constructor already did it for
+    // boot_ms = 0, where the clock starts, and it costs tens of ms (the
+    // brain's configuration).
     watchdog_start();
 }
 

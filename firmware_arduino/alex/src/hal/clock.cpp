@@ -12,14 +12,16 @@ namespace alex_hal {
 static volatile uint32_t elapsed_ms;
 
 void clock_init() {
+    // Mode and clock first, then TOP: simavr applies the mode when the clock
+    // starts and complains about a compare value written before (the chip
+    // does not mind either order). The interrupt is off until all is set.
     TIMSK2 = 0;
     TCCR2A = _BV(WGM21);            // CTC, TOP = OCR2A, no compare outputs
-    TCCR2B = 0;
-    TCNT2 = 0;
+    TCCR2B = _BV(CS22);             // clk/64 (Timer2's CS bits differ from Timer0's)
     OCR2A = 249;                    // 250 counts of 4 us
+    TCNT2 = 0;
     TIFR2 = _BV(OCF2A);
     TIMSK2 = _BV(OCIE2A);
-    TCCR2B = _BV(CS22);             // clk/64 (Timer2's CS bits differ from Timer0's)
 }
 
 uint32_t clock_ms() {
