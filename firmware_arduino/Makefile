@@ -54,7 +54,8 @@ PYTHON       ?= $(firstword $(abspath $(wildcard ../.venv/bin/python)) python3)
 HOST_TESTS    = $(filter-out tests/test_firmware_build.py,\
                   $(patsubst ../%,%,$(sort $(wildcard ../tests/test_firmware_*.py))))
 .PHONY: test host_drivers
-host_drivers: $(patsubst test/%.cpp,$(HOST_BUILD)/%,$(wildcard test/*.cpp))
+# (test/*_avr.cpp are AVR programs the same modules build with avr-g++.)
+host_drivers: $(patsubst test/%.cpp,$(HOST_BUILD)/%,$(filter-out %_avr.cpp,$(wildcard test/*.cpp)))
 $(HOST_BUILD)/%: test/%.cpp $(wildcard alex/src/*.h)
 	@mkdir -p $(HOST_BUILD)
 	$(HOST_CXX) $(HOST_FLAGS) -o $@ $<
