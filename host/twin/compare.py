@@ -25,10 +25,10 @@ the result) but has no overshoot or settle time.
 
 Configurations. structure single|per_wheel x controller x base gains
 seed|tuned, plus ALEX's default (DriveSettings() + config.DEFAULT_GAINS):
-    pid                 PIDFixed on the base gains
+    pid                 the Uno's PID on the base gains (fuzzy off)
     fuzzy_pid           the seed's Tab 3.1-3.3 as printed around the base gains
     fuzzy_pid_mirrored  the same with Tab 3.1's sign flipped
-    pid_stiff           PIDFixed with each gain fixed at the top of the fuzzy
+    pid_stiff           the same PID with each gain fixed at the top of the fuzzy
                         range (base + 3 * scale)
 The fuzzy quantisation (ke, kec) is the seed's (seed_tuning); the output
 scales are FuzzyTuning.around(forward base gains) (spread 0.5, as config.py

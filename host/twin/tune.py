@@ -4,7 +4,7 @@ method, and step metrics, for the forward and the steering controller.
 Units. Every gain here is the brain's: per control tick (CONTROL_PERIOD_MS,
 dt = 10 ms), output in PWM counts (before the motor output's deadband
 compensation and boost, exactly where the brain's controllers sit), error in
-encoder ticks of one wheel's progress. PIDFixed computes
+encoder ticks of one wheel's progress. The brain's PID (shared/pid_uno.py) computes
     u = kp * e + ki * sum(e) + kd * (change of e per tick)
 so a continuous PID (Kp, Ti, Td in seconds) becomes
     kp = Kp,  ki = Kp / Ti * dt = Kp / Ti_ticks,  kd = Kp * Td / dt = Kp * Td_ticks.

@@ -7,7 +7,7 @@ counts, and leaves two signed PWMs and the autopilot state.
     profile.py       trapezoidal reference in encoder ticks (stops on the target)
     motor_output.py  start boost / minimum PWM against stiction, saturation, slew limit
     odometry.py      integer dead reckoning from the encoder counts
-    controllers.py   one wheel's controller: PIDFixed or FuzzyPIDFixed, bumpless gain changes
+    controllers.py   one wheel's controller: the Uno's PID, fuzzy-tuned or not, bumpless gain changes
     brain.py         DriveBrain: profiles, forward/steering loops, the autopilot, disconnects
     robot.py         the command table (HELLO, MOVE, ...) over the brain, the link
                      watchdog and telemetry; the protocol endpoint hands it commands
