@@ -112,6 +112,9 @@ def semantics():
         "stop in any state": [("HELLO", (3,), 0),
                               ("DRIVE_OPEN_LOOP", (100, 100, 0), 1), ("MOVE", (100, 100), 2),
                               ("STOP", (), 3), ("GET_GAINS", (), 4), ("GET_PARAMS", (), 5)],
+        "save: no session before hello, not while moving, then acked": [
+            ("SAVE", (), 1), ("HELLO", (5,), 2), ("MOVE", (100, 150), 3), ("SAVE", (), 4),
+            ("STOP", (), 5), ("SAVE", (), 6), ("GET_STATUS", (), 7)],
     }
     out = []
     for name, steps in scripts.items():

@@ -14,7 +14,10 @@ Rules (docs/protocol.md, "Semantics"):
     since boot: a board that reset never moves for a host that does not
     know it reset, and the host learns of the reset at its next command;
   * if a heartbeat timeout is armed and no valid frame arrives for that
-    long, the motors stop (state STOPPED).
+    long, the motors stop (state STOPPED);
+  * SAVE writes the gains and parameters in use to the storage (the EEPROM,
+    a bytearray here) and is refused while a motion runs; power_on() loads a
+    valid stored image instead of the boot defaults (settings_image.py).
 
 tick(now_ms, left_ticks, right_ticks) is called as often as the caller likes
 (the twin: every millisecond); the brain runs once per CONTROL_PERIOD_MS. After
@@ -23,6 +26,7 @@ warm-up it allocates nothing, telemetry included.
 import struct
 
 from shared.drive import config
+from shared.drive import settings_image
 from shared.drive.brain import DriveBrain
 from shared.errors import ConfigError
 from shared.protocol import frame as framing
@@ -33,14 +37,19 @@ DEFAULT_CAPABILITIES = (m.CAP_FUZZY_PID | m.CAP_TELEMETRY | m.CAP_OPEN_LOOP | m.
                         | m.CAP_SETPOINTS)
 TELEMETRY_FRAME_BYTES = framing.frame_length(m.BY_NAME["TELEMETRY"].size)
 # Refused with ERR_NO_SESSION while no HELLO has been seen since boot.
-SESSION_COMMANDS = m.MOTION_COMMANDS + ("SET_GAINS", "SET_PARAMS", "SET_TELEMETRY")
+SESSION_COMMANDS = m.MOTION_COMMANDS + ("SET_GAINS", "SET_PARAMS", "SET_TELEMETRY", "SAVE")
 _SESSION_IDS = tuple(m.BY_NAME[name].msg_id for name in SESSION_COMMANDS)
 _ID = dict((spec.name, spec.msg_id) for spec in m.SPECS)
 
 
 class Robot:
-    def __init__(self, brain=None, build_id=0, capabilities=DEFAULT_CAPABILITIES, boot_ms=0):
+    def __init__(self, brain=None, build_id=0, capabilities=DEFAULT_CAPABILITIES, boot_ms=0,
+                 storage=None):
         self.brain = brain or DriveBrain()
+        # The EEPROM: survives power_on(), which is its point. An erased one
+        # unless the caller brings its own (the twin's --eeprom file).
+        self.storage = settings_image.blank_eeprom() if storage is None else storage
+        self.on_storage_write = None  # optional hook: on_storage_write(address, data)
         # What a reset comes back to: the gains and parameters the brain was
         # built with (the firmware's compiled-in defaults).
         self.boot_params = self.brain.params
@@ -55,13 +64,13 @@ class Robot:
 
     def power_on(self, now_ms):
         """Everything a reset forgets (the test hook for 'the board reset'):
-        the encoder counters restart at 0, gains and parameters are the boot ones."""
+        the encoder counters restart at 0; gains and parameters are the stored
+        ones if the storage holds a valid image, else the boot ones."""
         self.boot_ms = now_ms
         self.endpoint.power_on(now_ms)
         brain = self.brain
         brain.power_on()
-        brain.configure(self.boot_params)
-        brain.set_gains(self.boot_gains)
+        self.settings_status = self._load_settings()
         self.session_id = 0
         self.watchdog_ms = 0
         self.watchdog_stops = 0
@@ -75,6 +84,29 @@ class Robot:
         self.left_offset = 0
         self.right_offset = 0
         self.executed = {}  # command name -> times executed (for tests and logs)
+
+    def _load_settings(self):
+        """Configures the brain from the stored image, or from the boot
+        defaults; returns the STATUS.settings value that says which."""
+        brain = self.brain
+        try:
+            gains, params = settings_image.decode(settings_image.read_image(self.storage))
+        except settings_image.SettingsImageError as error:
+            gains = params = None
+            status = (m.SETTINGS_DEFAULTS if error.check == settings_image.IMAGE_BLANK
+                      else m.SETTINGS_REJECTED)
+        if gains is not None:
+            try:
+                brain.configure(params)
+                brain.set_gains(gains)
+                return m.SETTINGS_LOADED
+            except ConfigError:
+                # In range on the wire but not for this build's integer path
+                # (an image from another firmware): as bad as a bad CRC.
+                status = m.SETTINGS_REJECTED
+        brain.configure(self.boot_params)
+        brain.set_gains(self.boot_gains)
+        return status
 
     @property
     def state(self):
@@ -147,7 +179,7 @@ class Robot:
             if state in (m.STATE_TURNING, m.STATE_MOVING) or (
                     state == m.STATE_DRIVING and name != "DRIVE_OPEN_LOOP"):
                 return m.ERR_BUSY
-        elif name in ("SET_PARAMS", "CLEAR") and state in m.MOTION_STATES:
+        elif name in ("SET_PARAMS", "CLEAR", "SAVE") and state in m.MOTION_STATES:
             return m.ERR_NOT_ALLOWED
         elif name == "HEARTBEAT" and values[0] != self.session_id:
             # No HELLO since this board booted (or another host's since): the
@@ -165,7 +197,7 @@ class Robot:
                 (now_ms - self.boot_ms) & 0xFFFFFFFF,
                 _u16(counts[framing.FRAME]), _u16(crc_errors), _u16(other_errors),
                 _u16(self.endpoint.nacks_sent), _u16(self.endpoint.duplicates),
-                self.telemetry_rate_hz, _u16(self.watchdog_stops))
+                self.telemetry_rate_hz, _u16(self.watchdog_stops), self.settings_status)
 
     # -- telemetry ----------------------------------------------------------
     def _telemetry(self, now_ms, tx_room):
@@ -250,6 +282,22 @@ def _set_params(robot, seq, values, now_ms):
     return robot.endpoint.ack(seq, _ID["SET_PARAMS"])
 
 
+def _save(robot, seq, values, now_ms):
+    # The values as set (what SET_GAINS carried), not as applied: loading them
+    # at power-on then rebuilds exactly the controllers this robot runs now.
+    brain = robot.brain
+    try:
+        image = settings_image.encode(brain.gains, brain.params)
+    except settings_image.SettingsImageError:
+        # Only boot values given in code can be outside the wire's ranges;
+        # storing them would make an image no boot accepts.
+        return robot.endpoint.nack(seq, _ID["SAVE"], m.ERR_OUT_OF_RANGE)
+    settings_image.write_image(robot.storage, image)
+    if robot.on_storage_write is not None:
+        robot.on_storage_write(settings_image.IMAGE_ADDRESS, image)
+    return robot.endpoint.ack(seq, _ID["SAVE"])
+
+
 def _get_params(robot, seq, values, now_ms):
     return robot.endpoint.reply(seq, "PARAMS", robot.brain.params.to_wire())
 
@@ -294,6 +342,7 @@ COMMANDS = {
     _ID["CLEAR"]: _clear,
     _ID["HEARTBEAT"]: _heartbeat,
     _ID["SET_TELEMETRY"]: _set_telemetry,
+    _ID["SAVE"]: _save,
 }
 
 

@@ -56,6 +56,17 @@ STATE_NAMES = {
 # The states in which a motion runs (the watchdog stops them; STOP ends them).
 MOTION_STATES = (STATE_TURNING, STATE_MOVING, STATE_DRIVING)
 
+# STATUS.settings: where the gains and parameters in use came from at boot
+# (shared/drive/settings_image.py, the EEPROM image SAVE writes).
+SETTINGS_DEFAULTS = 0  # nothing stored (an erased EEPROM): the defaults
+SETTINGS_LOADED = 1    # the stored image, loaded at power-on
+SETTINGS_REJECTED = 2  # an image is stored but failed a check (CRC, ...): the defaults
+SETTINGS_NAMES = {
+    SETTINGS_DEFAULTS: "defaults (nothing saved)",
+    SETTINGS_LOADED: "loaded from EEPROM",
+    SETTINGS_REJECTED: "saved image rejected, defaults in use",
+}
+
 # The seed's 8 setpoints (Fig 2.3); GOTO_SETPOINT carries an index into this
 # tuple. The same order as shared.kinematics.SETPOINT_NAMES (a test checks):
 # the protocol imports nothing of the robot.
@@ -144,6 +155,7 @@ MESSAGES = (
         ("timeout_ms", "H", 0, 60000),
     ), "ACK"),
     ("SET_TELEMETRY", 0x0F, COMMAND, (("rate_hz", "H", 0, 500),), "ACK"),
+    ("SAVE", 0x10, COMMAND, (), "ACK"),  # the gains and parameters in use, to EEPROM
 
     ("VERSION", 0x41, REPLY, (
         ("protocol_version", "B") + U8,
@@ -177,6 +189,7 @@ MESSAGES = (
         ("duplicates", "H") + U16,
         ("telemetry_rate_hz", "H") + U16,
         ("watchdog_stops", "H") + U16,
+        ("settings", "B") + U8,  # SETTINGS_*
     ), None),
 
     ("TELEMETRY", 0x61, TELEMETRY, (
