@@ -282,7 +282,7 @@ class StubHandler:
                 d.bytes_in & 0x7FFFFFFF, ep.telemetry_seq, spec.size, now_ms,
                 sat16(d.counts[fr.FRAME]), sat16(d.counts[fr.REJECT_CRC]),
                 sat16(d.rejects - d.counts[fr.REJECT_CRC]), sat16(ep.nacks_sent),
-                sat16(ep.duplicates), len(ep.history), 0))
+                sat16(ep.duplicates), len(ep.history), 0, 0))
         elif spec.name == "GET_GAINS":  # the largest reply: a 54-byte frame
             reply = ep.reply(seq, "GAINS", tuple(seq * 1000 + i + self.executed for i in range(6))
                              + (seq & 1,) + tuple(0x01000000 * i + seq for i in range(5)))

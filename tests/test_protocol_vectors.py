@@ -90,4 +90,5 @@ def test_micropython_replays_every_vector_bit_identically(micropython):
     result = run_micropython(micropython, REPLAY)
     assert result.returncode == 0, result.stdout + result.stderr
     frames = load("protocol_frames.json")["frames"]
-    assert "replayed %d 12 6 bad 0" % len(frames) in result.stdout, result.stdout
+    scripts = load("protocol_semantics.json")["scripts"]
+    assert "replayed %d 12 %d bad 0" % (len(frames), len(scripts)) in result.stdout, result.stdout

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""Rewrites docs/protocol.md's "GAINS field | default" table from
-shared/drive/config.py when the defaults change (tests/test_protocol_docs_defaults.py
-checks the doc against the code).
+"""Rewrites docs/protocol.md's "GAINS field | default" table, and the settings
+image of the defaults ("image:" line), from shared/drive/config.py when the
+defaults change (tests/test_protocol_docs_defaults.py and
+tests/test_settings_image.py check the doc against the code).
 
     python tools/doc_defaults_table.py          # rewrite the table in place
     python tools/doc_defaults_table.py --print  # just print it"""
@@ -10,6 +11,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from shared.drive import config  # noqa: E402
+from shared.drive import settings_image  # noqa: E402
 from shared.protocol import messages as m  # noqa: E402
 
 MEANING = {
@@ -27,6 +29,7 @@ MEANING = {
     "kd_scale_q16": "kd_f x 0.5 / 3",
 }
 HEADER = "| GAINS field | default | meaning |"
+IMAGE_PREFIX = "image: "
 DOC = Path(__file__).resolve().parent.parent / "docs" / "protocol.md"
 
 
@@ -38,9 +41,14 @@ def table():
     return rows
 
 
+def image_line():
+    image = settings_image.encode(config.DEFAULT_GAINS, config.DEFAULT_PARAMS)
+    return IMAGE_PREFIX + image.hex(" ")
+
+
 def main(argv):
     if "--print" in argv:
-        print("\n".join(table()))
+        print("\n".join(table() + ["", image_line()]))
         return 0
     lines = DOC.read_text().split("\n")
     start = lines.index(HEADER)
@@ -48,6 +56,9 @@ def main(argv):
     while end < len(lines) and lines[end].startswith("|"):
         end += 1
     lines[start:end] = table()
+    at = [i for i, line in enumerate(lines) if line.startswith(IMAGE_PREFIX)]
+    assert len(at) == 1, "docs/protocol.md must hold one line starting %r" % IMAGE_PREFIX
+    lines[at[0]] = image_line()
     DOC.write_text("\n".join(lines))
     print("rewrote the gains table in", DOC.name)
     return 0

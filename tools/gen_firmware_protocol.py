@@ -104,6 +104,8 @@ def render():
     lines += constants("STATE_", "uint8_t", "%d")
     lines.append("static const uint8_t N_SETPOINTS = %d;  // GOTO_SETPOINT: %s"
                  % (len(m.SETPOINTS), ", ".join(m.SETPOINTS)))
+    lines += ["", "// STATUS.settings: where this boot's gains and parameters came from"]
+    lines += constants("SETTINGS_", "uint8_t", "%d")
     lines += ["", "// capability bits (VERSION.capabilities)"]
     lines += constants("CAP_", "uint16_t", "0x%04X")
     lines += [""]

@@ -68,6 +68,7 @@ struct StubHandler {
             put_le16(p + 34, sat16(ep.duplicates));
             put_le16(p + 36, ep.history_size());
             put_le16(p + 38, 0);
+            p[40] = 0;
             ep.reply(c.seq, ID_STATUS, p, SIZE_STATUS);
         } else if (c.msg_id == ID_GET_GAINS) {  // the largest reply: a 54-byte frame
             uint8_t p[SIZE_GAINS];

@@ -84,6 +84,11 @@ static const uint8_t STATE_STOPPED = 4;
 static const uint8_t STATE_DRIVING = 5;
 static const uint8_t N_SETPOINTS = 8;  // GOTO_SETPOINT: LF, L, LB, F, B, RF, R, RB
 
+// STATUS.settings: where this boot's gains and parameters came from
+static const uint8_t SETTINGS_DEFAULTS = 0;
+static const uint8_t SETTINGS_LOADED = 1;
+static const uint8_t SETTINGS_REJECTED = 2;
+
 // capability bits (VERSION.capabilities)
 static const uint16_t CAP_FUZZY_PID = 0x0001;
 static const uint16_t CAP_TELEMETRY = 0x0002;
