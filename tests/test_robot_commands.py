@@ -533,3 +533,155 @@ def test_gains_and_geometry_the_integer_path_cannot_hold_are_nacked_with_detail_
     assert reply[0] == "NACK" and reply[2][1:3] == (m.ERR_OUT_OF_RANGE, m.NO_DETAIL)
     assert robot.send("GET_GAINS")[2] == gains_before
     assert robot.send("GET_PARAMS")[2] == params_before
+
+
+# -- SAVE and the settings image (shared/drive/settings_image.py) ------------------
+from shared.drive import settings_image  # noqa: E402
+
+CUSTOM_GAINS = (9 << 16, 1 << 14, 3 << 16, 10 << 16, 0, 2 << 16, 1, 2000, 9000, 1 << 16,
+                5000, 40000)
+CUSTOM_PARAMS = (66000, 150000, 384, 55, 25)
+
+
+def settings_of(robot):
+    return robot.send("GET_STATUS")[2][m.BY_NAME["STATUS"].field_names.index("settings")]
+
+
+def reset(robot):
+    robot.responder.power_on(robot.now_ms)
+    assert robot.send("HELLO", (1,))[0] == "VERSION"
+
+
+def test_save_survives_a_reset_and_status_says_where_the_settings_came_from():
+    robot = Robot()
+    assert settings_of(robot) == m.SETTINGS_DEFAULTS
+    assert robot.send("SET_GAINS", CUSTOM_GAINS)[0] == "ACK"
+    assert robot.send("SET_PARAMS", CUSTOM_PARAMS)[0] == "ACK"
+    before = robot.send("GET_GAINS")[2], robot.send("GET_PARAMS")[2]
+    reset(robot)                       # not saved yet: a reset forgets them
+    assert robot.send("GET_GAINS")[2] == DEFAULT_GAINS
+    assert robot.send("SET_GAINS", CUSTOM_GAINS)[0] == "ACK"
+    assert robot.send("SET_PARAMS", CUSTOM_PARAMS)[0] == "ACK"
+    assert robot.send("SAVE") == ("ACK", robot.seq, (m.BY_NAME["SAVE"].msg_id,))
+    assert settings_of(robot) == m.SETTINGS_DEFAULTS   # it tells of this boot, not of SAVE
+    reset(robot)
+    assert (robot.send("GET_GAINS")[2], robot.send("GET_PARAMS")[2]) == before
+    assert settings_of(robot) == m.SETTINGS_LOADED
+    robot.run(100)
+    assert robot.send("MOVE", (100, 150))[0] == "ACK"   # and the robot drives on them
+    robot.run(3000)
+    assert robot.state() == m.STATE_IDLE
+    status = robot.send("GET_STATUS")[2]
+    assert abs(status[2] - 100 * 384 / (66 * 3.14159265)) < 8   # 384 ticks per 66 mm turn
+
+
+def test_save_writes_only_the_image_and_what_it_writes_is_settings_image_encode():
+    robot = Robot()
+    robot.send("SET_GAINS", CUSTOM_GAINS)
+    robot.send("SAVE")
+    storage = robot.responder.storage
+    image = settings_image.encode(config.Gains.from_wire(CUSTOM_GAINS), config.DEFAULT_PARAMS)
+    assert settings_image.read_image(storage) == image
+    start = settings_image.IMAGE_ADDRESS
+    assert set(storage[:start] + storage[start + len(image):]) == {0xFF}
+    assert len(storage) == 1024
+
+
+def test_save_is_refused_while_a_motion_runs_and_before_a_hello():
+    robot = Robot(hello=False)
+    assert nack(robot.send("SAVE")) == m.ERR_NO_SESSION
+    robot.send("HELLO", (1,))
+    for command in (("MOVE", (300, 100)), ("TURN", (90, 90)), ("DRIVE_OPEN_LOOP", (90, 90, 0))):
+        assert robot.send(*command)[0] == "ACK"
+        robot.run(50)
+        assert robot.state() in m.MOTION_STATES
+        assert nack(robot.send("SAVE")) == m.ERR_NOT_ALLOWED, command
+        robot.send("STOP")
+    assert set(robot.responder.storage) == {0xFF}          # nothing written
+    assert "SAVE" not in robot.responder.executed
+    assert robot.send("SAVE")[0] == "ACK"                   # STOPPED: allowed
+    assert set(robot.responder.storage) != {0xFF}
+
+
+def corrupt(image, how):
+    image = bytearray(image)
+    if how == "crc":
+        image[settings_image.GAINS_OFFSET + 3] ^= 0x40
+    elif how == "magic":
+        image[0] = ord("X")
+    elif how == "version":
+        image[2] ^= 1
+    elif how == "zeros":
+        image[:] = bytes(len(image))
+    return bytes(image)
+
+
+def test_a_stored_image_that_fails_a_check_boots_on_the_defaults_and_says_so():
+    for how in ("crc", "magic", "version", "zeros"):
+        robot = Robot()
+        robot.send("SET_GAINS", CUSTOM_GAINS)
+        robot.send("SET_PARAMS", CUSTOM_PARAMS)
+        robot.send("SAVE")
+        storage = robot.responder.storage
+        settings_image.write_image(storage, corrupt(settings_image.read_image(storage), how))
+        reset(robot)
+        assert settings_of(robot) == m.SETTINGS_REJECTED, how
+        assert robot.send("GET_GAINS")[2] == DEFAULT_GAINS, how
+        assert robot.send("GET_PARAMS")[2] == DEFAULT_PARAMS, how
+        # The bad image stays until a SAVE replaces it: every boot reports it.
+        reset(robot)
+        assert settings_of(robot) == m.SETTINGS_REJECTED
+        robot.send("SAVE")
+        reset(robot)
+        assert settings_of(robot) == m.SETTINGS_LOADED
+
+
+def test_an_image_in_range_that_the_integer_path_cannot_hold_is_rejected():
+    fuzzy_without_ke = list(CUSTOM_GAINS)
+    fuzzy_without_ke[7] = 0          # fuzzy on, ke 0: SET_GAINS NACKs it with detail 255
+    one_tick_per_turn = (10000, 140000, 1, 40, 30)
+    for gains, params in ((fuzzy_without_ke, CUSTOM_PARAMS), (CUSTOM_GAINS, one_tick_per_turn)):
+        image = settings_image.encode(config.Gains.from_wire(tuple(gains)),
+                                      config.DriveParams.from_wire(params))
+        storage = settings_image.blank_eeprom()
+        settings_image.write_image(storage, image)
+        responder = RobotSide(storage=storage)
+        assert responder.settings_status == m.SETTINGS_REJECTED
+        assert responder.brain.gains.to_wire() == DEFAULT_GAINS
+        assert responder.brain.params.to_wire() == DEFAULT_PARAMS
+
+
+def test_a_robot_on_another_robots_eeprom_boots_on_its_saved_settings():
+    first = Robot()
+    first.send("SET_PARAMS", CUSTOM_PARAMS)
+    first.send("SAVE")
+    second = RobotSide(storage=first.responder.storage)
+    assert second.settings_status == m.SETTINGS_LOADED
+    assert second.brain.params.to_wire() == CUSTOM_PARAMS
+    assert second.brain.gains.to_wire() == DEFAULT_GAINS
+
+
+def test_save_of_boot_values_outside_the_wire_is_nacked_and_writes_nothing():
+    from shared.drive.brain import DriveBrain
+    gains = config.DEFAULT_GAINS.copy()
+    gains.kp_f_q16 = m.Q16_MAX_GAIN + 1      # legal in code, not on the wire
+    responder = RobotSide(DriveBrain(gains=gains))
+    robot = Robot()
+    robot.responder = responder
+    robot.send("HELLO", (1,))
+    reply = robot.send("SAVE")
+    assert reply[0] == "NACK" and reply[2][1:3] == (m.ERR_OUT_OF_RANGE, m.NO_DETAIL)
+    assert set(responder.storage) == {0xFF}
+
+
+@given(st.tuples(*[st.integers(f[2], f[3]) for f in m.BY_NAME["SET_GAINS"].fields]))
+@settings(max_examples=120, deadline=None)
+def test_any_gains_set_gains_accepts_come_back_identical_after_save_and_a_reset(gains):
+    robot = Robot()
+    if robot.send("SET_GAINS", gains)[0] != "ACK":
+        return                       # the integer path refuses them: nothing to save
+    applied = robot.send("GET_GAINS")[2]
+    assert robot.send("SAVE")[0] == "ACK"
+    reset(robot)
+    assert settings_of(robot) == m.SETTINGS_LOADED
+    assert robot.send("GET_GAINS")[2] == applied
