@@ -2,7 +2,7 @@
 
 Short commands (type `help` for the list): f 200, b 100, l 90, r 90, goto LF,
 stop, status, gains, gains set kp_f=8 ..., params, params set track_um=140000,
-telemetry on 20 / off, clear, wait, ping, drive L R [MS], stats, color [N],
+save, telemetry on 20 / off, clear, wait, ping, drive L R [MS], stats, color [N],
 quit.
 A bad line gets one line saying what is wrong and the console goes on; a
 NACK prints its error name. --script FILE (or commands piped on stdin) runs
@@ -369,7 +369,7 @@ class Console(cmd.Cmd):
         self.say("pong in %.1f ms" % ((time.perf_counter() - start) * 1000))
 
     def do_status(self, line):
-        """status: autopilot state, encoders, odometry, last error, link statistics."""
+        """status: state, encoders, odometry, last error, link statistics, settings at boot."""
         _args(line, 0, 0, "status")
         s = self.session.status()
         self.say("state %s  last_error %s  ticks L %d R %d  odometry x %d mm y %d mm "
@@ -380,6 +380,13 @@ class Console(cmd.Cmd):
                  "duplicates %d  telemetry %d Hz  watchdog stops %d" % (
                      s["frames_ok"], s["crc_errors"], s["other_errors"], s["nacks_sent"],
                      s["duplicates"], s["telemetry_rate_hz"], s["watchdog_stops"]))
+        self.say("settings at boot: %s" % s["settings_name"])
+
+    def do_save(self, line):
+        """save: store the gains and parameters in use in the EEPROM: the robot boots on them."""
+        _args(line, 0, 0, "save")
+        self.session.save()
+        self.say("saved: the robot boots on these gains and parameters")
 
     def do_stats(self, line):
         """stats: the host side's link statistics."""

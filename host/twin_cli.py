@@ -3,6 +3,7 @@ console script on simulated time.
 
     alex twin --pty [--course NAME|FILE] [--seed N] [--params FILE] [--speed X]
     alex twin --script FILE|- [--trace FILE.csv] [--course ...] [--seed N]
+    ... [--eeprom FILE]   the virtual Uno's EEPROM (what SAVE stores) in FILE
 
 --pty prints the pty's path alone on the first stdout line and serves, paced
 to the wall clock (X times faster with --speed), until SIGINT or SIGTERM:
@@ -39,6 +40,9 @@ def register(subparsers):
                       default=1.0, help="with --pty: run X times faster than real time")
     twin.add_argument("--link", metavar="PATH",
                       help="with --pty: also make PATH a symlink to the pty")
+    twin.add_argument("--eeprom", metavar="FILE",
+                      help="keep the virtual Uno's EEPROM (what SAVE stores) in FILE across "
+                           "runs; a missing FILE starts erased")
     twin.add_argument("-v", "--verbose", action="store_true",
                       help="with --pty: log each command executed to stderr")
     twin.set_defaults(func=_twin)
@@ -69,7 +73,7 @@ def _twin(args):
             raise AlexError("alex twin --pty needs a POSIX system (Linux, macOS)")
         from host.peer import run_pty_twin
         twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
-                         baud=args.baud)
+                         baud=args.baud, eeprom=args.eeprom)
         return run_pty_twin(twin, args)
     from host.twin.script import run_script
     return run_script(args)

@@ -61,9 +61,10 @@ def test_a_good_script_runs_every_command_and_exits_0(tmp_path):
             assert lines == ["IDLE"]
     reply = dict(replies)
     assert len(reply["ping"]) == 1 and re.fullmatch(r"pong in \d+\.\d ms", reply["ping"][0])
-    assert len(reply["status"]) == 2
+    assert len(reply["status"]) == 3
     assert reply["status"][0].startswith("state IDLE  last_error none  ticks L ")
     assert reply["status"][1].startswith("robot link: frames ")
+    assert reply["status"][2] == "settings at boot: defaults (no saved image)"
     wire = dict(zip(m.BY_NAME["SET_GAINS"].field_names,
                     DEFAULT_GAINS.to_wire()))
     assert reply["gains"] == gains_lines(gains_from_wire(wire))

@@ -4,6 +4,10 @@ from shared.protocol import messages as m
 from host.link.errors import OutOfRange
 from host.link.gains import gains_from_wire, gains_to_wire
 
+# SAVE answers after the EEPROM write: up to ~0.22 s for the whole image on
+# the AVR (3.4 ms a byte, docs/protocol.md), so it gets longer than a query.
+SAVE_TIMEOUT_S = 1.0
+
 
 class RobotApi:
     """Mixed into Session, which provides request() and set_telemetry()."""
@@ -38,6 +42,8 @@ class RobotApi:
         fields = dict(self.request("GET_STATUS").fields)
         fields["state_name"] = m.STATE_NAMES.get(fields["state"], str(fields["state"]))
         fields["last_error_name"] = m.ERROR_NAMES.get(fields["last_error"], str(fields["last_error"]))
+        fields["settings_name"] = m.SETTINGS_NAMES.get(fields["settings"],
+                                                       "unknown (%d)" % fields["settings"])
         return fields
 
     def gains_raw(self):
@@ -66,6 +72,10 @@ class RobotApi:
         current.update(changes)
         self.request("SET_PARAMS", tuple(int(current[n]) for n in spec.field_names))
         return current
+
+    def save(self):
+        """The gains and parameters in use, to the robot's EEPROM (SAVE)."""
+        return self.request("SAVE", timeout_s=max(self.timeout_s, SAVE_TIMEOUT_S))
 
     def set_telemetry(self, rate_hz):
         self.request("SET_TELEMETRY", (rate_hz,))

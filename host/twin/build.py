@@ -8,6 +8,7 @@ from shared.errors import ConfigError
 
 from host.twin.brain_slot import DEFAULT_BAUD, PythonBrain
 from host.twin.courses import course_from_arg
+from host.twin.eeprom_file import file_writer, load_eeprom
 from host.twin.params import load_params
 from host.twin.twin import Twin
 
@@ -16,7 +17,10 @@ WHEELS = ("left", "right")
 
 
 def make_twin(course="flat", seed=0, params_path=None, structure=None, hold=None,
-              build_id=TWIN_BUILD_ID, baud=DEFAULT_BAUD, trace=None, on_tick=None):
+              build_id=TWIN_BUILD_ID, baud=DEFAULT_BAUD, trace=None, on_tick=None,
+              eeprom=None):
+    """eeprom: a file that holds the virtual Uno's EEPROM across runs
+    (host/twin/eeprom_file.py); None: an erased one, for this run only."""
     params = load_params(params_path)
     settings = config.DriveSettings()
     if structure is not None:
@@ -24,7 +28,11 @@ def make_twin(course="flat", seed=0, params_path=None, structure=None, hold=None
             settings.loop_structure = config.structure_by_name(structure)
         except ValueError as error:
             raise ConfigError(str(error)) from None
-    brain = PythonBrain(Robot(DriveBrain(settings), build_id=build_id), baud=baud)
+    storage = None if eeprom is None else load_eeprom(eeprom)
+    robot = Robot(DriveBrain(settings), build_id=build_id, storage=storage)
+    if eeprom is not None:
+        robot.on_storage_write = file_writer(eeprom, robot.storage)
+    brain = PythonBrain(robot, baud=baud)
     twin = Twin(params, course_from_arg(course, seed), seed, brain, trace, on_tick)
     if hold is not None:
         if hold not in WHEELS:

@@ -62,9 +62,9 @@ SETTINGS_DEFAULTS = 0  # nothing stored (an erased EEPROM): the defaults
 SETTINGS_LOADED = 1    # the stored image, loaded at power-on
 SETTINGS_REJECTED = 2  # an image is stored but failed a check (CRC, ...): the defaults
 SETTINGS_NAMES = {
-    SETTINGS_DEFAULTS: "defaults (nothing saved)",
-    SETTINGS_LOADED: "loaded from EEPROM",
-    SETTINGS_REJECTED: "saved image rejected, defaults in use",
+    SETTINGS_DEFAULTS: "defaults (no saved image)",
+    SETTINGS_LOADED: "the saved image",
+    SETTINGS_REJECTED: "defaults (the saved image was rejected)",
 }
 
 # The seed's 8 setpoints (Fig 2.3); GOTO_SETPOINT carries an index into this
