@@ -1,0 +1,99 @@
+// The settings image in EEPROM: a port, check for check, of
+// shared/drive/settings_image.py (docs/protocol.md §4, "SAVE and the settings
+// image"). Hardware-free: C++11, no heap, no Arduino headers; the EEPROM is
+// reached through storage.h, which the hardware layer implements.
+//
+// API, for the robot (robot.h) — gains and params are the SET_GAINS and
+// SET_PARAMS payloads exactly as on the wire (SIZE_SET_GAINS and
+// SIZE_SET_PARAMS bytes, little-endian), so a robot that keeps its settings as
+// it received them passes them straight through:
+//
+//   uint8_t settings_save(const uint8_t *gains, const uint8_t *params)
+//       SAVE: writes the image to EEPROM at IMAGE_ADDRESS (one storage_write
+//       of IMAGE_BYTES). Returns IMAGE_OK, or IMAGE_OUT_OF_RANGE and writes
+//       nothing if a field is outside its wire range (NACK it
+//       ERR_OUT_OF_RANGE, detail NO_DETAIL, as robot.py does). The robot
+//       refuses SAVE while a motion runs (ERR_NOT_ALLOWED) and before a HELLO
+//       (ERR_NO_SESSION) before calling this: the write takes ~3.4 ms a byte.
+//   uint8_t settings_load(uint8_t *gains, uint8_t *params)
+//       power-on: reads the image and returns IMAGE_OK with gains and params
+//       filled in, or the first check that failed (IMAGE_BLANK,
+//       IMAGE_BAD_MAGIC, IMAGE_BAD_VERSION, IMAGE_BAD_CRC, IMAGE_OUT_OF_RANGE)
+//       with gains and params untouched. Then the robot applies them as
+//       SET_PARAMS and SET_GAINS would; if its integer path refuses them
+//       (what SET_* NACKs with detail 255) it falls back to the defaults too.
+//   uint8_t settings_status(uint8_t check, bool applied)
+//       STATUS.settings for this boot: SETTINGS_DEFAULTS for IMAGE_BLANK,
+//       SETTINGS_LOADED for IMAGE_OK that the robot applied, else
+//       SETTINGS_REJECTED.
+//   uint8_t settings_encode(gains, params, image) / settings_decode(image, gains, params)
+//       the same on an image in RAM (IMAGE_BYTES): what the two above use, and
+//       what the host tests compare with Python byte for byte.
+//
+// RAM: a transient IMAGE_BYTES (64 B) on the stack during save and load; no
+// static RAM. The checks and their order are settings_image.decode()'s:
+// blank (all 0xFF), magic, layout version, CRC, then each field's range with
+// frame.h's first_out_of_range (messages.py's ranges, from protocol_table.h).
+#ifndef ALEX_SETTINGS_STORE_H
+#define ALEX_SETTINGS_STORE_H
+#include <stdint.h>
+#include <string.h>
+#include "crc16.h"
+#include "frame.h"
+#include "settings_layout.h"
+#include "storage.h"
+
+namespace alex_uno {
+
+static inline bool settings_in_range(const uint8_t *gains, const uint8_t *params) {
+    return first_out_of_range(ID_SET_GAINS, gains) < 0
+           && first_out_of_range(ID_SET_PARAMS, params) < 0;
+}
+
+static inline uint8_t settings_encode(const uint8_t *gains, const uint8_t *params,
+                                      uint8_t *image) {
+    if (!settings_in_range(gains, params)) return IMAGE_OUT_OF_RANGE;
+    image[0] = IMAGE_MAGIC_0;
+    image[1] = IMAGE_MAGIC_1;
+    put_le16(image + 2, IMAGE_LAYOUT_VERSION);
+    memcpy(image + IMAGE_GAINS_OFFSET, gains, SIZE_SET_GAINS);
+    memcpy(image + IMAGE_PARAMS_OFFSET, params, SIZE_SET_PARAMS);
+    put_le16(image + IMAGE_CRC_OFFSET, crc16(image, IMAGE_CRC_OFFSET));
+    return IMAGE_OK;
+}
+
+static inline uint8_t settings_decode(const uint8_t *image, uint8_t *gains, uint8_t *params) {
+    uint8_t all = EEPROM_ERASED;
+    for (uint8_t i = 0; i < IMAGE_BYTES; ++i) all &= image[i];
+    if (all == EEPROM_ERASED) return IMAGE_BLANK;
+    if (image[0] != IMAGE_MAGIC_0 || image[1] != IMAGE_MAGIC_1) return IMAGE_BAD_MAGIC;
+    if (get_le16(image + 2) != IMAGE_LAYOUT_VERSION) return IMAGE_BAD_VERSION;
+    if (get_le16(image + IMAGE_CRC_OFFSET) != crc16(image, IMAGE_CRC_OFFSET)) return IMAGE_BAD_CRC;
+    if (!settings_in_range(image + IMAGE_GAINS_OFFSET, image + IMAGE_PARAMS_OFFSET)) {
+        return IMAGE_OUT_OF_RANGE;
+    }
+    memcpy(gains, image + IMAGE_GAINS_OFFSET, SIZE_SET_GAINS);
+    memcpy(params, image + IMAGE_PARAMS_OFFSET, SIZE_SET_PARAMS);
+    return IMAGE_OK;
+}
+
+static inline uint8_t settings_save(const uint8_t *gains, const uint8_t *params) {
+    uint8_t image[IMAGE_BYTES];
+    const uint8_t check = settings_encode(gains, params, image);
+    if (check == IMAGE_OK) storage_write(IMAGE_ADDRESS, image, IMAGE_BYTES);
+    return check;
+}
+
+static inline uint8_t settings_load(uint8_t *gains, uint8_t *params) {
+    uint8_t image[IMAGE_BYTES];
+    storage_read(IMAGE_ADDRESS, image, IMAGE_BYTES);
+    return settings_decode(image, gains, params);
+}
+
+static inline uint8_t settings_status(uint8_t check, bool applied) {
+    if (check == IMAGE_BLANK) return SETTINGS_DEFAULTS;
+    return check == IMAGE_OK && applied ? SETTINGS_LOADED : SETTINGS_REJECTED;
+}
+
+}  // namespace alex_uno
+#endif
