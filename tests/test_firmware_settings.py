@@ -10,6 +10,7 @@ settings_host.cpp, over an array standing for the EEPROM):
     exactly as Python's, naming the same check, on valid and corrupted images;
   * settings_status maps checks to STATUS.settings as robot.py does;
   * the header builds for the ATmega328P with avr-g++, warning-free."""
+import json
 import random
 import struct
 import subprocess
@@ -205,3 +206,21 @@ def test_the_store_builds_for_the_atmega328p_without_warnings(tmp_path):
                             "-Werror", "-I", str(SRC), "-o", str(tmp_path / "probe.elf"),
                             str(probe)], capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stderr
+
+
+def test_avr_replay_is_bit_identical_and_loading_is_cheap(tmp_path):
+    """The store on a simulated ATmega328P (avr-g++ + simavr, storage.h over
+    avr-libc's EEPROM routines): every outcome and the bytes decoded, encoded
+    and stored are settings_image.py's; power-on's load stays under 0.5 ms."""
+    for name in ("avr-g++", "avr-size", "simavr"):
+        require_tool(name, "apt-get install gcc-avr avr-libc simavr")
+    report_path = tmp_path / "avr_settings.json"
+    run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "bench" / "avr_settings.py"),
+                          "--json", str(report_path)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    report = json.loads(report_path.read_text())
+    assert report["replay_bit_identical"] is True
+    for outcome in ("valid", "blank", "magic", "version", "crc", "range"):
+        assert report["load_" + outcome]["n"] >= 1, outcome
+    assert report["load_valid"]["max"] < 8000          # 16 MHz: 0.5 ms, once per boot
+    assert report["store_static_ram_bytes"] == 0
