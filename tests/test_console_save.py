@@ -116,3 +116,18 @@ def test_the_eeprom_file_is_the_whole_eeprom_with_the_image_at_its_address(tmp_p
     assert data[si.IMAGE_ADDRESS:si.IMAGE_ADDRESS + si.IMAGE_BYTES] == image
     assert set(data[:si.IMAGE_ADDRESS] + data[si.IMAGE_ADDRESS + si.IMAGE_BYTES:]) == {0xFF}
     assert struct.unpack_from("<H", data, si.IMAGE_ADDRESS + 2)[0] == si.LAYOUT_VERSION
+
+
+def test_a_save_after_an_unnoticed_reset_stores_what_the_host_had_set():
+    """SAVE needs a session: on a board that reset, it is NACKed 'no session',
+    the host says HELLO, restores its gains and parameters, and only then
+    saves, so the defaults never overwrite the settings it meant to keep."""
+    twin = make_twin()
+    with twin_session(twin) as robot:
+        robot.set_gains(kp_f=7.5)
+        robot.set_params(pwm_deadband=42)
+        twin.brain.power_on(twin.now_ms)          # a reset the host has not seen yet
+        robot.save()
+        assert robot.link_stats()["resets_detected"] == 1
+    gains, params = si.decode(si.read_image(twin.brain.robot.storage))
+    assert gains.kp_f_q16 == int(7.5 * 65536) and params.pwm_deadband == 42
