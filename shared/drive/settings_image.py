@@ -72,7 +72,7 @@ IMAGE_BAD_CRC = 4
 IMAGE_OUT_OF_RANGE = 5
 IMAGE_BAD_SIZE = 6    # Python only: the firmware's images have a fixed size
 CHECK_NAMES = {
-    IMAGE_OK: "ok",
+    IMAGE_OK: "every check passed",
     IMAGE_BLANK: "blank (erased: nothing saved)",
     IMAGE_BAD_MAGIC: "bad magic",
     IMAGE_BAD_VERSION: "another layout version",

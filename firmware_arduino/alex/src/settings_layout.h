@@ -27,7 +27,7 @@ static_assert(IMAGE_CRC_OFFSET - IMAGE_PARAMS_OFFSET == SIZE_SET_PARAMS,
 static_assert(IMAGE_ADDRESS + IMAGE_BYTES <= EEPROM_BYTES, "the image fits the EEPROM");
 
 // settings_decode()'s result: the first check that failed, in this order
-static const uint8_t IMAGE_OK = 0;  // ok
+static const uint8_t IMAGE_OK = 0;  // every check passed
 static const uint8_t IMAGE_BLANK = 1;  // blank (erased: nothing saved)
 static const uint8_t IMAGE_BAD_MAGIC = 2;  // bad magic
 static const uint8_t IMAGE_BAD_VERSION = 3;  // another layout version
