@@ -58,13 +58,13 @@ def test_the_twins_eeprom_survives_a_reset_of_the_virtual_board():
 def test_eeprom_file_keeps_saved_settings_across_runs_and_reports_a_bad_image(tmp_path):
     eeprom = tmp_path / "uno.eeprom"
     first = run_alex(["twin", "--script", "-", "--eeprom", str(eeprom)],
-                     stdin="status\ngains set kp_f=9 ki_a=0.5\nparams set track_um=150000\nsave\n")
+                     stdin="status\ngains set kp_f=9 ki_a=0.375\nparams set track_um=150000\nsave\n")
     assert first.returncode == 0, first.stdout + first.stderr
     assert replies(first.stdout)["status"][2] == "settings at boot: defaults (no saved image)"
     data = eeprom.read_bytes()
     assert len(data) == si.EEPROM_BYTES
     gains, params = si.decode(si.read_image(data))
-    assert gains.kp_f_q16 == 9 << 16 and gains.ki_a_q16 == 1 << 15
+    assert gains.kp_f_q16 == 9 << 16 and gains.ki_a_q16 == 24576
     assert params.track_um == 150000
     assert not list(tmp_path.glob("*.tmp*"))   # the atomic write left no temporary behind
 
