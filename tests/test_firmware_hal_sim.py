@@ -180,13 +180,29 @@ def test_encoder_edges_counted_with_direction(elf):
 
 def test_the_clock_is_exact_and_the_watchdog_armed(elf):
     with UnoSim(elf) as sim:
+        tick = sim.add_marker("PC0")
+        control = sim.add_marker("PC1")
         link = session(sim, telemetry_hz=100)
+        sim.marker_edges()
         link.pump(1000)
         rows = link.telemetry()
         (c0, first), (c1, last) = rows[1], rows[-1]
         elapsed_ms = last["time_ms"] - first["time_ms"]
         assert elapsed_ms > 900
         assert abs((c1 - c0) / CYCLES_PER_MS - elapsed_ms) < 1.5
+        # Control ticks (a TICK pulse ending with CONTROL high) every 10 ms.
+        starts, rise, control_high = [], None, False
+        for cycle, marker, level in sim.marker_edges():
+            if marker == control:
+                control_high = bool(level)
+            elif marker == tick and level:
+                rise = cycle
+            elif marker == tick and rise is not None and control_high:
+                starts.append(rise)
+        periods = sorted(b - a for a, b in zip(starts, starts[1:]))
+        assert len(periods) >= 95
+        assert periods[len(periods) // 2] == 10 * CYCLES_PER_MS, periods
+        assert all(abs(p - 10 * CYCLES_PER_MS) < CYCLES_PER_MS for p in periods), periods
         assert sim.read_int(WDTCSR, 1) & WDT_BITS == WDTO_120MS_ARMED
 
 
