@@ -46,16 +46,17 @@ PYTHON       ?= $(firstword $(abspath $(wildcard ../.venv/bin/python)) python3)
 
 # The host drivers in test/ answer requests on stdin; the replay vectors and
 # the reference answers come from shared/, so the drivers are run by the
-# pytest modules that own them (tests/test_firmware_*.py). This target builds
-# each driver (every test/*.cpp) here first, so a compile error or warning shows without pytest,
-# then runs those modules, which compile them again with the same flags.
-# Every firmware test module but the AVR build's own (tests/test_firmware_build.py:
-# avr-gcc, not the host g++).
-HOST_TESTS    = $(filter-out tests/test_firmware_build.py,\
-                  $(patsubst ../%,%,$(sort $(wildcard ../tests/test_firmware_*.py))))
+# pytest modules that own them (tests/test_*.py naming a driver). This target
+# builds each driver (test/*.cpp but the AVR programs test/*_avr.cpp) here
+# first, so a compile error or warning shows without pytest, then runs those
+# modules, which compile them again with the same flags.
+HOST_DRIVERS  = $(filter-out %_avr.cpp,$(wildcard test/*.cpp))
+alex_empty   :=
+alex_space   := $(alex_empty) $(alex_empty)
+DRIVER_NAMES  = $(subst $(alex_space),|,$(strip $(basename $(notdir $(HOST_DRIVERS)))))
+HOST_TESTS    = $(patsubst ../%,%,$(sort $(shell grep -l -E '$(DRIVER_NAMES)' ../tests/test_*.py)))
 .PHONY: test host_drivers
-# (test/*_avr.cpp are AVR programs the same modules build with avr-g++.)
-host_drivers: $(patsubst test/%.cpp,$(HOST_BUILD)/%,$(filter-out %_avr.cpp,$(wildcard test/*.cpp)))
+host_drivers: $(patsubst test/%.cpp,$(HOST_BUILD)/%,$(HOST_DRIVERS))
 $(HOST_BUILD)/%: test/%.cpp $(wildcard alex/src/*.h)
 	@mkdir -p $(HOST_BUILD)
 	$(HOST_CXX) $(HOST_FLAGS) -o $@ $<
