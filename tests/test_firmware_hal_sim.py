@@ -25,15 +25,27 @@ import subprocess
 import pytest
 
 from conftest import REPO_ROOT, require_tool
-from host.firmware import build
-from host.firmware.uno_sim import CYCLES_PER_MS, UnoSim
 from shared.drive import config
 from shared.protocol import frame as fr
 from shared.protocol import messages as m
 
+CYCLES_PER_MS = 16000
 WDTCSR = 0x60
 WDT_BITS = 0x2F            # WDP3, WDE, WDP2..0
 WDTO_120MS_ARMED = 0x08 | 0x03   # WDE, WDP1 | WDP0
+
+
+@pytest.fixture(scope="module")
+def UnoSim():
+    # Imported here so that, before the harness is merged, each test fails
+    # with this line instead of the whole run stopping at collection.
+    try:
+        from host.firmware.uno_sim import UnoSim as harness
+    except ModuleNotFoundError as error:
+        if error.name != "host.firmware.uno_sim":
+            raise
+        pytest.fail("host/firmware/uno_sim.py (the simavr harness) is not in this tree yet")
+    return harness
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +136,7 @@ def assert_motors_safe(sim):
     assert t["TCCR0A"] & 0xF0 == 0 and t["TCCR1A"] & 0xF0 == 0, t
 
 
-def test_motor_inputs_low_from_reset_and_after_a_reset_while_driving(elf):
+def test_motor_inputs_low_from_reset_and_after_a_reset_while_driving(elf, UnoSim):
     with UnoSim(elf) as sim:
         sim.run(200)                      # past .init3, before the constructors end
         assert_motors_safe(sim)
@@ -140,7 +152,7 @@ def test_motor_inputs_low_from_reset_and_after_a_reset_while_driving(elf):
         assert_motors_safe(sim)
 
 
-def test_pwm_registers_carry_the_robots_pwm(elf):
+def test_pwm_registers_carry_the_robots_pwm(elf, UnoSim):
     with UnoSim(elf) as sim:
         link = session(sim)
         for left, right in ((150, -120), (-90, 200), (0, 60)):
@@ -164,7 +176,7 @@ def quadrature(sim, a_pin, b_pin, steps, forward, start_cycle, step_cycles=800):
     return cycle
 
 
-def test_encoder_edges_counted_with_direction(elf):
+def test_encoder_edges_counted_with_direction(elf, UnoSim):
     with UnoSim(elf) as sim:
         for pin in ("D2", "D4", "D3", "D7"):
             sim.drive(pin, 0)
@@ -178,7 +190,7 @@ def test_encoder_edges_counted_with_direction(elf):
         assert after["right_ticks"] - before["right_ticks"] == -60
 
 
-def test_the_clock_is_exact_and_the_watchdog_armed(elf):
+def test_the_clock_is_exact_and_the_watchdog_armed(elf, UnoSim):
     with UnoSim(elf) as sim:
         tick = sim.add_marker("PC0")
         control = sim.add_marker("PC1")
@@ -206,7 +218,7 @@ def test_the_clock_is_exact_and_the_watchdog_armed(elf):
         assert sim.read_int(WDTCSR, 1) & WDT_BITS == WDTO_120MS_ARMED
 
 
-def test_no_command_outlasts_the_watchdog(elf):
+def test_no_command_outlasts_the_watchdog(elf, UnoSim):
     """Each command, valid and executed, is answered without a reset; the
     longest gap between two loop passes is printed (SET_PARAMS's brain
     reconfiguration is the long one)."""
