@@ -1,0 +1,117 @@
+// Integer dead reckoning from the two encoder counts, once per control tick: a
+// port, operation for operation, of shared/drive/odometry.py.
+//
+// The pose in the seed's frame (X forward at the start, Y to the left, heading
+// counter-clockwise): x_um, y_um and heading_mdeg (the heading turned since the
+// reset, not wrapped). Per tick, with dl and dr the wheels' tick deltas:
+//     heading += (dr - dl) * mdeg_per_tick_difference   (error-fed back, exact long-term)
+//     centre   = (dl + dr) / 2 * um_per_tick
+//     x += centre * cos(heading at mid-step), y += centre * sin(...)
+// sin and cos from a quarter-wave table of 257 Q14 entries (drive_config.h,
+// in flash) with linear interpolation. Every product stays within +-2**30.
+// The factors' mantissas and shifts come from drive_geometry.h (configuration).
+#ifndef ALEX_ODOMETRY_H
+#define ALEX_ODOMETRY_H
+#include <stdint.h>
+#include "drive_config.h"
+#include "drive_fixed.h"
+#include "progmem.h"
+
+namespace alex_uno {
+
+// sin of an angle in mdeg within [-180000, 180000], as Q14.
+static inline int32_t sin_q14(int32_t mdeg) {
+    const bool negative = mdeg < 0;
+    if (negative) mdeg = -mdeg;
+    if (mdeg > 90000) mdeg = MDEG_HALF_TURN - mdeg;
+    const int32_t position = (mdeg * TABLE_POS_PER_MDEG_M) >> TABLE_POS_PER_MDEG_SHIFT;
+    const int32_t index = position >> 12;
+    int32_t value;
+    if (index >= SIN_TABLE_STEPS) {
+        value = ONE_Q14;
+    } else {
+        const int32_t low = (int16_t)ALEX_READ_WORD(&SIN_Q14[index]);
+        const int32_t high = (int16_t)ALEX_READ_WORD(&SIN_Q14[index + 1]);
+        // The difference is >= 0 (sin rises on the quarter wave): a plain shift rounds it.
+        value = low + (((high - low) * (position & 4095) + 2048) >> 12);
+    }
+    return negative ? -value : value;
+}
+
+// cos of an angle in mdeg within [-180000, 180000], as Q14.
+static inline int32_t cos_q14(int32_t mdeg) {
+    return sin_q14(mdeg >= -90000 ? 90000 - mdeg : -270000 - mdeg);
+}
+
+static inline int32_t wrap_mdeg(int32_t mdeg) {
+    while (mdeg >= MDEG_HALF_TURN) mdeg -= MDEG_TURN;
+    while (mdeg < -MDEG_HALF_TURN) mdeg += MDEG_TURN;
+    return mdeg;
+}
+
+class Odometry {
+public:
+    int16_t um_per_tick_m;
+    uint8_t um_per_tick_shift;
+    int16_t mdeg_per_diff_m;
+    uint8_t mdeg_per_diff_shift;
+    int32_t last_left, last_right;
+    int32_t x_um, y_um;
+    int32_t heading_mdeg;
+    int32_t wrapped_mdeg;
+    int32_t heading_residual;  // the heading step's rounding remainder, fed back
+
+    Odometry() : um_per_tick_m(0), um_per_tick_shift(0), mdeg_per_diff_m(0), mdeg_per_diff_shift(0) {
+        reset(0, 0);
+    }
+
+    // The factors as drive_geometry.h computed them (it refuses what cannot be held).
+    void configure(int16_t um_m, uint8_t um_shift, int16_t mdeg_m, uint8_t mdeg_shift) {
+        um_per_tick_m = um_m;
+        um_per_tick_shift = um_shift;
+        mdeg_per_diff_m = mdeg_m;
+        mdeg_per_diff_shift = mdeg_shift;
+    }
+
+    void reset(int32_t left_ticks, int32_t right_ticks) {
+        last_left = left_ticks;
+        last_right = right_ticks;
+        x_um = 0;
+        y_um = 0;
+        heading_mdeg = 0;
+        wrapped_mdeg = 0;
+        heading_residual = 0;
+    }
+
+    void update(int32_t left_ticks, int32_t right_ticks) {
+        const int32_t left_delta = clamp32(wrap_diff(left_ticks, last_left), -WHEEL_DELTA_LIMIT,
+                                           WHEEL_DELTA_LIMIT);
+        const int32_t right_delta = clamp32(wrap_diff(right_ticks, last_right), -WHEEL_DELTA_LIMIT,
+                                            WHEEL_DELTA_LIMIT);
+        last_left = left_ticks;
+        last_right = right_ticks;
+        if (left_delta == 0 && right_delta == 0) return;
+        const uint8_t shift = mdeg_per_diff_shift;
+        const int32_t scaled = (right_delta - left_delta) * mdeg_per_diff_m + heading_residual;
+        int32_t step_mdeg = shift ? round_shift(scaled, shift) : scaled;
+        heading_residual = scaled - (int32_t)((uint32_t)step_mdeg << shift);
+        step_mdeg = clamp32(step_mdeg, -MDEG_HALF_TURN, MDEG_HALF_TURN);
+        // heading_mdeg is the heading turned since the reset (STATUS reports two
+        // turns as 720000); the trigonometry uses it wrapped.
+        heading_mdeg = clamp32(heading_mdeg + step_mdeg, -HEADING_LIMIT_MDEG, HEADING_LIMIT_MDEG);
+        const int32_t old = wrapped_mdeg;
+        wrapped_mdeg = wrap_mdeg(old + step_mdeg);
+        const int32_t centre_um = clamp32(
+            scale_by(left_delta + right_delta, um_per_tick_m, (uint8_t)(um_per_tick_shift + 1)),
+            -CENTRE_STEP_LIMIT_UM, CENTRE_STEP_LIMIT_UM);
+        if (centre_um == 0) return;
+        const int32_t middle = wrap_mdeg(step_mdeg ? old + round_shift(step_mdeg, 1) : old);
+        x_um = clamp32(x_um + round_shift(centre_um * cos_q14(middle), 14),
+                       -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
+        y_um = clamp32(y_um + round_shift(centre_um * sin_q14(middle), 14),
+                       -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
+    }
+};
+
+}  // namespace alex_uno
+#endif

@@ -1,0 +1,137 @@
+// Host driver for the drive brain's parts (firmware_arduino/alex/src/
+// soft_double.h, drive_geometry.h, profile.h, motor_output.h, odometry.h),
+// run by tests/test_firmware_drive.py under the host g++ with AddressSanitizer
+// and UBSan. One request a line on stdin, one answer line each; the test
+// computes the same answers with shared/ and compares. Doubles go as the hex
+// of their IEEE bits.
+//   DM a b | DD a b | DA a b   -> "D bits"          a * b, a / b, a + b
+//   DT x bits                  -> "DT n"            to_fixed(x, bits)
+//   DR x                       -> "DR n"            round(x)
+//   DS x mantissa_bits max     -> "DS m s" | "DS -" mantissa_shift
+//   G d_um track_um tpr accel turn_accel
+//                              -> "G tpm_m tpm_s tpd_m tpd_s move_m move_s turn_m turn_s
+//                                  move_accel turn_accel um_m um_s mdeg_m mdeg_s" | "G -"
+//   PS distance cruise accel n -> "PS window target" then n x "p position speed done"
+//   MC min boost slew          -> "MC"               a fresh MotorOutput, configured
+//   MS command moved | MP pwm | MX -> "M pwm"       shape / pass_through / stop
+//   OC um_m um_s mdeg_m mdeg_s -> "OC"              a fresh Odometry, configured
+//   OR left right              -> "OR"              reset
+//   OU left right              -> "O x y heading wrapped residual"
+//   SC mdeg                    -> "SC sin cos"
+//   W mdeg                     -> "W wrapped"
+#include <inttypes.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "../alex/src/drive_geometry.h"
+#include "../alex/src/motor_output.h"
+#include "../alex/src/odometry.h"
+#include "../alex/src/profile.h"
+
+using namespace alex_uno;
+
+static SoftDouble hex_double(const char *text) {
+    return sd_from_bits(strtoull(text, 0, 16));
+}
+
+static void print_double(SoftDouble x) { printf("D %016" PRIx64 "\n", sd_to_bits(x)); }
+
+int main() {
+    static char line[1024];
+    MotorOutput *output = new MotorOutput();  // host test only: the core allocates nothing
+    Odometry *odometry = new Odometry();
+    while (fgets(line, sizeof line, stdin)) {
+        char op[4] = {0};
+        char a[40] = {0}, b[40] = {0}, c[40] = {0};
+        long v[6] = {0};
+        if (sscanf(line, "%3s", op) != 1) continue;
+        if (!strcmp(op, "DM") || !strcmp(op, "DD") || !strcmp(op, "DA")) {
+            sscanf(line + 2, "%39s %39s", a, b);
+            const SoftDouble x = hex_double(a), y = hex_double(b);
+            print_double(op[1] == 'M' ? sd_mul(x, y) : op[1] == 'D' ? sd_div(x, y) : sd_add(x, y));
+        } else if (!strcmp(op, "DT")) {
+            sscanf(line + 2, "%39s %ld", a, &v[0]);
+            printf("DT %" PRId32 "\n", sd_to_fixed(hex_double(a), (int16_t)v[0]));
+        } else if (!strcmp(op, "DR")) {
+            sscanf(line + 2, "%39s", a);
+            printf("DR %" PRId32 "\n", sd_round_even(hex_double(a)));
+        } else if (!strcmp(op, "DS")) {
+            sscanf(line + 2, "%39s %ld %ld", a, &v[0], &v[1]);
+            int32_t m;
+            uint8_t s;
+            if (sd_mantissa_shift(hex_double(a), (uint8_t)v[0], (uint8_t)v[1], m, s))
+                printf("DS %" PRId32 " %u\n", m, s);
+            else
+                printf("DS -\n");
+        } else if (!strcmp(op, "G")) {
+            sscanf(line + 1, "%ld %ld %ld %ld %ld", &v[0], &v[1], &v[2], &v[3], &v[4]);
+            DriveParams p = default_params();
+            p.wheel_diameter_um = (uint32_t)v[0];
+            p.track_um = (uint32_t)v[1];
+            p.ticks_per_rev = (uint16_t)v[2];
+            DriveFactors f;
+            if (!compute_factors(p, (int16_t)v[3], (int16_t)v[4], f)) {
+                printf("G -\n");
+            } else {
+                printf("G %d %u %d %u %d %u %d %u %" PRId32 " %" PRId32 " %d %u %d %u\n",
+                       f.ticks_per_mm.m, f.ticks_per_mm.shift, f.ticks_per_deg.m,
+                       f.ticks_per_deg.shift, f.move_speed.m, f.move_speed.shift, f.turn_speed.m,
+                       f.turn_speed.shift, f.move_accel_q10, f.turn_accel_q10, f.um_per_tick.m,
+                       f.um_per_tick.shift, f.mdeg_per_diff.m, f.mdeg_per_diff.shift);
+            }
+        } else if (!strcmp(op, "PS")) {
+            sscanf(line + 2, "%ld %ld %ld %ld", &v[0], &v[1], &v[2], &v[3]);
+            TrapezoidProfile profile;
+            profile.start((int32_t)v[0], (int32_t)v[1], (int32_t)v[2]);
+            printf("PS %" PRId32 " %" PRId32 "\n", profile.brake_window_q10, profile.target_q10);
+            for (long i = 0; i < v[3]; ++i) {
+                const int32_t position = profile.step();
+                printf("p %" PRId32 " %" PRId32 " %d\n", position, profile.speed_q10,
+                       profile.done ? 1 : 0);
+            }
+        } else if (!strcmp(op, "MC")) {
+            sscanf(line + 2, "%ld %ld %ld", &v[0], &v[1], &v[2]);
+            delete output;
+            output = new MotorOutput();
+            output->configure((int16_t)v[0], (int16_t)v[1], (int16_t)v[2]);
+            printf("MC\n");
+        } else if (!strcmp(op, "MS")) {
+            sscanf(line + 2, "%ld %ld", &v[0], &v[1]);
+            printf("M %d\n", output->shape((int32_t)v[0], v[1] != 0));
+        } else if (!strcmp(op, "MP")) {
+            sscanf(line + 2, "%ld", &v[0]);
+            printf("M %d\n", output->pass_through((int16_t)v[0]));
+        } else if (!strcmp(op, "MX")) {
+            output->stop();
+            printf("M %d\n", output->pwm);
+        } else if (!strcmp(op, "OC")) {
+            sscanf(line + 2, "%ld %ld %ld %ld", &v[0], &v[1], &v[2], &v[3]);
+            delete odometry;
+            odometry = new Odometry();
+            odometry->configure((int16_t)v[0], (uint8_t)v[1], (int16_t)v[2], (uint8_t)v[3]);
+            printf("OC\n");
+        } else if (!strcmp(op, "OR")) {
+            sscanf(line + 2, "%ld %ld", &v[0], &v[1]);
+            odometry->reset((int32_t)v[0], (int32_t)v[1]);
+            printf("OR\n");
+        } else if (!strcmp(op, "OU")) {
+            sscanf(line + 2, "%ld %ld", &v[0], &v[1]);
+            odometry->update((int32_t)v[0], (int32_t)v[1]);
+            printf("O %" PRId32 " %" PRId32 " %" PRId32 " %" PRId32 " %" PRId32 "\n", odometry->x_um,
+                   odometry->y_um, odometry->heading_mdeg, odometry->wrapped_mdeg,
+                   odometry->heading_residual);
+        } else if (!strcmp(op, "SC")) {
+            sscanf(line + 2, "%ld", &v[0]);
+            printf("SC %" PRId32 " %" PRId32 "\n", sin_q14((int32_t)v[0]), cos_q14((int32_t)v[0]));
+        } else if (!strcmp(op, "W")) {
+            sscanf(line + 1, "%ld", &v[0]);
+            printf("W %" PRId32 "\n", wrap_mdeg((int32_t)v[0]));
+        } else {
+            printf("? %s", line);
+        }
+        (void)c;
+    }
+    delete output;
+    delete odometry;
+    return 0;
+}
