@@ -8,6 +8,7 @@ the host g++ with AddressSanitizer and UBSan:
     DriveBrain.configure, the profile, motor output, odometry and its
     trigonometry against shared/drive/;
 firmware_arduino/test/drive_host.cpp answers one request a line."""
+import json
 import math
 from fractions import Fraction
 import random
@@ -17,14 +18,18 @@ import sys
 
 import pytest
 
-from conftest import REPO_ROOT, require_tool
+from conftest import REPO_ROOT, VECTORS_DIR, require_tool
 from shared.drive import config
 from shared.drive.brain import DriveBrain
 from shared.drive.motor_output import MotorOutput
 from shared.drive.odometry import Odometry, cos_q14, sin_q14, wrap_mdeg
 from shared.drive.profile import TrapezoidProfile
+from shared.drive.robot import Robot
 from shared.errors import ConfigError
 from shared.fixed import mantissa_shift, to_fixed
+from shared.protocol import frame as fr
+from shared.protocol import messages as m
+from unit_plant import UnitPlant
 
 TEST_DIR = REPO_ROOT / "firmware_arduino" / "test"
 FLAGS = ["-std=c++11", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
@@ -270,3 +275,262 @@ def test_trigonometry_and_wrapping_match_odometry_py(parts):
     lines += ["W %d" % a for a in turns]
     expected += ["W %d" % wrap_mdeg(a) for a in turns]
     compare(parts(lines), expected, lines)
+
+
+# -- the brain: the golden tick traces -------------------------------------------------
+SETTING_FIELDS = ("loop_structure", "accel_mm_s2", "turn_accel_deg_s2", "boost_pwm",
+                  "slew_pwm_per_tick", "settle_ticks", "settle_ms", "settle_timeout_ms",
+                  "setpoint_turn_speed_deg_s", "speed_feedforward_pwm")
+
+
+def settings_words(overrides):
+    defaults = config.DriveSettings()
+    unknown = set(overrides) - set(SETTING_FIELDS)
+    assert not unknown, unknown  # a scenario setting the C++ brain does not carry
+    return [overrides.get(name, getattr(defaults, name)) for name in SETTING_FIELDS]
+
+
+def scenario_lines(scenario):
+    """A scenario of drive_ticks.json as drive_host requests, and the answers
+    the vectors hold (shared/'s brain recorded them)."""
+    words = settings_words(scenario["settings"]) + scenario["params"] + scenario["gains"]
+    lines, expected = ["B " + " ".join(str(w) for w in words)], ["B"]
+    events = scenario["events"]
+    next_event = 0
+    for index, row in enumerate(scenario["ticks"]):
+        while next_event < len(events) and events[next_event][0] == index:
+            lines.append("E " + " ".join(str(w) for w in events[next_event][1:]))
+            expected.append("E")
+            next_event += 1
+        lines.append("T %d %d %d" % tuple(row[:3]))
+        expected.append("T " + " ".join(str(v) for v in row[3:]))
+    assert next_event == len(events)
+    return lines, expected
+
+
+def drive_scenarios():
+    return json.loads((VECTORS_DIR / "drive_ticks.json").read_text())["scenarios"]
+
+
+def test_every_golden_tick_trace_replays_bit_identically(parts):
+    replayed = 0
+    for scenario in drive_scenarios():
+        lines, expected = scenario_lines(scenario)
+        out = parts(lines)
+        assert len(out) == len(expected), scenario["name"]
+        for index, (got, want) in enumerate(zip(out, expected)):
+            assert got == want, (scenario["name"], index, lines[index], got, want)
+        replayed += len(scenario["ticks"])
+    assert replayed > 3000
+
+
+# -- the robot: bytes in, bytes out ---------------------------------------------------
+@pytest.fixture(scope="module")
+def robot_host(tmp_path_factory):
+    return build_host(tmp_path_factory, "robot_host")
+
+
+def hx(data):
+    return bytes(data).hex() or "-"
+
+
+class PythonRobot:
+    """robot_host's requests through shared/drive/robot.py."""
+
+    def __init__(self):
+        self.robot = Robot()
+
+    def answer(self, line):
+        op = line.split()
+        if op[0] == "P":
+            settings = config.DriveSettings(loop_structure=int(op[3]))
+            self.robot = Robot(DriveBrain(settings), build_id=int(op[2]), boot_ms=int(op[1]))
+            return "P"
+        robot = self.robot
+        if op[0] == "W":
+            robot.power_on(int(op[1]))
+            return "W"
+        if op[0] == "X":
+            return "O " + hx(robot.receive(b"" if op[2] == "-" else bytes.fromhex(op[2]),
+                                           int(op[1])))
+        if op[0] == "K":
+            telemetry = robot.tick(int(op[1]), int(op[2]), int(op[3]), int(op[4]))
+            return "K %d %d %d %d %s" % (int(robot.ticked), robot.state, robot.left_pwm,
+                                         robot.right_pwm, hx(telemetry))
+        assert op[0] == "Q"
+        brain = robot.brain
+        return "Q %d %d %d %d %d %d %d %d %d %d" % (
+            robot.state, robot.session_id, robot.watchdog_ms, robot.watchdog_stops,
+            robot.telemetry_skipped, robot.telemetry_rate_hz, robot.endpoint.last_rx_ms,
+            brain.x_mm(), brain.y_mm(), brain.heading_mdeg())
+
+
+def both_robots(robot_host, lines):
+    python = PythonRobot()
+    expected = [python.answer(line) for line in lines]
+    out = robot_host(lines)
+    assert len(out) == len(expected)
+    for index, (got, want) in enumerate(zip(out, expected)):
+        assert got == want, (index, lines[index], got, want)
+    return out
+
+
+def test_protocol_semantics_vectors_replay_byte_for_byte(robot_host):
+    scripts = json.loads((VECTORS_DIR / "protocol_semantics.json").read_text())["scripts"]
+    lines, expected = [], []
+    for script in scripts:
+        lines.append("P %d %d %d" % (script["now_ms"], script["build_id"],
+                                     config.DriveSettings().loop_structure))
+        expected.append("P")
+        for step in script["exchange"]:
+            lines.append("X %d %s" % (script["now_ms"], step["send_hex"]))
+            expected.append("O " + step["reply_hex"])
+    out = robot_host(lines)
+    compare(out, expected, lines)
+    assert len(scripts) >= 6 and sum(1 for e in expected if e.startswith("O ")) >= 20
+
+
+def command_frame(name, seq, values):
+    spec = m.BY_NAME[name]
+    return fr.encode_frame(m.COMMAND, seq, spec.msg_id, spec.pack(values))
+
+
+def random_fields(rng, name, session):
+    spec = m.BY_NAME[name]
+    values = []
+    for field_name, code, low, high in spec.fields:
+        roll = rng.random()
+        if field_name == "session_id" and roll < 0.85:
+            values.append(session)
+        elif roll < 0.04:  # out of range, where the type allows it
+            values.append(max(low - 1, TYPE_LIMITS[code][0]) if rng.random() < 0.5
+                          else min(high + 1, TYPE_LIMITS[code][1]))
+        elif roll < 0.3:
+            values.append(rng.choice((low, high)))
+        else:
+            values.append(rng.randint(low, min(high, low + (high - low) // rng.choice((1, 4, 50)))))
+    return values
+
+
+TYPE_LIMITS = {"B": (0, 0xFF), "b": (-0x80, 0x7F), "H": (0, 0xFFFF), "h": (-0x8000, 0x7FFF),
+               "I": (0, 0xFFFFFFFF), "i": (-0x80000000, 0x7FFFFFFF)}
+WEIGHTED_COMMANDS = (["MOVE"] * 6 + ["TURN"] * 4 + ["GOTO_SETPOINT"] * 4 + ["DRIVE_OPEN_LOOP"] * 3
+                     + ["STOP"] * 2 + ["CLEAR"] * 3 + ["GET_STATUS"] * 3 + ["SET_TELEMETRY"] * 2
+                     + ["SET_GAINS"] * 2 + ["SET_PARAMS", "GET_GAINS", "GET_PARAMS", "PING",
+                                            "HELLO", "HEARTBEAT"])
+
+
+def random_command(rng, session):
+    name = rng.choice(WEIGHTED_COMMANDS)
+    if name == "SET_GAINS" and rng.random() < 0.6:  # ALEX's gains, fuzzy on or off, retuned
+        values = list(config.DEFAULT_GAINS.to_wire())
+        values[6] = rng.randint(0, 1)
+        values[0] = values[0] * rng.choice((1, 2, 3)) // 2
+    elif name == "SET_PARAMS" and rng.random() < 0.5:
+        values = list(config.DEFAULT_PARAMS.to_wire())
+        values[3] = rng.choice((5, 40, 400))
+    elif name == "DRIVE_OPEN_LOOP":
+        values = [rng.randint(-255, 255), rng.randint(-255, 255), rng.choice((0, 300, 1500))]
+    elif name in ("MOVE", "TURN") and rng.random() < 0.8:
+        values = [rng.randint(-600, 600) if name == "MOVE" else rng.randint(-180, 180),
+                  rng.randint(50, 400)]
+    elif name == "SET_TELEMETRY" and rng.random() < 0.8:
+        values = [rng.choice((0, 7, 50, 100, 333, 500))]
+    else:
+        values = random_fields(rng, name, session)
+    return name, values
+
+
+def robot_script(rng, millis):
+    """A random session on UnitPlant wheels: commands of every kind (in and out
+    of range, retransmitted, damaged), resets, a wheel that slips, telemetry
+    with a full TX buffer now and then, time in uneven steps. Returns the
+    requests and shared/'s answers (its PWMs move the wheels)."""
+    python = PythonRobot()
+    boot = rng.randrange(1000)
+    structure = rng.choice((0, 1))
+    lines = ["P %d %d %d" % (boot, rng.randrange(1 << 32), structure)]
+    expected = [python.answer(lines[0])]
+    plant = UnitPlant(right_slip_tps=rng.choice((0, 0, 40, 300)))
+    now, seq, session = boot, 0, rng.randint(1, 3)
+    last_frame = b""
+
+    def say(line):
+        lines.append(line)
+        expected.append(python.answer(line))
+
+    say("X %d %s" % (now, hx(command_frame("HELLO", seq, (session,)))))
+    while now < boot + millis:
+        step = rng.choice((1, 1, 1, 2, 3, 7, 25)) if rng.random() < 0.2 else 1
+        plant.step(python.robot.left_pwm, python.robot.right_pwm, step)
+        now += step
+        roll = rng.random()
+        if roll < 0.025:
+            seq = (seq + 1) & 0xFF
+            if rng.random() < 0.05:
+                session = rng.randint(1, 3)
+            name, values = random_command(rng, session)
+            frame = command_frame(name, seq, values)
+            if rng.random() < 0.05:
+                frame = bytes(b ^ (1 << rng.randrange(8)) if i == rng.randrange(len(frame)) else b
+                              for i, b in enumerate(frame))
+            last_frame = frame
+            cut = rng.randrange(len(frame) + 1) if rng.random() < 0.2 else len(frame)
+            say("X %d %s" % (now, hx(frame[:cut])))
+            if cut < len(frame):
+                say("X %d %s" % (now, hx(frame[cut:])))
+        elif roll < 0.028 and last_frame:
+            say("X %d %s" % (now, hx(last_frame)))  # a retransmit
+        elif roll < 0.029:
+            say("X %d %s" % (now, hx(bytes(rng.randrange(256) for _ in range(rng.randrange(40))))))
+        elif roll < 0.0292:
+            say("W %d" % now)  # the board resets; the host says HELLO again
+            plant = UnitPlant(plant.right_slip_tps)
+            say("X %d %s" % (now, hx(command_frame("HELLO", seq, (session,)))))
+        room = 64 if rng.random() < 0.9 else rng.randrange(64)
+        say("K %d %d %d %d" % (now, plant.left_ticks, plant.right_ticks, room))
+        if rng.random() < 0.002:
+            say("Q")
+    say("Q")
+    return lines, expected
+
+
+def test_robot_matches_robot_py_on_random_sessions(robot_host):
+    rng = random.Random(21)
+    lines, expected = [], []
+    for _ in range(12):
+        more_lines, more_expected = robot_script(rng, 25000)
+        lines += more_lines
+        expected += more_expected
+    out = robot_host(lines)
+    compare(out, expected, lines)
+    # the sessions reached every state, telemetry and its skips, and NACKs of each kind
+    states = {int(e.split()[2]) for e in expected if e.startswith("K ")}
+    assert states == set(range(6)), states
+    wire = b"".join(bytes.fromhex(e.split()[-1]) for e in expected
+                    if e.startswith(("K ", "O ")) and not e.endswith(" -"))
+    decoder = fr.FrameDecoder()
+    frames = decoder.feed(wire)
+    assert decoder.rejects == 0
+    ids = {f.msg_id for f in frames}
+    assert ids == {s.msg_id for s in m.SPECS if s.kind != m.COMMAND}
+    errors = {f.payload[1] for f in frames if f.msg_id == m.BY_NAME["NACK"].msg_id}
+    assert errors >= {m.ERR_BAD_CRC, m.ERR_OUT_OF_RANGE, m.ERR_BUSY, m.ERR_NOT_ALLOWED,
+                      m.ERR_DISCONNECTED, m.ERR_NO_SESSION}, errors
+    skipped = [int(e.split()[5]) for e in expected if e.startswith("Q ")]
+    assert max(skipped) > 0
+
+
+FUZZ_SEED = 20261218
+FUZZ_CHUNKS = 200000
+
+
+def test_fuzz_the_robot_without_a_sanitizer_finding(robot_host):
+    out = robot_host(["Z %d %d" % (FUZZ_SEED, FUZZ_CHUNKS)], timeout=600)
+    assert out[0].startswith("Z OK chunks %d " % FUZZ_CHUNKS), out
+    words = out[0].split()
+    figures = dict(zip(words[2::2], words[3::2]))
+    print("robot fuzz:", figures)
+    assert int(figures["acks"]) > 10000 and int(figures["nacks"]) > 10000
+    assert int(figures["telemetry"]) > 1000 and int(figures["motion_ticks"]) > 10000
+    assert figures["states"] == "0x3f", figures  # every state was reached

@@ -23,6 +23,7 @@ if str(REPO_ROOT) not in sys.path:
 from shared import kinematics  # noqa: E402
 from shared.drive import config, motor_output, odometry, profile, robot  # noqa: E402
 from shared.drive.brain import NO_LEG, TICKS_PER_S_PER_DELTA  # noqa: E402
+from shared.protocol import messages as m  # noqa: E402
 from tools.firmware_header import write_or_check  # noqa: E402
 
 HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "drive_config.h"
@@ -30,6 +31,12 @@ HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "drive_config.h"
 # is below this (a literal there); tests/test_firmware_drive.py checks the C++
 # refusals against DriveGeometry's on random geometries, so a change there fails.
 KINEMATICS_MIN_MANTISSA = 64
+
+
+def id_mask(names):
+    ids = [m.BY_NAME[name].msg_id for name in names]
+    assert all(i < 16 for i in ids), "the masks hold command ids 0..15"
+    return sum(1 << i for i in ids)
 
 
 def double_bits(value):
@@ -135,7 +142,14 @@ def render():
         "static const uint64_t THOUSAND_BITS = 0x%016xull;  // 1000.0" % double_bits(1000.0),
         "static const uint64_t ONE_BITS = 0x%016xull;  // 1.0" % double_bits(1.0),
         "",
-        "// shared/drive/robot.py",
+        "// shared/drive/robot.py: bit id of a command id's set, bit s of a state's",
+        "static const uint16_t MOTION_COMMAND_MASK = 0x%04X;  // %s"
+        % (id_mask(m.MOTION_COMMANDS), ", ".join(m.MOTION_COMMANDS)),
+        "static const uint16_t SESSION_COMMAND_MASK = 0x%04X;  // %s"
+        % (id_mask(robot.SESSION_COMMANDS), ", ".join(robot.SESSION_COMMANDS)),
+        "static const uint8_t MOTION_STATE_MASK = 0x%02X;  // %s"
+        % (sum(1 << s for s in m.MOTION_STATES),
+           ", ".join(m.STATE_NAMES[s] for s in m.MOTION_STATES)),
         "static const uint16_t DEFAULT_CAPABILITIES = 0x%04X;" % robot.DEFAULT_CAPABILITIES,
         "static const uint8_t TELEMETRY_FRAME_BYTES = %d;" % robot.TELEMETRY_FRAME_BYTES,
         "",

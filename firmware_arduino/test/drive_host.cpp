@@ -19,10 +19,18 @@
 //   OU left right              -> "O x y heading wrapped residual"
 //   SC mdeg                    -> "SC sin cos"
 //   W mdeg                     -> "W wrapped"
+//   B s0..s9 p0..p4 g0..g11    -> "B" | "B -"      a fresh DriveBrain: DriveSettings fields
+//                                 (drive_types.h order), then configure and set_gains
+//   E move d s | E turn a s | E setpoint i s | E open_loop l r duration now
+//   | E gains g0..g11 | E stop | E clear | E params p0..p4
+//                              -> "E" | "E -"      a command (E -: refused)
+//   T now left right           -> "T state left_pwm right_pwm x_mm y_mm heading_mdeg"
+//   GG                         -> "GG g0..g11 k0 k1 k2"  applied gains, telemetry's gains
 #include <inttypes.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "../alex/src/drive_brain.h"
 #include "../alex/src/drive_geometry.h"
 #include "../alex/src/motor_output.h"
 #include "../alex/src/odometry.h"
@@ -34,11 +42,59 @@ static SoftDouble hex_double(const char *text) {
     return sd_from_bits(strtoull(text, 0, 16));
 }
 
+static void read_longs(const char *text, long *out, int n) {
+    char *end = 0;
+    for (int i = 0; i < n; ++i) {
+        out[i] = strtol(text, &end, 10);
+        text = end;
+    }
+}
+
+static Gains gains_of(const long *v) {
+    Gains g;
+    for (int i = 0; i < 6; ++i) g.pid_q16[i] = (int32_t)v[i];
+    g.fuzzy = (uint8_t)v[6];
+    g.ke_q16 = (int32_t)v[7];
+    g.kec_q16 = (int32_t)v[8];
+    for (int i = 0; i < 3; ++i) g.scale_q16[i] = (int32_t)v[9 + i];
+    return g;
+}
+
+static DriveParams params_of(const long *v) {
+    DriveParams p;
+    p.wheel_diameter_um = (uint32_t)v[0];
+    p.track_um = (uint32_t)v[1];
+    p.ticks_per_rev = (uint16_t)v[2];
+    p.disconnect_limit_ticks = (uint16_t)v[3];
+    p.pwm_deadband = (uint8_t)v[4];
+    return p;
+}
+
+static bool brain_event(DriveBrain &brain, const char *text) {
+    char call[16] = {0};
+    int used = 0;
+    sscanf(text, "%15s%n", call, &used);
+    long v[12] = {0};
+    read_longs(text + used, v, 12);
+    if (!strcmp(call, "move")) brain.start_move((int16_t)v[0], (uint16_t)v[1]);
+    else if (!strcmp(call, "turn")) brain.start_turn((int16_t)v[0], (uint16_t)v[1]);
+    else if (!strcmp(call, "setpoint")) brain.start_setpoint((uint8_t)v[0], (uint16_t)v[1]);
+    else if (!strcmp(call, "open_loop"))
+        brain.start_open_loop((int16_t)v[0], (int16_t)v[1], (uint16_t)v[2], (uint32_t)v[3]);
+    else if (!strcmp(call, "gains")) return brain.set_gains(gains_of(v));
+    else if (!strcmp(call, "params")) return brain.configure(params_of(v));
+    else if (!strcmp(call, "stop")) brain.stop();
+    else if (!strcmp(call, "clear")) brain.clear();
+    else return false;
+    return true;
+}
+
 static void print_double(SoftDouble x) { printf("D %016" PRIx64 "\n", sd_to_bits(x)); }
 
 int main() {
     static char line[1024];
     MotorOutput *output = new MotorOutput();  // host test only: the core allocates nothing
+    DriveBrain *brain = new DriveBrain();
     Odometry *odometry = new Odometry();
     while (fgets(line, sizeof line, stdin)) {
         char op[4] = {0};
@@ -126,6 +182,39 @@ int main() {
         } else if (!strcmp(op, "W")) {
             sscanf(line + 1, "%ld", &v[0]);
             printf("W %" PRId32 "\n", wrap_mdeg((int32_t)v[0]));
+        } else if (!strcmp(op, "B")) {
+            long w[27];
+            read_longs(line + 1, w, 27);
+            DriveSettings settings;
+            settings.loop_structure = (uint8_t)w[0];
+            settings.accel_mm_s2 = (int16_t)w[1];
+            settings.turn_accel_deg_s2 = (int16_t)w[2];
+            settings.boost_pwm = (int16_t)w[3];
+            settings.slew_pwm_per_tick = (int16_t)w[4];
+            settings.settle_ticks = (int16_t)w[5];
+            settings.settle_ms = (int16_t)w[6];
+            settings.settle_timeout_ms = (int16_t)w[7];
+            settings.setpoint_turn_speed_deg_s = (int16_t)w[8];
+            settings.speed_feedforward_pwm = (int16_t)w[9];
+            delete brain;
+            brain = new DriveBrain(settings);
+            const bool ok = brain->configure(params_of(w + 10)) && brain->set_gains(gains_of(w + 15));
+            printf(ok ? "B\n" : "B -\n");
+        } else if (!strcmp(op, "E")) {
+            printf(brain_event(*brain, line + 1) ? "E\n" : "E -\n");
+        } else if (!strcmp(op, "T")) {
+            read_longs(line + 1, v, 3);
+            brain->tick((uint32_t)v[0], (int32_t)v[1], (int32_t)v[2]);
+            printf("T %u %d %d %" PRId32 " %" PRId32 " %" PRId32 "\n", brain->state, brain->left_pwm,
+                   brain->right_pwm, brain->x_mm(), brain->y_mm(), brain->heading_mdeg());
+        } else if (!strcmp(op, "GG")) {
+            const Gains g = brain->applied_gains();
+            printf("GG");
+            for (int i = 0; i < 6; ++i) printf(" %" PRId32, g.pid_q16[i]);
+            printf(" %u %" PRId32 " %" PRId32, g.fuzzy, g.ke_q16, g.kec_q16);
+            for (int i = 0; i < 3; ++i) printf(" %" PRId32, g.scale_q16[i]);
+            for (uint8_t i = 0; i < 3; ++i) printf(" %" PRId32, brain->left_gain_q16(i));
+            printf("\n");
         } else {
             printf("? %s", line);
         }
@@ -133,5 +222,6 @@ int main() {
     }
     delete output;
     delete odometry;
+    delete brain;
     return 0;
 }

@@ -120,7 +120,10 @@ static const uint64_t PERIOD_S_BITS = 0x3f847ae147ae147bull;  // CONTROL_PERIOD_
 static const uint64_t THOUSAND_BITS = 0x408f400000000000ull;  // 1000.0
 static const uint64_t ONE_BITS = 0x3ff0000000000000ull;  // 1.0
 
-// shared/drive/robot.py
+// shared/drive/robot.py: bit id of a command id's set, bit s of a state's
+static const uint16_t MOTION_COMMAND_MASK = 0x00F0;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT
+static const uint16_t SESSION_COMMAND_MASK = 0x85F0;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT, SET_GAINS, SET_PARAMS, SET_TELEMETRY
+static const uint8_t MOTION_STATE_MASK = 0x26;  // TURNING, MOVING, DRIVING
 static const uint16_t DEFAULT_CAPABILITIES = 0x001F;
 static const uint8_t TELEMETRY_FRAME_BYTES = 42;
 

@@ -8,28 +8,10 @@
 #define ALEX_DRIVE_GEOMETRY_H
 #include <stdint.h>
 #include "drive_config.h"
+#include "drive_types.h"
 #include "soft_double.h"
 
 namespace alex_uno {
-
-// The SET_PARAMS / PARAMS fields (config.DriveParams), in wire order.
-struct DriveParams {
-    uint32_t wheel_diameter_um;
-    uint32_t track_um;
-    uint16_t ticks_per_rev;
-    uint16_t disconnect_limit_ticks;
-    uint8_t pwm_deadband;
-};
-
-static inline DriveParams default_params() {
-    DriveParams p;
-    p.wheel_diameter_um = DEFAULT_WHEEL_DIAMETER_UM;
-    p.track_um = DEFAULT_TRACK_UM;
-    p.ticks_per_rev = (uint16_t)DEFAULT_TICKS_PER_REV;
-    p.disconnect_limit_ticks = (uint16_t)DEFAULT_DISCONNECT_LIMIT_TICKS;
-    p.pwm_deadband = (uint8_t)DEFAULT_PWM_DEADBAND;
-    return p;
-}
 
 // A factor as mantissa / 2**shift (shared/fixed.py mul_shift's operands).
 struct Factor {

@@ -1,0 +1,338 @@
+// DriveBrain: the seed's autopilot (Ch. 2.3-2.4) on encoder counts. A port,
+// operation for operation, of shared/drive/brain.py.
+//
+// One tick per control period: tick(now_ms, left_ticks, right_ticks) reads the
+// two encoder counts and leaves left_pwm, right_pwm and state. Commands
+// (start_move, start_turn, ...) arrive between ticks. A motion is a reference,
+// from a trapezoidal profile, of how far each wheel should have gone (its
+// progress, signed so that both wheels progress positively). The forward gains
+// drive straight motions, the steering gains turns on the spot; the loop
+// structure is the seed's single loop on the left encoder, or one loop per
+// wheel. During a motion the autopilot disconnects when the two wheels'
+// progress differs by more than disconnect_limit_ticks (seed §2.4). A motion
+// ends when the reference has arrived and every controlled wheel has stayed
+// within settle_ticks of the target for settle_ms, or settle_timeout_ms after
+// the reference arrived.
+//
+// tick() uses integers only, no division and no heap. Configuration
+// (configure, set_gains) returns false where shared/ raises ConfigError, and
+// then changes nothing. Encoder counts and times are assumed within 2**31 of
+// each other (shared/ has unbounded ints; differences here wrap, never overflow).
+#ifndef ALEX_DRIVE_BRAIN_H
+#define ALEX_DRIVE_BRAIN_H
+#include <stdint.h>
+#include "drive_config.h"
+#include "drive_fixed.h"
+#include "drive_geometry.h"
+#include "drive_types.h"
+#include "motor_output.h"
+#include "odometry.h"
+#include "profile.h"
+#include "protocol_table.h"
+#include "wheel_controller.h"
+
+namespace alex_uno {
+
+// sign * value for a sign of +-1, wrapping (as the int it is within +-2**31).
+static inline int32_t signed_by(int8_t sign, int32_t value) {
+    return sign > 0 ? value : (int32_t)(0u - (uint32_t)value);
+}
+
+static inline bool is_motion_state(uint8_t state) {
+    return state < 8 && ((MOTION_STATE_MASK >> state) & 1);
+}
+
+class DriveBrain {
+public:
+    DriveSettings settings;
+    TrapezoidProfile profile;
+    Odometry odometry;
+    MotorOutput left_output, right_output;
+    WheelControllers controllers;  // the current axis's, per wheel (wheel_controller.h)
+    DriveParams params;
+    DriveFactors factors;
+    Gains gains;  // as last set (applied_gains() reports the controllers' own)
+
+    uint8_t state;
+    int16_t left_pwm, right_pwm;
+    int16_t left_speed_tps, right_speed_tps;  // saturated to int16, as TELEMETRY carries them
+    int32_t last_left, last_right;
+    int32_t start_left, start_right;
+    int8_t left_sign, right_sign;
+    int32_t target_ticks;
+    uint8_t axis;
+    int32_t settled_ms, waited_ms;
+    int16_t next_leg_mm;
+    uint16_t next_leg_speed_mm_s;
+    int16_t open_loop_left, open_loop_right;
+    uint32_t open_loop_end_ms;
+    bool open_loop_timed;
+    uint16_t disconnects;  // saturating
+    int32_t reference_ticks;
+
+    explicit DriveBrain(const DriveSettings &s = default_settings())
+        : settings(s), gains(default_gains()), state(STATE_IDLE), axis(AXIS_FORWARD) {
+        configure(default_params());
+        set_gains(default_gains());
+        power_on();
+    }
+
+    // -- configuration ---------------------------------------------------------
+    // New geometry and limits; false (nothing changed) where the integer path
+    // cannot hold them.
+    bool configure(const DriveParams &p) {
+        DriveFactors f;
+        if (!compute_factors(p, settings.accel_mm_s2, settings.turn_accel_deg_s2, f)) return false;
+        factors = f;
+        odometry.configure(f.um_per_tick.m, f.um_per_tick.shift, f.mdeg_per_diff.m,
+                           f.mdeg_per_diff.shift);
+        const int16_t deadband = p.pwm_deadband;
+        const int16_t boost = settings.boost_pwm > deadband ? settings.boost_pwm : deadband;
+        left_output.configure(deadband, boost, settings.slew_pwm_per_tick);
+        right_output.configure(deadband, boost, settings.slew_pwm_per_tick);
+        params = p;
+        return true;
+    }
+
+    // New gains, bumpless for a motion under way; false (nothing changed)
+    // where the fixed-point path cannot hold them.
+    bool set_gains(const Gains &g) {
+        if (!controllers.fits(g)) return false;
+        controllers.apply(g, axis, active_axis() != NO_LEG);  // active: its axis is axis
+        gains = g;
+        return true;
+    }
+
+    // The gains as the controllers hold them, for GET_GAINS.
+    Gains applied_gains() const {
+        Gains applied = gains;
+        controllers.applied(applied);
+        return applied;
+    }
+
+    int8_t active_axis() const {
+        if (state == STATE_TURNING) return AXIS_STEERING;
+        if (state == STATE_MOVING) return AXIS_FORWARD;
+        return NO_LEG;
+    }
+
+    // Gain g in use by the left wheel's controller of the current axis (telemetry).
+    int32_t left_gain_q16(uint8_t g) const { return controllers.left_gain_q16(g); }
+
+    // -- lifecycle -------------------------------------------------------------
+    void power_on() {
+        state = STATE_IDLE;
+        left_pwm = right_pwm = 0;
+        left_speed_tps = right_speed_tps = 0;
+        last_left = last_right = 0;
+        start_left = start_right = 0;
+        left_sign = right_sign = 1;
+        target_ticks = 0;
+        axis = AXIS_FORWARD;
+        settled_ms = waited_ms = 0;
+        next_leg_mm = NO_LEG;
+        next_leg_speed_mm_s = 0;
+        open_loop_left = open_loop_right = 0;
+        open_loop_end_ms = 0;
+        open_loop_timed = false;
+        disconnects = 0;
+        reference_ticks = 0;
+        odometry.reset(0, 0);
+        profile.stop();
+        left_output.stop();
+        right_output.stop();
+    }
+
+    // Leaves DISCONNECTED/STOPPED for IDLE and restarts the odometry here.
+    void clear() {
+        halt(STATE_IDLE);
+        next_leg_mm = NO_LEG;
+        odometry.reset(last_left, last_right);
+    }
+
+    // STOP (or the link watchdog): motors off; a motion ends as STOPPED.
+    void stop() {
+        next_leg_mm = NO_LEG;
+        halt(is_motion_state(state) ? STATE_STOPPED : state);
+    }
+
+    void disconnect() {
+        next_leg_mm = NO_LEG;
+        if (disconnects != 0xFFFF) ++disconnects;
+        halt(STATE_DISCONNECTED);
+    }
+
+    // -- motions -----------------------------------------------------------------
+    // distance_mm and speed within the MOVE ranges (|distance| <= 32767 for the
+    // integer path: the range is +-5000).
+    void start_move(int16_t distance_mm, uint16_t speed_mm_s) {
+        const int8_t sign = distance_mm >= 0 ? 1 : -1;
+        const int32_t ticks = scale_by(distance_mm >= 0 ? distance_mm : -(int32_t)distance_mm,
+                                       factors.ticks_per_mm.m, factors.ticks_per_mm.shift);
+        const int32_t cruise = scale_by(speed_mm_s, factors.move_speed.m, factors.move_speed.shift);
+        start(AXIS_FORWARD, sign, sign, ticks, cruise, factors.move_accel_q10, STATE_MOVING);
+    }
+
+    // Positive angles turn left (counter-clockwise): the left wheel backs.
+    void start_turn(int16_t angle_deg, uint16_t speed_deg_s) {
+        const int8_t sign = angle_deg >= 0 ? 1 : -1;
+        const int32_t ticks = scale_by(angle_deg >= 0 ? angle_deg : -(int32_t)angle_deg,
+                                       factors.ticks_per_deg.m, factors.ticks_per_deg.shift);
+        const int32_t cruise = scale_by(speed_deg_s, factors.turn_speed.m, factors.turn_speed.shift);
+        start(AXIS_STEERING, (int8_t)-sign, sign, ticks, cruise, factors.turn_accel_q10,
+              STATE_TURNING);
+    }
+
+    // GOTO_SETPOINT: turn on the spot to face it, then straight to it.
+    void start_setpoint(uint8_t index, uint16_t speed_mm_s) {
+        const int16_t angle_deg = (int16_t)ALEX_READ_WORD(&SETPOINT_PLANS[index][0]);
+        const int16_t distance_mm = (int16_t)ALEX_READ_WORD(&SETPOINT_PLANS[index][1]);
+        if (angle_deg) {
+            start_turn(angle_deg, (uint16_t)settings.setpoint_turn_speed_deg_s);
+            next_leg_mm = distance_mm;
+            next_leg_speed_mm_s = speed_mm_s;
+        } else {
+            start_move(distance_mm, speed_mm_s);
+        }
+    }
+
+    void start_open_loop(int16_t left, int16_t right, uint16_t duration_ms, uint32_t now_ms) {
+        next_leg_mm = NO_LEG;
+        profile.stop();
+        open_loop_left = left;
+        open_loop_right = right;
+        open_loop_timed = duration_ms > 0;
+        open_loop_end_ms = now_ms + duration_ms;
+        state = STATE_DRIVING;
+    }
+
+    // -- the control tick ----------------------------------------------------------
+    uint8_t tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
+        const bool left_moved = left_ticks != last_left;
+        const bool right_moved = right_ticks != last_right;
+        left_speed_tps = speed_tps(wrap_diff(left_ticks, last_left));
+        right_speed_tps = speed_tps(wrap_diff(right_ticks, last_right));
+        last_left = left_ticks;
+        last_right = right_ticks;
+        odometry.update(left_ticks, right_ticks);
+        if (state == STATE_MOVING || state == STATE_TURNING) {
+            track(left_moved, right_moved);
+        } else if (state == STATE_DRIVING) {
+            if (open_loop_timed && wrap_diff(now_ms, open_loop_end_ms) >= 0) {
+                halt(STATE_IDLE);
+            } else {
+                left_pwm = left_output.pass_through(open_loop_left);
+                right_pwm = right_output.pass_through(open_loop_right);
+            }
+        }
+        return state;
+    }
+
+    // -- the pose, for STATUS ------------------------------------------------------
+    int32_t x_mm() const { return um_to_mm(odometry.x_um); }
+    int32_t y_mm() const { return um_to_mm(odometry.y_um); }
+    int32_t heading_mdeg() const { return odometry.heading_mdeg; }
+
+private:
+    // A tick delta * TICKS_PER_S_PER_DELTA, saturated to int16 (shared/ keeps
+    // it unbounded and TELEMETRY saturates it; nothing else reads it).
+    static int16_t speed_tps(int32_t delta) {
+        const int32_t limit = 0x7FFF / TICKS_PER_S_PER_DELTA + 1;  // beyond it, saturated anyway
+        if (delta >= limit) return 0x7FFF;
+        if (delta <= -limit) return -0x8000;
+        return (int16_t)clamp32(delta * TICKS_PER_S_PER_DELTA, -0x8000, 0x7FFF);
+    }
+
+    // Rounded half away from zero. A division, but only when the pose is read.
+    static int32_t um_to_mm(int32_t um) {
+        return um >= 0 ? (um + 500) / 1000 : -((-um + 500) / 1000);
+    }
+
+    void halt(uint8_t new_state) {
+        profile.stop();
+        left_output.stop();
+        right_output.stop();
+        left_pwm = right_pwm = 0;
+        state = new_state;
+    }
+
+    void start(uint8_t new_axis, int8_t lsign, int8_t rsign, int32_t ticks, int32_t cruise_q10,
+               int32_t accel_q10, uint8_t new_state) {
+        axis = new_axis;
+        controllers.start(gains, axis);
+        left_output.stop();
+        right_output.stop();
+        left_sign = lsign;
+        right_sign = rsign;
+        start_left = last_left;
+        start_right = last_right;
+        target_ticks = ticks;
+        reference_ticks = 0;
+        settled_ms = waited_ms = 0;
+        profile.start(ticks, cruise_q10, accel_q10);
+        state = new_state;
+    }
+
+    void track(bool left_moved, bool right_moved) {
+        if (target_ticks == 0) {  // MOVE 0 or TURN 0: done at the first tick
+            finish();
+            return;
+        }
+        const int32_t left_progress = signed_by(left_sign, wrap_diff(last_left, start_left));
+        const int32_t right_progress = signed_by(right_sign, wrap_diff(last_right, start_right));
+        const int32_t discrepancy = wrap_diff(left_progress, right_progress);
+        const int32_t limit_ticks = params.disconnect_limit_ticks;
+        if (discrepancy > limit_ticks || discrepancy < -limit_ticks) {
+            disconnect();
+            return;
+        }
+        const int32_t reference = round_shift(profile.step(), PROFILE_FRACTION_BITS);
+        reference_ticks = reference;
+        // Speed feedforward: the PWM the reference's speed needs, so the loop
+        // corrects only what the motor does not do by itself.
+        const int32_t feedforward = round_shift(profile.speed_q10 * settings.speed_feedforward_pwm,
+                                                PROFILE_FRACTION_BITS);
+        int32_t left_command = controllers.update(0, reference, left_progress) + feedforward;
+        const bool single = settings.loop_structure == STRUCTURE_SINGLE;
+        int32_t right_command = single ? left_command
+                                : controllers.update(1, reference, right_progress) + feedforward;
+        const bool arrived = profile.done;
+        const int32_t limit = settings.settle_ticks;
+        const int32_t left_off = wrap_diff(target_ticks, left_progress);
+        const int32_t right_off = single ? 0 : wrap_diff(target_ticks, right_progress);
+        const bool left_in = -limit <= left_off && left_off <= limit;
+        const bool right_in = -limit <= right_off && right_off <= limit;
+        if (arrived) {
+            // Settling: a wheel within settle_ticks of its target is held
+            // (braked); one off it is brought in by the loop alone, not by the
+            // start boost, which would rock it across the target and back.
+            if (left_in) {
+                left_command = 0;
+                if (single) right_command = 0;
+            }
+            if (right_in && !single) right_command = 0;
+            left_moved = right_moved = true;
+        }
+        left_pwm = (int16_t)(left_sign * left_output.shape(left_command, left_moved));
+        right_pwm = (int16_t)(right_sign * right_output.shape(right_command, right_moved));
+        if (!arrived) return;
+        if (left_in && right_in)
+            settled_ms += CONTROL_PERIOD_MS;
+        else
+            settled_ms = 0;
+        waited_ms += CONTROL_PERIOD_MS;
+        if (settled_ms >= settings.settle_ms || waited_ms >= settings.settle_timeout_ms) finish();
+    }
+
+    void finish() {
+        halt(STATE_IDLE);
+        if (next_leg_mm != NO_LEG) {
+            const int16_t distance_mm = next_leg_mm;
+            next_leg_mm = NO_LEG;
+            start_move(distance_mm, next_leg_speed_mm_s);
+        }
+    }
+};
+
+}  // namespace alex_uno
+#endif

@@ -1,0 +1,322 @@
+// The robot: the command table over the brain, the link watchdog, telemetry.
+// A port, operation for operation, of shared/drive/robot.py on top of the
+// protocol endpoint (endpoint.h): the same reply bytes for the same command
+// bytes, the same telemetry frames at the same ticks.
+//
+// The endpoint hands each decoded command to handle_command(), which checks it
+// (range, session, state: robot.py's handle_command and _refusal) and then
+// runs one case of a stateless switch from msg id to a call on the brain and a
+// reply, in the style of Pybricks' pbsys_command(): bytes are decoded elsewhere.
+// Rules (docs/protocol.md §6-7): an out-of-range field is NACKed with its
+// index; gains or parameters the integer path cannot hold with detail 255;
+// motion commands are refused while DISCONNECTED; motion and SET_* commands
+// are refused with *no session* until a HELLO since boot; with a heartbeat
+// timeout armed, no valid frame for that long stops a motion (STOPPED).
+//
+// The sketch calls receive() with the UART's bytes and tick() every loop pass;
+// the brain runs when its 10 ms period is due. No heap; times are uint32 ms
+// (they wrap after 49.7 days, where shared/'s ints go on).
+#ifndef ALEX_ROBOT_H
+#define ALEX_ROBOT_H
+#include <stdint.h>
+#include "drive_brain.h"
+#include "drive_config.h"
+#include "endpoint.h"
+#include "frame.h"
+#include "protocol_table.h"
+
+#ifndef ALEX_BUILD_ID
+#define ALEX_BUILD_ID 0
+#endif
+
+namespace alex_uno {
+
+static inline uint16_t saturate_u16(uint32_t value) { return value < 0xFFFF ? (uint16_t)value : 0xFFFF; }
+static inline int16_t saturate_i16(int32_t value) {
+    return (int16_t)(value < -0x8000 ? -0x8000 : (value > 0x7FFF ? 0x7FFF : value));
+}
+
+class Robot {
+public:
+    explicit Robot(uint32_t boot_ms = 0, const DriveSettings &settings = default_settings())
+        : build_id((uint32_t)ALEX_BUILD_ID), capabilities(DEFAULT_CAPABILITIES), brain(settings),
+          endpoint(*this, boot_ms) {
+        power_on(boot_ms);
+    }
+
+    // Everything a reset forgets: the encoder counters restart at 0, gains and
+    // parameters are the boot ones (the compiled-in defaults).
+    void power_on(uint32_t now_ms) {
+        boot_ms = now_ms;
+        endpoint.power_on(now_ms);
+        brain.power_on();
+        brain.configure(default_params());
+        brain.set_gains(default_gains());
+        session_id = 0;
+        watchdog_ms = 0;
+        watchdog_stops = 0;
+        telemetry_rate_hz = 0;
+        telemetry_skipped = 0;
+        restart_telemetry(now_ms);
+        next_control_ms = now_ms;
+        ticked_ = false;
+        encoders_zeroed = false;
+        left_offset = right_offset = 0;
+    }
+
+    // Bytes from the UART; replies go to sink.write(const uint8_t *data, uint8_t n).
+    template <class Sink>
+    void receive(const uint8_t *data, uint16_t n, uint32_t now_ms, Sink &sink) {
+        endpoint.receive(data, n, now_ms, sink);
+    }
+
+    // Every loop pass: the brain when its period is due, the link watchdog,
+    // telemetry when due. left/right_ticks are the raw encoder counts (their
+    // zero is taken at the first call); tx_room the free bytes in the TX
+    // buffer: a telemetry frame that does not fit is skipped (and counted)
+    // without using a sequence number.
+    template <class Sink>
+    void tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks, uint8_t tx_room, Sink &sink) {
+        if (!encoders_zeroed) {
+            left_offset = left_ticks;
+            right_offset = right_ticks;
+            encoders_zeroed = true;
+        }
+        ticked_ = wrap_diff(now_ms, next_control_ms) >= 0;
+        if (ticked_) {
+            next_control_ms += CONTROL_PERIOD_MS;
+            if (wrap_diff(now_ms, next_control_ms) >= 0)  // fell behind: resynchronise, never burst
+                next_control_ms = now_ms + CONTROL_PERIOD_MS;
+            brain.tick(now_ms, wrap_diff(left_ticks, left_offset), wrap_diff(right_ticks, right_offset));
+        }
+        if (watchdog_ms && is_motion_state(brain.state)
+                && now_ms - endpoint.last_rx_ms > (uint32_t)watchdog_ms) {
+            brain.stop();
+            ++watchdog_stops;
+        }
+        telemetry(now_ms, tx_room, sink);
+    }
+
+    int16_t left_pwm() const { return brain.left_pwm; }    // signed, -255..255: sign = direction
+    int16_t right_pwm() const { return brain.right_pwm; }
+    uint8_t state() const { return brain.state; }          // STATE_* of protocol_table.h
+    bool ticked() const { return ticked_; }                // whether the last tick() ran the brain
+
+    // -- the endpoint's handler --------------------------------------------------
+    // The checks every command passes, then its case of the command switch.
+    template <class E>
+    void handle_command(E &ep, const Command &c, uint32_t now_ms) {
+        const int8_t bad_field = first_out_of_range(c.msg_id, c.payload);
+        if (bad_field >= 0) {
+            ep.nack(c.seq, c.msg_id, ERR_OUT_OF_RANGE, (uint8_t)bad_field);
+        } else if (session_id == 0 && in_mask(SESSION_COMMAND_MASK, c.msg_id)) {
+            // No HELLO since this board booted: no host has armed the
+            // watchdog, and the host that sent this may not know we reset.
+            ep.nack(c.seq, c.msg_id, ERR_NO_SESSION);
+        } else {
+            const uint8_t error = refusal(c);
+            if (error != ERR_NONE)
+                ep.nack(c.seq, c.msg_id, error);
+            else
+                run_command(ep, c, now_ms);
+        }
+    }
+
+    uint32_t build_id;          // VERSION.build_id: ALEX_BUILD_ID
+    uint16_t capabilities;
+    DriveBrain brain;
+    Endpoint<Robot> endpoint;
+    uint32_t boot_ms;
+    uint16_t session_id;
+    uint16_t watchdog_ms;
+    uint32_t watchdog_stops;
+    uint16_t telemetry_rate_hz;
+    uint32_t telemetry_skipped;
+
+private:
+    static bool in_mask(uint16_t mask, uint8_t msg_id) { return msg_id < 16 && ((mask >> msg_id) & 1); }
+
+    // robot.py _refusal: ERR_NONE, or why the command is refused in this state.
+    uint8_t refusal(const Command &c) const {
+        const uint8_t s = brain.state;
+        if (in_mask(MOTION_COMMAND_MASK, c.msg_id)) {
+            if (s == STATE_DISCONNECTED) return ERR_DISCONNECTED;
+            if (s == STATE_TURNING || s == STATE_MOVING
+                    || (s == STATE_DRIVING && c.msg_id != ID_DRIVE_OPEN_LOOP))
+                return ERR_BUSY;
+        } else if (c.msg_id == ID_SET_PARAMS || c.msg_id == ID_CLEAR) {
+            if (is_motion_state(s)) return ERR_NOT_ALLOWED;
+        } else if (c.msg_id == ID_HEARTBEAT && get_le16(c.payload) != session_id) {
+            // No HELLO since this board booted (or another host's since).
+            return ERR_NO_SESSION;
+        }
+        return ERR_NONE;
+    }
+
+    // The command table: one case per command, a call on the brain and a reply.
+    template <class E>
+    void run_command(E &ep, const Command &c, uint32_t now_ms) {
+        const uint8_t *v = c.payload;
+        switch (c.msg_id) {
+        case ID_HELLO: {
+            session_id = get_le16(v);
+            ep.forget_history();
+            uint8_t p[SIZE_VERSION];
+            p[0] = PROTOCOL_VERSION;
+            put_le32(p + 1, build_id);
+            put_le16(p + 5, capabilities);
+            p[7] = MAX_FRAME_BYTES;
+            put_le16(p + 8, session_id);
+            ep.reply(c.seq, ID_VERSION, p, SIZE_VERSION);
+            return;
+        }
+        case ID_PING:
+            break;
+        case ID_STOP:
+            brain.stop();
+            break;
+        case ID_DRIVE_OPEN_LOOP:
+            brain.start_open_loop((int16_t)get_le16(v), (int16_t)get_le16(v + 2), get_le16(v + 4),
+                                  now_ms);
+            break;
+        case ID_MOVE:
+            brain.start_move((int16_t)get_le16(v), get_le16(v + 2));
+            break;
+        case ID_TURN:
+            brain.start_turn((int16_t)get_le16(v), get_le16(v + 2));
+            break;
+        case ID_GOTO_SETPOINT:
+            brain.start_setpoint(v[0], get_le16(v + 1));
+            break;
+        case ID_SET_GAINS:
+            if (!brain.set_gains(gains_from_wire(v))) {
+                ep.nack(c.seq, c.msg_id, ERR_OUT_OF_RANGE);
+                return;
+            }
+            break;
+        case ID_GET_GAINS: {
+            uint8_t p[SIZE_GAINS];
+            gains_to_wire(brain.applied_gains(), p);
+            ep.reply(c.seq, ID_GAINS, p, SIZE_GAINS);
+            return;
+        }
+        case ID_SET_PARAMS:
+            if (!brain.configure(params_from_wire(v))) {
+                ep.nack(c.seq, c.msg_id, ERR_OUT_OF_RANGE);
+                return;
+            }
+            break;
+        case ID_GET_PARAMS: {
+            uint8_t p[SIZE_PARAMS];
+            params_to_wire(brain.params, p);
+            ep.reply(c.seq, ID_PARAMS, p, SIZE_PARAMS);
+            return;
+        }
+        case ID_GET_STATUS:
+            status(ep, c.seq, now_ms);
+            return;
+        case ID_CLEAR:
+            brain.clear();
+            ep.clear_counters();
+            ep.last_error = ERR_NONE;
+            watchdog_stops = 0;
+            break;
+        case ID_HEARTBEAT:
+            watchdog_ms = get_le16(v + 2);
+            break;
+        case ID_SET_TELEMETRY:
+            telemetry_rate_hz = get_le16(v);
+            restart_telemetry(now_ms);
+            break;
+        default:
+            return;  // unreachable: the decoder passes command ids of the table only
+        }
+        ep.ack(c.seq, c.msg_id);
+    }
+
+    template <class E>
+    void status(E &ep, uint8_t seq, uint32_t now_ms) {
+        const FrameDecoder &d = ep.decoder;
+        const uint32_t crc_errors = d.counts[REJECT_CRC];
+        uint8_t p[SIZE_STATUS];
+        p[0] = brain.state;
+        p[1] = ep.last_error;
+        put_le32(p + 2, (uint32_t)brain.last_left);
+        put_le32(p + 6, (uint32_t)brain.last_right);
+        put_le32(p + 10, (uint32_t)brain.x_mm());
+        put_le32(p + 14, (uint32_t)brain.y_mm());
+        put_le32(p + 18, (uint32_t)brain.heading_mdeg());
+        put_le32(p + 22, now_ms - boot_ms);
+        put_le16(p + 26, saturate_u16(d.counts[RESULT_FRAME]));
+        put_le16(p + 28, saturate_u16(crc_errors));
+        put_le16(p + 30, saturate_u16(d.rejects() - crc_errors));
+        put_le16(p + 32, saturate_u16(ep.nacks_sent));
+        put_le16(p + 34, saturate_u16(ep.duplicates));
+        put_le16(p + 36, telemetry_rate_hz);
+        put_le16(p + 38, saturate_u16(watchdog_stops));
+        ep.reply(seq, ID_STATUS, p, SIZE_STATUS);
+    }
+
+    // -- telemetry ---------------------------------------------------------------
+    // robot.py: due = (now - base) * rate // 1000 frames by now; one is sent
+    // when due reaches the count (and the count jumps ahead if it fell
+    // behind: skip, never burst). Instead of two 32-bit divisions every loop
+    // pass, the elapsed time at which due next reaches the count is kept, and
+    // due itself is computed only then: the same frames at the same calls.
+    void restart_telemetry(uint32_t now_ms) {
+        telemetry_base_ms = now_ms;
+        telemetry_count = 0;
+        telemetry_next_ms = 0;
+    }
+
+    // floor(elapsed * rate / 1000) without overflow.
+    static uint32_t frames_due(uint32_t elapsed_ms, uint16_t rate) {
+        return (elapsed_ms / 1000) * rate + (elapsed_ms % 1000) * rate / 1000;
+    }
+
+    // The least elapsed time at which frames_due() >= count: ceil(count * 1000 / rate).
+    static uint32_t due_at_ms(uint32_t count, uint16_t rate) {
+        const uint32_t whole = count / rate, part = count % rate;
+        if (whole > 0xFFFFFFFFu / 1000u - 1) return 0xFFFFFFFFu;  // beyond uint32 time
+        return whole * 1000 + (part * 1000 + rate - 1) / rate;
+    }
+
+    template <class Sink>
+    void telemetry(uint32_t now_ms, uint8_t tx_room, Sink &sink) {
+        const uint16_t rate = telemetry_rate_hz;
+        if (!rate) return;
+        const uint32_t elapsed = now_ms - telemetry_base_ms;
+        if (elapsed < telemetry_next_ms) return;  // due < count
+        const uint32_t due = frames_due(elapsed, rate);
+        if (due > telemetry_count + 1) telemetry_count = due;  // fell behind: skip, never burst
+        ++telemetry_count;
+        telemetry_next_ms = due_at_ms(telemetry_count, rate);
+        if (tx_room < TELEMETRY_FRAME_BYTES) {
+            ++telemetry_skipped;
+            return;
+        }
+        uint8_t p[SIZE_TELEMETRY];
+        put_le32(p, now_ms - boot_ms);
+        p[4] = brain.state;
+        put_le32(p + 5, (uint32_t)brain.last_left);
+        put_le32(p + 9, (uint32_t)brain.last_right);
+        put_le16(p + 13, (uint16_t)brain.left_speed_tps);
+        put_le16(p + 15, (uint16_t)brain.right_speed_tps);
+        put_le16(p + 17, (uint16_t)brain.left_pwm);
+        put_le16(p + 19, (uint16_t)brain.right_pwm);
+        for (uint8_t g = 0; g < 3; ++g)  // in use, after fuzzy tuning
+            put_le32(p + 21 + 4 * g, (uint32_t)brain.left_gain_q16(g));
+        endpoint.telemetry(p, SIZE_TELEMETRY, sink);
+    }
+
+    uint32_t telemetry_base_ms;
+    uint32_t telemetry_count;
+    uint32_t telemetry_next_ms;  // elapsed since base at which the next frame is due
+    uint32_t next_control_ms;
+    bool ticked_;
+    bool encoders_zeroed;
+    int32_t left_offset, right_offset;
+};
+
+}  // namespace alex_uno
+#endif
