@@ -95,12 +95,19 @@ def test_soft_double_arithmetic_matches_cpython_bit_for_bit(parts):
     ties = 0
     for _ in range(30000):
         a, b = random_double(rng), random_double(rng)
-        for op, value in (("DM", a * b), ("DD", a / b), ("DA", a + b)):
+        if rng.random() < 0.2:  # odd 27-bit mantissas: a 54-bit product, often a tie
+            a = math.ldexp(rng.randrange(1 << 26, 1 << 27) | 1, rng.randint(-30, 0))
+            b = math.ldexp(rng.randrange(1 << 26, 1 << 27) | 1, rng.randint(-30, 0))
+        for op, value in (("DM", a * b), ("DD", a / b)):
             lines.append("%s %s %s" % (op, bits(a), bits(b)))
             expected.append("D " + bits(value))
-        ties += is_tie(Fraction(a) * Fraction(b), a * b) + is_tie(Fraction(a) + Fraction(b), a + b)
+        ties += is_tie(Fraction(a) * Fraction(b), a * b)
+        n = rng.choice((rng.randint(1, 20000), rng.randint(1, 1 << 32 - 1), 1000, 180000))
+        x = float(n) if rng.random() < 0.1 else a  # x == n now and then
+        lines.append("DU %s %d" % (bits(x), n))
+        expected.append("DU %s %s %d" % (bits(x * n), bits(x / n), (x > n) - (x < n)))
     compare(parts(lines), expected, lines)
-    assert ties > 300  # round-half-even really decided many of them
+    assert ties > 1000  # round-half-even really decided many products
 
 
 def is_tie(exact, rounded):
@@ -115,12 +122,15 @@ def is_tie(exact, rounded):
 
 def test_soft_double_conversions_match_shared_fixed(parts):
     rng = random.Random(12)
+    # where x * 2**bits + 0.5 rounds in the double: just below 0.5, halves, ties
+    tricky = [0.5 - 2 ** -54, 0.5 - 2 ** -53, 0.5, 0.25 - 2 ** -55, 1.5, 2.5, 0.49999999999999994,
+              math.nextafter(1.5, 0), math.nextafter(2.5, 9), 32767.5, 32767.49999999999]
+    values = tricky + [random_double(rng) for _ in range(20000)]
     lines, expected = [], []
-    for _ in range(20000):
-        x = random_double(rng)
+    for x in values:
         if x > 2.0 ** 30:
             x = math.ldexp(x, -40)
-        shift = rng.randint(0, 15)
+        shift = rng.randint(0, 15) if x not in tricky else 0
         if x * 2 ** shift < 2 ** 30:
             lines.append("DT %s %d" % (bits(x), shift))
             expected.append("DT %d" % to_fixed(x, shift))
@@ -134,8 +144,9 @@ def test_soft_double_conversions_match_shared_fixed(parts):
         except ValueError:
             expected.append("DS -")
     compare(parts(lines), expected, lines)
+    assert to_fixed(0.5 - 2 ** -54, 0) == 1 and to_fixed(0.5 - 2 ** -53, 0) == 0  # the one exception
     assert sum(1 for e in expected if e == "DS -") > 100
-    assert sum(1 for line in lines if line.startswith("DR") and line.split()[1].endswith("0")) > 10
+    assert sum(1 for e in expected if e.startswith("DR ") and int(e.split()[1]) % 2 == 0) > 100
 
 
 # -- the configuration's factors ------------------------------------------------------
@@ -522,7 +533,7 @@ def test_robot_matches_robot_py_on_random_sessions(robot_host):
 
 
 FUZZ_SEED = 20261218
-FUZZ_CHUNKS = 200000
+FUZZ_CHUNKS = 10 ** 6
 
 
 def test_fuzz_the_robot_without_a_sanitizer_finding(robot_host):

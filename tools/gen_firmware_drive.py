@@ -139,8 +139,6 @@ def render():
         % double_bits(kinematics.DEG_PER_RAD),
         "static const uint64_t PERIOD_S_BITS = 0x%016xull;  // CONTROL_PERIOD_MS / 1000.0"
         % double_bits(period_s),
-        "static const uint64_t THOUSAND_BITS = 0x%016xull;  // 1000.0" % double_bits(1000.0),
-        "static const uint64_t ONE_BITS = 0x%016xull;  // 1.0" % double_bits(1.0),
         "",
         "// shared/drive/robot.py: bit id of a command id's set, bit s of a state's",
         "static const uint16_t MOTION_COMMAND_MASK = 0x%04X;  // %s"

@@ -4,7 +4,8 @@
 // and UBSan. One request a line on stdin, one answer line each; the test
 // computes the same answers with shared/ and compares. Doubles go as the hex
 // of their IEEE bits.
-//   DM a b | DD a b | DA a b   -> "D bits"          a * b, a / b, a + b
+//   DM a b | DD a b            -> "D bits"          a * b, a / b
+//   DU x n                     -> "DU x*n x/n cmp"  with an integer n, and x compared with n
 //   DT x bits                  -> "DT n"            to_fixed(x, bits)
 //   DR x                       -> "DR n"            round(x)
 //   DS x mantissa_bits max     -> "DS m s" | "DS -" mantissa_shift
@@ -39,7 +40,9 @@
 using namespace alex_uno;
 
 static SoftDouble hex_double(const char *text) {
-    return sd_from_bits(strtoull(text, 0, 16));
+    SoftDouble x;
+    sd_set_bits(x, strtoull(text, 0, 16));
+    return x;
 }
 
 static void read_longs(const char *text, long *out, int n) {
@@ -101,10 +104,20 @@ int main() {
         char a[40] = {0}, b[40] = {0}, c[40] = {0};
         long v[6] = {0};
         if (sscanf(line, "%3s", op) != 1) continue;
-        if (!strcmp(op, "DM") || !strcmp(op, "DD") || !strcmp(op, "DA")) {
+        if (!strcmp(op, "DM") || !strcmp(op, "DD")) {
             sscanf(line + 2, "%39s %39s", a, b);
-            const SoftDouble x = hex_double(a), y = hex_double(b);
-            print_double(op[1] == 'M' ? sd_mul(x, y) : op[1] == 'D' ? sd_div(x, y) : sd_add(x, y));
+            SoftDouble x = hex_double(a);
+            const SoftDouble y = hex_double(b);
+            if (op[1] == 'M') sd_mul(x, y); else sd_div(x, y);
+            print_double(x);
+        } else if (!strcmp(op, "DU")) {
+            sscanf(line + 2, "%39s %ld", a, &v[0]);
+            SoftDouble x = hex_double(a);
+            sd_mul_u32(x, (uint32_t)v[0]);
+            printf("DU %016" PRIx64 " ", sd_to_bits(x));
+            x = hex_double(a);
+            sd_div_u32(x, (uint32_t)v[0]);
+            printf("%016" PRIx64 " %d\n", sd_to_bits(x), sd_compare_u32(hex_double(a), (uint32_t)v[0]));
         } else if (!strcmp(op, "DT")) {
             sscanf(line + 2, "%39s %ld", a, &v[0]);
             printf("DT %" PRId32 "\n", sd_to_fixed(hex_double(a), (int16_t)v[0]));

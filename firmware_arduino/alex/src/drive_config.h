@@ -117,8 +117,6 @@ static const int32_t KINEMATICS_MIN_MANTISSA = 64;
 static const uint64_t PI_BITS = 0x400921fb54442d18ull;  // math.pi
 static const uint64_t DEG_PER_RAD_BITS = 0x404ca5dc1a63c1f8ull;  // kinematics.DEG_PER_RAD
 static const uint64_t PERIOD_S_BITS = 0x3f847ae147ae147bull;  // CONTROL_PERIOD_MS / 1000.0
-static const uint64_t THOUSAND_BITS = 0x408f400000000000ull;  // 1000.0
-static const uint64_t ONE_BITS = 0x3ff0000000000000ull;  // 1.0
 
 // shared/drive/robot.py: bit id of a command id's set, bit s of a state's
 static const uint16_t MOTION_COMMAND_MASK = 0x00F0;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT

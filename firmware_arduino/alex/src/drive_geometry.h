@@ -31,73 +31,93 @@ struct DriveFactors {
     Factor mdeg_per_diff;    // odometry
 };
 
-static inline bool factor_of(SoftDouble x, uint8_t bits, uint8_t max_shift, Factor &out) {
+ALEX_CONFIG_CODE bool factor_of(const SoftDouble &x, Factor &out) {
     int32_t m;
     uint8_t s;
-    if (!sd_mantissa_shift(x, bits, max_shift, m, s)) return false;
+    if (!sd_mantissa_shift(x, 15, 15, m, s)) return false;
     out.m = (int16_t)m;
     out.shift = s;
     return true;
 }
 
 // kinematics._factor_mantissa_shift: 0 < factor < 2**15 and a mantissa >= 64.
-static inline bool kinematics_factor(SoftDouble x, Factor &out) {
-    if (x.m == 0 || sd_compare(x, sd_from_u32((uint32_t)KINEMATICS_MANTISSA_LIMIT)) >= 0) return false;
-    return factor_of(x, 15, 15, out) && out.m >= KINEMATICS_MIN_MANTISSA;
+ALEX_CONFIG_CODE bool kinematics_factor(const SoftDouble &x, Factor &out) {
+    if (x.m == 0 || sd_compare_u32(x, (uint32_t)KINEMATICS_MANTISSA_LIMIT) >= 0) return false;
+    return factor_of(x, out) && out.m >= KINEMATICS_MIN_MANTISSA;
 }
 
-// round(x) >= 1, as max(1, int(round(x))).
-static inline int32_t at_least_one(int32_t v) { return v > 1 ? v : 1; }
+// max(1, int(round(x * 2**10 * period_s * period_s))): an acceleration per
+// second squared as Q10 per control tick squared.
+ALEX_CONFIG_CODE int32_t accel_q10(SoftDouble x, const SoftDouble &period_s) {
+    sd_scale2(x, PROFILE_FRACTION_BITS);
+    sd_mul(x, period_s);
+    sd_mul(x, period_s);
+    const int32_t v = sd_round_even(x);
+    return v > 1 ? v : 1;
+}
 
-// false where shared/ raises ConfigError (SET_PARAMS is NACKed, nothing changes).
-// accel_mm_s2 and turn_accel_deg_s2 are DriveSettings'.
-static inline bool compute_factors(const DriveParams &p, int16_t accel_mm_s2,
-                                   int16_t turn_accel_deg_s2, DriveFactors &out) {
+// x * 2**10 * period_s as a factor: a speed per second as Q10 per control tick.
+ALEX_CONFIG_CODE bool speed_factor(SoftDouble x, const SoftDouble &period_s, Factor &out) {
+    sd_scale2(x, PROFILE_FRACTION_BITS);
+    sd_mul(x, period_s);
+    return factor_of(x, out);
+}
+
+// false where shared/ raises ConfigError (SET_PARAMS is NACKed, nothing
+// changes). Each step is the Python expression in the comment above it, with
+// its order of operations; accel_mm_s2 and turn_accel_deg_s2 are DriveSettings'.
+ALEX_CONFIG_CODE bool compute_factors(const DriveParams &p, int16_t accel_mm_s2,
+                                      int16_t turn_accel_deg_s2, DriveFactors &out) {
     if (p.wheel_diameter_um == 0 || p.track_um == 0 || p.ticks_per_rev == 0) return false;
-    const SoftDouble pi = sd_from_bits(PI_BITS);
-    const SoftDouble thousand = sd_from_bits(THOUSAND_BITS);
-    const SoftDouble period_s = sd_from_bits(PERIOD_S_BITS);
-    const SoftDouble tpr = sd_from_u32(p.ticks_per_rev);
-    // DriveGeometry(wheel_diameter_um / 1000.0, track_um / 1000.0, ticks_per_rev)
-    const SoftDouble wheel_mm = sd_div(sd_from_u32(p.wheel_diameter_um), thousand);
-    const SoftDouble track_mm = sd_div(sd_from_u32(p.track_um), thousand);
-    const SoftDouble mm_per_tick = sd_div(sd_mul(pi, wheel_mm), tpr);
-    // (track_mm / 2.0) / DEG_PER_RAD / mm_per_tick
-    const SoftDouble ticks_per_deg = sd_div(
-        sd_div(sd_scale2(track_mm, -1), sd_from_bits(DEG_PER_RAD_BITS)), mm_per_tick);
-    const SoftDouble ticks_per_mm = sd_div(sd_from_bits(ONE_BITS), mm_per_tick);
-    Factor unused_mm_per_tick;
+    SoftDouble pi, period_s, mm_per_tick, ticks_per_deg, ticks_per_mm, x;
+    sd_set_bits(pi, PI_BITS);
+    sd_set_bits(period_s, PERIOD_S_BITS);
+    // DriveGeometry: mm_per_tick = math.pi * (wheel_diameter_um / 1000.0) / ticks_per_rev
+    sd_set_u32(x, p.wheel_diameter_um);
+    sd_div_u32(x, 1000);
+    mm_per_tick = pi;
+    sd_mul(mm_per_tick, x);
+    sd_div_u32(mm_per_tick, p.ticks_per_rev);
+    // ticks_per_deg = ((track_um / 1000.0) / 2.0) / DEG_PER_RAD / mm_per_tick
+    sd_set_u32(ticks_per_deg, p.track_um);
+    sd_div_u32(ticks_per_deg, 1000);
+    sd_scale2(ticks_per_deg, -1);
+    sd_set_bits(x, DEG_PER_RAD_BITS);
+    sd_div(ticks_per_deg, x);
+    sd_div(ticks_per_deg, mm_per_tick);
+    // ticks_per_mm = 1.0 / mm_per_tick
+    sd_set_u32(ticks_per_mm, 1);
+    sd_div(ticks_per_mm, mm_per_tick);
+    Factor mm_per_tick_factor;  // checked, as DriveGeometry does; the brain does not use it
     if (!kinematics_factor(ticks_per_mm, out.ticks_per_mm)
-            || !kinematics_factor(mm_per_tick, unused_mm_per_tick)
+            || !kinematics_factor(mm_per_tick, mm_per_tick_factor)
             || !kinematics_factor(ticks_per_deg, out.ticks_per_deg))
         return false;
-    // Odometry.configure: um_per_tick = pi * wheel_diameter_um / ticks_per_rev, in 4..8192
-    const SoftDouble um_per_tick = sd_div(sd_mul(pi, sd_from_u32(p.wheel_diameter_um)), tpr);
-    if (sd_compare(um_per_tick, sd_from_u32((uint32_t)UM_PER_TICK_LOW)) < 0
-            || sd_compare(um_per_tick, sd_from_u32((uint32_t)UM_PER_TICK_HIGH)) > 0)
+    // Odometry.configure: um_per_tick = math.pi * wheel_diameter_um / ticks_per_rev, in 4..8192
+    SoftDouble um_per_tick = pi;
+    sd_mul_u32(um_per_tick, p.wheel_diameter_um);
+    sd_div_u32(um_per_tick, p.ticks_per_rev);
+    if (sd_compare_u32(um_per_tick, (uint32_t)UM_PER_TICK_LOW) < 0
+            || sd_compare_u32(um_per_tick, (uint32_t)UM_PER_TICK_HIGH) > 0)
         return false;
-    // um_per_tick / track_um * MDEG_HALF_TURN / pi
-    const SoftDouble mdeg_per_diff = sd_div(
-        sd_mul(sd_div(um_per_tick, sd_from_u32(p.track_um)), sd_from_u32((uint32_t)MDEG_HALF_TURN)),
-        pi);
-    if (!factor_of(um_per_tick, 15, 15, out.um_per_tick)
-            || !factor_of(mdeg_per_diff, 15, 15, out.mdeg_per_diff))
+    // mdeg_per_diff = um_per_tick / track_um * MDEG_HALF_TURN / math.pi
+    x = um_per_tick;
+    sd_div_u32(x, p.track_um);
+    sd_mul_u32(x, (uint32_t)MDEG_HALF_TURN);
+    sd_div(x, pi);
+    if (!factor_of(um_per_tick, out.um_per_tick) || !factor_of(x, out.mdeg_per_diff)) return false;
+    // DriveBrain.configure: ticks_per_mm * one_q10 * period_s (one_q10 = 1024: exact)
+    if (!speed_factor(ticks_per_mm, period_s, out.move_speed)
+            || !speed_factor(ticks_per_deg, period_s, out.turn_speed))
         return false;
-    // ticks_per_mm * one_q10 * period_s (one_q10 = 1024: an exact scaling)
-    const SoftDouble move_q10 = sd_scale2(ticks_per_mm, PROFILE_FRACTION_BITS);
-    const SoftDouble turn_q10 = sd_scale2(ticks_per_deg, PROFILE_FRACTION_BITS);
-    if (!factor_of(sd_mul(move_q10, period_s), 15, 15, out.move_speed)
-            || !factor_of(sd_mul(turn_q10, period_s), 15, 15, out.turn_speed))
-        return false;
-    // max(1, int(round(accel * ticks_per_mm * one_q10 * period_s * period_s)))
-    const SoftDouble move_accel = sd_mul(sd_mul(sd_scale2(
-        sd_mul(sd_from_u32((uint32_t)accel_mm_s2), ticks_per_mm), PROFILE_FRACTION_BITS),
-        period_s), period_s);
-    const SoftDouble turn_accel = sd_mul(sd_mul(sd_scale2(
-        sd_mul(sd_from_u32((uint32_t)turn_accel_deg_s2), ticks_per_deg), PROFILE_FRACTION_BITS),
-        period_s), period_s);
-    out.move_accel_q10 = at_least_one(sd_round_even(move_accel));
-    out.turn_accel_q10 = at_least_one(sd_round_even(turn_accel));
+    // accel_mm_s2 * ticks_per_mm * one_q10 * period_s * period_s (the int converts
+    // exactly, and IEEE multiplication commutes)
+    x = ticks_per_mm;
+    sd_mul_u32(x, accel_mm_s2 > 0 ? (uint32_t)accel_mm_s2 : 0u);
+    out.move_accel_q10 = accel_q10(x, period_s);
+    x = ticks_per_deg;
+    sd_mul_u32(x, turn_accel_deg_s2 > 0 ? (uint32_t)turn_accel_deg_s2 : 0u);
+    out.turn_accel_q10 = accel_q10(x, period_s);
     return true;
 }
 
