@@ -39,8 +39,11 @@ def id_mask(names):
     return sum(1 << i for i in ids)
 
 
-def double_bits(value):
-    return struct.unpack("<Q", struct.pack("<d", value))[0]
+def double_bytes(name, value, comment):
+    """A double's IEEE bits as a little-endian byte table in flash (soft_double.h)."""
+    data = struct.pack("<d", value)
+    return "static const uint8_t %s[8] ALEX_PROGMEM = {%s};  // %s = %r" % (
+        name, ", ".join("0x%02x" % b for b in data), comment, value)
 
 
 def settings_fields():
@@ -134,11 +137,9 @@ def render():
         "static const int32_t KINEMATICS_MIN_MANTISSA = %d;" % KINEMATICS_MIN_MANTISSA,
         "",
         "// The CPython doubles the configuration uses, as IEEE-754 bits (soft_double.h)",
-        "static const uint64_t PI_BITS = 0x%016xull;  // math.pi" % double_bits(math.pi),
-        "static const uint64_t DEG_PER_RAD_BITS = 0x%016xull;  // kinematics.DEG_PER_RAD"
-        % double_bits(kinematics.DEG_PER_RAD),
-        "static const uint64_t PERIOD_S_BITS = 0x%016xull;  // CONTROL_PERIOD_MS / 1000.0"
-        % double_bits(period_s),
+        double_bytes("PI_BITS", math.pi, "math.pi"),
+        double_bytes("DEG_PER_RAD_BITS", kinematics.DEG_PER_RAD, "kinematics.DEG_PER_RAD"),
+        double_bytes("PERIOD_S_BITS", period_s, "CONTROL_PERIOD_MS / 1000.0"),
         "",
         "// shared/drive/robot.py: bit id of a command id's set, bit s of a state's",
         "static const uint16_t MOTION_COMMAND_MASK = 0x%04X;  // %s"

@@ -40,9 +40,20 @@
 using namespace alex_uno;
 
 static SoftDouble hex_double(const char *text) {
+    const uint64_t value = strtoull(text, 0, 16);
+    uint8_t bits[8];
+    for (int k = 0; k < 8; ++k) bits[k] = (uint8_t)(value >> (8 * k));
     SoftDouble x;
-    sd_set_bits(x, strtoull(text, 0, 16));
+    sd_set_bits(x, bits);
     return x;
+}
+
+static uint64_t bits_of(const SoftDouble &x) {
+    uint8_t bits[8];
+    sd_get_bits(x, bits);
+    uint64_t value = 0;
+    for (int k = 7; k >= 0; --k) value = (value << 8) | bits[k];
+    return value;
 }
 
 static void read_longs(const char *text, long *out, int n) {
@@ -92,7 +103,7 @@ static bool brain_event(DriveBrain &brain, const char *text) {
     return true;
 }
 
-static void print_double(SoftDouble x) { printf("D %016" PRIx64 "\n", sd_to_bits(x)); }
+static void print_double(const SoftDouble &x) { printf("D %016" PRIx64 "\n", bits_of(x)); }
 
 int main() {
     static char line[1024];
@@ -114,10 +125,10 @@ int main() {
             sscanf(line + 2, "%39s %ld", a, &v[0]);
             SoftDouble x = hex_double(a);
             sd_mul_u32(x, (uint32_t)v[0]);
-            printf("DU %016" PRIx64 " ", sd_to_bits(x));
+            printf("DU %016" PRIx64 " ", bits_of(x));
             x = hex_double(a);
             sd_div_u32(x, (uint32_t)v[0]);
-            printf("%016" PRIx64 " %d\n", sd_to_bits(x), sd_compare_u32(hex_double(a), (uint32_t)v[0]));
+            printf("%016" PRIx64 " %d\n", bits_of(x), sd_compare_u32(hex_double(a), (uint32_t)v[0]));
         } else if (!strcmp(op, "DT")) {
             sscanf(line + 2, "%39s %ld", a, &v[0]);
             printf("DT %" PRId32 "\n", sd_to_fixed(hex_double(a), (int16_t)v[0]));

@@ -114,9 +114,9 @@ static const int32_t KINEMATICS_MANTISSA_LIMIT = 32768;
 static const int32_t KINEMATICS_MIN_MANTISSA = 64;
 
 // The CPython doubles the configuration uses, as IEEE-754 bits (soft_double.h)
-static const uint64_t PI_BITS = 0x400921fb54442d18ull;  // math.pi
-static const uint64_t DEG_PER_RAD_BITS = 0x404ca5dc1a63c1f8ull;  // kinematics.DEG_PER_RAD
-static const uint64_t PERIOD_S_BITS = 0x3f847ae147ae147bull;  // CONTROL_PERIOD_MS / 1000.0
+static const uint8_t PI_BITS[8] ALEX_PROGMEM = {0x18, 0x2d, 0x44, 0x54, 0xfb, 0x21, 0x09, 0x40};  // math.pi = 3.141592653589793
+static const uint8_t DEG_PER_RAD_BITS[8] ALEX_PROGMEM = {0xf8, 0xc1, 0x63, 0x1a, 0xdc, 0xa5, 0x4c, 0x40};  // kinematics.DEG_PER_RAD = 57.29577951308232
+static const uint8_t PERIOD_S_BITS[8] ALEX_PROGMEM = {0x7b, 0x14, 0xae, 0x47, 0xe1, 0x7a, 0x84, 0x3f};  // CONTROL_PERIOD_MS / 1000.0 = 0.01
 
 // shared/drive/robot.py: bit id of a command id's set, bit s of a state's
 static const uint16_t MOTION_COMMAND_MASK = 0x00F0;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT

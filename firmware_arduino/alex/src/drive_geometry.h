@@ -42,7 +42,7 @@ ALEX_CONFIG_CODE bool factor_of(const SoftDouble &x, Factor &out) {
 
 // kinematics._factor_mantissa_shift: 0 < factor < 2**15 and a mantissa >= 64.
 ALEX_CONFIG_CODE bool kinematics_factor(const SoftDouble &x, Factor &out) {
-    if (x.m == 0 || sd_compare_u32(x, (uint32_t)KINEMATICS_MANTISSA_LIMIT) >= 0) return false;
+    if (sd_is_zero(x) || sd_compare_u32(x, (uint32_t)KINEMATICS_MANTISSA_LIMIT) >= 0) return false;
     return factor_of(x, out) && out.m >= KINEMATICS_MIN_MANTISSA;
 }
 

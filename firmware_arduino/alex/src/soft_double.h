@@ -6,123 +6,192 @@
 // very same mantissas and shifts, and exact real arithmetic would not: where a
 // value sits on a rounding tie (ticks per degree is rational, pi cancels), the
 // double's own rounding decides. avr-gcc's double is 32 bits, so this header
-// does what CPython's double does, bit for bit, with 64-bit integers: multiply
-// and divide of non-negative finite normal numbers, rounded to nearest, ties to
-// even, and fixed.py's conversions. No control step uses it; SET_PARAMS and
-// power_on do. The operations work in place on references and are never
-// inlined: on the AVR, 64-bit code and 10-byte structs by value cost flash.
+// does what CPython's double does, bit for bit: multiply and divide of
+// non-negative finite normal numbers, rounded to nearest, ties to even, and
+// fixed.py's conversions. No control step uses it; SET_PARAMS and power_on do.
 //
-// Hardware-free, no heap, no float; tests/test_firmware_drive.py checks every
-// operation against CPython on random operands.
+// The mantissa is a little-endian byte string worked on by short byte loops,
+// never inlined: avr-gcc's 64-bit arithmetic took 4.7 KB of flash for the same
+// job. Hardware-free, no heap, no float; tests/test_firmware_drive.py checks
+// every operation against CPython on random operands.
 #ifndef ALEX_SOFT_DOUBLE_H
 #define ALEX_SOFT_DOUBLE_H
 #include <stdint.h>
+#include "progmem.h"
 
 // Configuration-time code: one copy each, never inlined (flash, not speed).
 #define ALEX_CONFIG_CODE static __attribute__((noinline))
 
 namespace alex_uno {
 
-// value = m * 2**e, with m == 0 or 2**52 <= m < 2**53. Non-negative only: the
-// configuration never forms a negative value.
-struct SoftDouble {
-    uint64_t m;
-    int16_t e;
-};
-
-static const uint64_t SD_HIDDEN = (uint64_t)1 << 52;
+static const uint8_t SD_BYTES = 7;   // 53 bits: bit 52 (byte 6, 0x10) is the leading one
 static const uint8_t SD_BITS = 53;
 static const int32_t SD_INT_MAX = 0x7FFFFFFF;
 
-// x.m (any 64 bits) * 2**x.e rounded to 53 bits, ties to even; sticky says that
-// nonzero bits lie below m's last bit (they break a tie upwards).
-ALEX_CONFIG_CODE void sd_normalize(SoftDouble &x, bool sticky) {
-    if (x.m == 0) {
+// value = m * 2**e, with m == 0 or 2**52 <= m < 2**53. Non-negative only: the
+// configuration never forms a negative value.
+struct SoftDouble {
+    uint8_t m[SD_BYTES];
+    int16_t e;
+};
+
+// -- byte-string helpers (n bytes, little-endian) ---------------------------------
+ALEX_CONFIG_CODE bool mp_bit(const uint8_t *x, uint8_t n, int16_t i) {
+    return i >= 0 && (i >> 3) < n && ((x[i >> 3] >> (i & 7)) & 1);
+}
+
+// Whether any of bits 0 .. i-1 is set.
+ALEX_CONFIG_CODE bool mp_any_below(const uint8_t *x, int16_t i) {
+    for (int16_t k = 0; k < (i >> 3); ++k)
+        if (x[k]) return true;
+    return (i & 7) && (x[i >> 3] & ((1u << (i & 7)) - 1));
+}
+
+// The index of the highest set bit, or -1.
+ALEX_CONFIG_CODE int16_t mp_top_bit(const uint8_t *x, uint8_t n) {
+    for (int16_t i = (int16_t)(8 * n - 1); i >= 0; --i)
+        if (mp_bit(x, n, i)) return i;
+    return -1;
+}
+
+ALEX_CONFIG_CODE void mp_zero(uint8_t *x, uint8_t n) {
+    for (uint8_t k = 0; k < n; ++k) x[k] = 0;
+}
+
+// x <<= 1 (left: true) or x >>= 1 (left: false), by single bits.
+ALEX_CONFIG_CODE void mp_shift1(uint8_t *x, uint8_t n, bool left) {
+    uint8_t carry = 0;
+    for (uint8_t k = 0; k < n; ++k) {
+        const uint8_t at = left ? k : (uint8_t)(n - 1 - k);
+        const uint8_t b = x[at];
+        x[at] = left ? (uint8_t)((b << 1) | carry) : (uint8_t)((b >> 1) | (carry << 7));
+        carry = left ? (uint8_t)(b >> 7) : (uint8_t)(b & 1);
+    }
+}
+
+// x >>= s: whole bytes moved, then single bits.
+ALEX_CONFIG_CODE void mp_shift_right(uint8_t *x, uint8_t n, int16_t s) {
+    const int16_t bytes = s >> 3;
+    for (int16_t k = 0; k < n; ++k) x[k] = k + bytes < n ? x[k + bytes] : 0;
+    for (uint8_t b = 0; b < (s & 7); ++b) mp_shift1(x, n, false);
+}
+
+// x += y (y of ny <= nx bytes); x -= y when subtract (x >= y).
+ALEX_CONFIG_CODE void mp_add(uint8_t *x, uint8_t nx, const uint8_t *y, uint8_t ny, bool subtract) {
+    int16_t carry = 0;
+    for (uint8_t k = 0; k < nx; ++k) {
+        const int16_t term = k < ny ? y[k] : 0;
+        const int16_t sum = subtract ? x[k] - term - carry : x[k] + term + carry;
+        x[k] = (uint8_t)sum;
+        carry = subtract ? (sum < 0) : (sum > 0xFF);
+    }
+}
+
+// -1, 0 or 1 as x <, ==, > y (n bytes each).
+ALEX_CONFIG_CODE int8_t mp_compare(const uint8_t *x, const uint8_t *y, uint8_t n) {
+    for (int16_t k = (int16_t)(n - 1); k >= 0; --k)
+        if (x[k] != y[k]) return x[k] < y[k] ? -1 : 1;
+    return 0;
+}
+
+// -- doubles --------------------------------------------------------------------------
+// The value buffer (n bytes) * 2**e, plus sticky (nonzero bits below the
+// buffer), rounded to 53 bits, ties to even, into x. buffer is consumed.
+ALEX_CONFIG_CODE void sd_round_into(SoftDouble &x, uint8_t *buffer, uint8_t n, int16_t e,
+                                    bool sticky) {
+    const int16_t top = mp_top_bit(buffer, n);
+    if (top < 0) {
+        mp_zero(x.m, SD_BYTES);
         x.e = 0;
         return;
     }
-    while (x.m < SD_HIDDEN) {  // fewer bits than a double holds: exact (no sticky then)
-        x.m <<= 1;
-        --x.e;
-    }
-    bool round_bit = false;
-    while (x.m >> SD_BITS) {
-        sticky = sticky || round_bit;
-        round_bit = x.m & 1;
-        x.m >>= 1;
-        ++x.e;
-    }
-    if (round_bit && (sticky || (x.m & 1))) {
-        ++x.m;
-        if (x.m >> SD_BITS) {
-            x.m >>= 1;
-            ++x.e;
+    if (top >= SD_BITS) {
+        const int16_t s = (int16_t)(top - (SD_BITS - 1));
+        const bool round_bit = mp_bit(buffer, n, (int16_t)(s - 1));
+        sticky = sticky || mp_any_below(buffer, (int16_t)(s - 1));
+        mp_shift_right(buffer, n, s);
+        e = (int16_t)(e + s);
+        if (round_bit && (sticky || (buffer[0] & 1))) {
+            const uint8_t one = 1;
+            mp_add(buffer, n, &one, 1, false);
+            if (mp_bit(buffer, n, SD_BITS)) {  // carried up to 2**53
+                mp_shift1(buffer, n, false);
+                ++e;
+            }
+        }
+    } else {
+        for (int16_t k = top; k < SD_BITS - 1; ++k) {  // fewer bits: exact (no sticky then)
+            mp_shift1(buffer, n, true);
+            --e;
         }
     }
+    for (uint8_t k = 0; k < SD_BYTES; ++k) x.m[k] = buffer[k];
+    x.e = e;
 }
 
 ALEX_CONFIG_CODE void sd_set_u32(SoftDouble &x, uint32_t v) {
-    x.m = v;
-    x.e = 0;
-    sd_normalize(x, false);
+    uint8_t buffer[SD_BYTES];
+    for (uint8_t k = 0; k < SD_BYTES; ++k) buffer[k] = k < 4 ? (uint8_t)(v >> (8 * k)) : 0;
+    sd_round_into(x, buffer, SD_BYTES, 0, false);
 }
 
-// From the bits of a positive normal double (drive_config.h holds CPython's
-// constants so, e.g. math.pi).
-ALEX_CONFIG_CODE void sd_set_bits(SoftDouble &x, uint64_t bits) {
-    x.m = (bits & (SD_HIDDEN - 1)) | SD_HIDDEN;
-    x.e = (int16_t)((int16_t)((bits >> 52) & 0x7FF) - 1075);
+// From the IEEE bits of a positive normal double, little-endian, in flash
+// (drive_config.h holds CPython's constants so, e.g. math.pi).
+ALEX_CONFIG_CODE void sd_set_bits(SoftDouble &x, const uint8_t *bits) {
+    for (uint8_t k = 0; k < 6; ++k) x.m[k] = ALEX_READ_BYTE(bits + k);
+    const uint8_t b6 = ALEX_READ_BYTE(bits + 6), b7 = ALEX_READ_BYTE(bits + 7);
+    x.m[6] = (uint8_t)((b6 & 0x0F) | 0x10);
+    x.e = (int16_t)((((b7 & 0x7F) << 4) | (b6 >> 4)) - 1075);
 }
 
-// The bits of a non-negative normal value (or of 0.0): what the host tests print.
-static inline uint64_t sd_to_bits(const SoftDouble &x) {
-    if (x.m == 0) return 0;
-    return ((uint64_t)(uint16_t)(x.e + 1075) << 52) | (x.m & (SD_HIDDEN - 1));
+// The IEEE bits of x (0.0 for 0), little-endian: what the host tests print.
+static inline void sd_get_bits(const SoftDouble &x, uint8_t *bits) {
+    for (uint8_t k = 0; k < 8; ++k) bits[k] = 0;
+    if (x.m[6] == 0) return;
+    for (uint8_t k = 0; k < 6; ++k) bits[k] = x.m[k];
+    const uint16_t biased = (uint16_t)(x.e + 1075);
+    bits[6] = (uint8_t)((x.m[6] & 0x0F) | (biased << 4));
+    bits[7] = (uint8_t)(biased >> 4);
 }
+
+static inline bool sd_is_zero(const SoftDouble &x) { return x.m[6] == 0; }
 
 // x * 2**n, exact (no overflow or underflow in the configuration's ranges).
 static inline void sd_scale2(SoftDouble &x, int16_t n) {
-    if (x.m) x.e = (int16_t)(x.e + n);
+    if (!sd_is_zero(x)) x.e = (int16_t)(x.e + n);
 }
 
-// a *= b: the 106-bit product by shift and add, then its top 64 bits rounded.
+// a *= b: the exact product (< 2**106) by shift and add, then rounded.
 ALEX_CONFIG_CODE void sd_mul(SoftDouble &a, const SoftDouble &b) {
-    if (a.m == 0 || b.m == 0) {
-        a.m = 0;
-        a.e = 0;
-        return;
+    uint8_t product[2 * SD_BYTES];
+    mp_zero(product, 2 * SD_BYTES);
+    for (int16_t i = SD_BITS - 1; i >= 0; --i) {
+        mp_shift1(product, 2 * SD_BYTES, true);
+        if (mp_bit(b.m, SD_BYTES, i)) mp_add(product, 2 * SD_BYTES, a.m, SD_BYTES, false);
     }
-    uint64_t high = 0, low = 0;
-    for (uint64_t bit = SD_HIDDEN; bit; bit >>= 1) {
-        high = (high << 1) | (low >> 63);
-        low <<= 1;
-        if (b.m & bit) {
-            low += a.m;
-            if (low < a.m) ++high;
-        }
-    }
-    // product = high * 2**64 + low < 2**106: keep product >> 42, the rest only breaks ties.
-    a.m = (high << 22) | (low >> 42);
-    a.e = (int16_t)(a.e + b.e + 42);
-    sd_normalize(a, (low & (((uint64_t)1 << 42) - 1)) != 0);
+    sd_round_into(a, product, 2 * SD_BYTES, (int16_t)(a.e + b.e), false);
 }
 
 // a /= b (b != 0): floor(a.m * 2**63 / b.m), in [2**62, 2**64), by long
 // division, then rounded with the remainder as sticky.
 ALEX_CONFIG_CODE void sd_div(SoftDouble &a, const SoftDouble &b) {
-    if (a.m == 0) return;
-    uint64_t remainder = a.m, quotient = 0;
-    for (uint8_t i = 0; i < 64; ++i) {
-        quotient <<= 1;
-        if (remainder >= b.m) {
-            remainder -= b.m;
-            quotient |= 1;
-        }
-        remainder <<= 1;
+    if (sd_is_zero(a)) return;
+    uint8_t remainder[SD_BYTES + 1], divisor[SD_BYTES + 1], quotient[8];
+    for (uint8_t k = 0; k <= SD_BYTES; ++k) {
+        remainder[k] = k < SD_BYTES ? a.m[k] : 0;
+        divisor[k] = k < SD_BYTES ? b.m[k] : 0;
     }
-    a.m = quotient;
-    a.e = (int16_t)(a.e - b.e - 63);
-    sd_normalize(a, remainder != 0);
+    mp_zero(quotient, 8);
+    for (uint8_t i = 0; i < 64; ++i) {
+        mp_shift1(quotient, 8, true);
+        if (mp_compare(remainder, divisor, SD_BYTES + 1) >= 0) {
+            mp_add(remainder, SD_BYTES + 1, divisor, SD_BYTES + 1, true);
+            quotient[0] |= 1;
+        }
+        mp_shift1(remainder, SD_BYTES + 1, true);  // < 2 * divisor < 2**55
+    }
+    const bool sticky = mp_top_bit(remainder, SD_BYTES + 1) >= 0;
+    sd_round_into(a, quotient, 8, (int16_t)(a.e - b.e - 63), sticky);
 }
 
 // a *= v and a /= v for an integer v: CPython converts v to a double exactly.
@@ -142,32 +211,38 @@ ALEX_CONFIG_CODE void sd_div_u32(SoftDouble &a, uint32_t v) {
 ALEX_CONFIG_CODE int8_t sd_compare_u32(const SoftDouble &x, uint32_t v) {
     SoftDouble t;
     sd_set_u32(t, v);
-    if (x.m == 0 || t.m == 0) return x.m == t.m ? 0 : (x.m ? 1 : -1);
+    if (sd_is_zero(x) || sd_is_zero(t)) return sd_is_zero(x) == sd_is_zero(t) ? 0 : (sd_is_zero(t) ? 1 : -1);
     if (x.e != t.e) return x.e < t.e ? -1 : 1;
-    if (x.m != t.m) return x.m < t.m ? -1 : 1;
-    return 0;
+    return mp_compare(x.m, t.m, SD_BYTES);
 }
 
-// floor(x.m * 2**-shift + half), where half is 1/2 (round) or 0 (truncate),
-// saturated at 2**31 - 1 (only ever compared with a limit then).
-static inline int32_t sd_whole(uint64_t m, int16_t shift, bool add_half) {
-    if (shift <= 0) return SD_INT_MAX;  // >= 2**52
-    if (shift > 63) return 0;
-    if (add_half) m += (uint64_t)1 << (shift - 1);
-    m >>= shift;
-    return m > (uint64_t)SD_INT_MAX ? SD_INT_MAX : (int32_t)m;
+// floor(x * 2**bits + 1/2), and whether x * 2**bits lies exactly halfway
+// between two integers; saturated at 2**31 - 1 (only ever compared with a
+// limit then).
+ALEX_CONFIG_CODE int32_t sd_round_half_up(const SoftDouble &x, int16_t bits, bool &tie) {
+    tie = false;
+    if (sd_is_zero(x)) return 0;
+    const int16_t shift = (int16_t)(-x.e - bits);  // x * 2**bits = m / 2**shift
+    if (shift <= 0) return SD_INT_MAX;              // >= 2**52
+    if (shift > SD_BITS) return 0;                  // < 1/2
+    uint8_t buffer[SD_BYTES + 1];
+    for (uint8_t k = 0; k <= SD_BYTES; ++k) buffer[k] = k < SD_BYTES ? x.m[k] : 0;
+    tie = mp_bit(buffer, SD_BYTES, (int16_t)(shift - 1)) && !mp_any_below(buffer, (int16_t)(shift - 1));
+    uint8_t half[SD_BYTES + 1];
+    mp_zero(half, SD_BYTES + 1);
+    half[(shift - 1) >> 3] = (uint8_t)(1u << ((shift - 1) & 7));
+    mp_add(buffer, SD_BYTES + 1, half, SD_BYTES + 1, false);
+    mp_shift_right(buffer, SD_BYTES + 1, shift);
+    if (buffer[4] | buffer[5] | buffer[6] | buffer[7] | (buffer[3] & 0x80)) return SD_INT_MAX;
+    return (int32_t)((uint32_t)buffer[0] | ((uint32_t)buffer[1] << 8) | ((uint32_t)buffer[2] << 16)
+                     | ((uint32_t)buffer[3] << 24));
 }
 
 // Python's round(x) for a float: to nearest, ties to even.
 ALEX_CONFIG_CODE int32_t sd_round_even(const SoftDouble &x) {
-    if (x.m == 0) return 0;
-    const int16_t shift = (int16_t)-x.e;
-    int32_t whole = sd_whole(x.m, shift, true);
-    // floor(x + 1/2) rounds a tie up; to even instead when it landed odd.
-    if (shift > 0 && shift < 64 && (whole & 1)
-            && (x.m & (((uint64_t)1 << shift) - 1)) == (uint64_t)1 << (shift - 1))
-        --whole;
-    return whole;
+    bool tie;
+    const int32_t whole = sd_round_half_up(x, 0, tie);
+    return tie && (whole & 1) ? whole - 1 : whole;  // a tie went up to odd: even is below
 }
 
 // shared/fixed.py to_fixed(x, bits) for x >= 0: int(x * 2**bits + 0.5), with
@@ -176,10 +251,13 @@ ALEX_CONFIG_CODE int32_t sd_round_even(const SoftDouble &x) {
 // it lies in); below, the sum rounds up to 1.0 only for y = 0.5 - 2**-54, the
 // one double in [0.25, 0.5) with a 53-bit mantissa of all ones.
 ALEX_CONFIG_CODE int32_t sd_to_fixed(const SoftDouble &x, int16_t bits) {
-    if (x.m == 0) return 0;
-    const int16_t shift = (int16_t)(-x.e - bits);
-    if (shift == 54) return x.m == (((uint64_t)1 << 53) - 1) ? 1 : 0;
-    return shift > 54 ? 0 : sd_whole(x.m, shift, true);
+    if (!sd_is_zero(x) && -x.e - bits == SD_BITS + 1) {
+        uint8_t all_ones = x.m[6] == 0x1F;
+        for (uint8_t k = 0; k < 6; ++k) all_ones &= x.m[k] == 0xFF;
+        return all_ones;
+    }
+    bool tie;
+    return sd_round_half_up(x, bits, tie);
 }
 
 // shared/fixed.py mantissa_shift(x, mantissa_bits, max_shift) for x >= 0: the
@@ -189,7 +267,7 @@ ALEX_CONFIG_CODE bool sd_mantissa_shift(const SoftDouble &x, uint8_t mantissa_bi
                                         uint8_t max_shift, int32_t &mantissa, uint8_t &shift) {
     const int32_t limit = (int32_t)1 << mantissa_bits;
     uint8_t s = 0;
-    if (x.m)
+    if (!sd_is_zero(x))
         while (s < max_shift && sd_to_fixed(x, (int16_t)(s + 1)) < limit) ++s;
     const int32_t m = sd_to_fixed(x, s);
     if (m >= limit) return false;
