@@ -545,3 +545,20 @@ def test_fuzz_the_robot_without_a_sanitizer_finding(robot_host):
     assert int(figures["acks"]) > 10000 and int(figures["nacks"]) > 10000
     assert int(figures["telemetry"]) > 1000 and int(figures["motion_ticks"]) > 10000
     assert figures["states"] == "0x3f", figures  # every state was reached
+
+
+def test_the_robot_builds_for_the_avr_without_warnings(tmp_path):
+    """avr-g++ -Os with -Wall -Wextra -Werror for the ATmega328P; prints
+    avr-size (flash = text + data, static RAM = data + bss) for the record."""
+    gxx = require_tool("avr-g++", "apt-get install gcc-avr avr-libc")
+    size = require_tool("avr-size", "apt-get install binutils-avr")
+    elf = tmp_path / "robot.elf"
+    build = subprocess.run([gxx, "-mmcu=atmega328p", "-Os", "-std=c++11", "-Wall", "-Wextra",
+                            "-Werror", "-ffunction-sections", "-fdata-sections",
+                            "-Wl,--gc-sections", "-o", str(elf), str(TEST_DIR / "robot_avr.cpp")],
+                           capture_output=True, text=True, timeout=300)
+    assert build.returncode == 0, build.stderr[-3000:]
+    report = subprocess.run([size, str(elf)], capture_output=True, text=True, timeout=60)
+    text, data, bss = (int(v) for v in report.stdout.splitlines()[1].split()[:3])
+    print("robot core on the ATmega328P: flash %d B, static RAM %d B" % (text + data, data + bss))
+    assert text + data <= 32 * 1024 and data + bss <= 2048  # it fits the chip at all

@@ -35,23 +35,21 @@ struct SoftDouble {
     int16_t e;
 };
 
-// -- byte-string helpers (n bytes, little-endian) ---------------------------------
-ALEX_CONFIG_CODE bool mp_bit(const uint8_t *x, uint8_t n, int16_t i) {
-    return i >= 0 && (i >> 3) < n && ((x[i >> 3] >> (i & 7)) & 1);
-}
+// -- byte-string helpers (n bytes, little-endian; bit indices < 128) ----------------
+ALEX_CONFIG_CODE bool mp_bit(const uint8_t *x, uint8_t i) { return (x[i >> 3] >> (i & 7)) & 1; }
 
 // Whether any of bits 0 .. i-1 is set.
-ALEX_CONFIG_CODE bool mp_any_below(const uint8_t *x, int16_t i) {
-    for (int16_t k = 0; k < (i >> 3); ++k)
-        if (x[k]) return true;
-    return (i & 7) && (x[i >> 3] & ((1u << (i & 7)) - 1));
+ALEX_CONFIG_CODE bool mp_any_below(const uint8_t *x, uint8_t i) {
+    uint8_t any = (i & 7) ? (uint8_t)(x[i >> 3] & ((1u << (i & 7)) - 1)) : 0;
+    for (uint8_t k = 0; k < (i >> 3); ++k) any |= x[k];
+    return any != 0;
 }
 
-// The index of the highest set bit, or -1.
-ALEX_CONFIG_CODE int16_t mp_top_bit(const uint8_t *x, uint8_t n) {
-    for (int16_t i = (int16_t)(8 * n - 1); i >= 0; --i)
-        if (mp_bit(x, n, i)) return i;
-    return -1;
+// The index of the highest set bit + 1 (0: none).
+ALEX_CONFIG_CODE uint8_t mp_bit_length(const uint8_t *x, uint8_t n) {
+    for (uint8_t i = (uint8_t)(8 * n); i; --i)
+        if (mp_bit(x, (uint8_t)(i - 1))) return i;
+    return 0;
 }
 
 ALEX_CONFIG_CODE void mp_zero(uint8_t *x, uint8_t n) {
@@ -70,27 +68,27 @@ ALEX_CONFIG_CODE void mp_shift1(uint8_t *x, uint8_t n, bool left) {
 }
 
 // x >>= s: whole bytes moved, then single bits.
-ALEX_CONFIG_CODE void mp_shift_right(uint8_t *x, uint8_t n, int16_t s) {
-    const int16_t bytes = s >> 3;
-    for (int16_t k = 0; k < n; ++k) x[k] = k + bytes < n ? x[k + bytes] : 0;
+ALEX_CONFIG_CODE void mp_shift_right(uint8_t *x, uint8_t n, uint8_t s) {
+    const uint8_t bytes = (uint8_t)(s >> 3);
+    for (uint8_t k = 0; k < n; ++k) x[k] = (uint8_t)(k + bytes) < n ? x[k + bytes] : 0;
     for (uint8_t b = 0; b < (s & 7); ++b) mp_shift1(x, n, false);
 }
 
 // x += y (y of ny <= nx bytes); x -= y when subtract (x >= y).
 ALEX_CONFIG_CODE void mp_add(uint8_t *x, uint8_t nx, const uint8_t *y, uint8_t ny, bool subtract) {
-    int16_t carry = 0;
+    uint8_t carry = 0;
     for (uint8_t k = 0; k < nx; ++k) {
-        const int16_t term = k < ny ? y[k] : 0;
-        const int16_t sum = subtract ? x[k] - term - carry : x[k] + term + carry;
+        const uint16_t term = (uint16_t)((k < ny ? y[k] : 0) + carry);
+        const uint16_t sum = subtract ? (uint16_t)(x[k] - term) : (uint16_t)(x[k] + term);
         x[k] = (uint8_t)sum;
-        carry = subtract ? (sum < 0) : (sum > 0xFF);
+        carry = (uint8_t)(sum >> 8 ? 1 : 0);
     }
 }
 
 // -1, 0 or 1 as x <, ==, > y (n bytes each).
 ALEX_CONFIG_CODE int8_t mp_compare(const uint8_t *x, const uint8_t *y, uint8_t n) {
-    for (int16_t k = (int16_t)(n - 1); k >= 0; --k)
-        if (x[k] != y[k]) return x[k] < y[k] ? -1 : 1;
+    for (uint8_t k = n; k; --k)
+        if (x[k - 1] != y[k - 1]) return x[k - 1] < y[k - 1] ? -1 : 1;
     return 0;
 }
 
@@ -99,31 +97,28 @@ ALEX_CONFIG_CODE int8_t mp_compare(const uint8_t *x, const uint8_t *y, uint8_t n
 // buffer), rounded to 53 bits, ties to even, into x. buffer is consumed.
 ALEX_CONFIG_CODE void sd_round_into(SoftDouble &x, uint8_t *buffer, uint8_t n, int16_t e,
                                     bool sticky) {
-    const int16_t top = mp_top_bit(buffer, n);
-    if (top < 0) {
-        mp_zero(x.m, SD_BYTES);
-        x.e = 0;
-        return;
-    }
-    if (top >= SD_BITS) {
-        const int16_t s = (int16_t)(top - (SD_BITS - 1));
-        const bool round_bit = mp_bit(buffer, n, (int16_t)(s - 1));
-        sticky = sticky || mp_any_below(buffer, (int16_t)(s - 1));
+    uint8_t length = mp_bit_length(buffer, n);
+    if (length > SD_BITS) {
+        const uint8_t s = (uint8_t)(length - SD_BITS);
+        const bool round_bit = mp_bit(buffer, (uint8_t)(s - 1));
+        sticky = sticky || mp_any_below(buffer, (uint8_t)(s - 1));
         mp_shift_right(buffer, n, s);
         e = (int16_t)(e + s);
         if (round_bit && (sticky || (buffer[0] & 1))) {
             const uint8_t one = 1;
             mp_add(buffer, n, &one, 1, false);
-            if (mp_bit(buffer, n, SD_BITS)) {  // carried up to 2**53
+            if (buffer[6] >> 5) {  // carried up to 2**53
                 mp_shift1(buffer, n, false);
                 ++e;
             }
         }
-    } else {
-        for (int16_t k = top; k < SD_BITS - 1; ++k) {  // fewer bits: exact (no sticky then)
+    } else if (length) {
+        for (; length < SD_BITS; ++length) {  // fewer bits: exact (no sticky then)
             mp_shift1(buffer, n, true);
             --e;
         }
+    } else {
+        e = 0;
     }
     for (uint8_t k = 0; k < SD_BYTES; ++k) x.m[k] = buffer[k];
     x.e = e;
@@ -161,13 +156,18 @@ static inline void sd_scale2(SoftDouble &x, int16_t n) {
     if (!sd_is_zero(x)) x.e = (int16_t)(x.e + n);
 }
 
-// a *= b: the exact product (< 2**106) by shift and add, then rounded.
+// a *= b: the exact product (< 2**106), byte by byte on the 8 x 8 multiplier, then rounded.
 ALEX_CONFIG_CODE void sd_mul(SoftDouble &a, const SoftDouble &b) {
     uint8_t product[2 * SD_BYTES];
     mp_zero(product, 2 * SD_BYTES);
-    for (int16_t i = SD_BITS - 1; i >= 0; --i) {
-        mp_shift1(product, 2 * SD_BYTES, true);
-        if (mp_bit(b.m, SD_BYTES, i)) mp_add(product, 2 * SD_BYTES, a.m, SD_BYTES, false);
+    for (uint8_t i = 0; i < SD_BYTES; ++i) {
+        uint8_t carry = 0;
+        for (uint8_t j = 0; j < SD_BYTES; ++j) {
+            const uint16_t t = (uint16_t)(product[i + j] + (uint16_t)a.m[i] * b.m[j] + carry);
+            product[i + j] = (uint8_t)t;
+            carry = (uint8_t)(t >> 8);
+        }
+        product[i + SD_BYTES] = carry;
     }
     sd_round_into(a, product, 2 * SD_BYTES, (int16_t)(a.e + b.e), false);
 }
@@ -190,7 +190,7 @@ ALEX_CONFIG_CODE void sd_div(SoftDouble &a, const SoftDouble &b) {
         }
         mp_shift1(remainder, SD_BYTES + 1, true);  // < 2 * divisor < 2**55
     }
-    const bool sticky = mp_top_bit(remainder, SD_BYTES + 1) >= 0;
+    const bool sticky = mp_bit_length(remainder, SD_BYTES + 1) != 0;
     sd_round_into(a, quotient, 8, (int16_t)(a.e - b.e - 63), sticky);
 }
 
@@ -225,14 +225,15 @@ ALEX_CONFIG_CODE int32_t sd_round_half_up(const SoftDouble &x, int16_t bits, boo
     const int16_t shift = (int16_t)(-x.e - bits);  // x * 2**bits = m / 2**shift
     if (shift <= 0) return SD_INT_MAX;              // >= 2**52
     if (shift > SD_BITS) return 0;                  // < 1/2
-    uint8_t buffer[SD_BYTES + 1];
-    for (uint8_t k = 0; k <= SD_BYTES; ++k) buffer[k] = k < SD_BYTES ? x.m[k] : 0;
-    tie = mp_bit(buffer, SD_BYTES, (int16_t)(shift - 1)) && !mp_any_below(buffer, (int16_t)(shift - 1));
-    uint8_t half[SD_BYTES + 1];
+    const uint8_t h = (uint8_t)(shift - 1);         // the half's bit
+    uint8_t buffer[SD_BYTES + 1], half[SD_BYTES + 1];
     mp_zero(half, SD_BYTES + 1);
-    half[(shift - 1) >> 3] = (uint8_t)(1u << ((shift - 1) & 7));
+    for (uint8_t k = 0; k < SD_BYTES; ++k) buffer[k] = x.m[k];
+    buffer[SD_BYTES] = 0;
+    tie = mp_bit(buffer, h) && !mp_any_below(buffer, h);
+    half[h >> 3] = (uint8_t)(1u << (h & 7));
     mp_add(buffer, SD_BYTES + 1, half, SD_BYTES + 1, false);
-    mp_shift_right(buffer, SD_BYTES + 1, shift);
+    mp_shift_right(buffer, SD_BYTES + 1, (uint8_t)shift);
     if (buffer[4] | buffer[5] | buffer[6] | buffer[7] | (buffer[3] & 0x80)) return SD_INT_MAX;
     return (int32_t)((uint32_t)buffer[0] | ((uint32_t)buffer[1] << 8) | ((uint32_t)buffer[2] << 16)
                      | ((uint32_t)buffer[3] << 24));
