@@ -35,7 +35,7 @@ KINEMATICS_MIN_MANTISSA = 64
 
 def id_mask(names):
     ids = [m.BY_NAME[name].msg_id for name in names]
-    assert all(i < 16 for i in ids), "the masks hold command ids 0..15"
+    assert all(i < 32 for i in ids), "the masks hold command ids 0..31"
     return sum(1 << i for i in ids)
 
 
@@ -142,9 +142,9 @@ def render():
         double_bytes("PERIOD_S_BITS", period_s, "CONTROL_PERIOD_MS / 1000.0"),
         "",
         "// shared/drive/robot.py: bit id of a command id's set, bit s of a state's",
-        "static const uint16_t MOTION_COMMAND_MASK = 0x%04X;  // %s"
+        "static const uint32_t MOTION_COMMAND_MASK = 0x%08Xu;  // %s"
         % (id_mask(m.MOTION_COMMANDS), ", ".join(m.MOTION_COMMANDS)),
-        "static const uint16_t SESSION_COMMAND_MASK = 0x%04X;  // %s"
+        "static const uint32_t SESSION_COMMAND_MASK = 0x%08Xu;  // %s"
         % (id_mask(robot.SESSION_COMMANDS), ", ".join(robot.SESSION_COMMANDS)),
         "static const uint8_t MOTION_STATE_MASK = 0x%02X;  // %s"
         % (sum(1 << s for s in m.MOTION_STATES),

@@ -119,8 +119,8 @@ static const uint8_t DEG_PER_RAD_BITS[8] ALEX_PROGMEM = {0xf8, 0xc1, 0x63, 0x1a,
 static const uint8_t PERIOD_S_BITS[8] ALEX_PROGMEM = {0x7b, 0x14, 0xae, 0x47, 0xe1, 0x7a, 0x84, 0x3f};  // CONTROL_PERIOD_MS / 1000.0 = 0.01
 
 // shared/drive/robot.py: bit id of a command id's set, bit s of a state's
-static const uint16_t MOTION_COMMAND_MASK = 0x00F0;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT
-static const uint16_t SESSION_COMMAND_MASK = 0x85F0;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT, SET_GAINS, SET_PARAMS, SET_TELEMETRY
+static const uint32_t MOTION_COMMAND_MASK = 0x000000F0u;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT
+static const uint32_t SESSION_COMMAND_MASK = 0x000085F0u;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT, SET_GAINS, SET_PARAMS, SET_TELEMETRY
 static const uint8_t MOTION_STATE_MASK = 0x26;  // TURNING, MOVING, DRIVING
 static const uint16_t DEFAULT_CAPABILITIES = 0x001F;
 static const uint8_t TELEMETRY_FRAME_BYTES = 42;

@@ -134,7 +134,7 @@ public:
     uint32_t telemetry_skipped;
 
 private:
-    static bool in_mask(uint16_t mask, uint8_t msg_id) { return msg_id < 16 && ((mask >> msg_id) & 1); }
+    static bool in_mask(uint32_t mask, uint8_t msg_id) { return msg_id < 32 && ((mask >> msg_id) & 1); }
 
     // robot.py _refusal: ERR_NONE, or why the command is refused in this state.
     uint8_t refusal(const Command &c) const {
