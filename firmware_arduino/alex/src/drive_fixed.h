@@ -1,26 +1,59 @@
-// The integer helpers of shared/fixed.py that the drive brain uses with a
-// run-time shift (fuzzy_pid_uno.h has its own, for constant shifts only).
-// Half away from zero, never '>>' of a negative value, explicit saturation.
+// The integer helpers of shared/fixed.py that the drive brain uses, shaped for
+// the ATmega328P: it has an 8 x 8 multiplier, and avr-gcc 5.4 turns a 32-bit
+// shift by a count other than 8, 16 or 24 into a loop of ~7 cycles a bit and a
+// 32 x 32 multiply into a libgcc call. So shifts move whole bytes first, then
+// at most 7 single bits, and products take the 16 x 16 path when both factors
+// fit (the same integer). Half away from zero, never '>>' of a negative value,
+// explicit saturation; shifts may be run-time values (fuzzy_pid_uno.h has its
+// own, for compile-time shifts only).
 #ifndef ALEX_DRIVE_FIXED_H
 #define ALEX_DRIVE_FIXED_H
 #include <stdint.h>
 
 namespace alex_uno {
 
+// Keeps avr-gcc from merging the byte moves and bit shifts back into one loop.
+#ifdef __AVR__
+#define ALEX_KEEP(t) __asm__("" : "+r"(t))
+#else
+#define ALEX_KEEP(t) (void)0
+#endif
+
 static inline int32_t clamp32(int32_t value, int32_t low, int32_t high) {
     return value < low ? low : (value > high ? high : value);
 }
 
+// t >> s and t << s for s < 32.
+static inline uint32_t shift_right_u32(uint32_t t, uint8_t s) {
+    if (s & 16) { t >>= 16; ALEX_KEEP(t); }
+    if (s & 8) { t >>= 8; ALEX_KEEP(t); }
+    for (uint8_t b = s & 7; b; --b) { t >>= 1; ALEX_KEEP(t); }
+    return t;
+}
+
+static inline uint32_t shift_left_u32(uint32_t t, uint8_t s) {
+    if (s & 16) { t <<= 16; ALEX_KEEP(t); }
+    if (s & 8) { t <<= 8; ALEX_KEEP(t); }
+    for (uint8_t b = s & 7; b; --b) { t <<= 1; ALEX_KEEP(t); }
+    return t;
+}
+
 // fixed.py shr_round: value / 2**shift, half away from zero (shift >= 1).
 static inline int32_t round_shift(int32_t value, uint8_t shift) {
-    const uint32_t half = (uint32_t)1 << (shift - 1);
-    if (value < 0) return -(int32_t)((half - (uint32_t)value) >> shift);
-    return (int32_t)(((uint32_t)value + half) >> shift);
+    const uint32_t half = shift_left_u32(1u, (uint8_t)(shift - 1));
+    if (value < 0) return -(int32_t)shift_right_u32(half - (uint32_t)value, shift);
+    return (int32_t)shift_right_u32((uint32_t)value + half, shift);
+}
+
+// a * b, whose product the caller keeps within int32: 16 x 16 when a fits.
+static inline int32_t mul_32x16(int32_t a, int16_t b) {
+    if (a >= -0x8000 && a <= 0x7FFF) return (int32_t)(int16_t)a * b;
+    return a * b;
 }
 
 // fixed.py mul_shift: value * mantissa / 2**shift, rounded (the product within +-2**30).
-static inline int32_t scale_by(int32_t value, int32_t mantissa, uint8_t shift) {
-    const int32_t product = value * mantissa;
+static inline int32_t scale_by(int32_t value, int16_t mantissa, uint8_t shift) {
+    const int32_t product = mul_32x16(value, mantissa);
     return shift ? round_shift(product, shift) : product;
 }
 

@@ -24,16 +24,21 @@ static inline int32_t sin_q14(int32_t mdeg) {
     const bool negative = mdeg < 0;
     if (negative) mdeg = -mdeg;
     if (mdeg > 90000) mdeg = MDEG_HALF_TURN - mdeg;
-    const int32_t position = (mdeg * TABLE_POS_PER_MDEG_M) >> TABLE_POS_PER_MDEG_SHIFT;
-    const int32_t index = position >> 12;
+    // mdeg <= 90000 does not fit 16 bits, its half does: the product on the 16 x 16 path.
+    const uint16_t half_mdeg = (uint16_t)((uint32_t)mdeg >> 1);
+    const uint32_t product = ((uint32_t)half_mdeg * (uint16_t)TABLE_POS_PER_MDEG_M << 1)
+                             + ((mdeg & 1) ? (uint32_t)TABLE_POS_PER_MDEG_M : 0u);
+    const uint32_t position = shift_right_u32(product, TABLE_POS_PER_MDEG_SHIFT);
+    const uint16_t index = (uint16_t)shift_right_u32(position, 12);
     int32_t value;
     if (index >= SIN_TABLE_STEPS) {
         value = ONE_Q14;
     } else {
-        const int32_t low = (int16_t)ALEX_READ_WORD(&SIN_Q14[index]);
-        const int32_t high = (int16_t)ALEX_READ_WORD(&SIN_Q14[index + 1]);
+        const int16_t low = (int16_t)ALEX_READ_WORD(&SIN_Q14[index]);
+        const int16_t high = (int16_t)ALEX_READ_WORD(&SIN_Q14[index + 1]);
         // The difference is >= 0 (sin rises on the quarter wave): a plain shift rounds it.
-        value = low + (((high - low) * (position & 4095) + 2048) >> 12);
+        const uint32_t step = (uint32_t)(uint16_t)(high - low) * (uint16_t)(position & 4095);
+        value = low + (int32_t)shift_right_u32(step + 2048, 12);
     }
     return negative ? -value : value;
 }
@@ -92,9 +97,9 @@ public:
         last_right = right_ticks;
         if (left_delta == 0 && right_delta == 0) return;
         const uint8_t shift = mdeg_per_diff_shift;
-        const int32_t scaled = (right_delta - left_delta) * mdeg_per_diff_m + heading_residual;
+        const int32_t scaled = mul_32x16(right_delta - left_delta, mdeg_per_diff_m) + heading_residual;
         int32_t step_mdeg = shift ? round_shift(scaled, shift) : scaled;
-        heading_residual = scaled - (int32_t)((uint32_t)step_mdeg << shift);
+        heading_residual = scaled - (int32_t)shift_left_u32((uint32_t)step_mdeg, shift);
         step_mdeg = clamp32(step_mdeg, -MDEG_HALF_TURN, MDEG_HALF_TURN);
         // heading_mdeg is the heading turned since the reset (STATUS reports two
         // turns as 720000); the trigonometry uses it wrapped.
@@ -106,9 +111,9 @@ public:
             -CENTRE_STEP_LIMIT_UM, CENTRE_STEP_LIMIT_UM);
         if (centre_um == 0) return;
         const int32_t middle = wrap_mdeg(step_mdeg ? old + round_shift(step_mdeg, 1) : old);
-        x_um = clamp32(x_um + round_shift(centre_um * cos_q14(middle), 14),
+        x_um = clamp32(x_um + round_shift(mul_32x16(centre_um, (int16_t)cos_q14(middle)), 14),
                        -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
-        y_um = clamp32(y_um + round_shift(centre_um * sin_q14(middle), 14),
+        y_um = clamp32(y_um + round_shift(mul_32x16(centre_um, (int16_t)sin_q14(middle)), 14),
                        -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
     }
 };

@@ -54,7 +54,9 @@ public:
         const int32_t remaining = target_q10 - position_q10;
         int32_t speed = speed_q10;
         const int32_t accel = accel_q10;
-        if (remaining <= brake_window_q10 && speed * speed >= 2 * accel * remaining) {
+        // 0 <= speed <= SPEED_LIMIT_Q10: its square on the 16 x 16 path.
+        if (remaining <= brake_window_q10
+                && (int32_t)((uint32_t)(uint16_t)speed * (uint16_t)speed) >= 2 * accel * remaining) {
             speed = speed - accel;
             if (speed < accel) speed = accel;  // crawl the last fraction rather than stop short
         } else if (speed < cruise_q10) {
