@@ -562,3 +562,24 @@ def test_the_robot_builds_for_the_avr_without_warnings(tmp_path):
     text, data, bss = (int(v) for v in report.stdout.splitlines()[1].split()[:3])
     print("robot core on the ATmega328P: flash %d B, static RAM %d B" % (text + data, data + bss))
     assert text + data <= 32 * 1024 and data + bss <= 2048  # it fits the chip at all
+
+
+def test_avr_replay_of_the_tick_traces_is_bit_identical(tmp_path):
+    """The brain on a simulated ATmega328P (avr-g++ -Os + simavr, whose cycle
+    counts are deterministic): every scenario the firmware carries gives
+    shared/'s outputs at every tick, and no control tick (a motion's start,
+    which configures both controllers, included) takes a millisecond."""
+    for name in ("avr-g++", "avr-size", "simavr"):
+        require_tool(name, "apt-get install gcc-avr avr-libc simavr")
+    report_path = tmp_path / "avr_drive.json"
+    run = subprocess.run([sys.executable, str(REPO_ROOT / "tools" / "bench" / "avr_drive.py"),
+                          "--json", str(report_path)], capture_output=True, text=True, timeout=900)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    report = json.loads(report_path.read_text())
+    assert report["replay_bit_identical"] is True
+    carried = [s["name"] for s in drive_scenarios() if not s.get("mirror_dkp")]
+    assert sorted(report["scenarios"]) == sorted(carried)
+    assert report["control_tick"]["n"] == sum(len(s["ticks"]) for s in drive_scenarios()
+                                              if not s.get("mirror_dkp"))
+    assert report["control_tick"]["max"] < 16000, report["control_tick"]
+    print("AVR control tick:", report["control_tick"], "configure:", report["configure"])
