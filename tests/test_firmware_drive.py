@@ -323,9 +323,17 @@ def drive_scenarios():
     return json.loads((VECTORS_DIR / "drive_ticks.json").read_text())["scenarios"]
 
 
-def test_every_golden_tick_trace_replays_bit_identically(parts):
+def firmware_scenarios():
+    """The scenarios the firmware carries: all but those on another fuzzy
+    system (the twin's mirrored-dKp study); the firmware holds the seed's
+    Tab 3.1-3.3 only, as DriveSettings.fuzzy_system None means."""
+    return [s for s in drive_scenarios() if not s.get("mirror_dkp")]
+
+
+def test_every_golden_tick_trace_the_firmware_carries_replays_bit_identically(parts):
+    assert len(drive_scenarios()) - len(firmware_scenarios()) <= 1  # only the mirrored study
     replayed = 0
-    for scenario in drive_scenarios():
+    for scenario in firmware_scenarios():
         lines, expected = scenario_lines(scenario)
         out = parts(lines)
         assert len(out) == len(expected), scenario["name"]
@@ -577,9 +585,8 @@ def test_avr_replay_of_the_tick_traces_is_bit_identical(tmp_path):
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     report = json.loads(report_path.read_text())
     assert report["replay_bit_identical"] is True
-    carried = [s["name"] for s in drive_scenarios() if not s.get("mirror_dkp")]
-    assert sorted(report["scenarios"]) == sorted(carried)
-    assert report["control_tick"]["n"] == sum(len(s["ticks"]) for s in drive_scenarios()
-                                              if not s.get("mirror_dkp"))
+    carried = firmware_scenarios()
+    assert sorted(report["scenarios"]) == sorted(s["name"] for s in carried)
+    assert report["control_tick"]["n"] == sum(len(s["ticks"]) for s in carried)
     assert report["control_tick"]["max"] < 16000, report["control_tick"]
     print("AVR control tick:", report["control_tick"], "configure:", report["configure"])
