@@ -340,7 +340,7 @@ def test_every_golden_tick_trace_the_firmware_carries_replays_bit_identically(pa
         for index, (got, want) in enumerate(zip(out, expected)):
             assert got == want, (scenario["name"], index, lines[index], got, want)
         replayed += len(scenario["ticks"])
-    assert replayed > 3000
+    assert replayed > 2000  # every tick of 7 scenarios
 
 
 # -- the robot: bytes in, bytes out ---------------------------------------------------

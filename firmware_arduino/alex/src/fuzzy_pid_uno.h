@@ -15,7 +15,7 @@
 
 #define END_OF_PLAN 0x01u
 // Configuration-time functions: small rather than fast, one copy.
-#define ALEX_CONFIG_TIME static __attribute__((noinline, optimize("Os")))
+#define ALEX_CONFIG_TIME static __attribute__((noinline, unused, optimize("Os")))
 
 namespace alex_uno {
 

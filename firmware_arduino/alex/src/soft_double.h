@@ -20,7 +20,7 @@
 #include "progmem.h"
 
 // Configuration-time code: one copy each, never inlined (flash, not speed).
-#define ALEX_CONFIG_CODE static __attribute__((noinline))
+#define ALEX_CONFIG_CODE static __attribute__((noinline, unused))
 
 namespace alex_uno {
 
