@@ -166,21 +166,12 @@ public:
     // distance_mm and speed within the MOVE ranges (|distance| <= 32767 for the
     // integer path: the range is +-5000).
     void start_move(int16_t distance_mm, uint16_t speed_mm_s) {
-        const int8_t sign = distance_mm >= 0 ? 1 : -1;
-        const int32_t ticks = scale_by(distance_mm >= 0 ? distance_mm : -(int32_t)distance_mm,
-                                       factors.ticks_per_mm.m, factors.ticks_per_mm.shift);
-        const int32_t cruise = scale_by(speed_mm_s, factors.move_speed.m, factors.move_speed.shift);
-        start(AXIS_FORWARD, sign, sign, ticks, cruise, factors.move_accel_q10, STATE_MOVING);
+        begin(AXIS_FORWARD, distance_mm, speed_mm_s);
     }
 
     // Positive angles turn left (counter-clockwise): the left wheel backs.
     void start_turn(int16_t angle_deg, uint16_t speed_deg_s) {
-        const int8_t sign = angle_deg >= 0 ? 1 : -1;
-        const int32_t ticks = scale_by(angle_deg >= 0 ? angle_deg : -(int32_t)angle_deg,
-                                       factors.ticks_per_deg.m, factors.ticks_per_deg.shift);
-        const int32_t cruise = scale_by(speed_deg_s, factors.turn_speed.m, factors.turn_speed.shift);
-        start(AXIS_STEERING, (int8_t)-sign, sign, ticks, cruise, factors.turn_accel_q10,
-              STATE_TURNING);
+        begin(AXIS_STEERING, angle_deg, speed_deg_s);
     }
 
     // GOTO_SETPOINT: turn on the spot to face it, then straight to it.
@@ -254,6 +245,22 @@ private:
         right_output.stop();
         left_pwm = right_pwm = 0;
         state = new_state;
+    }
+
+    // start_move and start_turn (one body: the same steps with the axis's factors):
+    // ticks = mm_to_ticks_int(|amount|) or turn_deg_to_ticks_int(|amount|), the
+    // cruise speed as mul_shift(speed, factor), a turn backing the left wheel.
+    void begin(uint8_t new_axis, int16_t amount, uint16_t speed) {
+        const bool turn = new_axis == AXIS_STEERING;
+        const int8_t sign = amount >= 0 ? 1 : -1;
+        const Factor &per_unit = turn ? factors.ticks_per_deg : factors.ticks_per_mm;
+        const Factor &per_speed = turn ? factors.turn_speed : factors.move_speed;
+        const int32_t ticks = scale_by(amount >= 0 ? amount : -(int32_t)amount, per_unit.m,
+                                       per_unit.shift);
+        const int32_t cruise = scale_by(speed, per_speed.m, per_speed.shift);
+        start(new_axis, turn ? (int8_t)-sign : sign, sign, ticks, cruise,
+              turn ? factors.turn_accel_q10 : factors.move_accel_q10,
+              turn ? STATE_TURNING : STATE_MOVING);
     }
 
     void start(uint8_t new_axis, int8_t lsign, int8_t rsign, int32_t ticks, int32_t cruise_q10,

@@ -10,6 +10,10 @@
 #define ALEX_DRIVE_FIXED_H
 #include <stdint.h>
 
+// Configuration-time code: one copy each, never inlined (flash, not speed);
+// unused in some programs, which is no warning.
+#define ALEX_CONFIG_CODE static __attribute__((noinline, unused))
+
 namespace alex_uno {
 
 // Keeps avr-gcc from merging the byte moves and bit shifts back into one loop.

@@ -6,6 +6,7 @@
 #define ALEX_DRIVE_TYPES_H
 #include <stdint.h>
 #include "drive_config.h"
+#include "drive_fixed.h"
 #include "frame.h"
 
 namespace alex_uno {
@@ -18,7 +19,7 @@ struct DriveParams {
     uint8_t pwm_deadband;
 };
 
-static inline DriveParams default_params() {
+ALEX_CONFIG_CODE DriveParams default_params() {
     DriveParams p;
     p.wheel_diameter_um = DEFAULT_WHEEL_DIAMETER_UM;
     p.track_um = DEFAULT_TRACK_UM;
@@ -59,7 +60,7 @@ struct Gains {
     const int32_t *axis_q16(uint8_t axis) const { return pid_q16 + (axis == AXIS_FORWARD ? 0 : 3); }
 };
 
-static inline Gains default_gains() {
+ALEX_CONFIG_CODE Gains default_gains() {
     Gains g;
     g.pid_q16[0] = DEFAULT_KP_F_Q16;
     g.pid_q16[1] = DEFAULT_KI_F_Q16;
@@ -109,7 +110,7 @@ struct DriveSettings {
     int16_t speed_feedforward_pwm;
 };
 
-static inline DriveSettings default_settings() {
+ALEX_CONFIG_CODE DriveSettings default_settings() {
     DriveSettings s;
     s.loop_structure = (uint8_t)DEFAULT_LOOP_STRUCTURE;
     s.accel_mm_s2 = DEFAULT_ACCEL_MM_S2;

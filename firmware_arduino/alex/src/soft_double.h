@@ -17,10 +17,8 @@
 #ifndef ALEX_SOFT_DOUBLE_H
 #define ALEX_SOFT_DOUBLE_H
 #include <stdint.h>
+#include "drive_fixed.h"
 #include "progmem.h"
-
-// Configuration-time code: one copy each, never inlined (flash, not speed).
-#define ALEX_CONFIG_CODE static __attribute__((noinline, unused))
 
 namespace alex_uno {
 
