@@ -473,6 +473,8 @@ def robot_script(rng, millis):
     plant = UnitPlant(right_slip_tps=rng.choice((0, 0, 40, 300)))
     now, seq, session = boot, 0, rng.randint(1, 3)
     last_frame = b""
+    # the encoders' raw counts at boot: anything (the robot's zero is its first tick)
+    base = (rng.randint(-10 ** 6, 10 ** 6), rng.randint(-10 ** 6, 10 ** 6))
 
     def say(line):
         lines.append(line)
@@ -503,11 +505,18 @@ def robot_script(rng, millis):
         elif roll < 0.029:
             say("X %d %s" % (now, hx(bytes(rng.randrange(256) for _ in range(rng.randrange(40))))))
         elif roll < 0.0292:
-            say("W %d" % now)  # the board resets; the host says HELLO again
-            plant = UnitPlant(plant.right_slip_tps)
+            # The board resets (its counts restart from wherever the wheels
+            # are: the robot takes its zero at the next tick); the host says HELLO.
+            say("W %d" % now)
             say("X %d %s" % (now, hx(command_frame("HELLO", seq, (session,)))))
+        elif roll < 0.0296:
+            quiet = rng.choice((300, 1600))  # the host goes quiet: the watchdog may stop a motion
+            for _ in range(quiet):
+                plant.step(python.robot.left_pwm, python.robot.right_pwm, 1)
+                now += 1
+                say("K %d %d %d 64" % (now, plant.left_ticks + base[0], plant.right_ticks + base[1]))
         room = 64 if rng.random() < 0.9 else rng.randrange(64)
-        say("K %d %d %d %d" % (now, plant.left_ticks, plant.right_ticks, room))
+        say("K %d %d %d %d" % (now, plant.left_ticks + base[0], plant.right_ticks + base[1], room))
         if rng.random() < 0.002:
             say("Q")
     say("Q")
@@ -537,7 +546,8 @@ def test_robot_matches_robot_py_on_random_sessions(robot_host):
     assert errors >= {m.ERR_BAD_CRC, m.ERR_OUT_OF_RANGE, m.ERR_BUSY, m.ERR_NOT_ALLOWED,
                       m.ERR_DISCONNECTED, m.ERR_NO_SESSION}, errors
     skipped = [int(e.split()[5]) for e in expected if e.startswith("Q ")]
-    assert max(skipped) > 0
+    watchdog_stops = [int(e.split()[4]) for e in expected if e.startswith("Q ")]
+    assert max(skipped) > 0 and max(watchdog_stops) > 0
 
 
 FUZZ_SEED = 20261218
