@@ -153,11 +153,13 @@ int main() {
             if (!compute_factors(p, (int16_t)v[3], (int16_t)v[4], f)) {
                 printf("G -\n");
             } else {
+                const Factor *g = f.factor;
                 printf("G %d %u %d %u %d %u %d %u %" PRId32 " %" PRId32 " %d %u %d %u\n",
-                       f.ticks_per_mm.m, f.ticks_per_mm.shift, f.ticks_per_deg.m,
-                       f.ticks_per_deg.shift, f.move_speed.m, f.move_speed.shift, f.turn_speed.m,
-                       f.turn_speed.shift, f.move_accel_q10, f.turn_accel_q10, f.um_per_tick.m,
-                       f.um_per_tick.shift, f.mdeg_per_diff.m, f.mdeg_per_diff.shift);
+                       g[F_TICKS_PER_MM].m, g[F_TICKS_PER_MM].shift, g[F_TICKS_PER_DEG].m,
+                       g[F_TICKS_PER_DEG].shift, g[F_MOVE_SPEED].m, g[F_MOVE_SPEED].shift,
+                       g[F_TURN_SPEED].m, g[F_TURN_SPEED].shift, f.accel_q10[A_MOVE],
+                       f.accel_q10[A_TURN], g[F_UM_PER_TICK].m, g[F_UM_PER_TICK].shift,
+                       g[F_MDEG_PER_DIFF].m, g[F_MDEG_PER_DIFF].shift);
             }
         } else if (!strcmp(op, "PS")) {
             sscanf(line + 2, "%ld %ld %ld %ld", &v[0], &v[1], &v[2], &v[3]);

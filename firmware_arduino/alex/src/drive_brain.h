@@ -84,8 +84,8 @@ public:
         DriveFactors f;
         if (!compute_factors(p, settings.accel_mm_s2, settings.turn_accel_deg_s2, f)) return false;
         factors = f;
-        odometry.configure(f.um_per_tick.m, f.um_per_tick.shift, f.mdeg_per_diff.m,
-                           f.mdeg_per_diff.shift);
+        odometry.configure(f.factor[F_UM_PER_TICK].m, f.factor[F_UM_PER_TICK].shift,
+                           f.factor[F_MDEG_PER_DIFF].m, f.factor[F_MDEG_PER_DIFF].shift);
         const int16_t deadband = p.pwm_deadband;
         const int16_t boost = settings.boost_pwm > deadband ? settings.boost_pwm : deadband;
         left_output.configure(deadband, boost, settings.slew_pwm_per_tick);
@@ -253,13 +253,13 @@ private:
     void begin(uint8_t new_axis, int16_t amount, uint16_t speed) {
         const bool turn = new_axis == AXIS_STEERING;
         const int8_t sign = amount >= 0 ? 1 : -1;
-        const Factor &per_unit = turn ? factors.ticks_per_deg : factors.ticks_per_mm;
-        const Factor &per_speed = turn ? factors.turn_speed : factors.move_speed;
+        const Factor &per_unit = factors.factor[turn ? F_TICKS_PER_DEG : F_TICKS_PER_MM];
+        const Factor &per_speed = factors.factor[turn ? F_TURN_SPEED : F_MOVE_SPEED];
         const int32_t ticks = scale_by(amount >= 0 ? amount : -(int32_t)amount, per_unit.m,
                                        per_unit.shift);
         const int32_t cruise = scale_by(speed, per_speed.m, per_speed.shift);
         start(new_axis, turn ? (int8_t)-sign : sign, sign, ticks, cruise,
-              turn ? factors.turn_accel_q10 : factors.move_accel_q10,
+              factors.accel_q10[turn ? A_TURN : A_MOVE],
               turn ? STATE_TURNING : STATE_MOVING);
     }
 

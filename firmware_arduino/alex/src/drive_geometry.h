@@ -19,16 +19,22 @@ struct Factor {
     uint8_t shift;
 };
 
-// Everything DriveBrain.configure derives from the parameters.
+// Everything DriveBrain.configure derives from the parameters, by index.
+enum {
+    F_TICKS_PER_MM,   // geometry.ticks_per_mm_m / _shift (mm_to_ticks_int)
+    F_TICKS_PER_DEG,  // geometry.ticks_per_deg_m / _shift (turn_deg_to_ticks_int)
+    F_MOVE_SPEED,     // mm/s -> Q10 ticks per control tick
+    F_TURN_SPEED,     // deg/s -> Q10 ticks per control tick
+    F_UM_PER_TICK,    // odometry
+    F_MDEG_PER_DIFF,  // odometry
+    N_FACTORS,
+    F_CHECK_ONLY = N_FACTORS  // DriveGeometry's mm_per_tick: checked, not used
+};
+enum { A_MOVE, A_TURN };  // the accelerations, Q10 ticks per control tick squared
+
 struct DriveFactors {
-    Factor ticks_per_mm;     // geometry.ticks_per_mm_m / _shift (mm_to_ticks_int)
-    Factor ticks_per_deg;    // geometry.ticks_per_deg_m / _shift (turn_deg_to_ticks_int)
-    Factor move_speed;       // mm/s -> Q10 ticks per control tick
-    Factor turn_speed;       // deg/s -> Q10 ticks per control tick
-    int32_t move_accel_q10;
-    int32_t turn_accel_q10;
-    Factor um_per_tick;      // odometry
-    Factor mdeg_per_diff;    // odometry
+    Factor factor[N_FACTORS + 1];
+    int32_t accel_q10[2];
 };
 
 ALEX_CONFIG_CODE bool factor_of(const SoftDouble &x, Factor &out) {
@@ -40,85 +46,136 @@ ALEX_CONFIG_CODE bool factor_of(const SoftDouble &x, Factor &out) {
     return true;
 }
 
-// kinematics._factor_mantissa_shift: 0 < factor < 2**15 and a mantissa >= 64.
-ALEX_CONFIG_CODE bool kinematics_factor(const SoftDouble &x, Factor &out) {
-    if (sd_is_zero(x) || sd_compare_u32(x, (uint32_t)KINEMATICS_MANTISSA_LIMIT) >= 0) return false;
-    return factor_of(x, out) && out.m >= KINEMATICS_MIN_MANTISSA;
-}
+// The configuration as a program over 6 double registers, so that its ~40
+// steps cost 2 bytes of flash each rather than a call sequence. An
+// instruction is (op << 4 | register, argument); a source argument is
+// (kind << 4 | index): kind S_REG a register, S_INT an integer of the
+// parameters or a literal (CPython converts an int to a double exactly, so
+// x * n is x * float(n)), S_CONST a double of drive_config.h.
+enum { OP_END, OP_LOAD, OP_MUL, OP_DIV, OP_SCALE2, OP_KINEMATICS, OP_FACTOR, OP_UM_RANGE, OP_ACCEL };
+enum { S_REG = 0x00, S_INT = 0x10, S_CONST = 0x20 };
+enum { I_WHEEL_UM, I_TRACK_UM, I_TPR, I_ACCEL, I_TURN_ACCEL, I_ONE, I_THOUSAND, I_HALF_TURN, N_INTS };
+enum { C_PI, C_DEG_PER_RAD, C_PERIOD_S };
+enum { R_MM_PER_TICK, R_TICKS_PER_DEG, R_TICKS_PER_MM, R_UM_PER_TICK, R_X, R_Y };
+#define ALEX_OP(op, reg) (uint8_t)((op) << 4 | (reg))
 
-// max(1, int(round(x * 2**10 * period_s * period_s))): an acceleration per
-// second squared as Q10 per control tick squared.
-ALEX_CONFIG_CODE int32_t accel_q10(SoftDouble x, const SoftDouble &period_s) {
-    sd_scale2(x, PROFILE_FRACTION_BITS);
-    sd_mul(x, period_s);
-    sd_mul(x, period_s);
-    const int32_t v = sd_round_even(x);
-    return v > 1 ? v : 1;
-}
-
-// x * 2**10 * period_s as a factor: a speed per second as Q10 per control tick.
-ALEX_CONFIG_CODE bool speed_factor(SoftDouble x, const SoftDouble &period_s, Factor &out) {
-    sd_scale2(x, PROFILE_FRACTION_BITS);
-    sd_mul(x, period_s);
-    return factor_of(x, out);
-}
+static const uint8_t CONFIGURE_PROGRAM[] ALEX_PROGMEM = {
+    // DriveGeometry: mm_per_tick = math.pi * (wheel_diameter_um / 1000.0) / ticks_per_rev
+    ALEX_OP(OP_LOAD, R_X), S_INT | I_WHEEL_UM,
+    ALEX_OP(OP_DIV, R_X), S_INT | I_THOUSAND,
+    ALEX_OP(OP_LOAD, R_MM_PER_TICK), S_CONST | C_PI,
+    ALEX_OP(OP_MUL, R_MM_PER_TICK), S_REG | R_X,
+    ALEX_OP(OP_DIV, R_MM_PER_TICK), S_INT | I_TPR,
+    // ticks_per_deg = ((track_um / 1000.0) / 2.0) / DEG_PER_RAD / mm_per_tick
+    ALEX_OP(OP_LOAD, R_TICKS_PER_DEG), S_INT | I_TRACK_UM,
+    ALEX_OP(OP_DIV, R_TICKS_PER_DEG), S_INT | I_THOUSAND,
+    ALEX_OP(OP_SCALE2, R_TICKS_PER_DEG), (uint8_t)-1,
+    ALEX_OP(OP_DIV, R_TICKS_PER_DEG), S_CONST | C_DEG_PER_RAD,
+    ALEX_OP(OP_DIV, R_TICKS_PER_DEG), S_REG | R_MM_PER_TICK,
+    // ticks_per_mm = 1.0 / mm_per_tick; then _factor_mantissa_shift of each
+    ALEX_OP(OP_LOAD, R_TICKS_PER_MM), S_INT | I_ONE,
+    ALEX_OP(OP_DIV, R_TICKS_PER_MM), S_REG | R_MM_PER_TICK,
+    ALEX_OP(OP_KINEMATICS, R_TICKS_PER_MM), F_TICKS_PER_MM,
+    ALEX_OP(OP_KINEMATICS, R_MM_PER_TICK), F_CHECK_ONLY,
+    ALEX_OP(OP_KINEMATICS, R_TICKS_PER_DEG), F_TICKS_PER_DEG,
+    // Odometry.configure: um_per_tick = math.pi * wheel_diameter_um / ticks_per_rev, in 4..8192
+    ALEX_OP(OP_LOAD, R_UM_PER_TICK), S_CONST | C_PI,
+    ALEX_OP(OP_MUL, R_UM_PER_TICK), S_INT | I_WHEEL_UM,
+    ALEX_OP(OP_DIV, R_UM_PER_TICK), S_INT | I_TPR,
+    ALEX_OP(OP_UM_RANGE, R_UM_PER_TICK), 0,
+    // mdeg_per_diff = um_per_tick / track_um * MDEG_HALF_TURN / math.pi
+    ALEX_OP(OP_LOAD, R_X), S_REG | R_UM_PER_TICK,
+    ALEX_OP(OP_DIV, R_X), S_INT | I_TRACK_UM,
+    ALEX_OP(OP_MUL, R_X), S_INT | I_HALF_TURN,
+    ALEX_OP(OP_DIV, R_X), S_CONST | C_PI,
+    ALEX_OP(OP_FACTOR, R_UM_PER_TICK), F_UM_PER_TICK,
+    ALEX_OP(OP_FACTOR, R_X), F_MDEG_PER_DIFF,
+    // DriveBrain.configure: ticks_per_mm * one_q10 * period_s (one_q10 = 2**10: exact)
+    ALEX_OP(OP_LOAD, R_X), S_REG | R_TICKS_PER_MM,
+    ALEX_OP(OP_SCALE2, R_X), PROFILE_FRACTION_BITS,
+    ALEX_OP(OP_MUL, R_X), S_CONST | C_PERIOD_S,
+    ALEX_OP(OP_FACTOR, R_X), F_MOVE_SPEED,
+    // geometry.ticks_per_deg * one_q10 * period_s
+    ALEX_OP(OP_LOAD, R_X), S_REG | R_TICKS_PER_DEG,
+    ALEX_OP(OP_SCALE2, R_X), PROFILE_FRACTION_BITS,
+    ALEX_OP(OP_MUL, R_X), S_CONST | C_PERIOD_S,
+    ALEX_OP(OP_FACTOR, R_X), F_TURN_SPEED,
+    // max(1, int(round(accel_mm_s2 * ticks_per_mm * one_q10 * period_s * period_s)))
+    // (IEEE multiplication commutes: 600 * x is x * 600.0)
+    ALEX_OP(OP_LOAD, R_Y), S_REG | R_TICKS_PER_MM,
+    ALEX_OP(OP_MUL, R_Y), S_INT | I_ACCEL,
+    ALEX_OP(OP_SCALE2, R_Y), PROFILE_FRACTION_BITS,
+    ALEX_OP(OP_MUL, R_Y), S_CONST | C_PERIOD_S,
+    ALEX_OP(OP_MUL, R_Y), S_CONST | C_PERIOD_S,
+    ALEX_OP(OP_ACCEL, R_Y), A_MOVE,
+    // max(1, int(round(turn_accel_deg_s2 * ticks_per_deg * one_q10 * period_s * period_s)))
+    ALEX_OP(OP_LOAD, R_Y), S_REG | R_TICKS_PER_DEG,
+    ALEX_OP(OP_MUL, R_Y), S_INT | I_TURN_ACCEL,
+    ALEX_OP(OP_SCALE2, R_Y), PROFILE_FRACTION_BITS,
+    ALEX_OP(OP_MUL, R_Y), S_CONST | C_PERIOD_S,
+    ALEX_OP(OP_MUL, R_Y), S_CONST | C_PERIOD_S,
+    ALEX_OP(OP_ACCEL, R_Y), A_TURN,
+    ALEX_OP(OP_END, 0), 0,
+};
+#undef ALEX_OP
 
 // false where shared/ raises ConfigError (SET_PARAMS is NACKed, nothing
-// changes). Each step is the Python expression in the comment above it, with
-// its order of operations; accel_mm_s2 and turn_accel_deg_s2 are DriveSettings'.
+// changes); accel_mm_s2 and turn_accel_deg_s2 are DriveSettings'.
 ALEX_CONFIG_CODE bool compute_factors(const DriveParams &p, int16_t accel_mm_s2,
                                       int16_t turn_accel_deg_s2, DriveFactors &out) {
     if (p.wheel_diameter_um == 0 || p.track_um == 0 || p.ticks_per_rev == 0) return false;
-    SoftDouble pi, period_s, mm_per_tick, ticks_per_deg, ticks_per_mm, x;
-    sd_set_bits(pi, PI_BITS);
-    sd_set_bits(period_s, PERIOD_S_BITS);
-    // DriveGeometry: mm_per_tick = math.pi * (wheel_diameter_um / 1000.0) / ticks_per_rev
-    sd_set_u32(x, p.wheel_diameter_um);
-    sd_div_u32(x, 1000);
-    mm_per_tick = pi;
-    sd_mul(mm_per_tick, x);
-    sd_div_u32(mm_per_tick, p.ticks_per_rev);
-    // ticks_per_deg = ((track_um / 1000.0) / 2.0) / DEG_PER_RAD / mm_per_tick
-    sd_set_u32(ticks_per_deg, p.track_um);
-    sd_div_u32(ticks_per_deg, 1000);
-    sd_scale2(ticks_per_deg, -1);
-    sd_set_bits(x, DEG_PER_RAD_BITS);
-    sd_div(ticks_per_deg, x);
-    sd_div(ticks_per_deg, mm_per_tick);
-    // ticks_per_mm = 1.0 / mm_per_tick
-    sd_set_u32(ticks_per_mm, 1);
-    sd_div(ticks_per_mm, mm_per_tick);
-    Factor mm_per_tick_factor;  // checked, as DriveGeometry does; the brain does not use it
-    if (!kinematics_factor(ticks_per_mm, out.ticks_per_mm)
-            || !kinematics_factor(mm_per_tick, mm_per_tick_factor)
-            || !kinematics_factor(ticks_per_deg, out.ticks_per_deg))
-        return false;
-    // Odometry.configure: um_per_tick = math.pi * wheel_diameter_um / ticks_per_rev, in 4..8192
-    SoftDouble um_per_tick = pi;
-    sd_mul_u32(um_per_tick, p.wheel_diameter_um);
-    sd_div_u32(um_per_tick, p.ticks_per_rev);
-    if (sd_compare_u32(um_per_tick, (uint32_t)UM_PER_TICK_LOW) < 0
-            || sd_compare_u32(um_per_tick, (uint32_t)UM_PER_TICK_HIGH) > 0)
-        return false;
-    // mdeg_per_diff = um_per_tick / track_um * MDEG_HALF_TURN / math.pi
-    x = um_per_tick;
-    sd_div_u32(x, p.track_um);
-    sd_mul_u32(x, (uint32_t)MDEG_HALF_TURN);
-    sd_div(x, pi);
-    if (!factor_of(um_per_tick, out.um_per_tick) || !factor_of(x, out.mdeg_per_diff)) return false;
-    // DriveBrain.configure: ticks_per_mm * one_q10 * period_s (one_q10 = 1024: exact)
-    if (!speed_factor(ticks_per_mm, period_s, out.move_speed)
-            || !speed_factor(ticks_per_deg, period_s, out.turn_speed))
-        return false;
-    // accel_mm_s2 * ticks_per_mm * one_q10 * period_s * period_s (the int converts
-    // exactly, and IEEE multiplication commutes)
-    x = ticks_per_mm;
-    sd_mul_u32(x, accel_mm_s2 > 0 ? (uint32_t)accel_mm_s2 : 0u);
-    out.move_accel_q10 = accel_q10(x, period_s);
-    x = ticks_per_deg;
-    sd_mul_u32(x, turn_accel_deg_s2 > 0 ? (uint32_t)turn_accel_deg_s2 : 0u);
-    out.turn_accel_q10 = accel_q10(x, period_s);
-    return true;
+    const uint32_t ints[N_INTS] = {
+        p.wheel_diameter_um, p.track_um, p.ticks_per_rev,
+        accel_mm_s2 > 0 ? (uint32_t)accel_mm_s2 : 0u,
+        turn_accel_deg_s2 > 0 ? (uint32_t)turn_accel_deg_s2 : 0u,
+        1, 1000, (uint32_t)MDEG_HALF_TURN};
+    SoftDouble reg[R_Y + 1];
+    for (const uint8_t *pc = CONFIGURE_PROGRAM;; pc += 2) {
+        const uint8_t op = ALEX_READ_BYTE(pc), arg = ALEX_READ_BYTE(pc + 1);
+        SoftDouble &r = reg[op & 0x0F];
+        const uint8_t code = (uint8_t)(op >> 4);
+        SoftDouble source;  // the argument of LOAD, MUL and DIV
+        if (code == OP_LOAD || code == OP_MUL || code == OP_DIV) {
+            if ((arg & 0xF0) == S_REG) source = reg[arg & 0x0F];
+            else if ((arg & 0xF0) == S_INT) sd_set_u32(source, ints[arg & 0x0F]);
+            else sd_set_bits(source, (arg & 0x0F) == C_PI ? PI_BITS
+                                     : (arg & 0x0F) == C_DEG_PER_RAD ? DEG_PER_RAD_BITS : PERIOD_S_BITS);
+        }
+        switch (code) {
+        case OP_END:
+            return true;
+        case OP_LOAD:
+            r = source;
+            break;
+        case OP_MUL:
+            sd_mul(r, source);
+            break;
+        case OP_DIV:
+            sd_div(r, source);
+            break;
+        case OP_SCALE2:
+            sd_scale2(r, (int8_t)arg);
+            break;
+        case OP_KINEMATICS:  // kinematics._factor_mantissa_shift: 0 < x < 2**15, mantissa >= 64
+            if (sd_is_zero(r) || sd_compare_u32(r, (uint32_t)KINEMATICS_MANTISSA_LIMIT) >= 0
+                    || !factor_of(r, out.factor[arg]) || out.factor[arg].m < KINEMATICS_MIN_MANTISSA)
+                return false;
+            break;
+        case OP_FACTOR:  // mantissa_shift(x, 15, 15): ValueError -> ConfigError
+            if (!factor_of(r, out.factor[arg])) return false;
+            break;
+        case OP_UM_RANGE:
+            if (sd_compare_u32(r, (uint32_t)UM_PER_TICK_LOW) < 0
+                    || sd_compare_u32(r, (uint32_t)UM_PER_TICK_HIGH) > 0)
+                return false;
+            break;
+        case OP_ACCEL: {
+            const int32_t v = sd_round_even(r);
+            out.accel_q10[arg] = v > 1 ? v : 1;
+            break;
+        }
+        }
+    }
 }
 
 }  // namespace alex_uno
