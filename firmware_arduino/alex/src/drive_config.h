@@ -120,7 +120,7 @@ static const uint8_t PERIOD_S_BITS[8] ALEX_PROGMEM = {0x7b, 0x14, 0xae, 0x47, 0x
 
 // shared/drive/robot.py: bit id of a command id's set, bit s of a state's
 static const uint32_t MOTION_COMMAND_MASK = 0x000000F0u;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT
-static const uint32_t SESSION_COMMAND_MASK = 0x000085F0u;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT, SET_GAINS, SET_PARAMS, SET_TELEMETRY
+static const uint32_t SESSION_COMMAND_MASK = 0x000185F0u;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT, SET_GAINS, SET_PARAMS, SET_TELEMETRY, SAVE
 static const uint8_t MOTION_STATE_MASK = 0x26;  // TURNING, MOVING, DRIVING
 static const uint16_t DEFAULT_CAPABILITIES = 0x001F;
 static const uint8_t TELEMETRY_FRAME_BYTES = 42;
