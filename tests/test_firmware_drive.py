@@ -376,12 +376,15 @@ class PythonRobot:
             telemetry = robot.tick(int(op[1]), int(op[2]), int(op[3]), int(op[4]))
             return "K %d %d %d %d %s" % (int(robot.ticked), robot.state, robot.left_pwm,
                                          robot.right_pwm, hx(telemetry))
+        if op[0] == "E":
+            robot.storage[int(op[1]) % len(robot.storage)] = int(op[2])
+            return "E"
         assert op[0] == "Q"
         brain = robot.brain
-        return "Q %d %d %d %d %d %d %d %d %d %d" % (
+        return "Q %d %d %d %d %d %d %d %d %d %d %d" % (
             robot.state, robot.session_id, robot.watchdog_ms, robot.watchdog_stops,
             robot.telemetry_skipped, robot.telemetry_rate_hz, robot.endpoint.last_rx_ms,
-            brain.x_mm(), brain.y_mm(), brain.heading_mdeg())
+            brain.x_mm(), brain.y_mm(), brain.heading_mdeg(), robot.settings_status)
 
 
 def both_robots(robot_host, lines):
@@ -436,7 +439,7 @@ TYPE_LIMITS = {"B": (0, 0xFF), "b": (-0x80, 0x7F), "H": (0, 0xFFFF), "h": (-0x80
 WEIGHTED_COMMANDS = (["MOVE"] * 6 + ["TURN"] * 4 + ["GOTO_SETPOINT"] * 4 + ["DRIVE_OPEN_LOOP"] * 3
                      + ["STOP"] * 2 + ["CLEAR"] * 3 + ["GET_STATUS"] * 3 + ["SET_TELEMETRY"] * 2
                      + ["SET_GAINS"] * 2 + ["SET_PARAMS", "GET_GAINS", "GET_PARAMS", "PING",
-                                            "HELLO", "HEARTBEAT"])
+                                            "HELLO", "HEARTBEAT", "SAVE"])
 
 
 def random_command(rng, session):
@@ -504,6 +507,11 @@ def robot_script(rng, millis):
             say("X %d %s" % (now, hx(last_frame)))  # a retransmit
         elif roll < 0.029:
             say("X %d %s" % (now, hx(bytes(rng.randrange(256) for _ in range(rng.randrange(40))))))
+        elif roll < 0.02915:
+            # A damaged EEPROM image (a byte of it, or of the header), then a reset.
+            say("E %d %d" % (rng.randrange(0x40, 0x80), rng.randrange(256)))
+            say("W %d" % now)
+            say("X %d %s" % (now, hx(command_frame("HELLO", seq, (session,)))))
         elif roll < 0.0292:
             # The board resets (its counts restart from wherever the wheels
             # are: the robot takes its zero at the next tick); the host says HELLO.
@@ -548,6 +556,9 @@ def test_robot_matches_robot_py_on_random_sessions(robot_host):
     skipped = [int(e.split()[5]) for e in expected if e.startswith("Q ")]
     watchdog_stops = [int(e.split()[4]) for e in expected if e.startswith("Q ")]
     assert max(skipped) > 0 and max(watchdog_stops) > 0
+    # boots from the defaults, from a SAVEd image and from a rejected one (STATUS.settings)
+    boots = {int(e.split()[11]) for e in expected if e.startswith("Q ")}
+    assert boots == {m.SETTINGS_DEFAULTS, m.SETTINGS_LOADED, m.SETTINGS_REJECTED}, boots
 
 
 FUZZ_SEED = 20261218

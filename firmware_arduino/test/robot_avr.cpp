@@ -2,6 +2,7 @@
 // it must build with avr-g++ -Wall -Wextra -Werror, and avr-size gives its
 // flash and static RAM (the sketch's hardware layer and the UART rings come on
 // top). The inputs are volatile so that nothing is optimised away.
+#include <avr/eeprom.h>
 #include <stdint.h>
 #include "../alex/src/robot.h"
 
@@ -13,6 +14,14 @@ struct PortSink {
     }
     volatile uint8_t out;
 };
+
+// storage.h on the EEPROM, as the hardware layer does it.
+void storage_read(uint16_t address, uint8_t *data, uint8_t n) {
+    eeprom_read_block(data, (const void *)address, n);
+}
+void storage_write(uint16_t address, const uint8_t *data, uint8_t n) {
+    eeprom_update_block(data, (void *)address, n);
+}
 
 static Robot robot(0);
 static PortSink sink;

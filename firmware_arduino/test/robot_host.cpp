@@ -7,8 +7,9 @@
 //   W now                        -> "W"                 power_on(now): a reset
 //   X now hex                    -> "O hex"             receive
 //   K now left right room        -> "K ticked state left_pwm right_pwm hex"   tick (telemetry)
+//   E address value              -> "E"                 poke the EEPROM (a damaged image)
 //   Q                            -> "Q state session watchdog_ms watchdog_stops skipped rate
-//                                    last_rx_ms x_mm y_mm heading_mdeg"
+//                                    last_rx_ms x_mm y_mm heading_mdeg settings"
 //   Z seed chunks                -> "Z ..."             the fuzz run (see fuzz())
 #include <inttypes.h>
 #include <stdio.h>
@@ -19,6 +20,18 @@
 using namespace alex_uno;
 
 static const unsigned MAX_BYTES = 8192;
+
+// The EEPROM of storage.h on a RAM array: erased at each P, kept across W (a reset).
+static uint8_t eeprom[EEPROM_BYTES];
+static void erase_eeprom() { memset(eeprom, EEPROM_ERASED, sizeof eeprom); }
+void storage_read(uint16_t address, uint8_t *data, uint8_t n) {
+    if (address + n > EEPROM_BYTES) { printf("EEPROM READ OUT OF RANGE\n"); exit(2); }
+    memcpy(data, eeprom + address, n);
+}
+void storage_write(uint16_t address, const uint8_t *data, uint8_t n) {
+    if (address + n > EEPROM_BYTES) { printf("EEPROM WRITE OUT OF RANGE\n"); exit(2); }
+    memcpy(eeprom + address, data, n);
+}
 
 struct BufferSink {
     uint8_t data[MAX_BYTES];
@@ -138,6 +151,7 @@ static uint8_t random_command(uint8_t *chunk, uint16_t session) {
 
 static void fuzz(uint32_t seed, uint32_t chunks) {
     rng_state = seed ? seed : 1;
+    erase_eeprom();
     Robot *robot = new Robot(0);  // host test only: the core itself allocates nothing
     CheckingSink sink;
     static uint8_t chunk[256];
@@ -195,20 +209,22 @@ static void fuzz(uint32_t seed, uint32_t chunks) {
 }
 
 static void status_line(const Robot &robot) {
-    printf("Q %u %u %u %u %u %u %u %" PRId32 " %" PRId32 " %" PRId32 "\n", robot.state(),
+    printf("Q %u %u %u %u %u %u %u %" PRId32 " %" PRId32 " %" PRId32 " %u\n", robot.state(),
            robot.session_id, robot.watchdog_ms, robot.watchdog_stops, robot.telemetry_skipped,
            robot.telemetry_rate_hz, robot.endpoint.last_rx_ms, robot.brain.x_mm(),
-           robot.brain.y_mm(), robot.brain.heading_mdeg());
+           robot.brain.y_mm(), robot.brain.heading_mdeg(), robot.settings);
 }
 
 int main() {
     static char line[4 * MAX_BYTES];
     static uint8_t a[MAX_BYTES];
+    erase_eeprom();
     Robot *robot = new Robot(0);
     while (fgets(line, sizeof line, stdin)) {
         const char op = line[0];
         if (op == 'P') {
             delete robot;
+            erase_eeprom();
             DriveSettings settings = default_settings();
             settings.loop_structure = (uint8_t)atoi(field(line, 3));
             robot = new Robot((uint32_t)strtoul(field(line, 1), 0, 10), settings);
@@ -236,6 +252,9 @@ int main() {
                    robot->right_pwm());
             print_hex(sink.data, sink.n);
             printf("\n");
+        } else if (op == 'E') {
+            eeprom[strtoul(field(line, 1), 0, 10) % EEPROM_BYTES] = (uint8_t)atoi(field(line, 2));
+            printf("E\n");
         } else if (op == 'Q') {
             status_line(*robot);
         } else if (op == 'Z') {

@@ -11,7 +11,10 @@
 // index; gains or parameters the integer path cannot hold with detail 255;
 // motion commands are refused while DISCONNECTED; motion and SET_* commands
 // are refused with *no session* until a HELLO since boot; with a heartbeat
-// timeout armed, no valid frame for that long stops a motion (STOPPED).
+// timeout armed, no valid frame for that long stops a motion (STOPPED);
+// SAVE writes the gains and parameters as set to the EEPROM (settings_store.h
+// over storage.h, which the hardware layer implements), refused while a
+// motion runs, and power_on loads a valid stored image instead of the defaults.
 //
 // The sketch calls receive() with the UART's bytes and tick() every loop pass;
 // the brain runs when its 10 ms period is due. No heap; times are uint32 ms
@@ -24,6 +27,7 @@
 #include "endpoint.h"
 #include "frame.h"
 #include "protocol_table.h"
+#include "settings_store.h"
 
 #ifndef ALEX_BUILD_ID
 #define ALEX_BUILD_ID 0
@@ -44,14 +48,14 @@ public:
         power_on(boot_ms);
     }
 
-    // Everything a reset forgets: the encoder counters restart at 0, gains and
-    // parameters are the boot ones (the compiled-in defaults).
+    // Everything a reset forgets: the encoder counters restart at 0; gains and
+    // parameters are the stored ones if the EEPROM holds a valid image, else
+    // the boot ones (the compiled-in defaults).
     void power_on(uint32_t now_ms) {
         boot_ms = now_ms;
         endpoint.power_on(now_ms);
         brain.power_on();
-        brain.configure(default_params());
-        brain.set_gains(default_gains());
+        settings = load_settings();
         session_id = 0;
         watchdog_ms = 0;
         watchdog_stops = 0;
@@ -132,8 +136,24 @@ public:
     uint32_t watchdog_stops;
     uint16_t telemetry_rate_hz;
     uint32_t telemetry_skipped;
+    uint8_t settings;  // STATUS.settings: SETTINGS_* of this boot
 
 private:
+    // robot.py _load_settings: the brain from the stored image, as SET_PARAMS
+    // and SET_GAINS would take it, or from the defaults (an image in range on
+    // the wire that this build's integer path refuses counts as rejected).
+    uint8_t load_settings() {
+        uint8_t g[SIZE_SET_GAINS], p[SIZE_SET_PARAMS];
+        const uint8_t check = settings_load(g, p);
+        const bool applied = check == IMAGE_OK && brain.configure(params_from_wire(p))
+                             && brain.set_gains(gains_from_wire(g));
+        if (!applied) {
+            brain.configure(default_params());
+            brain.set_gains(default_gains());
+        }
+        return settings_status(check, applied);
+    }
+
     static bool in_mask(uint32_t mask, uint8_t msg_id) { return msg_id < 32 && ((mask >> msg_id) & 1); }
 
     // robot.py _refusal: ERR_NONE, or why the command is refused in this state.
@@ -144,7 +164,7 @@ private:
             if (s == STATE_TURNING || s == STATE_MOVING
                     || (s == STATE_DRIVING && c.msg_id != ID_DRIVE_OPEN_LOOP))
                 return ERR_BUSY;
-        } else if (c.msg_id == ID_SET_PARAMS || c.msg_id == ID_CLEAR) {
+        } else if (c.msg_id == ID_SET_PARAMS || c.msg_id == ID_CLEAR || c.msg_id == ID_SAVE) {
             if (is_motion_state(s)) return ERR_NOT_ALLOWED;
         } else if (c.msg_id == ID_HEARTBEAT && get_le16(c.payload) != session_id) {
             // No HELLO since this board booted (or another host's since).
@@ -228,6 +248,18 @@ private:
             telemetry_rate_hz = get_le16(v);
             restart_telemetry(now_ms);
             break;
+        case ID_SAVE: {
+            // The values as set (what SET_GAINS carried), not as applied:
+            // loading them at power-on rebuilds exactly these controllers.
+            uint8_t g[SIZE_SET_GAINS], p[SIZE_SET_PARAMS];
+            gains_to_wire(brain.gains, g);
+            params_to_wire(brain.params, p);
+            if (settings_save(g, p) != IMAGE_OK) {  // only compiled-in values can be out of range
+                ep.nack(c.seq, c.msg_id, ERR_OUT_OF_RANGE);
+                return;
+            }
+            break;
+        }
         default:
             return;  // unreachable: the decoder passes command ids of the table only
         }
@@ -254,6 +286,7 @@ private:
         put_le16(p + 34, saturate_u16(ep.duplicates));
         put_le16(p + 36, telemetry_rate_hz);
         put_le16(p + 38, saturate_u16(watchdog_stops));
+        p[40] = settings;
         ep.reply(seq, ID_STATUS, p, SIZE_STATUS);
     }
 
