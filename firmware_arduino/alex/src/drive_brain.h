@@ -239,7 +239,7 @@ private:
         return um >= 0 ? (um + 500) / 1000 : -((-um + 500) / 1000);
     }
 
-    void halt(uint8_t new_state) {
+    __attribute__((noinline)) void halt(uint8_t new_state) {
         profile.stop();
         left_output.stop();
         right_output.stop();
@@ -263,7 +263,7 @@ private:
               turn ? STATE_TURNING : STATE_MOVING);
     }
 
-    void start(uint8_t new_axis, int8_t lsign, int8_t rsign, int32_t ticks, int32_t cruise_q10,
+    __attribute__((noinline)) void start(uint8_t new_axis, int8_t lsign, int8_t rsign, int32_t ticks, int32_t cruise_q10,
                int32_t accel_q10, uint8_t new_state) {
         axis = new_axis;
         controllers.start(gains, axis);

@@ -45,7 +45,7 @@ public:
     }
 
     // A motion on axis starts: its controllers, as the last gains left them, reset.
-    void start(const Gains &g, uint8_t axis) {
+    __attribute__((noinline)) void start(const Gains &g, uint8_t axis) {
         for (uint8_t w = 0; w < 2; ++w) {
             configure(wheel[w], g, axis, false);
             fuzzy_pid_reset(wheel[w], 0);
@@ -71,7 +71,7 @@ public:
     }
 
 private:
-    static bool configure(FuzzyPidUno &s, const Gains &g, uint8_t axis, bool bumpless) {
+    __attribute__((noinline)) static bool configure(FuzzyPidUno &s, const Gains &g, uint8_t axis, bool bumpless) {
         return fuzzy_pid_configure_q16(s, g.axis_q16(axis), g.ke_q16, g.kec_q16, g.scale_q16,
                                        g.fuzzy != 0, bumpless);
     }
