@@ -597,7 +597,8 @@ def test_avr_replay_of_the_tick_traces_is_bit_identical(tmp_path):
     """The brain on a simulated ATmega328P (avr-g++ -Os + simavr, whose cycle
     counts are deterministic): every scenario the firmware carries gives
     shared/'s outputs at every tick, and no control tick (a motion's start,
-    which configures both controllers, included) takes a millisecond."""
+    which configures both controllers, included) takes a millisecond; and the
+    whole robot answers a session of commands with shared/'s bytes."""
     for name in ("avr-g++", "avr-size", "simavr"):
         require_tool(name, "apt-get install gcc-avr avr-libc simavr")
     report_path = tmp_path / "avr_drive.json"
@@ -610,4 +611,9 @@ def test_avr_replay_of_the_tick_traces_is_bit_identical(tmp_path):
     assert sorted(report["scenarios"]) == sorted(s["name"] for s in carried)
     assert report["control_tick"]["n"] == sum(len(s["ticks"]) for s in carried)
     assert report["control_tick"]["max"] < 16000, report["control_tick"]
-    print("AVR control tick:", report["control_tick"], "configure:", report["configure"])
+    # the whole robot, a session of commands on the AVR: shared/'s bytes, every one
+    # (the AVR's 16-bit int is where a host-only test can be blind)
+    assert report["robot_bit_identical"] is True
+    assert report["robot_receive"]["n"] >= 20 and report["robot_tick"]["n"] == 900
+    print("AVR control tick:", report["control_tick"], "configure:", report["configure"],
+          "robot tick:", report["robot_tick"], "stack:", report["robot_stack_bytes"])

@@ -230,8 +230,8 @@ private:
     static int16_t speed_tps(int32_t delta) {
         const int32_t limit = 0x7FFF / TICKS_PER_S_PER_DELTA + 1;  // beyond it, saturated anyway
         if (delta >= limit) return 0x7FFF;
-        if (delta <= -limit) return -0x8000;
-        return (int16_t)clamp32(mul_32x16(delta, TICKS_PER_S_PER_DELTA), -0x8000, 0x7FFF);
+        if (delta <= -limit) return (int16_t)INT16_LOW;
+        return (int16_t)clamp32(mul16(delta, TICKS_PER_S_PER_DELTA), INT16_LOW, INT16_HIGH);  // |delta| < limit
     }
 
     // Rounded half away from zero. A division, but only when the pose is read.
@@ -298,7 +298,7 @@ private:
         // Speed feedforward: the PWM the reference's speed needs, so the loop
         // corrects only what the motor does not do by itself.
         const int32_t feedforward = round_shift(
-            mul_32x16(profile.speed_q10, settings.speed_feedforward_pwm), PROFILE_FRACTION_BITS);
+            mul16(profile.speed_q10, settings.speed_feedforward_pwm), PROFILE_FRACTION_BITS);  // speed <= 2**15 - 1
         int32_t left_command = controllers.update(0, reference, left_progress) + feedforward;
         const bool single = settings.loop_structure == STRUCTURE_SINGLE;
         int32_t right_command = single ? left_command

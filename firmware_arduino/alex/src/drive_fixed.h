@@ -2,10 +2,11 @@
 // the ATmega328P: it has an 8 x 8 multiplier, and avr-gcc 5.4 turns a 32-bit
 // shift by a count other than 8, 16 or 24 into a loop of ~7 cycles a bit and a
 // 32 x 32 multiply into a libgcc call. So shifts move whole bytes first, then
-// at most 7 single bits, and products take the 16 x 16 path when both factors
-// fit (the same integer). Half away from zero, never '>>' of a negative value,
+// at most 7 single bits, and products whose factors are known to fit int16
+// take the 16 x 16 path (the same integer). Half away from zero, never '>>' of a negative value,
 // explicit saturation; shifts may be run-time values (fuzzy_pid_uno.h has its
-// own, for compile-time shifts only).
+// own, for compile-time shifts only). A range check to pick the 16 x 16 path at
+// run time costs more than it saves, so mul16 is for factors known to fit.
 #ifndef ALEX_DRIVE_FIXED_H
 #define ALEX_DRIVE_FIXED_H
 #include <stdint.h>
@@ -22,6 +23,11 @@ namespace alex_uno {
 #else
 #define ALEX_KEEP(t) (void)0
 #endif
+
+// int16's range as int32 (on the AVR an int is 16 bits, so the literal
+// -0x8000 would be the unsigned 0x8000).
+static const int32_t INT16_LOW = -32767 - 1;
+static const int32_t INT16_HIGH = 32767;
 
 static inline int32_t clamp32(int32_t value, int32_t low, int32_t high) {
     return value < low ? low : (value > high ? high : value);
@@ -49,15 +55,12 @@ static inline int32_t round_shift(int32_t value, uint8_t shift) {
     return (int32_t)shift_right_u32((uint32_t)value + half, shift);
 }
 
-// a * b, whose product the caller keeps within int32: 16 x 16 when a fits.
-static inline int32_t mul_32x16(int32_t a, int16_t b) {
-    if (a >= -0x8000 && a <= 0x7FFF) return (int32_t)(int16_t)a * b;
-    return a * b;
-}
+// a * b for a in int16 (the caller knows): the 16 x 16 -> 32 path.
+static inline int32_t mul16(int32_t a, int16_t b) { return (int32_t)(int16_t)a * b; }
 
 // fixed.py mul_shift: value * mantissa / 2**shift, rounded (the product within +-2**30).
 static inline int32_t scale_by(int32_t value, int16_t mantissa, uint8_t shift) {
-    const int32_t product = mul_32x16(value, mantissa);
+    const int32_t product = value * mantissa;
     return shift ? round_shift(product, shift) : product;
 }
 

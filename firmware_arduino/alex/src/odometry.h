@@ -97,7 +97,7 @@ public:
         last_right = right_ticks;
         if (left_delta == 0 && right_delta == 0) return;
         const uint8_t shift = mdeg_per_diff_shift;
-        const int32_t scaled = mul_32x16(right_delta - left_delta, mdeg_per_diff_m) + heading_residual;
+        const int32_t scaled = (right_delta - left_delta) * mdeg_per_diff_m + heading_residual;
         int32_t step_mdeg = shift ? round_shift(scaled, shift) : scaled;
         heading_residual = scaled - (int32_t)shift_left_u32((uint32_t)step_mdeg, shift);
         step_mdeg = clamp32(step_mdeg, -MDEG_HALF_TURN, MDEG_HALF_TURN);
@@ -111,9 +111,9 @@ public:
             -CENTRE_STEP_LIMIT_UM, CENTRE_STEP_LIMIT_UM);
         if (centre_um == 0) return;
         const int32_t middle = wrap_mdeg(step_mdeg ? old + round_shift(step_mdeg, 1) : old);
-        x_um = clamp32(x_um + round_shift(mul_32x16(centre_um, (int16_t)cos_q14(middle)), 14),
+        x_um = clamp32(x_um + round_shift(centre_um * cos_q14(middle), 14),
                        -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
-        y_um = clamp32(y_um + round_shift(mul_32x16(centre_um, (int16_t)sin_q14(middle)), 14),
+        y_um = clamp32(y_um + round_shift(centre_um * sin_q14(middle), 14),
                        -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
     }
 };

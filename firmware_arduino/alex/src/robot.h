@@ -36,9 +36,6 @@
 namespace alex_uno {
 
 static inline uint16_t saturate_u16(uint32_t value) { return value < 0xFFFF ? (uint16_t)value : 0xFFFF; }
-static inline int16_t saturate_i16(int32_t value) {
-    return (int16_t)(value < -0x8000 ? -0x8000 : (value > 0x7FFF ? 0x7FFF : value));
-}
 
 class Robot {
 public:
