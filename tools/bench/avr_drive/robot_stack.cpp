@@ -2,8 +2,9 @@
 // controllers, settings store) on an ATmega328P in simavr, for
 // tools/bench/avr_drive.py: robot_data.h holds a session of command frames
 // (HELLO, HEARTBEAT, SET_TELEMETRY, SET_GAINS with fuzzy on, SET_PARAMS,
-// GET_GAINS, GET_STATUS, MOVE, GOTO_SETPOINT, SAVE, ...) and when to send
-// each. The stack is painted before anything runs; after the session the
+// GET_GAINS, GET_STATUS, MOVE, GOTO_SETPOINT, DRIVE_OPEN_LOOP, STOP, TURN,
+// SAVE, a bad CRC, ...) and when to send each; at RESET_MS the board resets
+// and boots from the saved image. The stack is painted before anything runs; after the session the
 // deepest unpainted byte gives the stack's high-water mark. Prints
 //   "S bytes"          the stack's high-water mark (from RAMEND down)
 //   "K cycles"         one Robot::tick that ran the brain (a control tick)
@@ -66,6 +67,7 @@ int main() {
     uint16_t next = 0;
     uint8_t frame[MAX_FRAME_BYTES + 1];
     for (uint32_t now = 0; now < SESSION_MS; ++now) {
+        if (now == RESET_MS) robot.power_on(now);  // a reset: the EEPROM keeps what SAVE wrote
         while (next < N_SENDS && pgm_read_dword(&SEND_AT_MS[next]) == now) {
             const uint16_t start = pgm_read_word(&SEND_START[next]);
             const uint8_t n = (uint8_t)(pgm_read_word(&SEND_START[next + 1]) - start);
