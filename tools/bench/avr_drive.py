@@ -226,7 +226,8 @@ def build_and_run(workdir, opt):
         '"../../../firmware_arduino/alex/src/drive_brain.h"', '"%s"' % (SRC / "drive_brain.h")))
     base = [tool("avr-g++"), "-mmcu=atmega328p", "-DF_CPU=16000000UL"] + opt.split() + [
         "-std=gnu++11", "-Wall", "-Wextra", "-fno-threadsafe-statics", "-ffunction-sections",
-        "-fdata-sections", "-Wl,--gc-sections", "-I", str(workdir), "-I", str(BENCH_DIR.parent)]
+        "-fdata-sections", "-Wl,--gc-sections", "-I", str(workdir), "-I", str(BENCH_DIR),
+        "-I", str(BENCH_DIR.parent)]
     results = []
     for index, scenario in enumerate(scenarios):
         (workdir / "bench_data.h").write_text(data_header(scenario))

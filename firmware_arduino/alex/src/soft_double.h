@@ -43,10 +43,15 @@ ALEX_CONFIG_CODE bool mp_any_below(const uint8_t *x, uint8_t i) {
     return any != 0;
 }
 
-// The index of the highest set bit + 1 (0: none).
+// The index of the highest set bit + 1 (0: none): the top nonzero byte, then its bits.
 ALEX_CONFIG_CODE uint8_t mp_bit_length(const uint8_t *x, uint8_t n) {
-    for (uint8_t i = (uint8_t)(8 * n); i; --i)
-        if (mp_bit(x, (uint8_t)(i - 1))) return i;
+    for (uint8_t k = n; k; --k) {
+        uint8_t b = x[k - 1];
+        if (!b) continue;
+        uint8_t length = (uint8_t)(8 * (k - 1));
+        for (; b; b >>= 1) ++length;
+        return length;
+    }
     return 0;
 }
 
@@ -54,22 +59,36 @@ ALEX_CONFIG_CODE void mp_zero(uint8_t *x, uint8_t n) {
     for (uint8_t k = 0; k < n; ++k) x[k] = 0;
 }
 
-// x <<= 1 (left: true) or x >>= 1 (left: false), by single bits.
-ALEX_CONFIG_CODE void mp_shift1(uint8_t *x, uint8_t n, bool left) {
+// x <<= 1 and x >>= 1.
+ALEX_CONFIG_CODE void mp_shl1(uint8_t *x, uint8_t n) {
     uint8_t carry = 0;
     for (uint8_t k = 0; k < n; ++k) {
-        const uint8_t at = left ? k : (uint8_t)(n - 1 - k);
-        const uint8_t b = x[at];
-        x[at] = left ? (uint8_t)((b << 1) | carry) : (uint8_t)((b >> 1) | (carry << 7));
-        carry = left ? (uint8_t)(b >> 7) : (uint8_t)(b & 1);
+        const uint8_t b = x[k];
+        x[k] = (uint8_t)((b << 1) | carry);
+        carry = (uint8_t)(b >> 7);
     }
 }
 
-// x >>= s: whole bytes moved, then single bits.
+ALEX_CONFIG_CODE void mp_shr1(uint8_t *x, uint8_t n) {
+    uint8_t carry = 0;
+    for (uint8_t k = n; k; --k) {
+        const uint8_t b = x[k - 1];
+        x[k - 1] = (uint8_t)((b >> 1) | carry);
+        carry = (uint8_t)(b << 7);
+    }
+}
+
+// x >>= s and x <<= s: whole bytes moved, then single bits.
 ALEX_CONFIG_CODE void mp_shift_right(uint8_t *x, uint8_t n, uint8_t s) {
     const uint8_t bytes = (uint8_t)(s >> 3);
     for (uint8_t k = 0; k < n; ++k) x[k] = (uint8_t)(k + bytes) < n ? x[k + bytes] : 0;
-    for (uint8_t b = 0; b < (s & 7); ++b) mp_shift1(x, n, false);
+    for (uint8_t b = 0; b < (s & 7); ++b) mp_shr1(x, n);
+}
+
+ALEX_CONFIG_CODE void mp_shift_left(uint8_t *x, uint8_t n, uint8_t s) {
+    const uint8_t bytes = (uint8_t)(s >> 3);
+    for (uint8_t k = n; k; --k) x[k - 1] = k - 1 >= bytes ? x[k - 1 - bytes] : 0;
+    for (uint8_t b = 0; b < (s & 7); ++b) mp_shl1(x, n);
 }
 
 // x += y (y of ny <= nx bytes); x -= y when subtract (x >= y).
@@ -106,15 +125,14 @@ ALEX_CONFIG_CODE void sd_round_into(SoftDouble &x, uint8_t *buffer, uint8_t n, i
             const uint8_t one = 1;
             mp_add(buffer, n, &one, 1, false);
             if (buffer[6] >> 5) {  // carried up to 2**53
-                mp_shift1(buffer, n, false);
+                mp_shr1(buffer, n);
                 ++e;
             }
         }
     } else if (length) {
-        for (; length < SD_BITS; ++length) {  // fewer bits: exact (no sticky then)
-            mp_shift1(buffer, n, true);
-            --e;
-        }
+        // fewer bits: exact (no sticky then)
+        mp_shift_left(buffer, n, (uint8_t)(SD_BITS - length));
+        e = (int16_t)(e - (SD_BITS - length));
     } else {
         e = 0;
     }
@@ -171,25 +189,33 @@ ALEX_CONFIG_CODE void sd_mul(SoftDouble &a, const SoftDouble &b) {
 }
 
 // a /= b (b != 0): floor(a.m * 2**63 / b.m), in [2**62, 2**64), by long
-// division, then rounded with the remainder as sticky.
+// division, then rounded with the remainder as sticky. The one loop that runs
+// long (64 steps, 9 divisions a configuration) works on uint64 in registers:
+// ~60 cycles a step where the byte strings took ~650.
+ALEX_CONFIG_CODE uint64_t sd_mantissa64(const SoftDouble &x) {
+    uint64_t v = 0;
+    for (uint8_t k = SD_BYTES; k; --k) v = (v << 8) | x.m[k - 1];
+    return v;
+}
+
 ALEX_CONFIG_CODE void sd_div(SoftDouble &a, const SoftDouble &b) {
     if (sd_is_zero(a)) return;
-    uint8_t remainder[SD_BYTES + 1], divisor[SD_BYTES + 1], quotient[8];
-    for (uint8_t k = 0; k <= SD_BYTES; ++k) {
-        remainder[k] = k < SD_BYTES ? a.m[k] : 0;
-        divisor[k] = k < SD_BYTES ? b.m[k] : 0;
-    }
-    mp_zero(quotient, 8);
+    uint64_t remainder = sd_mantissa64(a), quotient = 0;
+    const uint64_t divisor = sd_mantissa64(b);
     for (uint8_t i = 0; i < 64; ++i) {
-        mp_shift1(quotient, 8, true);
-        if (mp_compare(remainder, divisor, SD_BYTES + 1) >= 0) {
-            mp_add(remainder, SD_BYTES + 1, divisor, SD_BYTES + 1, true);
-            quotient[0] |= 1;
+        quotient <<= 1;
+        if (remainder >= divisor) {
+            remainder -= divisor;
+            quotient |= 1;
         }
-        mp_shift1(remainder, SD_BYTES + 1, true);  // < 2 * divisor < 2**55
+        remainder <<= 1;  // < 2 * divisor < 2**55
     }
-    const bool sticky = mp_bit_length(remainder, SD_BYTES + 1) != 0;
-    sd_round_into(a, quotient, 8, (int16_t)(a.e - b.e - 63), sticky);
+    uint8_t buffer[8];
+    for (uint8_t k = 0; k < 8; ++k) {
+        buffer[k] = (uint8_t)quotient;
+        quotient >>= 8;
+    }
+    sd_round_into(a, buffer, 8, (int16_t)(a.e - b.e - 63), remainder != 0);
 }
 
 // a *= v and a /= v for an integer v: CPython converts v to a double exactly.
@@ -265,9 +291,19 @@ ALEX_CONFIG_CODE int32_t sd_to_fixed(const SoftDouble &x, int16_t bits) {
 ALEX_CONFIG_CODE bool sd_mantissa_shift(const SoftDouble &x, uint8_t mantissa_bits,
                                         uint8_t max_shift, int32_t &mantissa, uint8_t &shift) {
     const int32_t limit = (int32_t)1 << mantissa_bits;
+    // mantissa_shift's loop stops at the first s with to_fixed(x, s + 1) >=
+    // limit; to_fixed(x, k) does not decrease with k, so that s is found by
+    // bisection: 4 conversions for max_shift 15 rather than up to 16.
     uint8_t s = 0;
-    if (!sd_is_zero(x))
-        while (s < max_shift && sd_to_fixed(x, (int16_t)(s + 1)) < limit) ++s;
+    if (!sd_is_zero(x)) {
+        uint8_t low = 0, high = max_shift;  // the answer lies in [low, high]
+        while (low < high) {
+            const uint8_t mid = (uint8_t)((low + high + 1) >> 1);
+            if (sd_to_fixed(x, mid) < limit) low = mid;
+            else high = (uint8_t)(mid - 1);
+        }
+        s = low;
+    }
     const int32_t m = sd_to_fixed(x, s);
     if (m >= limit) return false;
     mantissa = m;

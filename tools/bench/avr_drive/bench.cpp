@@ -3,9 +3,8 @@
 // tools/bench/avr_drive.py from one scenario of tests/vectors/drive_ticks.json)
 // holds the scenario's settings, parameters, gains, its commands as a
 // function apply_events(brain, tick), and per control tick the encoder deltas.
-// Timed with Timer1 at clk/1, the empty measurement's cost subtracted (a tick
-// is far below 65,536 cycles; the configuration, longer, counts Timer1's
-// overflows too):
+// Timed with Timer1 at clk/1 and its wraps (cycles.h), the empty measurement's
+// cost subtracted:
 //   "T cycles"   one DriveBrain::tick
 //   "C cycles"   one DriveBrain::configure (the SET_PARAMS path, soft doubles)
 //   "G cycles"   one DriveBrain::set_gains
@@ -17,6 +16,7 @@
 #include "../../../firmware_arduino/alex/src/drive_brain.h"
 #include "bench_data.h"
 #include "avr_uart.h"
+#include "cycles.h"
 
 using namespace alex_uno;
 
@@ -28,37 +28,23 @@ __attribute__((noinline)) void tick(uint32_t now, int32_t left, int32_t right) {
     brain_ptr->tick(now, left, right);
 }
 
-// A 32-bit cycle count from Timer1 and its overflow flag (polled: interrupts off).
-static uint32_t overflows;
-static inline uint32_t cycles_now() {
-    const uint16_t t = TCNT1;
-    if (TIFR1 & _BV(TOV1)) {
-        TIFR1 = _BV(TOV1);
-        ++overflows;
-        return (overflows << 16) | TCNT1;
-    }
-    return (overflows << 16) | t;
-}
-
 int main() {
     uart_init();
-    TCCR1A = 0;
-    TCCR1B = _BV(CS10);
-    cli();
+    cycles_init();
     static DriveBrain brain(bench_settings());
     brain_ptr = &brain;
-    uint16_t t0 = TCNT1;
-    uint16_t t1 = TCNT1;
-    const uint16_t empty = t1 - t0;
+    uint32_t t0 = cycles_now();
+    uint32_t t1 = cycles_now();
+    const uint32_t empty = t1 - t0;
     // configuration: long, so counted in 32 bits
-    uint32_t c0 = cycles_now();
+    t0 = cycles_now();
     const bool configured = brain.configure(bench_params());
-    uint32_t c1 = cycles_now();
-    line('C', c1 - c0);
-    c0 = cycles_now();
+    t1 = cycles_now();
+    line('C', t1 - t0 - empty);
+    t0 = cycles_now();
     const bool gains_set = brain.set_gains(bench_gains());
-    c1 = cycles_now();
-    line('G', c1 - c0);
+    t1 = cycles_now();
+    line('G', t1 - t0 - empty);
     uint32_t hash = configured && gains_set ? 1 : 0;
     int32_t left = 0, right = 0;
     for (uint16_t k = 0; k < N_TICKS; ++k) {
@@ -66,10 +52,10 @@ int main() {
         left += (int8_t)pgm_read_byte(&LEFT_DELTA[k]);
         right += (int8_t)pgm_read_byte(&RIGHT_DELTA[k]);
         const uint32_t now = FIRST_MS + (uint32_t)k * CONTROL_PERIOD_MS;
-        t0 = TCNT1;
+        t0 = cycles_now();
         tick(now, left, right);
-        t1 = TCNT1;
-        line('T', (uint16_t)(t1 - t0 - empty));
+        t1 = cycles_now();
+        line('T', t1 - t0 - empty);
         hash = mix(hash, brain.state);
         hash = mix(hash, (uint32_t)(int32_t)brain.left_pwm);
         hash = mix(hash, (uint32_t)(int32_t)brain.right_pwm);
@@ -80,6 +66,7 @@ int main() {
     line('H', hash);
     put('E'); put('\n');
     while (!(UCSR0A & _BV(TXC0))) {}
+    cli();  // simavr ends the run at a sleep that no interrupt can end
     sleep_enable();
     sleep_cpu();
     return 0;

@@ -17,6 +17,7 @@
 #include "../../../firmware_arduino/alex/src/robot.h"
 #include "robot_data.h"
 #include "avr_uart.h"
+#include "cycles.h"
 
 using namespace alex_uno;
 
@@ -59,10 +60,9 @@ __attribute__((noinline)) void robot_receive(const uint8_t *data, uint8_t n, uin
 
 int main() {
     uart_init();
-    TCCR1A = 0;
-    TCCR1B = _BV(CS10);
-    uint16_t t0 = TCNT1, t1 = TCNT1;
-    const uint16_t empty = t1 - t0;
+    cycles_init();
+    uint32_t t0 = cycles_now(), t1 = cycles_now();
+    const uint32_t empty = t1 - t0;
     int32_t left = 0, right = 0;
     uint16_t next = 0;
     uint8_t frame[MAX_FRAME_BYTES + 1];
@@ -72,19 +72,19 @@ int main() {
             const uint16_t start = pgm_read_word(&SEND_START[next]);
             const uint8_t n = (uint8_t)(pgm_read_word(&SEND_START[next + 1]) - start);
             for (uint8_t i = 0; i < n; ++i) frame[i] = pgm_read_byte(&SEND_BYTES[start + i]);
-            t0 = TCNT1;
+            t0 = cycles_now();
             robot_receive(frame, n, now);
-            t1 = TCNT1;
-            line('R', (uint16_t)(t1 - t0 - empty));
+            t1 = cycles_now();
+            line('R', t1 - t0 - empty);
             ++next;
         }
         // wheels that follow the PWM: a tick a millisecond beyond the deadband
         if (robot.left_pwm() > 40 || robot.left_pwm() < -40) left += robot.left_pwm() > 0 ? 1 : -1;
         if (robot.right_pwm() > 40 || robot.right_pwm() < -40) right += robot.right_pwm() > 0 ? 1 : -1;
-        t0 = TCNT1;
+        t0 = cycles_now();
         robot_tick(now, left, right);
-        t1 = TCNT1;
-        if (robot.ticked()) line('K', (uint16_t)(t1 - t0 - empty));
+        t1 = cycles_now();
+        if (robot.ticked()) line('K', t1 - t0 - empty);
     }
     uint8_t *p = &__heap_start;
     while (p <= (uint8_t *)RAMEND && *p == PAINT) ++p;
@@ -92,6 +92,7 @@ int main() {
     line('O', sink.hash);
     put('E'); put('\n');
     while (!(UCSR0A & _BV(TXC0))) {}
+    cli();  // simavr ends the run at a sleep that no interrupt can end
     sleep_enable();
     sleep_cpu();
     return 0;
