@@ -29,7 +29,7 @@ ALEX_CONFIG_CODE DriveParams default_params() {
     return p;
 }
 
-static inline DriveParams params_from_wire(const uint8_t *p) {
+ALEX_CONFIG_CODE DriveParams params_from_wire(const uint8_t *p) {
     DriveParams r;
     r.wheel_diameter_um = get_le32(p);
     r.track_um = get_le32(p + 4);
@@ -39,7 +39,7 @@ static inline DriveParams params_from_wire(const uint8_t *p) {
     return r;
 }
 
-static inline void params_to_wire(const DriveParams &r, uint8_t *p) {
+ALEX_CONFIG_CODE void params_to_wire(const DriveParams &r, uint8_t *p) {
     put_le32(p, r.wheel_diameter_um);
     put_le32(p + 4, r.track_um);
     put_le16(p + 8, r.ticks_per_rev);
@@ -77,7 +77,7 @@ ALEX_CONFIG_CODE Gains default_gains() {
     return g;
 }
 
-static inline Gains gains_from_wire(const uint8_t *p) {
+ALEX_CONFIG_CODE Gains gains_from_wire(const uint8_t *p) {
     Gains g;
     for (uint8_t i = 0; i < 6; ++i) g.pid_q16[i] = (int32_t)get_le32(p + 4 * i);
     g.fuzzy = p[24];
@@ -87,7 +87,7 @@ static inline Gains gains_from_wire(const uint8_t *p) {
     return g;
 }
 
-static inline void gains_to_wire(const Gains &g, uint8_t *p) {
+ALEX_CONFIG_CODE void gains_to_wire(const Gains &g, uint8_t *p) {
     for (uint8_t i = 0; i < 6; ++i) put_le32(p + 4 * i, (uint32_t)g.pid_q16[i]);
     p[24] = g.fuzzy;
     put_le32(p + 25, (uint32_t)g.ke_q16);

@@ -64,14 +64,14 @@ int main() {
     uint32_t t0 = cycles_now(), t1 = cycles_now();
     const uint32_t empty = t1 - t0;
     int32_t left = 0, right = 0;
-    uint16_t next = 0;
+    uint16_t next = 0, start = 0;
     uint8_t frame[MAX_FRAME_BYTES + 1];
     for (uint32_t now = 0; now < SESSION_MS; ++now) {
         if (now == RESET_MS) robot.power_on(now);  // a reset: the EEPROM keeps what SAVE wrote
-        while (next < N_SENDS && pgm_read_dword(&SEND_AT_MS[next]) == now) {
-            const uint16_t start = pgm_read_word(&SEND_START[next]);
-            const uint8_t n = (uint8_t)(pgm_read_word(&SEND_START[next + 1]) - start);
+        while (next < N_SENDS && pgm_read_word(&SEND_AT_MS[next]) == now) {
+            const uint8_t n = pgm_read_byte(&SEND_LENGTH[next]);
             for (uint8_t i = 0; i < n; ++i) frame[i] = pgm_read_byte(&SEND_BYTES[start + i]);
+            start = (uint16_t)(start + n);
             t0 = cycles_now();
             robot_receive(frame, n, now);
             t1 = cycles_now();
