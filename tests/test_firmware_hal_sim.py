@@ -16,7 +16,7 @@ registers as a board would be:
     (A leads B: +1 per edge of A), as TELEMETRY reports them;
   * the millisecond clock is exact (Timer2): TELEMETRY's time_ms follows the
     cycle counter, and control ticks come every 160,000 cycles;
-  * the watchdog is armed with WDTO_120MS, and no valid command keeps the
+  * the watchdog is armed with WDTO_60MS, and no valid command keeps the
     loop from it for that long (each is answered, the board never resets).
 """
 import struct
@@ -32,7 +32,8 @@ from shared.protocol import messages as m
 CYCLES_PER_MS = 16000
 WDTCSR = 0x60
 WDT_BITS = 0x2F            # WDP3, WDE, WDP2..0
-WDTO_120MS_ARMED = 0x08 | 0x03   # WDE, WDP1 | WDP0
+WDTO_60MS_ARMED = 0x08 | 0x02    # WDE, WDP1
+WATCHDOG_MS = 64                 # WDTO_60MS: 8K cycles of 128 kHz
 
 
 @pytest.fixture(scope="module")
@@ -215,7 +216,7 @@ def test_the_clock_is_exact_and_the_watchdog_armed(elf, UnoSim):
         assert len(periods) >= 95
         assert periods[len(periods) // 2] == 10 * CYCLES_PER_MS, periods
         assert all(abs(p - 10 * CYCLES_PER_MS) < CYCLES_PER_MS for p in periods), periods
-        assert sim.read_int(WDTCSR, 1) & WDT_BITS == WDTO_120MS_ARMED
+        assert sim.read_int(WDTCSR, 1) & WDT_BITS == WDTO_60MS_ARMED
 
 
 def test_no_command_outlasts_the_watchdog(elf, UnoSim):
@@ -244,4 +245,4 @@ def test_no_command_outlasts_the_watchdog(elf, UnoSim):
             replies = [f[3] for f in link.frames[answered:] if f[1] == m.REPLY and f[2] == link.seq]
             assert replies and replies[0] != m.BY_NAME["NACK"].msg_id, (name, replies)
         print("\nlongest gap between loop passes: %.1f ms (%s)" % max(worst))
-        assert max(worst)[0] < 128 * 0.75, worst
+        assert max(worst)[0] < WATCHDOG_MS * 0.75, worst
