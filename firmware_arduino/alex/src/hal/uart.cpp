@@ -11,7 +11,7 @@ static_assert((UART_RING_BYTES & MASK) == 0, "the ring size must be a power of t
 // loads and stores are atomic on the AVR, so neither side needs a lock.
 static uint8_t rx_ring[UART_RING_BYTES];
 static volatile uint8_t rx_head;   // written by the RX ISR
-static volatile uint8_t rx_tail;   // written by uart_read
+static volatile uint8_t rx_tail;   // written by uart_consume
 static uint8_t tx_ring[UART_RING_BYTES];
 static volatile uint8_t tx_head;   // written by uart_write
 static volatile uint8_t tx_tail;   // written by the UDRE ISR
