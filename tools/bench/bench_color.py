@@ -194,14 +194,13 @@ def confusion_section(out, result, title):
                                                       for c in columns)))
 
 
-def oracle(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 7),
-           victim_veto=VICTIM_VETO, periods_table_us=None):
-    """The best any classifier can do on these samples: the Bayes classifier
-    that knows the model (its law, the priors of distance, gain and stray
-    light, the noise) exactly, by the joint likelihood of a sample's readings
-    integrated over a grid of poses. Returns (its score, with no "unknown":
-    the Bayes limit of accuracy; its score under the default classifier's
-    victim veto: the limit of what that rule can reach). Needs numpy.
+def oracle_posteriors(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 7),
+                      periods_table_us=None):
+    """The exact posteriors P(colour | readings) of every sample, equal priors:
+    what a classifier that knows the model (its law, the priors of distance,
+    gain and stray light, the noise) believes, by the joint likelihood of a
+    sample's readings integrated over a grid of poses. A numpy array, one row
+    per sample, one column per colour of COLORS. Needs numpy.
     The grid (distance x gain x stray) is converged: on 2,100 samples of the
     disc law, 121 x 65 x 21 poses give the same accuracy within 0.05 %."""
     import numpy as np
@@ -222,8 +221,7 @@ def oracle(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 7),
     readings = len(samples[0][1])
     x = np.array([np.log(np.array([r[:3] for r in rs])).mean(0) for _, rs in samples])
     scale = 0.5 * readings / noise ** 2                       # the mean of n readings: sigma^2 / n
-    victims = [COLORS.index(v) for v in VICTIMS]
-    pairs, vetoed = [], []
+    out = []
     for start in range(0, len(x), 50):
         chunk = x[start:start + 50]
         d2 = (chunk ** 2).sum(-1)[:, None] - 2 * chunk @ flat.T + mean_norm2[None]
@@ -231,15 +229,114 @@ def oracle(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 7),
         top = exponent.max(-1, keepdims=True)
         log_likelihood = top[..., 0] + np.log(np.exp(exponent - top).mean(-1))
         shares = np.exp(log_likelihood - log_likelihood.max(1, keepdims=True))
-        shares /= shares.sum(1, keepdims=True)
-        for i, k in enumerate(shares.argmax(1)):
-            color, guess = samples[start + i][0], COLORS[k]
-            pairs.append((color, guess))
-            # the same victim veto as the default classifier's
-            if guess not in VICTIMS and shares[i, victims].max() >= victim_veto:
-                guess = UNKNOWN
-            vetoed.append((color, guess))
+        out.append(shares / shares.sum(1, keepdims=True))
+    return np.concatenate(out)
+
+
+def oracle(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 7),
+           victim_veto=VICTIM_VETO, periods_table_us=None, posteriors=None):
+    """The best any classifier can do on these samples, without a victim
+    constraint: the Bayes classifier on the exact posteriors
+    (oracle_posteriors). Returns (its score, with no "unknown": the Bayes
+    limit of accuracy; its score under a victim veto of `victim_veto` on the
+    exact posteriors: a distractor is not called while a victim keeps that
+    share). The limit under the victims' own row is constrained_curve's."""
+    if posteriors is None:
+        posteriors = oracle_posteriors(law, samples, noise, stray_max, grid, periods_table_us)
+    victims = [COLORS.index(v) for v in VICTIMS]
+    pairs, vetoed = [], []
+    for i, k in enumerate(posteriors.argmax(1)):
+        color, guess = samples[i][0], COLORS[k]
+        pairs.append((color, guess))
+        if guess not in VICTIMS and posteriors[i, victims].max() >= victim_veto:
+            guess = UNKNOWN
+        vetoed.append((color, guess))
     return score(pairs), score(vetoed)
+
+
+LABELS = COLORS + (UNKNOWN,)
+
+
+def label_risks(posteriors):
+    """Per sample and per answer (COLORS, then UNKNOWN), under the exact
+    posteriors: (P(the answer is right), P(a victim is called another known
+    colour), P(a distractor is called a victim)). "unknown" is never right
+    and risks nothing."""
+    import numpy as np
+    n, k = posteriors.shape
+    is_victim = np.array([c in VICTIMS for c in COLORS])
+    victim_mass = posteriors[:, is_victim].sum(1, keepdims=True)
+    right = np.zeros((n, k + 1))
+    right[:, :k] = posteriors
+    lost = np.zeros((n, k + 1))
+    # a known answer gives away every victim it is not
+    lost[:, :k] = victim_mass - posteriors * is_victim[None, :]
+    false = np.zeros((n, k + 1))
+    false[:, :k] = (1.0 - victim_mass) * is_victim[None, :]
+    return right, lost, false
+
+
+def constrained_answers(risks, lambda_v, lambda_f=0.0):
+    """The answer (an index into LABELS) per sample that maximises
+    P(right) - lambda_v P(victim lost) - lambda_f P(false victim): the
+    Lagrangian (Neyman-Pearson) rule. On exact posteriors no rule with the
+    same expected victim and false-victim losses has a higher expected
+    accuracy. Ties go to the first label (a colour before "unknown")."""
+    right, lost, false = risks
+    return (right - lambda_v * lost - lambda_f * false).argmax(1)
+
+
+def expected_measures(risks, answers, n_victims, n_distractors):
+    """(expected accuracy, expected victims -> known per victim, expected false
+    victims per distractor) of answers (indices into LABELS), under the exact
+    posteriors: the figures a rule reaches on average over the noise, given
+    the samples' poses, without the luck of one draw."""
+    import numpy as np
+    right, lost, false = risks
+    rows = np.arange(len(answers))
+    return (right[rows, answers].sum() / len(answers), lost[rows, answers].sum() / n_victims,
+            false[rows, answers].sum() / n_distractors)
+
+
+LAMBDAS = (0.0,) + tuple(10 ** (k / 8.0) for k in range(-16, 57))   # 0, then 0.01 .. 1e7
+FALSE_VICTIM_TARGET = 0.005
+
+
+def constrained_curve(risks, n_victims, n_distractors, lambdas=LAMBDAS,
+                      false_target=FALSE_VICTIM_TARGET):
+    """[(lambda_v, lambda_f, accuracy, victim loss, false victims)] (expected
+    values: per sample, per victim, per distractor) of the Lagrangian rule
+    at each lambda_v, with the smallest lambda_f of `lambdas` that keeps
+    expected false victims within false_target: accuracy against victim
+    risk, at its best."""
+    curve = []
+    for lambda_v in lambdas:
+        for lambda_f in lambdas:
+            answers = constrained_answers(risks, lambda_v, lambda_f)
+            a, l, f = expected_measures(risks, answers, n_victims, n_distractors)
+            if f <= false_target:
+                curve.append((lambda_v, lambda_f, a, l, f))
+                break
+    return curve
+
+
+def constrained_limit(curve, victim_rate, n_victims, n_distractors,
+                      false_target=FALSE_VICTIM_TARGET):
+    """(reached, bound) at an expected victim loss of at most victim_rate (per
+    victim) and false victims of at most false_target (per distractor): the
+    best accuracy of a rule on the curve within them (reached by that rule),
+    and the Lagrangian bound that no rule within them can exceed. The rule
+    at (lambda_v, lambda_f) maximises the sum over samples of P(right) -
+    lambda_v P(lost) - lambda_f P(false), so any rule R within the limits has
+    N A_R <= N A + lambda_v (n_victims victim_rate - n_victims L)
+    + lambda_f (n_distractors false_target - n_distractors F); the bound is
+    the least of these over the curve."""
+    n = float(n_victims + n_distractors)
+    reached = max([a for _, _, a, l, _ in curve if l <= victim_rate] or [0.0])
+    bound = min(a + (lambda_v * n_victims * (victim_rate - l)
+                     + lambda_f * n_distractors * (false_target - f)) / n
+                for lambda_v, lambda_f, a, l, f in curve)
+    return reached, bound
 
 
 def target_marks(result, accuracy_target):
