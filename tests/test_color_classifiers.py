@@ -138,39 +138,44 @@ def test_unknown_when_two_colours_tie():
 
 
 def test_a_victim_is_never_ruled_out_while_it_still_fires():
-    from shared.color.default_classifier import VICTIM_VETO
+    """From the orange card towards the red one: orange is called only when
+    it is VICTIM_COST times likelier than red, red only when its share beats
+    FALSE_VICTIM_COST times orange's; in between the answer is "unknown"."""
+    from shared.color.default_classifier import FALSE_VICTIM_COST, VICTIM_COST
     classifier = make_classifier("default")
     orange = periods_to_hz(TAB41_PERIODS_US["orange"][0])
     red = periods_to_hz(TAB41_PERIODS_US["red"][0])
-    vetoed = called_orange = 0
-    for step in range(81):       # from the orange card towards the red one
+    answers = set()
+    for step in range(81):
         t = step / 80
         hz = [o ** (1 - t) * r ** t for o, r in zip(orange, red)]
         memberships, shares = classifier.memberships_and_shares(*hz)
         result = classifier.classify_hz(*hz)
         assert result.color in ("orange", "red", UNKNOWN)
         assert sum(shares.values()) == pytest.approx(1.0)
-        if shares["orange"] > shares["red"] >= VICTIM_VETO:
+        answers.add(result.color)
+        if shares["orange"] > shares["red"] and shares["red"] * VICTIM_COST >= shares["orange"]:
             assert result.color == UNKNOWN          # red still explains it: not ruled out
-            vetoed += 1
         if result.color == "orange":
-            assert shares["red"] < VICTIM_VETO
-            called_orange += 1
-    assert vetoed > 0 and called_orange > 0
+            assert shares["orange"] > VICTIM_COST * (shares["red"] + shares["green"])
+        if result.color == "red":
+            assert shares["red"] > FALSE_VICTIM_COST * (1.0 - shares["red"] - shares["green"])
+    assert answers == {"orange", UNKNOWN, "red"}
 
 
 def test_a_dim_purple_and_a_lit_black_are_told_apart_by_how_likely_they_are():
     """Where the fuzzy sets of black and purple overlap, the likelihood learnt
     from the table decides: black's own readings at their brightest, and
     purple's far reading under the dimmest tolerated lamp, are both possible
-    for either colour but far likelier for their own."""
+    for either colour but far likelier for their own (the sensor model's
+    exact posteriors, on a fine grid of poses: 0.94 and 0.83)."""
     classifier = make_classifier("default")
     black_lit = [1.35 * f for f in periods_to_hz(TAB41_PERIODS_US["black"][1])]
     purple_dim = [0.65 * f for f in periods_to_hz(TAB41_PERIODS_US["purple"][0])]
     for hz, colour in ((black_lit, "black"), (purple_dim, "purple")):
         memberships, shares = classifier.memberships_and_shares(*hz)
         assert classifier.classify_hz(*hz).color == colour
-        assert shares[colour] > 0.9
+        assert shares[colour] > 0.8
 
 
 def bench():
@@ -302,14 +307,109 @@ def test_same_answers_under_micropython(micropython):
 def test_the_bayes_oracle_is_the_limit_of_the_default_classifier():
     """The benchmark's oracle knows the model exactly and never answers
     "unknown": on a small sample of two laws it is at least as accurate as
-    the default classifier, and the veto can only take victims' losses away."""
+    the default classifier."""
     pytest.importorskip("numpy")
     bench_color = bench()
     classifier = make_classifier("default")
     for index, law in enumerate(("offset-square", "square-stray")):
         samples = bench_color.family_samples(30, 600 + index, law=law)
-        limit, vetoed = bench_color.oracle(law, samples, grid=(13, 9, 5))
+        limit = bench_color.oracle(law, samples, grid=(13, 9, 5))
         ours = bench_color.evaluate(classifier, samples)
         assert limit["accuracy"] >= ours["accuracy"]
-        assert vetoed["victim_as_known"] <= limit["victim_as_known"]
         assert limit["unknown"] == 0
+
+
+def small_oracle(law="offset-square", seed=610, per_color=30, readings=1):
+    bench_color = bench()
+    samples = bench_color.family_samples(per_color, seed, law=law, readings=readings)
+    posteriors = bench_color.oracle_posteriors(law, samples, grid=(13, 9, 5))
+    n_victims, n_distractors = bench_color.victim_counts(samples)
+    return bench_color, samples, posteriors, bench_color.label_risks(posteriors), n_victims, \
+        n_distractors
+
+
+def test_the_constrained_optimum_without_costs_is_the_plain_bayes_limit():
+    pytest.importorskip("numpy")
+    bench_color, samples, posteriors, risks, n_victims, n_distractors = small_oracle()
+    answers = bench_color.constrained_answers(risks, 0.0, 0.0)
+    assert list(answers) == list(posteriors.argmax(1))
+    plain = bench_color.oracle("offset-square", samples, posteriors=posteriors)
+    assert bench_color.score([(c, bench_color.LABELS[k]) for (c, _), k in
+                              zip(samples, answers)])["accuracy"] == plain["accuracy"]
+    accuracy, lost, false = bench_color.expected_measures(risks, answers, n_victims, n_distractors)
+    assert accuracy == pytest.approx(posteriors.max(1).mean())
+    curve = bench_color.constrained_curve(risks, n_victims, n_distractors)
+    assert curve[0][0] == 0.0 and curve[0][2] == pytest.approx(accuracy)
+
+
+def test_the_constrained_optimum_falls_as_victims_cost_more():
+    """Expected accuracy and expected victims lost never rise with lambda_v
+    (lambda_f fixed), and the rule at a high enough cost gives none away."""
+    pytest.importorskip("numpy")
+    bench_color, samples, posteriors, risks, n_victims, n_distractors = small_oracle(readings=1)
+    for lambda_f in (0.0, 2.0):
+        previous = None
+        for lambda_v in bench_color.LAMBDAS:
+            now = bench_color.expected_measures(
+                risks, bench_color.constrained_answers(risks, lambda_v, lambda_f), n_victims,
+                n_distractors)
+            if previous is not None:
+                assert now[0] <= previous[0] + 1e-12
+                assert now[1] <= previous[1] + 1e-12
+            previous = now
+        assert previous[1] < 1e-6
+
+
+def test_no_rule_beats_the_constrained_optimum_at_its_own_risk():
+    """The Lagrangian rule maximises P(right) - lambda_v P(lost) - lambda_f
+    P(false) sample by sample, so no other answers (the default classifier's,
+    a victim veto on the same posteriors, answers at random) score more under
+    any lambda; and a rule's expected accuracy is within the limit's bound at
+    its own victim risk."""
+    np = pytest.importorskip("numpy")
+    bench_color, samples, posteriors, risks, n_victims, n_distractors = small_oracle(
+        law="exponential", seed=620)
+    classifier = make_classifier("default")
+    ours = bench_color.evaluate(classifier, samples)
+    victims = [COLORS.index(v) for v in VICTIMS]
+    veto = np.where(posteriors[:, victims].max(1) >= 0.001, len(COLORS), posteriors.argmax(1))
+    veto = np.where(np.isin(posteriors.argmax(1), victims), posteriors.argmax(1), veto)
+    rng = Rng(5)
+    others = {"default": np.array([bench_color.LABELS.index(a) for a in ours["answers"]]),
+              "veto": veto,
+              "random": np.array([rng.next_u32() % len(bench_color.LABELS) for _ in samples])}
+    right, lost, false = risks
+    rows = np.arange(len(samples))
+    for lambda_v in (0.0, 1.0, 30.0, 1000.0):
+        for lambda_f in (0.0, 2.0):
+            best = bench_color.constrained_answers(risks, lambda_v, lambda_f)
+            objective = (right - lambda_v * lost - lambda_f * false)[rows, best].sum()
+            for name, answers in others.items():
+                assert (right - lambda_v * lost - lambda_f * false)[rows, answers].sum() \
+                    <= objective + 1e-9, (name, lambda_v, lambda_f)
+    limit = bench_color.beside_limit(ours, posteriors, samples)
+    accuracy, victim_rate, false_rate = limit["expected"]
+    reached, bound = limit["limit"]
+    assert reached <= bound + 1e-12
+    if false_rate <= bench_color.FALSE_VICTIM_TARGET:
+        assert accuracy <= bound + 1e-12
+
+
+@pytest.mark.parametrize("readings", (1, 2))
+def test_no_victim_given_away_and_few_false_victims_on_a_seeded_sample(readings):
+    """The issue's rows on a fixed seeded sample of every law (not the
+    benchmark's or the tuning's seeds): no victim called another known
+    colour on any law, false victims within 0.5 % over the five (200
+    distractors of one law are too few to tell 0.5 % from 1 %)."""
+    bench_color = bench()
+    classifier = make_classifier("default")
+    false_victims = distractors = 0
+    for index, law in enumerate(LAW_NAMES):
+        samples = bench_color.family_samples(40, 700 + 10 * index + readings, law=law,
+                                             readings=readings)
+        r = bench_color.evaluate(classifier, samples)
+        assert r["victim_as_known"] == 0, law
+        false_victims += r["false_victims"]
+        distractors += bench_color.victim_counts(samples)[1]
+    assert distractors == 5 * 40 * 5
+    assert false_victims <= 0.005 * distractors

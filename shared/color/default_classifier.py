@@ -36,7 +36,10 @@ Fuzzy sets say what is possible, not how often. Where two sets overlap (a dim
 purple card at 8 cm looks like a lit black one), the choice is weighted by how
 likely the reading is for each colour: its likelihood, the weighted mean over
 the cloud and over the tolerated lighting, with the noise of NOISE_FRACTION
-per channel. That weight is learnt from the same table, and is what the
+per channel. The lamp's gain and the stray light are uniform and
+independent, so a card washed out by a lot of stray light is a card under a
+dim lamp (stray_poses): the likelihood knows how bright each point of the
+cloud can be. That weight is learnt from the same table, and is what the
 confidence reports (the winner's share of the likelihood of all colours,
 equal priors).
 
@@ -46,12 +49,13 @@ depends only on their per-channel geometric mean, with the noise's variance
 divided by their number. That is what `alex color classify` does with a
 line's "readings", and what the colour service does with its readings.
 
-The answer is the likeliest colour among those that fit. It is "unknown"
-when it does not fit (its degree < MIN_FIRING), when two colours tie, when
-a distractor wins while a victim still has a share of VICTIM_VETO or more,
-or when a victim wins with less than VICTIM_MIN_SHARE: a rescue robot must
-not guess, a missed victim costs more than a second look, and a false one
-sends it to rescue a distractor.
+The answer is the Bayes decision under the costs of a rescue robot's two
+mistakes (decide): the colour, or "unknown", with the largest share less
+VICTIM_COST times the share of the victims it would give away, less
+FALSE_VICTIM_COST times the distractors' share if it is a victim. A missed
+victim costs more than a second look, and a false one sends the robot to
+rescue a distractor. It is also "unknown" when the winner does not fit (its
+degree < MIN_FIRING) and when two colours tie.
 """
 import math
 
@@ -77,32 +81,32 @@ DISTANCE_STEPS = 24           # path resolution over the recorded distances
 MIN_FIRING = 0.3
 # The noise the likelihood assumes: the issue's 3 % per channel per reading.
 NOISE_FRACTION = 0.03
-# A distractor is not called while a victim keeps this share of the likelihood.
-# `bench_color.py --veto-sweep` measures the trade-off over the five laws with
-# stray light, on samples apart from the benchmark's (seeds from 100): two
-# fused readings lost no victim up to 0.5 %, one reading lost one in 3,000 at
-# every value from 0.05 % to 0.5 % (a 4-sigma noise draw that the exact Bayes
-# classifier also gives away). On 21,000 more victims (seeds 200-204) one
-# reading lost 5 at 0.1 %, 8 at 0.3 % and 13 at 0.5 %. The smaller veto costs
-# accuracy (distractors held back as "unknown", mostly orange cards that a
-# red one with stray light could explain): a missed victim costs more.
-VICTIM_VETO = 0.001
-# A victim is called only when it keeps this share of the likelihood: a
-# false victim sends the robot to rescue a distractor. Over the law family
-# (seeds 500-504, 21,000 samples) 0.8 held back 34 of 51 false victims for
-# 69 of 5,942 true ones (answered "unknown": look again).
-VICTIM_MIN_SHARE = 0.8
+# What each mistake costs against one right answer, for decide()'s Bayes rule:
+# a victim called another known colour (the robot leaves it) VICTIM_COST, a
+# distractor called a victim (it goes to rescue a cone) FALSE_VICTIM_COST.
+# So a distractor is called only when it is 1000 times likelier than every
+# victim together, and a victim only when its share beats twice the
+# distractors'. `bench_color.py --cost-sweep` measures the trade-off over the
+# five laws with stray light, on samples apart from the benchmark's (seeds
+# from 100); the benchmark's constrained optimum puts it beside the best any
+# rule can do at the same risk. 1000 gives an expected 0.008 % of victims
+# away on one reading (2 of 6,000 on seeds 100 and 200, both cards that the
+# exact Bayes classifier, knowing the law, also puts at 99.9 % orange); 2
+# uses some of the 0.5 % budget of false victims (about 0.2 % expected).
+VICTIM_COST = 1000.0
+FALSE_VICTIM_COST = 2.0
 TIE_SHARE = 1e-9              # shares this close are a tie: two names for one card
 # Stray light the sets tolerate: up to 5 % of the white reference's level on
 # every channel (light that reaches the photodiodes without the card's
 # colour: the LED's glare off the lens, a lit maze), on STRAY_STEPS steps.
 STRAY_MAX = 0.05
-STRAY_STEPS = 12
+STRAY_STEPS = 8
 # Cloud points closer than this are merged: one noise sigma (log2 units) in
 # chromaticity, two of g's (the lighting's spread blurs brightness anyway).
 # Half these sizes gives the same answers on the benchmark at 3x the cost.
 CELL_LOG2 = NOISE_FRACTION / LN2
 CELL_LOG2_W = 2.0 * CELL_LOG2 / math.sqrt(3.0)
+CELL_GAIN_TOP = 0.1
 # Beyond this chromaticity distance from a cloud's box a colour has degree 0
 # and a share below 1e-14: it is not evaluated at all.
 FAR_CHROMA = 0.4
@@ -112,16 +116,12 @@ NO_WEIGHT = -1e6              # log weight of a point that counts for the degree
 
 SQRT_2_3 = math.sqrt(2.0 / 3.0)
 SQRT_1_2 = math.sqrt(0.5)
+LOG_HALF = math.log(0.5)
 LOG2_GAIN_LOW = math.log(LIGHT_GAIN_LOW) / LN2
 LOG2_GAIN_HIGH = math.log(LIGHT_GAIN_HIGH) / LN2
 SIGMA_LOG2 = NOISE_FRACTION / LN2                # per-channel noise in log2 units
 HALF_INV_VAR = 0.5 / (SIGMA_LOG2 * SIGMA_LOG2)
 # g, the mean of three channels' logs, has 1/sqrt(3) of one channel's noise
-HALF_INV_VAR_W = 1.5 / (SIGMA_LOG2 * SIGMA_LOG2)
-# gain uniform in LOW..HIGH: log2(gain) has density ln2 * 2**o / (HIGH - LOW)
-LOG_GAIN_DENSITY_0 = math.log(LN2 / (LIGHT_GAIN_HIGH - LIGHT_GAIN_LOW))
-LOG_DENSITY_LOW = LOG_GAIN_DENSITY_0 + LOG2_GAIN_LOW * LN2
-LOG_DENSITY_HIGH = LOG_GAIN_DENSITY_0 + LOG2_GAIN_HIGH * LN2
 CHROMA_RADIUS_2 = CHROMA_RADIUS * CHROMA_RADIUS
 
 
@@ -198,26 +198,55 @@ def levels_by_brightness(levels):
     return out
 
 
-def stray_weights(stray_max=STRAY_MAX, steps=None):
-    """[(s, weight)]: stray light s relative to the lit card (stray / gain) on
-    an even grid over 0..stray_max / LIGHT_GAIN_LOW, weighted by how likely it
-    is with stray uniform in 0..stray_max and gain uniform in the tolerated
-    lighting (a high s needs a dim lamp). steps: STRAY_STEPS by default."""
+def stray_poses(stray_max=STRAY_MAX, steps=None):
+    """[(s, weight, log2 of the highest gain)]: stray light s relative to the
+    lit card (stray / gain) on an even grid over 0..stray_max / LIGHT_GAIN_LOW
+    (trapezoid weights), with the brightest lamp that allows it: stray is
+    uniform in 0..stray_max and gain in the tolerated lighting, so a high s
+    needs a dim lamp (gain <= stray_max / s). A card washed out by stray light
+    is a dim card: seen brighter, it is not that card. steps: STRAY_STEPS by
+    default. Without stray light, [(0, 1, log2 LIGHT_GAIN_HIGH)]."""
     steps = steps or STRAY_STEPS
     if not stray_max > 0:
-        return [(0.0, 1.0)]
+        return [(0.0, 1.0, LOG2_GAIN_HIGH)]
     top = stray_max / LIGHT_GAIN_LOW
     out = []
     for k in range(steps + 1):
         s = top * k / steps
-        # density of s = stray / gain: integral of gain / stray_max over the gains that allow it
         high = LIGHT_GAIN_HIGH if s * LIGHT_GAIN_HIGH <= stray_max else stray_max / s
-        weight = (high * high - LIGHT_GAIN_LOW * LIGHT_GAIN_LOW) / 2.0
-        if k in (0, steps):
-            weight *= 0.5               # trapezoid ends
-        if weight > 0:
-            out.append((s, weight))
+        if high > LIGHT_GAIN_LOW:       # the last step allows no lamp at all
+            out.append((s, 0.5 if k in (0, steps) else 1.0, math.log(high) / LN2))
     return out
+
+
+def log_erfc(x):
+    """log(erfc(x)) for x >= 0, without underflow (Numerical Recipes' erfcc,
+    fractional error < 1.2e-7): the same on CPython and MicroPython, which
+    may have no math.erfc."""
+    t = 1.0 / (1.0 + 0.5 * x)
+    return math.log(t) - x * x - 1.26551223 + t * (1.00002368 + t * (0.37409196 + t * (
+        0.09678418 + t * (-0.18628806 + t * (0.27886807 + t * (-1.13520398 + t * (
+            1.48851587 + t * (-0.82215223 + t * 0.17087277))))))))
+
+
+def log_normal_interval(a, b):
+    """log(Phi(b) - Phi(a)) for a < b: the chance that a standard normal
+    lands in [a, b], accurate far out in either tail."""
+    if b < 0.0:                         # both in the lower tail: the mirror image
+        a, b = -b, -a
+    if a > 0.0:                         # both in the upper tail: Q(a) - Q(b)
+        la = log_erfc(a * SQRT_1_2)
+        # Q(b) / Q(a) < exp(-(b^2 - a^2) / 2): beyond e^-30, nothing to take off
+        if (b - a) * (b + a) < 60.0:
+            difference = 1.0 - math.exp(log_erfc(b * SQRT_1_2) - la)
+            la += math.log(difference) if difference > 0.0 else -745.0
+        return LOG_HALF + la
+    outside = 0.0
+    if b < 8.0:
+        outside += math.exp(log_erfc(b * SQRT_1_2))
+    if a > -8.0:
+        outside += math.exp(log_erfc(-a * SQRT_1_2))
+    return math.log(1.0 - 0.5 * outside) if outside < 2.0 else -745.0
 
 
 def law_weights(tables_samples, references, laws=LAW_NAMES):
@@ -263,41 +292,50 @@ class ColorSet:
             paths = [(levels_by_brightness([normalise(hz, references) for _, hz in samples]), 1.0)]
         else:
             paths = [(levels_by_distance(knots, law), weight) for law, weight in laws]
-        strays = stray_weights(stray_max)
+        strays = stray_poses(stray_max)
+        # Without stray light the lamp's gain is uniform: log2(gain) has a
+        # density growing as gain; with it, (s, log2 gain) has one growing as
+        # gain^2 (s = stray / gain stretches by gain) up to the s's own ceiling.
+        self.gain_power = 2 if stray_max > 0 else 1
+        self.log_gain_density = math.log(LN2 / ((LIGHT_GAIN_HIGH - LIGHT_GAIN_LOW)
+                                                * (stray_max if stray_max > 0 else 1.0)))
         # Points closer than CELL (in noise sigmas) are merged, their weights added:
         # the laws agree near the recorded readings, and this keeps the cloud small.
         cells = {}
         for path, law_weight in paths:
             for levels in path:
-                for s, stray_weight in strays:
+                for s, stray_weight, gain_top in strays:
                     weight = law_weight * stray_weight
                     lit = [levels[0] + s, levels[1] + s, levels[2] + s]
                     u, v, w, g = _levels_features(lit)
                     p, q = noise_plane(u, v)
                     key = (int(math.floor(p / CELL_LOG2)), int(math.floor(q / CELL_LOG2)),
-                           int(math.floor(g / CELL_LOG2_W)))
+                           int(math.floor(g / CELL_LOG2_W)), int(math.floor(gain_top / CELL_GAIN_TOP)))
                     cell = cells.get(key)
                     if cell is None:
-                        cells[key] = [p * weight, q * weight, w * weight, g * weight, weight]
+                        cells[key] = [p * weight, q * weight, w * weight, g * weight, weight,
+                                      gain_top * weight]
                     else:
                         cell[0] += p * weight
                         cell[1] += q * weight
                         cell[2] += w * weight
                         cell[3] += g * weight
                         cell[4] += weight
+                        cell[5] += gain_top * weight
         total = sum(c[4] for c in cells.values())
-        # (p, q, w, g, log weight): chromaticity in the noise's own plane, both brightnesses
+        # (p, q, w, g, log weight, log2 of the highest gain): chromaticity in the
+        # noise's own plane, both brightnesses, and how bright a lamp may show it
         self.points = []
         for key in sorted(cells):
-            p, q, w, g, weight = cells[key]
+            p, q, w, g, weight, gain_top = cells[key]
             self.points.append((p / weight, q / weight, w / weight, g / weight,
-                                math.log(weight / total)))
+                                math.log(weight / total), gain_top / weight))
         # The recorded readings themselves, unmerged, for the degree only (a
         # weight of nothing): a card read as it was recorded is fully itself.
         for _, levels in (knots or []):
             u, v, w, g = _levels_features(levels)
             p, q = noise_plane(u, v)
-            self.points.append((p, q, w, g, NO_WEIGHT))
+            self.points.append((p, q, w, g, NO_WEIGHT, LOG2_GAIN_HIGH))
         self.box = (min(pt[0] for pt in self.points) - FAR_CHROMA,
                     max(pt[0] for pt in self.points) + FAR_CHROMA,
                     min(pt[1] for pt in self.points) - FAR_CHROMA,
@@ -320,19 +358,40 @@ class ColorSet:
         if px < box[0] or px > box[1] or py < box[2] or py > box[3]:
             return 0.0, None
         half_inv_var = HALF_INV_VAR * readings
-        half_inv_var_w = HALF_INV_VAR_W * readings
+        # g's noise (a mean of three channels' logs, of `readings` readings)
+        sigma_g = SIGMA_LOG2 / math.sqrt(3.0 * readings)
+        k = self.gain_power * LN2
+        k_sigma2 = k * sigma_g * sigma_g
+        # the brightness term's largest value: no point can add more than this
+        bright_cap = self.log_gain_density + k * LOG2_GAIN_HIGH + 0.5 * k * k_sigma2
         best = 0.0
-        exponents = []
-        for ax, ay, aw, ag, log_weight in self.points:
+        # Two passes: the closed form needs erfc, so first an upper bound of
+        # every point's exponent (the normal's tail without its erfc), then the
+        # exact value only where the bound comes within 30 of the best (what is left
+        # out weighs under e^-26 against it).
+        candidates = []
+        top_bound = -1e300
+        for ax, ay, aw, ag, log_weight, gain_top in self.points:
             d2 = (px - ax) ** 2 + (py - ay) ** 2
-            offset = g - ag
-            if offset < LOG2_GAIN_LOW:
-                bright_log = LOG_DENSITY_LOW - half_inv_var_w * (LOG2_GAIN_LOW - offset) ** 2
-            elif offset > LOG2_GAIN_HIGH:
-                bright_log = LOG_DENSITY_HIGH - half_inv_var_w * (offset - LOG2_GAIN_HIGH) ** 2
-            else:
-                bright_log = LOG_GAIN_DENSITY_0 + offset * LN2
-            exponents.append(log_weight + bright_log - half_inv_var * d2)
+            chroma_log = log_weight - half_inv_var * d2
+            if chroma_log + bright_cap > top_bound - 30.0:
+                # the lamp's gain (uniform, as gain^power in log2 units, over
+                # LOW..gain_top) convolved with g's Gaussian noise, in closed form
+                offset = g - ag
+                centre = offset + k_sigma2
+                a = (LOG2_GAIN_LOW - centre) / sigma_g
+                b = (gain_top - centre) / sigma_g
+                base = chroma_log + self.log_gain_density + k * offset + 0.5 * k * k_sigma2
+                if a > 0.0:
+                    bound = base - 0.5 * a * a
+                elif b < 0.0:
+                    bound = base - 0.5 * b * b
+                else:
+                    bound = base
+                if bound > top_bound - 30.0:
+                    candidates.append((bound, base, a, b))
+                    if bound > top_bound:
+                        top_bound = bound
             if d2 >= CHROMA_RADIUS_2:
                 continue
             chroma = 1.0 - math.sqrt(d2) / CHROMA_RADIUS
@@ -348,7 +407,14 @@ class ColorSet:
             degree = chroma if chroma < bright else bright
             if degree > best:
                 best = degree
-        top = max(exponents)
+        exponents = []
+        top = -1e300
+        for bound, base, a, b in candidates:
+            if bound > top_bound - 30.0:
+                exponent = base if a < -8.0 and b > 8.0 else base + log_normal_interval(a, b)
+                exponents.append(exponent)
+                if exponent > top:
+                    top = exponent
         total = 0.0
         for e in exponents:
             if e > top - 40.0:
@@ -438,30 +504,40 @@ class FeatureClassifier:
     def classify_hz(self, r_hz, g_hz, b_hz):
         return self.classify_readings_hz([(r_hz, g_hz, b_hz)])
 
-    def decide(self, memberships, shares, victim_veto=VICTIM_VETO,
-               victim_min_share=VICTIM_MIN_SHARE):
-        """The ColorResult for one reading's memberships and likelihood shares."""
-        best, best_share, second_share = UNKNOWN, 0.0, 0.0
+    def decide(self, memberships, shares, victim_cost=VICTIM_COST,
+               false_victim_cost=FALSE_VICTIM_COST):
+        """The ColorResult for one reading's memberships and likelihood shares:
+        the answer (a colour, or "unknown", worth 0) that maximises its share
+        - victim_cost x the share of the victims it is not (if it is a known
+        colour, they would be given away) - false_victim_cost x the share of
+        the distractors (if it is a victim, one would be sent for). That is
+        the Bayes rule for those costs: on true posteriors no rule with the
+        same expected victims lost and false victims is more often right."""
+        victim_share = 0.0
+        for victim in self.victims:
+            victim_share += shares.get(victim, 0.0)
+        best, best_value, second_value = UNKNOWN, -1e300, -1e300
         for name in self.colors:
             share = shares[name]
-            if share > best_share:
-                best, best_share, second_share = name, share, best_share
-            elif share > second_share:
-                second_share = share
+            if name in self.victims:
+                value = share - victim_cost * (victim_share - share) \
+                    - false_victim_cost * (1.0 - victim_share)
+            else:
+                value = share - victim_cost * victim_share
+            if value > best_value:
+                best, best_value, second_value = name, value, best_value
+            elif value > second_value:
+                second_value = value
         # best stays UNKNOWN when no share is a positive number (a reading so far
         # off every set that all likelihoods underflow): that is no colour.
-        if best == UNKNOWN or memberships[best] < MIN_FIRING or \
-                best_share - second_share <= TIE_SHARE:
+        if best == UNKNOWN or shares[best] <= 0.0 or memberships[best] < MIN_FIRING or \
+                best_value - second_value <= TIE_SHARE:
             return ColorResult(UNKNOWN, 0.0, memberships)
-        # A distractor wins, but a victim is still plausible: missing a victim
-        # costs more than a second look, so say so rather than rule it out.
-        if best not in self.victims:
-            for victim in self.victims:
-                if shares.get(victim, 0.0) >= victim_veto:
-                    return ColorResult(UNKNOWN, best_share, memberships)
-        elif best_share < victim_min_share:
-            return ColorResult(UNKNOWN, best_share, memberships)
-        return ColorResult(best, best_share, memberships)
+        # A victim is still plausible behind a distractor, or a distractor behind
+        # a victim: a second look costs less than either mistake.
+        if best_value <= 0.0:
+            return ColorResult(UNKNOWN, shares[best], memberships)
+        return ColorResult(best, shares[best], memberships)
 
     def classify_periods_us(self, r_us, g_us, b_us):
         return self.classify_hz(US_PER_S / r_us, US_PER_S / g_us, US_PER_S / b_us)

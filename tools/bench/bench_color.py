@@ -6,7 +6,8 @@ learnt from each law's own cards; fusion of several readings; and the
 TCS3200 driver's reading time in the sim. Prints the Markdown tables of
 docs/results.md and docs/benchmarks.md.
 
-    python tools/bench/bench_color.py [--per-color 500] [--seed 1] [--oracle] [--veto-sweep]
+    python tools/bench/bench_color.py [--per-color 500] [--seed 1] [--oracle] [--cost-sweep]
+                                      [--held-out 1000,2000,3000]
 
 Samples: per sample one card at one pose: distance uniform in 2-8 cm,
 illumination gain uniform in 0.6-1.4, stray light uniform in 0-5 % of the
@@ -28,7 +29,7 @@ from device.tcs3200 import TCS3200  # noqa: E402
 from shared.color import COLORS, UNKNOWN, VICTIMS, make_classifier  # noqa: E402
 from shared.color.rng import Rng  # noqa: E402
 from shared.color.color_table import ColorTable  # noqa: E402
-from shared.color.default_classifier import FeatureClassifier, STRAY_MAX, VICTIM_VETO  # noqa: E402
+from shared.color.default_classifier import FeatureClassifier, STRAY_MAX  # noqa: E402
 from shared.color.features import References  # noqa: E402
 from shared.color.laws import DEFAULT_LAW, LAW_NAMES  # noqa: E402
 from shared.color.seed import tab42_inconsistencies  # noqa: E402
@@ -134,7 +135,8 @@ def score(pairs):
     for color in COLORS:
         total = sum(v for (a, b), v in confusion.items() if a == color)
         per_color[color] = confusion.get((color, color), 0) / total if total else 0.0
-    return {"n": n, "accuracy": correct / n, "unknown": unknown, "victims_unknown": victims_unknown,
+    return {"n": n, "answers": [b for _, b in pairs],
+            "accuracy": correct / n, "unknown": unknown, "victims_unknown": victims_unknown,
             "victim_as_known": victim_as_known, "false_victims": false_victims,
             "false_victim_rate": false_victims / distractors, "per_color": per_color,
             "confusion": confusion}
@@ -194,15 +196,18 @@ def confusion_section(out, result, title):
                                                       for c in columns)))
 
 
-def oracle_posteriors(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 7),
-                      periods_table_us=None):
-    """The exact posteriors P(colour | readings) of every sample, equal priors:
-    what a classifier that knows the model (its law, the priors of distance,
-    gain and stray light, the noise) believes, by the joint likelihood of a
-    sample's readings integrated over a grid of poses. A numpy array, one row
-    per sample, one column per colour of COLORS. Needs numpy.
-    The grid (distance x gain x stray) is converged: on 2,100 samples of the
-    disc law, 121 x 65 x 21 poses give the same accuracy within 0.05 %."""
+def oracle_log_likelihoods(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 21),
+                           periods_table_us=None):
+    """log p(readings | colour) of every sample under `law`, up to a constant
+    that is the same for every colour and every law: the joint likelihood of
+    a sample's readings integrated over a grid of poses (distance x gain x
+    stray light, each uniform as the samples draw them), with the noise
+    Gaussian in log levels. A numpy array, one row per sample, one column
+    per colour of COLORS. Needs numpy. The grid is converged: on the 2,100
+    single readings of the benchmark's square-stray row, 61 x 33 x 21 poses
+    give the same Bayes limit within 0.06 points and the same constrained
+    bound within 0.01. The stray light needs its 21 steps: with 7, a dark
+    card's posteriors are off (a dim purple card's 0.83 came out 0.91).)"""
     import numpy as np
     model = SensorModel(periods_table_us, law=law)
     distances = np.linspace(2.0, 8.0, grid[0])
@@ -224,34 +229,52 @@ def oracle_posteriors(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 
     out = []
     for start in range(0, len(x), 50):
         chunk = x[start:start + 50]
-        d2 = (chunk ** 2).sum(-1)[:, None] - 2 * chunk @ flat.T + mean_norm2[None]
+        # |x|^2 is the same for every colour and law: left out
+        d2 = -2 * chunk @ flat.T + mean_norm2[None]
         exponent = (-scale * d2).reshape(len(chunk), len(COLORS), poses)
         top = exponent.max(-1, keepdims=True)
-        log_likelihood = top[..., 0] + np.log(np.exp(exponent - top).mean(-1))
-        shares = np.exp(log_likelihood - log_likelihood.max(1, keepdims=True))
-        out.append(shares / shares.sum(1, keepdims=True))
+        out.append(top[..., 0] + np.log(np.exp(exponent - top).mean(-1)))
     return np.concatenate(out)
 
 
-def oracle(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 7),
-           victim_veto=VICTIM_VETO, periods_table_us=None, posteriors=None):
-    """The best any classifier can do on these samples, without a victim
-    constraint: the Bayes classifier on the exact posteriors
-    (oracle_posteriors). Returns (its score, with no "unknown": the Bayes
-    limit of accuracy; its score under a victim veto of `victim_veto` on the
-    exact posteriors: a distractor is not called while a victim keeps that
-    share). The limit under the victims' own row is constrained_curve's."""
+def posteriors_of(log_likelihoods):
+    """Equal priors: each row's likelihoods as shares that sum to 1."""
+    import numpy as np
+    shares = np.exp(log_likelihoods - log_likelihoods.max(1, keepdims=True))
+    return shares / shares.sum(1, keepdims=True)
+
+
+def oracle_posteriors(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 21),
+                      periods_table_us=None):
+    """The exact posteriors P(colour | readings) of every sample, equal priors:
+    what a classifier that knows the model (its law, the priors of distance,
+    gain and stray light, the noise) believes. One row per sample, one
+    column per colour of COLORS."""
+    return posteriors_of(oracle_log_likelihoods(law, samples, noise, stray_max, grid,
+                                                periods_table_us))
+
+
+def family_posteriors(samples, laws=LAW_NAMES, noise=NOISE, stray_max=STRAY_MAX,
+                      grid=(31, 17, 21), periods_table_us=None):
+    """The posteriors of a classifier that knows the model but not which law
+    of the family the sensor follows (equal priors over the laws): the best
+    that the built-in table, which must hold for all of them, can believe."""
+    import numpy as np
+    per_law = np.array([oracle_log_likelihoods(law, samples, noise, stray_max, grid,
+                                               periods_table_us) for law in laws])
+    top = per_law.max(0)
+    return posteriors_of(top + np.log(np.exp(per_law - top[None]).mean(0)))
+
+
+def oracle(law, samples, noise=NOISE, stray_max=STRAY_MAX, grid=(31, 17, 21),
+           periods_table_us=None, posteriors=None):
+    """The score of the plain Bayes classifier on the exact posteriors
+    (oracle_posteriors): the argmax, never "unknown", and no victim
+    constraint. Its accuracy is the most any classifier can reach on these
+    samples; the limit under the victims' own row is constrained_curve's."""
     if posteriors is None:
         posteriors = oracle_posteriors(law, samples, noise, stray_max, grid, periods_table_us)
-    victims = [COLORS.index(v) for v in VICTIMS]
-    pairs, vetoed = [], []
-    for i, k in enumerate(posteriors.argmax(1)):
-        color, guess = samples[i][0], COLORS[k]
-        pairs.append((color, guess))
-        if guess not in VICTIMS and posteriors[i, victims].max() >= victim_veto:
-            guess = UNKNOWN
-        vetoed.append((color, guess))
-    return score(pairs), score(vetoed)
+    return score([(samples[i][0], COLORS[k]) for i, k in enumerate(posteriors.argmax(1))])
 
 
 LABELS = COLORS + (UNKNOWN,)
@@ -298,7 +321,7 @@ def expected_measures(risks, answers, n_victims, n_distractors):
             false[rows, answers].sum() / n_distractors)
 
 
-LAMBDAS = (0.0,) + tuple(10 ** (k / 8.0) for k in range(-16, 57))   # 0, then 0.01 .. 1e7
+LAMBDAS = (0.0,) + tuple(10 ** (k / 16.0) for k in range(-32, 113))   # 0, then 0.01 .. 1e7
 FALSE_VICTIM_TARGET = 0.005
 
 
@@ -323,20 +346,74 @@ def constrained_curve(risks, n_victims, n_distractors, lambdas=LAMBDAS,
 def constrained_limit(curve, victim_rate, n_victims, n_distractors,
                       false_target=FALSE_VICTIM_TARGET):
     """(reached, bound) at an expected victim loss of at most victim_rate (per
-    victim) and false victims of at most false_target (per distractor): the
-    best accuracy of a rule on the curve within them (reached by that rule),
-    and the Lagrangian bound that no rule within them can exceed. The rule
-    at (lambda_v, lambda_f) maximises the sum over samples of P(right) -
-    lambda_v P(lost) - lambda_f P(false), so any rule R within the limits has
-    N A_R <= N A + lambda_v (n_victims victim_rate - n_victims L)
-    + lambda_f (n_distractors false_target - n_distractors F); the bound is
-    the least of these over the curve."""
+    victim) and false victims of at most false_target (per distractor).
+    reached: the accuracy of the curve's rules at that risk, between its two
+    neighbouring points (a rule that answers by one or the other at random, in
+    proportion, reaches that line). bound: what no rule within the limits can
+    exceed. The rule at (lambda_v, lambda_f) maximises the sum over samples of
+    P(right) - lambda_v P(lost) - lambda_f P(false), so any rule R within them
+    has N A_R <= N A + lambda_v n_victims (victim_rate - L)
+    + lambda_f n_distractors (false_target - F); the bound is the least of
+    these over the curve."""
     n = float(n_victims + n_distractors)
-    reached = max([a for _, _, a, l, _ in curve if l <= victim_rate] or [0.0])
+    points = sorted((l, a) for _, _, a, l, _ in curve)
+    reached = 0.0
+    for (l0, a0), (l1, a1) in zip(points, points[1:]):
+        if l0 <= victim_rate:
+            reached = max(reached, a0)
+            if victim_rate < l1:
+                reached = max(reached, a0 + (a1 - a0) * (victim_rate - l0) / (l1 - l0))
+    if points and points[-1][0] <= victim_rate:
+        reached = max(reached, points[-1][1])
     bound = min(a + (lambda_v * n_victims * (victim_rate - l)
                      + lambda_f * n_distractors * (false_target - f)) / n
                 for lambda_v, lambda_f, a, l, f in curve)
     return reached, bound
+
+
+def victim_counts(samples):
+    n_victims = sum(1 for color, _ in samples if color in VICTIMS)
+    return n_victims, len(samples) - n_victims
+
+
+def beside_limit(result, posteriors, samples, law_posteriors=None):
+    """A classifier's score on samples, beside the limits at its own victim
+    risk: {"expected": (accuracy, victims lost per victim, false victims per
+    distractor) of its answers under the exact posteriors, "limit": (reached,
+    bound) of the constrained optimum at that risk, "limit_unknown_law": the
+    same for a rule on law_posteriors (family_posteriors: the law not known),
+    judged under the exact ones, "bayes": the plain Bayes limit's expected
+    (accuracy, victims lost), "curve": the constrained curve}."""
+    n_victims, n_distractors = victim_counts(samples)
+    risks = label_risks(posteriors)
+    answers = [LABELS.index(a) for a in result["answers"]]
+    import numpy as np
+    ours = expected_measures(risks, np.array(answers), n_victims, n_distractors)
+    curve = constrained_curve(risks, n_victims, n_distractors)
+    out = {"expected": ours, "curve": curve,
+           "limit": constrained_limit(curve, ours[1], n_victims, n_distractors),
+           "bayes": expected_measures(risks, constrained_answers(risks, 0.0), n_victims,
+                                      n_distractors)[:2]}
+    if law_posteriors is not None:
+        # the Lagrangian rule on the law-blind posteriors, scored on the exact ones
+        blind = label_risks(law_posteriors)
+        points = []
+        for lambda_v in LAMBDAS:
+            for lambda_f in LAMBDAS:
+                a, l, f = expected_measures(risks, constrained_answers(blind, lambda_v, lambda_f),
+                                            n_victims, n_distractors)
+                if f <= FALSE_VICTIM_TARGET:
+                    points.append((lambda_v, lambda_f, a, l, f))
+                    break
+        # what such rules reach (their bound would not be one: they are not optimal)
+        out["limit_unknown_law"] = constrained_limit(points, ours[1], n_victims, n_distractors)[0]
+    return out
+
+
+def zero_of_n_rates(n):
+    """(rate with a 50 % chance, rate with a 5 % chance) of losing no victim
+    of n: what "0 of n" says about a rule's true rate."""
+    return 1.0 - 0.5 ** (1.0 / n), 1.0 - 0.05 ** (1.0 / n)
 
 
 def target_marks(result, accuracy_target):
@@ -349,28 +426,71 @@ def target_marks(result, accuracy_target):
 
 def family_section(out, per_color, seed, with_oracle):
     """Every law of the family with the built-in table (Tab 4.1), single
-    readings and 2 fused, beside the law's Bayes limit."""
+    readings and 2 fused, beside the law's Bayes limit; with the oracle, a
+    second table: each row beside the constrained optimum at its own victim
+    risk (the law known, and not known)."""
     builtin = make_classifier("default")
-    out.append("| law | readings | accuracy | Bayes limit | Bayes with the veto | victims → known "
-               "(limit's, with the veto) | victims → unknown | false victims | meets targets |")
-    out.append("|---|---|---|---|---|---|---|---|---|")
+    out.append("| law | readings | accuracy | victims → known | victims → unknown | false victims "
+               "| Bayes limit (its victims → known) | meets targets |")
+    out.append("|---|---|---|---|---|---|---|---|")
+    rows = []
     for index, law in enumerate(LAW_NAMES):
         for readings, target in ((1, 0.98), (2, 0.993)):
             samples = family_samples(per_color, seed + 10 * index + readings, law=law, readings=readings)
             r = evaluate(builtin, samples)
-            o, v = oracle(law, samples) if with_oracle else (None, None)
-            out.append("| %s | %d | %s | %s | %s | %d%s | %d | %s | %s |" % (
-                law, readings, pct(r["accuracy"]), pct(o["accuracy"]) if o else "-",
-                pct(v["accuracy"]) if v else "-", r["victim_as_known"],
-                " (%d, %d)" % (o["victim_as_known"], v["victim_as_known"]) if o else "",
-                r["victims_unknown"], pct(r["false_victim_rate"]), target_marks(r, target)))
+            limit = o = None
+            if with_oracle:
+                posteriors = oracle_posteriors(law, samples)
+                o = oracle(law, samples, posteriors=posteriors)
+                limit = beside_limit(r, posteriors, samples, family_posteriors(samples))
+            rows.append((law, readings, r, limit, victim_counts(samples)[0]))
+            out.append("| %s | %d | %s | %d | %d | %s | %s | %s |" % (
+                law, readings, pct(r["accuracy"]), r["victim_as_known"], r["victims_unknown"],
+                pct(r["false_victim_rate"]),
+                "%s (%d)" % (pct(o["accuracy"]), o["victim_as_known"]) if o else "-",
+                target_marks(r, target)))
+    if not with_oracle:
+        return rows
+    out += ["", "Each row beside the constrained optimum at its own victim risk: the Bayes rule "
+            "on the exact posteriors that maximises expected accuracy with at most that expected "
+            "rate of victims called another known colour and at most 0.5 % false victims "
+            "(reached by a rule / Lagrangian bound), the law known and not known; "
+            "expected figures, under the exact posteriors, over these samples' noise.", ""]
+    out.append("| law | readings | accuracy (expected) | victims lost, expected per victim "
+               "| false victims, expected | limit at that risk (reached / bound) "
+               "| law not known | gap | limit at 0.023 % | limit at 0.1 % "
+               "| plain Bayes (its expected victims lost) |")
+    out.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    total_victims = {}
+    for law, readings, r, limit, n_victims in rows:
+        total_victims[readings] = total_victims.get(readings, 0) + n_victims
+    for law, readings, r, limit, n_victims in rows:
+        n_distractors = r["n"] - n_victims
+        a, l, f = limit["expected"]
+        half, bound95 = zero_of_n_rates(total_victims[readings])
+        at_half = constrained_limit(limit["curve"], half, n_victims, n_distractors)
+        at_95 = constrained_limit(limit["curve"], bound95, n_victims, n_distractors)
+        out.append("| %s | %d | %s (%s) | %s | %s | %s / %s | %s | %+.2f | %s | %s | %s (%s) |" % (
+            law, readings, pct(r["accuracy"]), pct(a), pct(l, 4), pct(f), pct(limit["limit"][0]),
+            pct(limit["limit"][1]), pct(limit["limit_unknown_law"]),
+            100 * (a - limit["limit"][0]), pct(at_half[0]), pct(at_95[0]), pct(limit["bayes"][0]),
+            pct(limit["bayes"][1], 3)))
+    for readings in sorted(total_victims):
+        half, bound95 = zero_of_n_rates(total_victims[readings])
+        out.append("")
+        out.append("%d reading(s): no victim lost of %d says the true rate is below %s with 95 %% "
+                   "confidence; a rule at %s shows 0 of %d half the time." % (
+                       readings, total_victims[readings], pct(bound95, 3), pct(half, 3),
+                       total_victims[readings]))
+    return rows
 
 
 def learnt_section(out, per_color, seed, with_oracle, spread):
     """The built-in table against one learnt from the robot's own cards
     (`alex color learn NAME --distances 2,5,8` for every colour), on each
     law; the robot's cards are Tab 4.1's (spread 0) or differ from them."""
-    out.append("| law | readings | built-in table | learnt | Bayes limit | Bayes with the veto "
+    out.append("| law | readings | built-in table | learnt | Bayes limit "
+               "| limit at the learnt table's victim risk "
                "| victims → known (built-in, learnt) | false victims (built-in, learnt) "
                "| learnt law weights |")
     out.append("|---|---|---|---|---|---|---|---|---|")
@@ -385,10 +505,14 @@ def learnt_section(out, per_color, seed, with_oracle, spread):
             samples = family_samples(per_color, seed + 10 * index + 5 + readings, law=law,
                                      readings=readings, periods_table_us=robot)
             b, l = evaluate(builtin, samples), evaluate(learnt, samples)
-            o, v = oracle(law, samples, periods_table_us=robot) if with_oracle else (None, None)
+            o = limit = None
+            if with_oracle:
+                posteriors = oracle_posteriors(law, samples, periods_table_us=robot)
+                o = oracle(law, samples, posteriors=posteriors)
+                limit = beside_limit(l, posteriors, samples)["limit"][0]
             out.append("| %s | %d | %s | %s | %s | %s | %d, %d | %s, %s | %s |" % (
                 law, readings, pct(b["accuracy"]), pct(l["accuracy"]),
-                pct(o["accuracy"]) if o else "-", pct(v["accuracy"]) if v else "-",
+                pct(o["accuracy"]) if o else "-", pct(limit) if o else "-",
                 b["victim_as_known"], l["victim_as_known"],
                 pct(b["false_victim_rate"]), pct(l["false_victim_rate"]), weights))
 
@@ -397,7 +521,7 @@ def fusion_section(out, per_color, seed, with_oracle):
     """Joint likelihood against the old service's arithmetic mean of Hz, on
     the default law: the same readings, 1 to 3 per result."""
     classifier = make_classifier("default")
-    out.append("| readings per result | fused (joint likelihood) | Bayes limit | Bayes with the veto "
+    out.append("| readings per result | fused (joint likelihood) | Bayes limit | limit at its victim risk "
                "| victims → known | false victims | mean of Hz, classified as one reading "
                "| victims → known |")
     out.append("|---|---|---|---|---|---|---|---|")
@@ -406,10 +530,14 @@ def fusion_section(out, per_color, seed, with_oracle):
         fused = evaluate(classifier, samples)
         mean = evaluate(classifier, [(c, tuple(sum(r[i] for r in rs) / readings for i in range(4)))
                                      for c, rs in samples])
-        o, v = oracle(DEFAULT_LAW, samples) if with_oracle else (None, None)
+        o = limit = None
+        if with_oracle:
+            posteriors = oracle_posteriors(DEFAULT_LAW, samples)
+            o = oracle(DEFAULT_LAW, samples, posteriors=posteriors)
+            limit = beside_limit(fused, posteriors, samples)["limit"][0]
         out.append("| %d | %s | %s | %s | %d | %s | %s | %d |" % (
             readings, pct(fused["accuracy"]), pct(o["accuracy"]) if o else "-",
-            pct(v["accuracy"]) if v else "-", fused["victim_as_known"],
+            pct(limit) if o else "-", fused["victim_as_known"],
             pct(fused["false_victim_rate"]), pct(mean["accuracy"]), mean["victim_as_known"]))
 
 
@@ -423,33 +551,89 @@ def noise_section(out, per_color, seed, with_oracle):
         samples = family_samples(per_color, seed, noise, uniform_noise=uniform)
         r = evaluate(classifier, samples)
         # the oracle knows Gaussian noise: for uniform noise it is no limit
-        o = oracle(DEFAULT_LAW, samples, noise=noise)[0] if with_oracle and not uniform else None
+        o = oracle(DEFAULT_LAW, samples, noise=noise) if with_oracle and not uniform else None
         label = "uniform +-%s" % pct(noise, 0) if uniform else "Gaussian %s" % pct(noise, 0)
         out.append("| %s | %s | %s | %d | %d | %s |" % (
             label, pct(r["accuracy"]), pct(o["accuracy"]) if o else "-", r["victim_as_known"],
             r["victims_unknown"], pct(r["false_victim_rate"])))
 
 
-def veto_sweep(out, vetoes=(0.0005, 0.001, 0.002, 0.005, 0.01, 0.02), seed=100, per_color=300):
-    """How the default classifier's VICTIM_VETO trades accuracy for victims
-    kept, over the whole family, on samples apart from the other tables'
-    (seeds from 100: the ones it was chosen on)."""
+COSTS = ((300.0, 2.0), (500.0, 2.0), (1000.0, 1.0), (1000.0, 2.0), (1000.0, 4.0), (2000.0, 2.0),
+         (5000.0, 2.0))
+
+
+def cost_sweep(out, with_oracle, costs=COSTS, seeds=(100, 200), per_color=300):
+    """How the default classifier's VICTIM_COST and FALSE_VICTIM_COST trade
+    accuracy for victims kept, over the whole family, on samples apart from
+    the other tables' (seeds 100 and 200: the ones they were chosen on); with
+    the oracle, also each rule's expected victims lost and false victims
+    under the exact posteriors, and the constrained optimum at that risk."""
     classifier = make_classifier("default")
-    out.append("| VICTIM_VETO | readings | accuracy | victims → known | victims → unknown "
-               "| false victims |")
-    out.append("|---|---|---|---|---|---|")
+    out.append("| VICTIM_COST | FALSE_VICTIM_COST | readings | accuracy | victims → known "
+               "| victims → unknown | false victims | expected: accuracy, victims lost, false victims "
+               "| limit at that risk |")
+    out.append("|---|---|---|---|---|---|---|---|---|")
     for readings in (1, 2):
-        decided = []
-        for index, law in enumerate(LAW_NAMES):
-            for color, rs in family_samples(per_color, seed + 10 * index + readings, law=law,
-                                            readings=readings):
-                decided.append((color, classifier.memberships_and_shares_readings(
-                    [r[:3] for r in rs])))
-        for veto in vetoes:
-            r = score([(color, classifier.decide(m, s, veto).color) for color, (m, s) in decided])
-            out.append("| %s | %d | %s | %d | %d | %s |" % (
-                pct(veto, 2), readings, pct(r["accuracy"]), r["victim_as_known"],
-                r["victims_unknown"], pct(r["false_victim_rate"])))
+        rows = []
+        for seed in seeds:
+            for index, law in enumerate(LAW_NAMES):
+                samples = family_samples(per_color, seed + 10 * index + readings, law=law,
+                                         readings=readings)
+                decided = [classifier.memberships_and_shares_readings([r[:3] for r in rs])
+                           for _, rs in samples]
+                posteriors = oracle_posteriors(law, samples) if with_oracle else None
+                rows.append((samples, decided, posteriors))
+        for victim_cost, false_cost in costs:
+            pairs, expected, limits, weights = [], [0.0, 0.0, 0.0], 0.0, [0, 0, 0]
+            for samples, decided, posteriors in rows:
+                answers = [(color, classifier.decide(m, s, victim_cost, false_cost).color)
+                           for (color, _), (m, s) in zip(samples, decided)]
+                pairs += answers
+                if posteriors is None:
+                    continue
+                limit = beside_limit(score(answers), posteriors, samples)
+                n_victims, n_distractors = victim_counts(samples)
+                for i, weight in enumerate((len(samples), n_victims, n_distractors)):
+                    expected[i] += limit["expected"][i] * weight
+                    weights[i] += weight
+                limits += limit["limit"][0] * len(samples)
+            r = score(pairs)
+            exp = ("%s, %s, %s" % (pct(expected[0] / weights[0]), pct(expected[1] / weights[1], 4),
+                                   pct(expected[2] / weights[2]))) if with_oracle else "-"
+            out.append("| %g | %g | %d | %s | %d | %d | %s | %s | %s |" % (
+                victim_cost, false_cost, readings, pct(r["accuracy"]), r["victim_as_known"],
+                r["victims_unknown"], pct(r["false_victim_rate"]), exp,
+                pct(limits / weights[0]) if with_oracle else "-"))
+
+
+def held_out_section(out, seeds, per_color=300):
+    """The rows the targets are about, on seeds the classifier was neither
+    built nor tuned on: victims called another known colour and false
+    victims per law, realised, and expected under the exact posteriors."""
+    classifier = make_classifier("default")
+    out.append("| law | readings | samples | accuracy | victims → known | false victims (worst seed) "
+               "| expected victims lost per victim | expected false victims |")
+    out.append("|---|---|---|---|---|---|---|---|")
+    for index, law in enumerate(LAW_NAMES):
+        for readings in (1, 2):
+            pairs, worst, lost, false, victims, distractors = [], 0.0, 0.0, 0.0, 0, 0
+            for seed in seeds:
+                samples = family_samples(per_color, seed + 10 * index + readings, law=law,
+                                         readings=readings)
+                r = evaluate(classifier, samples)
+                pairs += [(c, a) for (c, _), a in zip(samples, r["answers"])]
+                worst = max(worst, r["false_victim_rate"])
+                limit = beside_limit(r, oracle_posteriors(law, samples), samples)
+                n_victims, n_distractors = victim_counts(samples)
+                lost += limit["expected"][1] * n_victims
+                false += limit["expected"][2] * n_distractors
+                victims += n_victims
+                distractors += n_distractors
+            r = score(pairs)
+            out.append("| %s | %d | %d | %s | %d of %d | %s (%s) | %s | %s |" % (
+                law, readings, r["n"], pct(r["accuracy"]), r["victim_as_known"], victims,
+                pct(r["false_victim_rate"]), pct(worst), pct(lost / victims, 4),
+                pct(false / distractors)))
 
 
 def timing_section(out, readings=200):
@@ -533,12 +717,20 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--oracle", action="store_true",
                         help="also the Bayes limit of every law (numpy, about a minute)")
-    parser.add_argument("--veto-sweep", action="store_true",
-                        help="also the default classifier's victim-veto trade-off (21,000 samples)")
+    parser.add_argument("--cost-sweep", action="store_true",
+                        help="also the default classifier's cost trade-off (42,000 samples)")
+    parser.add_argument("--held-out", default="",
+                        help="comma-separated seeds: the family's rows again on them, with the "
+                             "victims lost and false victims (needs numpy)")
     args = parser.parse_args(argv)
-    out = ["# bench_color.py --per-color %d --seed %d%s%s" % (
+    try:
+        held_out = [int(x) for x in args.held_out.split(",") if x.strip()]
+    except ValueError:
+        parser.error("--held-out takes comma-separated integer seeds, not %r" % args.held_out)
+    out = ["# bench_color.py --per-color %d --seed %d%s%s%s" % (
         args.per_color, args.seed, " --oracle" if args.oracle else "",
-        " --veto-sweep" if args.veto_sweep else ""), "", "## Tab 4.1, the 14 readings", ""]
+        " --cost-sweep" if args.cost_sweep else "",
+        " --held-out %s" % args.held_out if held_out else ""), "", "## Tab 4.1, the 14 readings", ""]
     table41_section(out)
     out += ["", "## Every distance law: 2-8 cm, gain 0.6-1.4, stray light 0-5 %, 3 % noise", ""]
     family_section(out, args.per_color, args.seed, args.oracle)
@@ -551,18 +743,27 @@ def main(argv=None):
     out += ["", "## The three classifiers on the default law (%s), same conditions" % DEFAULT_LAW, ""]
     samples, results = model_section(out, args.per_color, args.seed + 50, NOISE)
     if args.oracle:
-        o, v = oracle(DEFAULT_LAW, [(c, [hz]) for c, hz in samples])
-        out += ["", "Bayes limit on these samples: %s (%d victims → known); with the veto: %s."
-                % (pct(o["accuracy"]), o["victim_as_known"], pct(v["accuracy"]))]
+        fused = [(c, [hz]) for c, hz in samples]
+        posteriors = oracle_posteriors(DEFAULT_LAW, fused)
+        o = oracle(DEFAULT_LAW, fused, posteriors=posteriors)
+        limit = beside_limit(results["default"], posteriors, fused)
+        out += ["", "Bayes limit on these samples: %s (%d victims → known); at the default "
+                "classifier's victim risk (%s expected per victim): %s." % (
+                    pct(o["accuracy"]), o["victim_as_known"], pct(limit["expected"][1], 4),
+                    pct(limit["limit"][0]))]
     out.append("")
     confusion_section(out, results["default"], "Default classifier")
     out += ["", "## Fusion against averaging (default law)", ""]
     fusion_section(out, args.per_color // 2, args.seed + 60, args.oracle)
     out += ["", "## Noise sweep (default classifier, default law, same poses)", ""]
     noise_section(out, args.per_color // 2, args.seed + 70, args.oracle)
-    if args.veto_sweep:
-        out += ["", "## Victim veto (default classifier, every law, seeds from 100)", ""]
-        veto_sweep(out)
+    if args.cost_sweep:
+        out += ["", "## Victim and false-victim costs (default classifier, every law, seeds 100 "
+                "and 200)", ""]
+        cost_sweep(out, args.oracle)
+    if held_out:
+        out += ["", "## Held-out seeds %s: the family's rows (default classifier)" % args.held_out, ""]
+        held_out_section(out, held_out, args.per_color)
     out += ["", "## Tab 4.2 against Tab 4.1", ""]
     for key, value in tab42_inconsistencies().items():
         out.append("- %s: %s" % (key, value))
