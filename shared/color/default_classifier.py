@@ -85,16 +85,19 @@ NOISE_FRACTION = 0.03
 # a victim called another known colour (the robot leaves it) VICTIM_COST, a
 # distractor called a victim (it goes to rescue a cone) FALSE_VICTIM_COST.
 # So a distractor is called only when it is 1000 times likelier than every
-# victim together, and a victim only when its share beats twice the
-# distractors'. `bench_color.py --cost-sweep` measures the trade-off over the
-# five laws with stray light, on samples apart from the benchmark's (seeds
-# from 100); the benchmark's constrained optimum puts it beside the best any
-# rule can do at the same risk. 1000 gives an expected 0.008 % of victims
-# away on one reading (2 of 6,000 on seeds 100 and 200, both cards that the
-# exact Bayes classifier, knowing the law, also puts at 99.9 % orange); 2
-# uses some of the 0.5 % budget of false victims (about 0.2 % expected).
+# victim together, and a victim only when its share beats 4 times the
+# distractors'. `bench_color.py --oracle --cost-sweep` measures the trade-off
+# over the five laws with stray light on seeds 100 and 200 (apart from the
+# benchmark's), each beside the best any rule can do at the same risk.
+# 1000: an expected 0.007 % of victims given away on one reading, under the
+# model's exact posteriors; 2 of 6,000 were on those seeds, both cards the
+# exact Bayes classifier, knowing the law, also puts at 99.9 % orange or more.
+# 4 rather than 2: 0.13 points of accuracy on the family, but on a robot
+# whose red and orange cards nearly coincide (the benchmark's 5 %-off
+# offset-square robot, learnt) 2 calls 1.9 % of distractors victims, 4 0.9 %
+# (as the rule this replaced did), 8 0.4 % for 2 more points there.
 VICTIM_COST = 1000.0
-FALSE_VICTIM_COST = 2.0
+FALSE_VICTIM_COST = 4.0
 TIE_SHARE = 1e-9              # shares this close are a tie: two names for one card
 # Stray light the sets tolerate: up to 5 % of the white reference's level on
 # every channel (light that reaches the photodiodes without the card's

@@ -558,8 +558,8 @@ def noise_section(out, per_color, seed, with_oracle):
             r["victims_unknown"], pct(r["false_victim_rate"])))
 
 
-COSTS = ((300.0, 2.0), (500.0, 2.0), (1000.0, 1.0), (1000.0, 2.0), (1000.0, 4.0), (2000.0, 2.0),
-         (5000.0, 2.0))
+COSTS = ((300.0, 4.0), (500.0, 4.0), (1000.0, 1.0), (1000.0, 2.0), (1000.0, 4.0), (1000.0, 8.0),
+         (2000.0, 4.0), (5000.0, 4.0))
 
 
 def cost_sweep(out, with_oracle, costs=COSTS, seeds=(100, 200), per_color=300):
@@ -604,6 +604,31 @@ def cost_sweep(out, with_oracle, costs=COSTS, seeds=(100, 200), per_color=300):
                 victim_cost, false_cost, readings, pct(r["accuracy"]), r["victim_as_known"],
                 r["victims_unknown"], pct(r["false_victim_rate"]), exp,
                 pct(limits / weights[0]) if with_oracle else "-"))
+
+
+def learnt_cost_sweep(out, per_color, seed, false_costs=(2.0, 4.0, 8.0), victim_cost=1000.0):
+    """FALSE_VICTIM_COST on the robots whose cards read ROBOT_SPREAD off
+    Tab 4.1, learnt (the second learnt table's robots and samples): where
+    red and orange cards nearly coincide, the false victims it lets through."""
+    out.append("| law | readings | %s |" % " | ".join(
+        "FALSE_VICTIM_COST %g: accuracy, victims → known, false victims" % c for c in false_costs))
+    out.append("|---|---|%s" % ("---|" * len(false_costs)))
+    for index, law in enumerate(LAW_NAMES):
+        robot = robot_periods(seed + 10 * index + 7, ROBOT_SPREAD)
+        table = learnt_table(law, seed + 10 * index + 5, periods_table_us=robot)
+        learnt = FeatureClassifier([table], table.references)
+        for readings in (1, 2):
+            samples = family_samples(per_color, seed + 10 * index + 5 + readings, law=law,
+                                     readings=readings, periods_table_us=robot)
+            decided = [learnt.memberships_and_shares_readings([r[:3] for r in rs])
+                       for _, rs in samples]
+            cells = []
+            for false_cost in false_costs:
+                r = score([(c, learnt.decide(m, s, victim_cost, false_cost).color)
+                           for (c, _), (m, s) in zip(samples, decided)])
+                cells.append("%s, %d, %s" % (pct(r["accuracy"]), r["victim_as_known"],
+                                             pct(r["false_victim_rate"])))
+            out.append("| %s | %d | %s |" % (law, readings, " | ".join(cells)))
 
 
 def held_out_section(out, seeds, per_color=300):
@@ -761,6 +786,9 @@ def main(argv=None):
         out += ["", "## Victim and false-victim costs (default classifier, every law, seeds 100 "
                 "and 200)", ""]
         cost_sweep(out, args.oracle)
+        out += ["", "The same on the learnt robots whose cards read %d %% off Tab 4.1 (VICTIM_COST "
+                "1000)" % round(100 * ROBOT_SPREAD), ""]
+        learnt_cost_sweep(out, args.per_color, args.seed + 200)
     if held_out:
         out += ["", "## Held-out seeds %s: the family's rows (default classifier)" % args.held_out, ""]
         held_out_section(out, held_out, args.per_color)
