@@ -95,18 +95,24 @@ NOISE_FRACTION = 0.03
 # 4 rather than 2: 0.13 points of accuracy on the family, but on a robot
 # whose red and orange cards nearly coincide (the benchmark's 5 %-off
 # offset-square robot, learnt) 2 calls 1.9 % of distractors victims, 4 0.9 %
-# (as the rule this replaced did), 8 0.4 % for 2 more points there.
+# (as the rule this replaced did), 8 0.4 % for 1.5 more points there.
 VICTIM_COST = 1000.0
 FALSE_VICTIM_COST = 4.0
 TIE_SHARE = 1e-9              # shares this close are a tie: two names for one card
 # Stray light the sets tolerate: up to 5 % of the white reference's level on
 # every channel (light that reaches the photodiodes without the card's
-# colour: the LED's glare off the lens, a lit maze), on STRAY_STEPS steps.
+# colour: the LED's glare off the lens, a lit maze), on STRAY_STEPS steps
+# (12 give the same posteriors within a KL divergence of 0.001 on the
+# benchmark's disc and exponential samples, at 1.4x the points).
 STRAY_MAX = 0.05
 STRAY_STEPS = 8
 # Cloud points closer than this are merged: one noise sigma (log2 units) in
 # chromaticity, two of g's (the lighting's spread blurs brightness anyway).
-# Half these sizes gives the same answers on the benchmark at 3x the cost.
+# Half these sizes gave the same answers on the benchmark at 3x the cost
+# (measured before the points had a brightest gain). Points whose brightest
+# gains differ by CELL_GAIN_TOP (log2 units, 4 sigma of g) are not merged:
+# the mass a lamp leaves in reach grows as gain^2 and is not the mean of two
+# ceilings (merged anyway, the posteriors were 10x further from the exact ones).
 CELL_LOG2 = NOISE_FRACTION / LN2
 CELL_LOG2_W = 2.0 * CELL_LOG2 / math.sqrt(3.0)
 CELL_GAIN_TOP = 0.1
@@ -124,7 +130,6 @@ LOG2_GAIN_LOW = math.log(LIGHT_GAIN_LOW) / LN2
 LOG2_GAIN_HIGH = math.log(LIGHT_GAIN_HIGH) / LN2
 SIGMA_LOG2 = NOISE_FRACTION / LN2                # per-channel noise in log2 units
 HALF_INV_VAR = 0.5 / (SIGMA_LOG2 * SIGMA_LOG2)
-# g, the mean of three channels' logs, has 1/sqrt(3) of one channel's noise
 CHROMA_RADIUS_2 = CHROMA_RADIUS * CHROMA_RADIUS
 
 
@@ -313,7 +318,8 @@ class ColorSet:
                     u, v, w, g = _levels_features(lit)
                     p, q = noise_plane(u, v)
                     key = (int(math.floor(p / CELL_LOG2)), int(math.floor(q / CELL_LOG2)),
-                           int(math.floor(g / CELL_LOG2_W)), int(math.floor(gain_top / CELL_GAIN_TOP)))
+                           int(math.floor(g / CELL_LOG2_W)),
+                           int(math.floor(gain_top / CELL_GAIN_TOP)))
                     cell = cells.get(key)
                     if cell is None:
                         cells[key] = [p * weight, q * weight, w * weight, g * weight, weight,

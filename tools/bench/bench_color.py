@@ -741,7 +741,8 @@ def main(argv=None):
                         help="samples per colour and per law (default 500)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--oracle", action="store_true",
-                        help="also the Bayes limit of every law (numpy, about a minute)")
+                        help="also the Bayes limit and the constrained optimum of every row "
+                             "(numpy, about 10 minutes)")
     parser.add_argument("--cost-sweep", action="store_true",
                         help="also the default classifier's cost trade-off (42,000 samples)")
     parser.add_argument("--held-out", default="",
