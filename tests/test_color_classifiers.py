@@ -413,3 +413,37 @@ def test_no_victim_given_away_and_few_false_victims_on_a_seeded_sample(readings)
         distractors += bench_color.victim_counts(samples)[1]
     assert distractors == 5 * 40 * 5
     assert false_victims <= 0.005 * distractors
+
+
+def test_the_normal_interval_is_accurate_far_into_both_tails():
+    """log(Phi(b) - Phi(a)), the lamp convolved with the brightness noise:
+    against math.erf where that is exact enough, and against the tail's
+    asymptotic form where erf has run out of digits."""
+    import math
+    from shared.color.default_classifier import log_normal_interval
+
+    def phi(x):
+        return 0.5 * (1.0 + math.erf(x / math.sqrt(2.0)))
+    for a, b in ((-1.0, 1.0), (-3.0, 0.5), (0.2, 0.3), (2.0, 3.0), (-3.0, -2.0), (-9.0, 9.0),
+                 (-0.01, 0.01), (1.0, 40.0)):
+        assert log_normal_interval(a, b) == pytest.approx(math.log(phi(b) - phi(a)), rel=1e-6)
+    for z in (10.0, 20.0, 35.0):
+        tail = -0.5 * z * z - math.log(z * math.sqrt(2.0 * math.pi)) + math.log(1.0 - 1.0 / z ** 2)
+        assert log_normal_interval(z, z + 50.0) == pytest.approx(tail, abs=3.0 / z ** 4)
+        assert log_normal_interval(-z - 50.0, -z) == log_normal_interval(z, z + 50.0)
+
+
+def test_much_stray_light_needs_a_dim_lamp():
+    """Stray light s relative to the lit card caps the lamp at STRAY_MAX / s:
+    the ceilings fall as s grows and never pass the tolerated range."""
+    import math
+    from shared.color.default_classifier import (LIGHT_GAIN_HIGH, LIGHT_GAIN_LOW, STRAY_MAX,
+                                                 stray_poses)
+    poses = stray_poses()
+    assert poses[0][0] == 0.0 and poses[0][2] == pytest.approx(math.log2(LIGHT_GAIN_HIGH))
+    for (s0, _, top0), (s1, _, top1) in zip(poses, poses[1:]):
+        assert s1 > s0 and top1 <= top0
+        assert 2 ** top1 == pytest.approx(min(LIGHT_GAIN_HIGH, STRAY_MAX / s1))
+        assert 2 ** top1 > LIGHT_GAIN_LOW
+    (only,) = stray_poses(0.0)
+    assert only[:2] == (0.0, 1.0) and only[2] == pytest.approx(math.log2(LIGHT_GAIN_HIGH))
