@@ -380,7 +380,9 @@ def beside_limit(result, posteriors, samples, law_posteriors=None):
     """A classifier's score on samples, beside the limits at its own victim
     risk: {"expected": (accuracy, victims lost per victim, false victims per
     distractor) of its answers under the exact posteriors, "limit": (reached,
-    bound) of the constrained optimum at that risk, "limit_unknown_law": the
+    bound) of the constrained optimum at that risk, "limit_same_false": what
+    it reaches with no more false victims than the classifier's own either,
+    "limit_unknown_law": the
     same for a rule on law_posteriors (family_posteriors: the law not known),
     judged under the exact ones, "bayes": the plain Bayes limit's expected
     (accuracy, victims lost), "curve": the constrained curve}."""
@@ -390,8 +392,12 @@ def beside_limit(result, posteriors, samples, law_posteriors=None):
     import numpy as np
     ours = expected_measures(risks, np.array(answers), n_victims, n_distractors)
     curve = constrained_curve(risks, n_victims, n_distractors)
+    # the same with no more false victims than this classifier's own
+    curve_same = constrained_curve(risks, n_victims, n_distractors, false_target=ours[2])
     out = {"expected": ours, "curve": curve,
            "limit": constrained_limit(curve, ours[1], n_victims, n_distractors),
+           "limit_same_false": constrained_limit(curve_same, ours[1], n_victims, n_distractors,
+                                                 false_target=ours[2])[0],
            "bayes": expected_measures(risks, constrained_answers(risks, 0.0), n_victims,
                                       n_distractors)[:2]}
     if law_posteriors is not None:
@@ -454,13 +460,14 @@ def family_section(out, per_color, seed, with_oracle):
     out += ["", "Each row beside the constrained optimum at its own victim risk: the Bayes rule "
             "on the exact posteriors that maximises expected accuracy with at most that expected "
             "rate of victims called another known colour and at most 0.5 % false victims "
-            "(reached by a rule / Lagrangian bound), the law known and not known; "
-            "expected figures, under the exact posteriors, over these samples' noise.", ""]
+            "(reached by a rule / Lagrangian bound), the law known and not known, and with no "
+            "more false victims than the row's own; expected figures, under the exact "
+            "posteriors, over these samples' noise.", ""]
     out.append("| law | readings | accuracy (expected) | victims lost, expected per victim "
                "| false victims, expected | limit at that risk (reached / bound) "
-               "| law not known | gap | limit at 0.023 % | limit at 0.1 % "
-               "| plain Bayes (its expected victims lost) |")
-    out.append("|---|---|---|---|---|---|---|---|---|---|---|")
+               "| law not known | gap | at its false victims too | limit at 0.023 % "
+               "| limit at 0.1 % | plain Bayes (its expected victims lost) |")
+    out.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     total_victims = {}
     for law, readings, r, limit, n_victims in rows:
         total_victims[readings] = total_victims.get(readings, 0) + n_victims
@@ -470,11 +477,11 @@ def family_section(out, per_color, seed, with_oracle):
         half, bound95 = zero_of_n_rates(total_victims[readings])
         at_half = constrained_limit(limit["curve"], half, n_victims, n_distractors)
         at_95 = constrained_limit(limit["curve"], bound95, n_victims, n_distractors)
-        out.append("| %s | %d | %s (%s) | %s | %s | %s / %s | %s | %+.2f | %s | %s | %s (%s) |" % (
+        out.append("| %s | %d | %s (%s) | %s | %s | %s / %s | %s | %+.2f | %s | %s | %s | %s (%s) |" % (
             law, readings, pct(r["accuracy"]), pct(a), pct(l, 4), pct(f), pct(limit["limit"][0]),
             pct(limit["limit"][1]), pct(limit["limit_unknown_law"]),
-            100 * (a - limit["limit"][0]), pct(at_half[0]), pct(at_95[0]), pct(limit["bayes"][0]),
-            pct(limit["bayes"][1], 3)))
+            100 * (a - limit["limit"][0]), pct(limit["limit_same_false"]), pct(at_half[0]),
+            pct(at_95[0]), pct(limit["bayes"][0]), pct(limit["bayes"][1], 3)))
     for readings in sorted(total_victims):
         half, bound95 = zero_of_n_rates(total_victims[readings])
         out.append("")
