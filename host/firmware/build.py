@@ -25,6 +25,11 @@ ARDUINO_CORE = ARDUINO_DIR / "hardware" / "arduino" / "avr" / "cores" / "arduino
 BUILD_PACKAGES = "make gcc-avr avr-libc arduino-core-avr arduino-mk"
 
 # Issue 8: what the Uno must hold, and what it should.
+# What the chip holds: 32 KB of flash less the Uno's 512 B optiboot, and 2 KB
+# of SRAM of which the stack needs what tools/uno_sim measures by painting it.
+UNO_FLASH_BYTES = 32 * 1024 - 512
+UNO_RAM_BYTES = 2048
+# Issue 8's budgets and goals for the firmware.
 FLASH_BUDGET_BYTES = 16 * 1024
 RAM_BUDGET_BYTES = 1024
 FLASH_GOAL_BYTES = 12 * 1024
