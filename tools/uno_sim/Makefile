@@ -3,6 +3,9 @@
 #   make -C tools/uno_sim                 the library
 #   make -C tools/uno_sim test-programs   the AVR programs of tests/test_uno_sim.py
 #                                         (needs gcc-avr avr-libc)
+#   make -C tools/uno_sim bench           build/bench/*.elf, the cycles benchmark of
+#                                         `alex firmware cycles` (gcc-avr avr-libc),
+#                                         one ELF per group of sections (flash is 32 KB)
 #   make -C tools/uno_sim clean
 BUILD := build
 SIMAVR_INCLUDE ?= /usr/include/simavr
@@ -13,6 +16,15 @@ LDLIBS := -lsimavr -lsimavrparts -lpthread
 
 AVR_CC ?= avr-gcc
 AVR_CFLAGS := -mmcu=atmega328p -DF_CPU=16000000UL -Os -std=gnu11 -Wall -Wextra -Werror
+AVR_CXX ?= avr-g++
+PYTHON ?= python3
+FIRMWARE_SRC := ../../firmware_arduino/alex/src
+VECTORS := ../../tests/vectors
+# The flags of tools/bench/avr_fuzzy_uno.py (measured fastest there for the
+# fuzzy-PID path); override with BENCH_OPT='-Os' to time another build.
+BENCH_OPT ?= -O3 -fno-tree-pre -fno-reorder-blocks -mrelax
+BENCH_CXXFLAGS := -mmcu=atmega328p -DF_CPU=16000000UL $(BENCH_OPT) -std=gnu++11 -Wall -Wextra \
+	-Werror -fno-threadsafe-statics -I$(FIRMWARE_SRC) -I$(BUILD)/bench
 TEST_PROGRAMS := $(patsubst test/%.c,$(BUILD)/test/%.elf,$(wildcard test/*.c))
 
 all: $(BUILD)/libuno_sim.so
@@ -26,10 +38,25 @@ test-programs: $(TEST_PROGRAMS)
 $(BUILD)/test/%.elf: test/%.c Makefile | $(BUILD)/test
 	$(AVR_CC) $(AVR_CFLAGS) -o $@ $<
 
-$(BUILD) $(BUILD)/test:
+BENCH_GROUPS := fuzzy frame
+bench: $(patsubst %,$(BUILD)/bench/%.elf,$(BENCH_GROUPS))
+
+$(BUILD)/bench/bench_data.h: bench/bench_data.py $(VECTORS)/fuzzy_pid_uno.json \
+		$(VECTORS)/protocol_frames.json $(VECTORS)/protocol_decoder.json | $(BUILD)/bench
+	$(PYTHON) bench/bench_data.py $@
+
+# Rebuilt when the flags change too (they are part of what is timed).
+$(BUILD)/bench/opt: FORCE | $(BUILD)/bench
+	@echo '$(BENCH_OPT)' | cmp -s - $@ || echo '$(BENCH_OPT)' > $@
+
+$(BUILD)/bench/%.elf: bench/bench.cpp $(BUILD)/bench/bench_data.h $(BUILD)/bench/opt \
+		$(wildcard $(FIRMWARE_SRC)/*.h) Makefile
+	$(AVR_CXX) $(BENCH_CXXFLAGS) -DBENCH_$(shell echo $* | tr a-z A-Z) -o $@ $<
+
+$(BUILD) $(BUILD)/test $(BUILD)/bench:
 	mkdir -p $@
 
 clean:
 	rm -rf $(BUILD)
 
-.PHONY: all clean test-programs
+.PHONY: all bench clean test-programs FORCE

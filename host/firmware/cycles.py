@@ -1,0 +1,308 @@
+"""`alex firmware cycles [--elf PATH] [--json FILE]`: cycles of the firmware's
+core on an ATmega328P at 16 MHz, from marker pins stamped by the uno_sim
+harness (host/firmware/uno_sim.py).
+
+Without --elf it builds the benchmark (tools/uno_sim/bench/: make -C
+tools/uno_sim bench) and runs each of its ELFs to the end. Each call is timed
+between two writes of its marker pin, minus the markers' own cost (an empty
+pair of writes, measured in the same ELF):
+  fuzzy_pid_update  3 outputs + the PID step, every golden update in auto mode
+                    (tests/vectors/fuzzy_pid_uno.json)
+  pid_step          the PID step alone
+  control_tick      both wheels plus the brain: the Robot's tick, a motion running
+  frame_decode      FrameDecoder::feed_byte, per byte of the golden frames and streams
+and the outputs are checked against the golden integers (hashes), so the
+cycles are those of code that gives the right answers. With --elf it runs that
+ELF for 1 s of AVR time and reports what its control-tick marker shows (the
+sketch raises PC0, Arduino A0, for each tick), with the tick period and the
+stack's headroom. Exit 0, or 1 when an output differs from the golden one or a
+budget of issue 8 is missed.
+"""
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+from shared.errors import AlexError
+from host.firmware.uno_sim import (CYCLES_PER_MS, HARNESS_DIR, UnoSim, marker_intervals,
+                                   marker_rises)
+
+BENCH_DIR = HARNESS_DIR / "bench"
+BENCH_BUILD = HARNESS_DIR / "build" / "bench"
+NAMES = ("fuzzy_pid_update", "pid_step", "control_tick", "frame_decode")
+# The benchmark's marker pins (tools/uno_sim/bench/bench.cpp) and its ELFs.
+BENCH_MARKERS = {"fuzzy_pid_update": "PB0", "pid_step": "PB1", "control_tick": "PB2",
+                 "frame_decode": "PB3"}
+EMPTY_MARKER = "PB4"
+BENCH_GROUPS = {"fuzzy": ("fuzzy_pid_update", "pid_step"), "frame": ("frame_decode",)}
+# Why a name has no figure yet (filled while the firmware is being written).
+NOT_BUILT = {
+    "pid_step": "needs the PID-only step of the Uno gain contract (fuzzy_pid_uno.h)",
+    "control_tick": "needs the brain's C++ port (firmware_arduino/alex/src/robot.h)",
+}
+# The sketch's control-tick marker (firmware_arduino/alex/src/hal/pins.h).
+SKETCH_TICK_MARKER = "PC0"
+SKETCH_RUN_MS = 1000
+CONTROL_PERIOD_CYCLES = 160_000          # 10 ms at 16 MHz
+# Issue 8's budgets, in cycles.
+BUDGETS = {
+    "fuzzy_pid_update": {"median": 2500, "max": 3000},
+    "pid_step": {"median": 500},
+    "control_tick": {"max": CONTROL_PERIOD_CYCLES * 5 // 100},
+}
+CHUNK_CYCLES = 1_000_000
+BENCH_LIMIT_CYCLES = 400_000_000         # 25 s of AVR time: far beyond any section
+BUILD_TIMEOUT_S = 600
+
+
+class BenchError(AlexError):
+    """The cycles benchmark cannot be built or did not run to its end."""
+
+
+def stats(values):
+    values = sorted(values)
+    return {"n": len(values), "min": values[0], "median": statistics.median(values),
+            "max": values[-1]}
+
+
+def build_bench(opt=None):
+    """Builds the benchmark ELFs (make -C tools/uno_sim bench); their paths by group."""
+    make = shutil.which("make")
+    compiler = shutil.which("avr-g++")
+    if not make or not compiler:
+        raise BenchError("%s not found: apt-get install make gcc-avr avr-libc"
+                         % ("make" if not make else "avr-g++"))
+    command = [make, "-C", str(HARNESS_DIR), "bench", "PYTHON=" + sys.executable]
+    if opt:
+        command.append("BENCH_OPT=" + opt)
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=BUILD_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        raise BenchError("building the benchmark took over %d s" % BUILD_TIMEOUT_S) from None
+    if done.returncode != 0:
+        tail = " | ".join((done.stderr or done.stdout).strip().splitlines()[-4:])
+        raise BenchError("`make -C tools/uno_sim bench` failed: %s" % tail)
+    return {group: BENCH_BUILD / (group + ".elf") for group in BENCH_GROUPS}
+
+
+def run_to_end(sim, limit_cycles=BENCH_LIMIT_CYCLES):
+    """Runs until the AVR sleeps with interrupts off (the benchmark's end); the
+    marker edges on the way."""
+    edges = []
+    while sim.cycle < limit_cycles:
+        reason = sim.run(CHUNK_CYCLES)
+        edges.extend(sim.marker_edges())
+        if reason == "sleeping":
+            return edges
+        if reason == "crashed":
+            raise BenchError("%s crashed in simavr at cycle %d (PC 0x%04x): %s"
+                             % (sim.elf, sim.cycle, sim.pc, sim.log.strip()[-300:]))
+    raise BenchError("%s did not finish within %d cycles" % (sim.elf, limit_cycles))
+
+
+def _frame_expected():
+    """The hash and per-result counts of shared/protocol's decoder over the
+    benchmark's byte stream (bench.cpp hashes the same fields)."""
+    sys.path.insert(0, str(BENCH_DIR))
+    try:
+        import bench_data
+    finally:
+        sys.path.remove(str(BENCH_DIR))
+    from shared.protocol import frame as fr
+    decoder = fr.FrameDecoder()
+    h = 0
+    for f in decoder.feed(bench_data.frame_stream()):
+        for v in (f.kind, f.seq, f.msg_id, f.version, len(f.payload)) + tuple(f.payload):
+            h = bench_data.mix(h, v)
+    return h, list(decoder.counts), bench_data
+
+
+def expected_results():
+    frame_hash, frame_counts, bench_data = _frame_expected()
+    fuzzy = json.loads(bench_data.FUZZY_VECTORS.read_text())
+    return {"fuzzy": {"bench_fuzzy_hash": bench_data.fuzzy_expected(fuzzy)},
+            "frame": {"bench_frame_hash": frame_hash, "bench_frame_counts": frame_counts}}
+
+
+def _read_results(sim, wanted):
+    got = {}
+    for name, value in wanted.items():
+        address = sim.symbol(name)
+        if isinstance(value, list):
+            got[name] = [sim.read_int(address + 4 * i, 4) for i in range(len(value))]
+        else:
+            got[name] = sim.read_int(address, 4)
+    return got
+
+
+def run_bench(elves):
+    """Runs every benchmark ELF; the report (names, stack, correctness)."""
+    expected = expected_results()
+    report = {"source": "benchmark", "names": {}, "stack": {}, "outputs_match": True,
+              "mismatches": []}
+    for group, elf in elves.items():
+        with UnoSim(elf) as sim:
+            names = BENCH_GROUPS[group]
+            markers = {name: sim.add_marker(BENCH_MARKERS[name]) for name in names}
+            empty = sim.add_marker(EMPTY_MARKER)
+            edges = run_to_end(sim)
+            overhead = set(marker_intervals(edges, empty))
+            if len(overhead) != 1:
+                raise BenchError("%s: the empty marker pair took %s cycles, not one constant"
+                                 % (elf, sorted(overhead)))
+            overhead = overhead.pop()
+            for name, index in markers.items():
+                intervals = [c - overhead for c in marker_intervals(edges, index)]
+                if intervals:
+                    report["names"][name] = stats(intervals)
+            got = _read_results(sim, expected[group])
+            for key, want in expected[group].items():
+                if got[key] != want:
+                    report["outputs_match"] = False
+                    report["mismatches"].append({"elf": str(elf), "value": key, "got": got[key],
+                                                 "want": want})
+            report["stack"][group] = sim.stack()
+    return report
+
+
+def run_sketch(elf, run_ms=SKETCH_RUN_MS, marker=SKETCH_TICK_MARKER):
+    """Runs a sketch's ELF for run_ms of AVR time; its control-tick marker's
+    intervals (marker writes included) and periods, and its stack."""
+    with UnoSim(elf) as sim:
+        index = sim.add_marker(marker)
+        edges = []
+        for _ in range(run_ms):
+            reason = sim.run(CYCLES_PER_MS)
+            edges.extend(sim.marker_edges())
+            if reason != "done":
+                raise BenchError("%s stopped after %d cycles: %s (PC 0x%04x) %s"
+                                 % (elf, sim.cycle, reason, sim.pc, sim.log.strip()[-300:]))
+        report = {"source": str(elf), "names": {}, "stack": {"sketch": sim.stack()},
+                  "outputs_match": None, "mismatches": [], "run_ms": run_ms,
+                  "marker": marker, "resets": sim.resets}
+    ticks = marker_intervals(edges, index)
+    rises = marker_rises(edges, index)
+    if ticks:
+        report["names"]["control_tick"] = stats(ticks)
+    if len(rises) > 1:
+        report["tick_period"] = stats([b - a for a, b in zip(rises, rises[1:])])
+    return report
+
+
+def check_budgets(report):
+    """Each name's budget of issue 8 and whether it holds."""
+    verdicts = {}
+    for name, budget in BUDGETS.items():
+        figures = report["names"].get(name)
+        if figures is None:
+            continue
+        verdicts[name] = {"budget": budget,
+                          "within": all(figures[k] <= v for k, v in budget.items())}
+    return verdicts
+
+
+def as_json(report):
+    """The --json document: the four names (each min, median, max, n; null
+    when this ELF does not mark it, with the reason), the stack headroom."""
+    out = {}
+    for name in NAMES:
+        figures = report["names"].get(name)
+        if figures is None:
+            out[name] = None
+            out.setdefault("missing", {})[name] = _why_missing(name, report)
+        else:
+            out[name] = dict(figures)
+    out["stack_headroom_bytes"] = min(s["stack_headroom_bytes"] for s in report["stack"].values())
+    out["stack"] = report["stack"]
+    out["budgets"] = check_budgets(report)
+    out["outputs_match_golden"] = report["outputs_match"]
+    out["mismatches"] = report["mismatches"]
+    out["source"] = report["source"]
+    for key in ("tick_period", "run_ms", "marker", "resets"):
+        if key in report:
+            out[key] = report[key]
+    out["clock_hz"] = CYCLES_PER_MS * 1000
+    return out
+
+
+def _why_missing(name, report):
+    if report["source"] != "benchmark":
+        return "not marked in this ELF (only the control tick is, on %s)" % SKETCH_TICK_MARKER
+    return NOT_BUILT.get(name, "no marked interval came back")
+
+
+def print_table(report, out=None):
+    out = out or sys.stdout
+    budgets = check_budgets(report)
+    print("%-18s %6s %7s %8s %7s  %s" % ("cycles", "n", "min", "median", "max", "issue 8 budget"),
+          file=out)
+    for name in NAMES:
+        figures = report["names"].get(name)
+        if figures is None:
+            print("%-18s %s" % (name, "-- " + _why_missing(name, report)), file=out)
+            continue
+        verdict = budgets.get(name)
+        budget = ""
+        if verdict:
+            budget = ", ".join("%s <= %s" % (k, format(v, ",")) for k, v in verdict["budget"].items())
+            budget += "  ok" if verdict["within"] else "  MISSED"
+        print("%-18s %6d %7d %8g %7d  %s" % (name, figures["n"], figures["min"], figures["median"],
+                                             figures["max"], budget), file=out)
+    if "tick_period" in report:
+        p = report["tick_period"]
+        print("control tick period: min %d, median %g, max %d cycles (%g ms)"
+              % (p["min"], p["median"], p["max"], p["median"] / CYCLES_PER_MS), file=out)
+    for group, s in report["stack"].items():
+        print("stack (%s): %d B used, %d B headroom above static RAM (ends 0x%04x)"
+              % (group, s["stack_used_bytes"], s["stack_headroom_bytes"], s["static_end"]),
+              file=out)
+    if report["outputs_match"] is not None:
+        print("outputs match the golden vectors: %s" % ("yes" if report["outputs_match"] else
+                                                        "NO: %s" % report["mismatches"]), file=out)
+
+
+def _check_writable(path):
+    if os.path.isdir(path):
+        raise AlexError("cannot write %s: it is a directory" % path)
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise AlexError("cannot write %s: no folder %s" % (path, folder))
+    if not os.access(folder, os.W_OK):
+        raise AlexError("cannot write %s: its folder %s is not writable" % (path, folder))
+
+
+def cycles_command(args):
+    """`alex firmware cycles`: args has .elf (None: the benchmark) and .json
+    (None: no file). Prints the table; returns the exit code."""
+    json_path = getattr(args, "json", None)
+    if json_path:
+        _check_writable(json_path)
+    elf = getattr(args, "elf", None)
+    if elf:
+        report = run_sketch(Path(elf))
+    else:
+        report = run_bench(build_bench(getattr(args, "opt", None)))
+    print_table(report)
+    if json_path:
+        try:
+            Path(json_path).write_text(json.dumps(as_json(report), indent=2) + "\n")
+        except OSError as error:
+            raise AlexError("cannot write %s: %s" % (json_path, error.strerror or error)) from None
+    missed = [name for name, v in check_budgets(report).items() if not v["within"]]
+    return 1 if report["outputs_match"] is False or missed else 0
+
+
+if __name__ == "__main__":
+    import argparse
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--elf")
+    parser.add_argument("--json")
+    parser.add_argument("--opt", help="avr-g++ flags of the benchmark build")
+    try:
+        sys.exit(cycles_command(parser.parse_args()))
+    except AlexError as error:
+        print("alex: %s" % error, file=sys.stderr)
+        sys.exit(2)

@@ -1,0 +1,131 @@
+"""`alex firmware cycles` (host/firmware/cycles.py): the benchmark firmware
+(tools/uno_sim/bench/) builds, runs to its end in the uno_sim harness, gives the
+golden integers, and meets issue 8's cycle budgets (simavr is deterministic,
+so the counts are the same on every run and may be asserted)."""
+import argparse
+import json
+
+import pytest
+
+from conftest import REPO_ROOT, in_ci, require_tool
+from host.firmware import cycles, uno_sim
+from host.firmware.uno_sim import ElfError
+from shared.errors import AlexError
+
+FUZZY_VECTORS = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
+
+
+def require_simavr():
+    if not uno_sim.SIMAVR_HEADER.exists():
+        reason = "libsimavr-dev not installed (%s)" % uno_sim.INSTALL_HINT
+        if in_ci():
+            pytest.fail(reason + " (CI=true: a missing tool is a failure, not a skip)")
+        pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def elves():
+    require_simavr()
+    require_tool("make", "apt-get install make")
+    require_tool("avr-g++", "apt-get install gcc-avr avr-libc")
+    return cycles.build_bench()
+
+
+@pytest.fixture(scope="module")
+def report(elves):
+    return cycles.run_bench(elves)
+
+
+def golden_updates():
+    """Updates the benchmark times: those in auto mode (manual mode returns at once)."""
+    data = json.loads(FUZZY_VECTORS.read_text())
+    n = 0
+    for case in data["cases"]:
+        auto = True
+        for step in case["steps"]:
+            if step[0] == "manual":
+                auto = False
+            elif step[0] in ("auto", "reset"):
+                auto = True
+            elif step[0] == "update" and auto:
+                n += 1
+    return n
+
+
+def test_outputs_are_the_golden_integers(report):
+    assert report["outputs_match"], report["mismatches"]
+    assert report["mismatches"] == []
+
+
+def test_every_golden_input_is_timed(report):
+    _, _, bench_data = cycles._frame_expected()
+    assert report["names"]["fuzzy_pid_update"]["n"] == golden_updates()
+    assert report["names"]["frame_decode"]["n"] == len(bench_data.frame_stream())
+
+
+def test_fuzzy_pid_update_budget(report):
+    figures = report["names"]["fuzzy_pid_update"]
+    assert figures["median"] <= 2500
+    assert figures["max"] <= 3000
+    # a plausibility floor: the closed form cannot be cheaper than its 3 divisions
+    assert figures["min"] > 500
+
+
+def test_pid_step_budget(report):
+    if "pid_step" not in report["names"]:
+        pytest.skip("pid_step is not in the benchmark yet: " + cycles.NOT_BUILT["pid_step"])
+    assert report["names"]["pid_step"]["median"] <= 500
+
+
+def test_control_tick_budget(report):
+    if "control_tick" not in report["names"]:
+        pytest.skip("control_tick is not in the benchmark yet: "
+                    + cycles.NOT_BUILT["control_tick"])
+    assert report["names"]["control_tick"]["max"] <= 160_000 * 5 // 100
+
+
+def test_frame_decode_per_byte(report):
+    figures = report["names"]["frame_decode"]
+    # a plain byte is stored; a delimiter checks the whole chunk (CRC, COBS, header)
+    assert 10 < figures["min"] < figures["median"] < 200 < figures["max"] < 10_000
+
+
+def test_a_wrong_output_is_reported_and_fails_the_command(elves, monkeypatch, capsys):
+    real = cycles.expected_results
+
+    def off_by_one():
+        expected = real()
+        expected["fuzzy"]["bench_fuzzy_hash"] ^= 1
+        return expected
+    monkeypatch.setattr(cycles, "expected_results", off_by_one)
+    monkeypatch.setattr(cycles, "build_bench", lambda opt=None: elves)
+    assert cycles.cycles_command(argparse.Namespace(elf=None, json=None)) == 1
+    assert "outputs match the golden vectors: NO" in capsys.readouterr().out
+
+
+def test_the_command_prints_a_table_and_writes_json(elves, monkeypatch, tmp_path, capsys):
+    monkeypatch.setattr(cycles, "build_bench", lambda opt=None: elves)
+    path = tmp_path / "cycles.json"
+    code = cycles.cycles_command(argparse.Namespace(elf=None, json=str(path)))
+    out = capsys.readouterr().out
+    data = json.loads(path.read_text())
+    for name in cycles.NAMES:
+        assert name in data and name in out
+        if data[name] is not None:
+            assert data[name]["min"] <= data[name]["median"] <= data[name]["max"]
+        else:
+            assert data["missing"][name]
+    assert data["stack_headroom_bytes"] == min(s["stack_headroom_bytes"]
+                                               for s in data["stack"].values())
+    assert data["stack_headroom_bytes"] > 1000
+    assert data["outputs_match_golden"] is True
+    assert code == (0 if all(v["within"] for v in data["budgets"].values()) else 1)
+
+
+def test_named_errors(tmp_path):
+    with pytest.raises(ElfError, match="no such file"):
+        cycles.cycles_command(argparse.Namespace(elf=str(tmp_path / "alex.elf"), json=None))
+    with pytest.raises(AlexError, match="is a directory"):
+        cycles.cycles_command(argparse.Namespace(elf=None, json=str(tmp_path)))
+    with pytest.raises(AlexError, match="no folder"):
+        cycles.cycles_command(argparse.Namespace(elf=None, json=str(tmp_path / "a" / "b.json")))
