@@ -4,6 +4,7 @@ golden integers, and meets issue 8's cycle budgets (simavr is deterministic,
 so the counts are the same on every run and may be asserted)."""
 import argparse
 import json
+import subprocess
 
 import pytest
 
@@ -129,3 +130,38 @@ def test_named_errors(tmp_path):
         cycles.cycles_command(argparse.Namespace(elf=None, json=str(tmp_path)))
     with pytest.raises(AlexError, match="no folder"):
         cycles.cycles_command(argparse.Namespace(elf=None, json=str(tmp_path / "a" / "b.json")))
+
+
+@pytest.fixture(scope="module")
+def ticker():
+    require_simavr()
+    make = require_tool("make", "apt-get install make")
+    require_tool("avr-gcc", "apt-get install gcc-avr avr-libc")
+    harness = REPO_ROOT / "tools" / "uno_sim"
+    built = subprocess.run([make, "-C", str(harness), "test-programs"], capture_output=True,
+                           text=True, timeout=120)
+    assert built.returncode == 0, built.stdout + built.stderr
+    return harness / "build" / "test" / "ticker.elf"
+
+
+def test_an_elf_is_read_through_the_sketch_markers(ticker, tmp_path, capsys):
+    # ticker.c: TICK (PC0) high for each 1 ms tick, CONTROL (PC1) raised in
+    # every 10th, which takes 3,000 cycles more
+    report = cycles.run_sketch(ticker, run_ms=300)
+    control = report["names"]["control_tick"]
+    assert control["n"] == 29 or control["n"] == 30
+    assert control["min"] == control["max"]
+    assert 4000 <= control["median"] <= 4100
+    assert report["tick_call"]["n"] >= 299
+    assert report["tick_call"]["min"] < 1100
+    period = report["control_tick_period"]
+    # simavr's Timer2 and wake-up from idle jitter by a few cycles, never more
+    assert abs(period["median"] - 160_000) <= 5
+    assert period["max"] - period["min"] <= 10
+    assert report["stack"]["sketch"]["stack_used_bytes"] < 64
+    path = tmp_path / "sketch.json"
+    assert cycles.cycles_command(argparse.Namespace(elf=str(ticker), json=str(path))) == 0
+    data = json.loads(path.read_text())
+    assert data["control_tick"]["median"] == control["median"]
+    assert data["fuzzy_pid_update"] is None and "sketch" in data["missing"]["fuzzy_pid_update"]
+    assert "control_tick" in capsys.readouterr().out

@@ -264,3 +264,20 @@ def test_the_library_is_rebuilt_when_its_source_is_newer(program):
     assert uno_sim._library_is_stale()
     uno_sim.build_library()
     assert not uno_sim._library_is_stale()
+
+
+def test_the_run_step_does_not_change_what_the_avr_does(program):
+    # the same firmware stepped in 16 ms, 1 ms and 997-cycle runs: the same edges
+    # to the cycle (the harness's stop timer wakes a sleeping CPU for nothing)
+    logs = []
+    for step in (256_000, 16_000, 997):
+        with UnoSim(program("ticker")) as sim:
+            sim.add_marker("PC0")
+            sim.add_marker("PC1")
+            edges = []
+            while sim.target_cycle < 4 * 16_000_000 // 10:
+                sim.run(step)
+                edges.extend(sim.marker_edges())
+            logs.append([e for e in edges if e[0] < 6_000_000])
+    assert len(logs[0]) > 700
+    assert logs[0] == logs[1] == logs[2]

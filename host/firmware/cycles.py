@@ -13,9 +13,12 @@ pair of writes, measured in the same ELF):
   frame_decode      FrameDecoder::feed_byte, per byte of the golden frames and streams
 and the outputs are checked against the golden integers (hashes), so the
 cycles are those of code that gives the right answers. With --elf it runs that
-ELF for 1 s of AVR time and reports what its control-tick marker shows (the
-sketch raises PC0, Arduino A0, for each tick), with the tick period and the
-stack's headroom. Exit 0, or 1 when an output differs from the golden one or a
+ELF for 1 s of AVR time and reports what the sketch's markers show
+(firmware_arduino/alex/src/hal/markers.h): TICK (PC0, Arduino A0) is high
+during each robot.tick() call, and CONTROL (PC1, A1) rises before TICK falls
+when that call ran the brain; those calls are the control ticks (their cycles
+include the two marker writes inside the pulse). It also gives the control
+ticks' period and the stack's headroom. Exit 0, or 1 when an output differs from the golden one or a
 budget of issue 8 is missed.
 """
 import json
@@ -28,7 +31,7 @@ from pathlib import Path
 
 from shared.errors import AlexError
 from host.firmware.uno_sim import (CYCLES_PER_MS, HARNESS_DIR, UnoSim, marker_intervals,
-                                   marker_rises)
+                                   marker_pulses, marker_rises)
 
 BENCH_DIR = HARNESS_DIR / "bench"
 BENCH_BUILD = HARNESS_DIR / "build" / "bench"
@@ -43,8 +46,9 @@ NOT_BUILT = {
     "pid_step": "needs the PID-only step of the Uno gain contract (fuzzy_pid_uno.h)",
     "control_tick": "needs the brain's C++ port (firmware_arduino/alex/src/robot.h)",
 }
-# The sketch's control-tick marker (firmware_arduino/alex/src/hal/pins.h).
+# The sketch's markers (firmware_arduino/alex/src/hal/pins.h, markers.h).
 SKETCH_TICK_MARKER = "PC0"
+SKETCH_CONTROL_MARKER = "PC1"
 SKETCH_RUN_MS = 1000
 CONTROL_PERIOD_CYCLES = 160_000          # 10 ms at 16 MHz
 # Issue 8's budgets, in cycles.
@@ -168,11 +172,25 @@ def run_bench(elves):
     return report
 
 
-def run_sketch(elf, run_ms=SKETCH_RUN_MS, marker=SKETCH_TICK_MARKER):
-    """Runs a sketch's ELF for run_ms of AVR time; its control-tick marker's
-    intervals (marker writes included) and periods, and its stack."""
+def control_pulses(edges, tick, control):
+    """The TICK pulses during which CONTROL rose: the calls that ran the brain."""
+    rises = marker_rises(edges, control)
+    out = []
+    at = 0
+    for rise, fall in marker_pulses(edges, tick):
+        while at < len(rises) and rises[at] < rise:
+            at += 1
+        if at < len(rises) and rises[at] <= fall:
+            out.append((rise, fall))
+    return out
+
+
+def run_sketch(elf, run_ms=SKETCH_RUN_MS):
+    """Runs a sketch's ELF for run_ms of AVR time in 1 ms steps; its control
+    ticks (cycles and period), every tick() call, and its stack."""
     with UnoSim(elf) as sim:
-        index = sim.add_marker(marker)
+        tick = sim.add_marker(SKETCH_TICK_MARKER)
+        control = sim.add_marker(SKETCH_CONTROL_MARKER)
         edges = []
         for _ in range(run_ms):
             reason = sim.run(CYCLES_PER_MS)
@@ -182,13 +200,16 @@ def run_sketch(elf, run_ms=SKETCH_RUN_MS, marker=SKETCH_TICK_MARKER):
                                  % (elf, sim.cycle, reason, sim.pc, sim.log.strip()[-300:]))
         report = {"source": str(elf), "names": {}, "stack": {"sketch": sim.stack()},
                   "outputs_match": None, "mismatches": [], "run_ms": run_ms,
-                  "marker": marker, "resets": sim.resets}
-    ticks = marker_intervals(edges, index)
-    rises = marker_rises(edges, index)
-    if ticks:
-        report["names"]["control_tick"] = stats(ticks)
-    if len(rises) > 1:
-        report["tick_period"] = stats([b - a for a, b in zip(rises, rises[1:])])
+                  "markers": {"tick": SKETCH_TICK_MARKER, "control": SKETCH_CONTROL_MARKER},
+                  "resets": sim.resets}
+    pulses = control_pulses(edges, tick, control)
+    if pulses:
+        report["names"]["control_tick"] = stats([fall - rise for rise, fall in pulses])
+    if len(pulses) > 1:
+        report["control_tick_period"] = stats([b[0] - a[0] for a, b in zip(pulses, pulses[1:])])
+    calls = marker_intervals(edges, tick)
+    if calls:
+        report["tick_call"] = stats(calls)
     return report
 
 
@@ -221,7 +242,7 @@ def as_json(report):
     out["outputs_match_golden"] = report["outputs_match"]
     out["mismatches"] = report["mismatches"]
     out["source"] = report["source"]
-    for key in ("tick_period", "run_ms", "marker", "resets"):
+    for key in ("control_tick_period", "tick_call", "run_ms", "markers", "resets"):
         if key in report:
             out[key] = report[key]
     out["clock_hz"] = CYCLES_PER_MS * 1000
@@ -230,7 +251,8 @@ def as_json(report):
 
 def _why_missing(name, report):
     if report["source"] != "benchmark":
-        return "not marked in this ELF (only the control tick is, on %s)" % SKETCH_TICK_MARKER
+        return "not marked in a sketch (only its control ticks are, on %s and %s)" % (
+            SKETCH_TICK_MARKER, SKETCH_CONTROL_MARKER)
     return NOT_BUILT.get(name, "no marked interval came back")
 
 
@@ -251,8 +273,12 @@ def print_table(report, out=None):
             budget += "  ok" if verdict["within"] else "  MISSED"
         print("%-18s %6d %7d %8g %7d  %s" % (name, figures["n"], figures["min"], figures["median"],
                                              figures["max"], budget), file=out)
-    if "tick_period" in report:
-        p = report["tick_period"]
+    if "tick_call" in report:
+        c = report["tick_call"]
+        print("every tick() call (TICK high): n %d, min %d, median %g, max %d cycles"
+              % (c["n"], c["min"], c["median"], c["max"]), file=out)
+    if "control_tick_period" in report:
+        p = report["control_tick_period"]
         print("control tick period: min %d, median %g, max %d cycles (%g ms)"
               % (p["min"], p["median"], p["max"], p["median"] / CYCLES_PER_MS), file=out)
     for group, s in report["stack"].items():

@@ -404,8 +404,8 @@ class UnoSim:
                 "stack_headroom_bytes": low - paint_from}
 
 
-def marker_intervals(edges, marker=0):
-    """Cycles from each rising edge of a marker to its next falling edge."""
+def marker_pulses(edges, marker=0):
+    """(rise, fall) cycles of each high pulse of a marker."""
     out = []
     rise = None
     for cycle, index, level in edges:
@@ -414,9 +414,14 @@ def marker_intervals(edges, marker=0):
         if level:
             rise = cycle
         elif rise is not None:
-            out.append(cycle - rise)
+            out.append((rise, cycle))
             rise = None
     return out
+
+
+def marker_intervals(edges, marker=0):
+    """Cycles from each rising edge of a marker to its next falling edge."""
+    return [fall - rise for rise, fall in marker_pulses(edges, marker)]
 
 
 def marker_rises(edges, marker=0):
