@@ -267,17 +267,21 @@ def test_the_library_is_rebuilt_when_its_source_is_newer(program):
 
 
 def test_the_run_step_does_not_change_what_the_avr_does(program):
-    # the same firmware stepped in 16 ms, 1 ms and 997-cycle runs: the same edges
-    # to the cycle (the harness's stop timer wakes a sleeping CPU for nothing)
+    # the same sleeping, interrupt-driven firmware run in one go, in 1 ms steps,
+    # in 997-cycle steps and in irregular ones down to a single cycle: the same
+    # edges to the cycle (a run boundary splitting a sleep must not move a wake-up)
+    irregular = [1, 2, 3, 17, 1000, 5000, 31, 1, 4999, 2]
     logs = []
-    for step in (256_000, 16_000, 997):
+    for steps in ([6_400_000], [16_000], [997], irregular):
         with UnoSim(program("ticker")) as sim:
             sim.add_marker("PC0")
             sim.add_marker("PC1")
             edges = []
-            while sim.target_cycle < 4 * 16_000_000 // 10:
-                sim.run(step)
+            k = 0
+            while sim.target_cycle < 6_400_000:
+                sim.run(steps[k % len(steps)])
+                k += 1
                 edges.extend(sim.marker_edges())
             logs.append([e for e in edges if e[0] < 6_000_000])
     assert len(logs[0]) > 700
-    assert logs[0] == logs[1] == logs[2]
+    assert logs[0] == logs[1] == logs[2] == logs[3]

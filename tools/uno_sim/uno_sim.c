@@ -121,9 +121,14 @@ static void logger(avr_t *avr, const int level, const char *format, va_list ap) 
 }
 
 // The default sleep callback waits in wall-clock time; time here is the caller's.
+// simavr then advances the clock by 1 + how_long, one cycle past the timer that
+// ends the sleep. Taking that cycle back lands every sleep exactly on its timer,
+// so whether a run boundary (our stop timer) splits a sleep or not makes no
+// difference to when the AVR wakes: the caller's step size cannot change what
+// the firmware does. how_long is at least 1 (the next timer is in the future).
 static void sleep_without_waiting(avr_t *avr, avr_cycle_count_t how_long) {
-    (void)avr;
     (void)how_long;
+    avr->cycle -= 1;
 }
 
 static uint32_t queue_count(const byte_queue_t *q) { return q->head - q->tail; }
