@@ -134,7 +134,18 @@ def test_a_sleeping_firmware_runs_faster_than_real_time(program):
 def test_uart_both_ways_at_the_baud_rate(program):
     with UnoSim(program("echo")) as sim:
         sim.run_ms(1)
-        assert sim.uart_receive() == b"UNO\n"
+        banner = sim.uart_receive_stamped()
+        assert bytes(b for _, b in banner) == b"UNO\n"
+        # each byte waits for the one before to leave the wire: 10 bits of 8N1
+        # (simavr alone would take 11: it counts a parity bit that is not there)
+        gaps = [b[0] - a[0] for a, b in zip(banner, banner[1:])]
+        assert all(CYCLES_PER_BYTE <= gap <= CYCLES_PER_BYTE + 12 for gap in gaps), gaps
+        sent_at = sim.target_cycle
+        sim.uart_send(b"q")
+        sim.run_ms(1)
+        (answered_at, answer), = sim.uart_receive_stamped()
+        assert answer == ord("Q")
+        assert CYCLES_PER_BYTE <= answered_at - sent_at <= CYCLES_PER_BYTE + 40
         data = bytes(range(256)) * 2 + b"end"
         assert sim.uart_send(data) == len(data)
         # 100 byte-times pass 100 bytes at most, not the whole queue

@@ -49,6 +49,7 @@ TIMER_REGISTERS = {
     "TCCR2A": (0xB0, 1), "TCCR2B": (0xB1, 1), "OCR2A": (0xB3, 1), "OCR2B": (0xB4, 1),
 }
 EM_AVR = 83
+_CHUNK = 4096                   # bytes or edges taken from the harness per call
 
 
 class UnoSimError(AlexError):
@@ -169,7 +170,7 @@ def _load():
         "uno_sim_pending_pin_events": (u32, [p]),
         "uno_sim_uart_send": (u32, [p, ctypes.c_void_p, u32]),
         "uno_sim_uart_pending": (u32, [p]),
-        "uno_sim_uart_receive": (u32, [p, ctypes.c_void_p, u32]),
+        "uno_sim_uart_receive": (u32, [p, ctypes.c_void_p, ctypes.c_void_p, u32]),
         "uno_sim_uart_dropped": (u32, [p]),
         "uno_sim_marker_add": (ctypes.c_int, [p, u8, u8]),
         "uno_sim_marker_edges": (u32, [p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
@@ -218,6 +219,12 @@ class UnoSim:
                            % (self.elf, error.value.decode(errors="replace").strip()))
         self.ramend = self._lib.uno_sim_ramend(self._sim)
         self.markers = []
+        # buffers for the per-step reads, made once: a lockstep run makes
+        # thousands of these calls a simulated second
+        self._bytes = ctypes.create_string_buffer(_CHUNK)
+        self._stamps = (ctypes.c_uint64 * _CHUNK)()
+        self._markers = (ctypes.c_uint8 * _CHUNK)()
+        self._levels = (ctypes.c_uint8 * _CHUNK)()
 
     # -- life ---------------------------------------------------------------
     def close(self):
@@ -354,12 +361,22 @@ class UnoSim:
     def uart_receive(self):
         """Every byte the AVR has sent since the last call."""
         chunks = []
-        buffer = ctypes.create_string_buffer(4096)
         while True:
-            n = self._lib.uno_sim_uart_receive(self._handle(), buffer, len(buffer))
-            chunks.append(buffer.raw[:n])
-            if n < len(buffer):
+            n = self._lib.uno_sim_uart_receive(self._handle(), self._bytes, None, _CHUNK)
+            chunks.append(self._bytes.raw[:n])
+            if n < _CHUNK:
                 return b"".join(chunks)
+
+    def uart_receive_stamped(self):
+        """The same, with the cycle at which the firmware wrote each byte to
+        UDR0: a list of (cycle, byte). The byte then takes 10 bit times on the
+        wire, so a host sees it complete that much later."""
+        out = []
+        while True:
+            n = self._lib.uno_sim_uart_receive(self._handle(), self._bytes, self._stamps, _CHUNK)
+            out.extend(zip(self._stamps[:n], self._bytes.raw[:n]))
+            if n < _CHUNK:
+                return out
 
     @property
     def uart_dropped(self):
@@ -379,14 +396,11 @@ class UnoSim:
     def marker_edges(self):
         """The edges logged since the last call: (cycle, marker index, level)."""
         edges = []
-        size = 4096
-        cycles = (ctypes.c_uint64 * size)()
-        markers = (ctypes.c_uint8 * size)()
-        levels = (ctypes.c_uint8 * size)()
         while True:
-            n = self._lib.uno_sim_marker_edges(self._handle(), cycles, markers, levels, size)
-            edges.extend(zip(cycles[:n], markers[:n], levels[:n]))
-            if n < size:
+            n = self._lib.uno_sim_marker_edges(self._handle(), self._stamps, self._markers,
+                                               self._levels, _CHUNK)
+            edges.extend(zip(self._stamps[:n], self._markers[:n], self._levels[:n]))
+            if n < _CHUNK:
                 break
         dropped = self._lib.uno_sim_marker_dropped(self._handle())
         if dropped:

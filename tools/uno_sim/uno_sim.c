@@ -60,6 +60,7 @@ typedef struct {
 
 typedef struct {
     uint8_t data[UART_QUEUE_BYTES];
+    uint64_t cycle[UART_QUEUE_BYTES];   // from the AVR: when the firmware wrote UDR0
     uint32_t head, tail;    // free-running; head - tail bytes queued
 } byte_queue_t;
 
@@ -97,9 +98,23 @@ struct uno_sim {
     uint32_t resets;            // every reset after the first (watchdog, harness)
     uint32_t harness_resets;
 
+    avr_uart_t *uart;
+    struct {
+        avr_io_write_t c;
+        void *param;
+    } uart_writers[5];          // simavr's own writers of the registers that set the frame
+
     char log[LOG_BYTES];
     uint32_t log_len;
 };
+
+// ATmega328P UART0 registers (data space) and bits that set a frame's length.
+#define R_UCSR0A 0xC0u
+#define R_UCSR0B 0xC1u
+#define R_UCSR0C 0xC2u
+#define R_UBRR0L 0xC4u
+#define R_UBRR0H 0xC5u
+static const uint16_t FRAME_REGISTERS[5] = {R_UCSR0A, R_UCSR0B, R_UCSR0C, R_UBRR0L, R_UBRR0H};
 
 // Messages simavr logs without an instance (the ELF reader).
 static char loader_log[LOG_BYTES];
@@ -120,6 +135,41 @@ static void logger(avr_t *avr, const int level, const char *format, va_list ap) 
     if (sim && level <= LOG_WARNING) append_log(sim->log, &sim->log_len, format, ap);
 }
 
+// simavr times a UART byte as if every frame had a parity bit (11 bits for 8N1),
+// which makes the line 10 % slower than the Uno's. This recomputes the byte time
+// from the registers, parity counted only when enabled (UPM01), after each
+// write to any register that sets it (simavr reads them only at UBRR0L writes).
+static void uart_frame_write(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param) {
+    uno_sim_t *sim = (uno_sim_t *)param;
+    for (int i = 0; i < 5; ++i) {
+        if (FRAME_REGISTERS[i] != addr) continue;
+        if (sim->uart_writers[i].c) sim->uart_writers[i].c(avr, addr, v, sim->uart_writers[i].param);
+        else avr_core_watch_write(avr, addr, v);
+    }
+    const uint8_t *d = avr->data;
+    static const uint8_t data_bits[8] = {5, 6, 7, 8, 8, 8, 8, 9};
+    uint32_t ubrr = d[R_UBRR0L] | ((uint32_t)(d[R_UBRR0H] & 0x0Fu) << 8);
+    uint32_t bit = (ubrr + 1u) * 8u * ((d[R_UCSR0A] & 0x02u) ? 1u : 2u);        // U2X0
+    uint32_t bits = 1u + data_bits[((d[R_UCSR0C] >> 1) & 3u) | (d[R_UCSR0B] & 0x04u)]
+                    + ((d[R_UCSR0C] & 0x20u) ? 1u : 0u)                          // UPM01
+                    + ((d[R_UCSR0C] & 0x08u) ? 2u : 1u);                         // USBS0
+    sim->uart->cycles_per_byte = bit * bits;
+}
+
+static void hook_uart_frame(uno_sim_t *sim) {
+    avr_t *avr = sim->avr;
+    for (avr_io_t *io = avr->io_port; io; io = io->next)
+        if (!strcmp(io->kind, "uart") && ((avr_uart_t *)io)->name == '0') sim->uart = (avr_uart_t *)io;
+    if (!sim->uart) return;
+    for (int i = 0; i < 5; ++i) {
+        avr_io_addr_t a = AVR_DATA_TO_IO(FRAME_REGISTERS[i]);
+        sim->uart_writers[i].c = avr->io[a].w.c;
+        sim->uart_writers[i].param = avr->io[a].w.param;
+        avr->io[a].w.c = uart_frame_write;
+        avr->io[a].w.param = sim;
+    }
+}
+
 // The default sleep callback waits in wall-clock time; time here is the caller's.
 // simavr then advances the clock by 1 + how_long, one cycle past the timer that
 // ends the sleep. Taking that cycle back lands every sleep exactly on its timer,
@@ -133,8 +183,9 @@ static void sleep_without_waiting(avr_t *avr, avr_cycle_count_t how_long) {
 
 static uint32_t queue_count(const byte_queue_t *q) { return q->head - q->tail; }
 
-static int queue_put(byte_queue_t *q, uint8_t byte) {
+static int queue_put(byte_queue_t *q, uint8_t byte, uint64_t cycle) {
     if (queue_count(q) >= UART_QUEUE_BYTES) return 0;
+    q->cycle[q->head & (UART_QUEUE_BYTES - 1)] = cycle;
     q->data[q->head++ & (UART_QUEUE_BYTES - 1)] = byte;
     return 1;
 }
@@ -151,7 +202,7 @@ static void feed_uart(uno_sim_t *sim) {
 static void on_uart_output(avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq;
     uno_sim_t *sim = (uno_sim_t *)param;
-    if (!queue_put(&sim->from_avr, (uint8_t)value)) sim->from_avr_dropped++;
+    if (!queue_put(&sim->from_avr, (uint8_t)value, sim->avr->cycle)) sim->from_avr_dropped++;
 }
 
 static void on_uart_xon(avr_irq_t *irq, uint32_t value, void *param) {
@@ -347,6 +398,7 @@ uno_sim_t *uno_sim_new(const char *elf_path, uint16_t paint_from, uint8_t paint_
     uint32_t flags = 0;
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
     sim->uart_input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+    hook_uart_frame(sim);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                             on_uart_output, sim);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON),
@@ -453,18 +505,22 @@ uint32_t uno_sim_pending_pin_events(const uno_sim_t *sim) { return sim->n_events
 // Queues bytes for the AVR's RX; returns how many fit.
 uint32_t uno_sim_uart_send(uno_sim_t *sim, const uint8_t *data, uint32_t n) {
     uint32_t i = 0;
-    while (i < n && queue_put(&sim->to_avr, data[i])) i++;
+    while (i < n && queue_put(&sim->to_avr, data[i], 0)) i++;
     feed_uart(sim);
     return i;
 }
 
 uint32_t uno_sim_uart_pending(const uno_sim_t *sim) { return queue_count(&sim->to_avr); }
 
-// Takes up to max bytes the AVR sent; returns how many.
-uint32_t uno_sim_uart_receive(uno_sim_t *sim, uint8_t *out, uint32_t max) {
+// Takes up to max bytes the AVR sent, and (if cycles is not NULL) the cycle at
+// which the firmware wrote each to UDR0: the byte is on the wire for the next
+// 10 bit times after it. Returns how many.
+uint32_t uno_sim_uart_receive(uno_sim_t *sim, uint8_t *out, uint64_t *cycles, uint32_t max) {
     uint32_t i = 0;
     while (i < max && queue_count(&sim->from_avr)) {
-        out[i++] = sim->from_avr.data[sim->from_avr.tail++ & (UART_QUEUE_BYTES - 1)];
+        uint32_t at = sim->from_avr.tail++ & (UART_QUEUE_BYTES - 1);
+        if (cycles) cycles[i] = sim->from_avr.cycle[at];
+        out[i++] = sim->from_avr.data[at];
     }
     return i;
 }
