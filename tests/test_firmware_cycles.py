@@ -4,6 +4,7 @@ golden integers, and meets issue 8's cycle budgets (simavr is deterministic,
 so the counts are the same on every run and may be asserted)."""
 import argparse
 import json
+import os
 import subprocess
 
 import pytest
@@ -165,3 +166,46 @@ def test_an_elf_is_read_through_the_sketch_markers(ticker, tmp_path, capsys):
     assert data["control_tick"]["median"] == control["median"]
     assert data["fuzzy_pid_update"] is None and "sketch" in data["missing"]["fuzzy_pid_update"]
     assert "control_tick" in capsys.readouterr().out
+
+
+SKETCH_DIR = REPO_ROOT / "firmware_arduino"
+ARDUINO_MK = "/usr/share/arduino/Arduino.mk"
+
+
+@pytest.fixture(scope="module")
+def sketch_elf():
+    if not (SKETCH_DIR / "Makefile").exists() or not (SKETCH_DIR / "alex" / "alex.ino").exists():
+        pytest.skip("the sketch (firmware_arduino/Makefile, alex/alex.ino) is not in this tree")
+    require_simavr()
+    make = require_tool("make", "apt-get install make")
+    require_tool("avr-gcc", "apt-get install gcc-avr avr-libc")
+    if not os.path.exists(ARDUINO_MK):
+        reason = "arduino-mk not installed (apt-get install arduino-core-avr arduino-mk)"
+        if in_ci():
+            pytest.fail(reason + " (CI=true: a missing tool is a failure, not a skip)")
+        pytest.skip(reason)
+    built = subprocess.run([make, "-C", str(SKETCH_DIR)], capture_output=True, text=True,
+                           timeout=600)
+    assert built.returncode == 0, (built.stdout + built.stderr)[-3000:]
+    return SKETCH_DIR / "build" / "alex.elf"
+
+
+def test_the_sketch_runs_control_ticks_every_10_ms(sketch_elf):
+    report = cycles.run_sketch(sketch_elf, run_ms=1000)
+    assert report["resets"] == 0                      # no watchdog reset in 1 s
+    ticks = report["names"]["control_tick"]
+    assert 99 <= ticks["n"] <= 101
+    period = report["control_tick_period"]
+    # the brain runs when the 1 ms clock reaches the next 10 ms; the loop wakes
+    # on that clock's interrupt, so a period is 160,000 cycles give or take
+    # what else the loop did before the tick
+    assert period["median"] == 160_000
+    assert 160_000 - 2_000 <= period["min"] and period["max"] <= 160_000 + 2_000
+    stack = report["stack"]["sketch"]
+    assert stack["stack_used_bytes"] > 0 and stack["stack_headroom_bytes"] > 0
+
+
+def test_the_sketch_control_tick_budget(sketch_elf):
+    # issue 8: the whole control tick within 5 % of the 10 ms period, as built
+    ticks = cycles.run_sketch(sketch_elf, run_ms=200)["names"]["control_tick"]
+    assert ticks["max"] <= 160_000 * 5 // 100, ticks
