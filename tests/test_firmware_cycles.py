@@ -39,19 +39,22 @@ def report(elves):
 
 
 def golden_updates():
-    """Updates the benchmark times: those in auto mode (manual mode returns at once)."""
+    """Updates the benchmark times, (fuzzy on, fuzzy off): those in auto mode
+    (manual mode returns at once)."""
     data = json.loads(FUZZY_VECTORS.read_text())
-    n = 0
+    counts = [0, 0]
     for case in data["cases"]:
-        auto = True
+        auto, fuzzy = True, bool(case["config"]["fuzzy"])
         for step in case["steps"]:
             if step[0] == "manual":
                 auto = False
             elif step[0] in ("auto", "reset"):
                 auto = True
+            elif step[0] == "configure":
+                fuzzy = bool(step[9])
             elif step[0] == "update" and auto:
-                n += 1
-    return n
+                counts[0 if fuzzy else 1] += 1
+    return counts
 
 
 def test_outputs_are_the_golden_integers(report):
@@ -61,7 +64,9 @@ def test_outputs_are_the_golden_integers(report):
 
 def test_every_golden_input_is_timed(report):
     _, _, bench_data = cycles._frame_expected()
-    assert report["names"]["fuzzy_pid_update"]["n"] == golden_updates()
+    fuzzy, pid = golden_updates()
+    assert report["names"]["fuzzy_pid_update"]["n"] == fuzzy
+    assert report["names"]["pid_step"]["n"] == pid
     assert report["names"]["frame_decode"]["n"] == len(bench_data.frame_stream())
 
 
@@ -74,9 +79,10 @@ def test_fuzzy_pid_update_budget(report):
 
 
 def test_pid_step_budget(report):
-    if "pid_step" not in report["names"]:
-        pytest.skip("pid_step is not in the benchmark yet: " + cycles.NOT_BUILT["pid_step"])
-    assert report["names"]["pid_step"]["median"] <= 500
+    figures = report["names"]["pid_step"]
+    assert figures["median"] <= 500
+    # three 16 x 16 multiplies and the anti-windup cannot take less
+    assert figures["min"] > 100
 
 
 def test_control_tick_budget(report):

@@ -6,9 +6,10 @@ Without --elf it builds the benchmark (tools/uno_sim/bench/: make -C
 tools/uno_sim bench) and runs each of its ELFs to the end. Each call is timed
 between two writes of its marker pin, minus the markers' own cost (an empty
 pair of writes, measured in the same ELF):
-  fuzzy_pid_update  3 outputs + the PID step, every golden update in auto mode
-                    (tests/vectors/fuzzy_pid_uno.json)
-  pid_step          the PID step alone
+  fuzzy_pid_update  3 outputs + the PID step: every golden update in auto mode
+                    with the fuzzy layer on (tests/vectors/fuzzy_pid_uno.json)
+  pid_step          the PID step alone: every golden update with it off (the
+                    same controller as the brain runs it, fuzzy off)
   control_tick      both wheels plus the brain: the Robot's tick, a motion running
   frame_decode      FrameDecoder::feed_byte, per byte of the golden frames and streams
 and the outputs are checked against the golden integers (hashes), so the
@@ -43,7 +44,6 @@ EMPTY_MARKER = "PB4"
 BENCH_GROUPS = {"fuzzy": ("fuzzy_pid_update", "pid_step"), "frame": ("frame_decode",)}
 # Why a name has no figure yet (filled while the firmware is being written).
 NOT_BUILT = {
-    "pid_step": "needs the PID-only step of the Uno gain contract (fuzzy_pid_uno.h)",
     "control_tick": "needs the brain's C++ port (firmware_arduino/alex/src/robot.h)",
 }
 # The sketch's markers (firmware_arduino/alex/src/hal/pins.h, markers.h).

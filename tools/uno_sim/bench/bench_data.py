@@ -7,7 +7,9 @@ header, from the golden vectors, and the hashes the AVR must reproduce.
 Inputs, all in flash:
   * fuzzy-PID: every step of tests/vectors/fuzzy_pid_uno.json, one op letter
     and two operands a step (int16, with -32768 meaning "the next BIG value",
-    an int32, so every case fits beside the code);
+    an int32, so every case fits beside the code), and the configurations
+    (gains, ke, kec, scales in Q16, fuzzy on or off) the cases start from or
+    switch to;
   * frames: every golden frame's wire bytes (tests/vectors/protocol_frames.json),
     then every decoder stream (protocol_decoder.json).
 expected(...) gives the hashes (h = h * 31 + v, mod 2**32) that bench.cpp
@@ -24,7 +26,7 @@ VECTORS = REPO_ROOT / "tests" / "vectors"
 FUZZY_VECTORS = VECTORS / "fuzzy_pid_uno.json"
 FRAME_VECTORS = VECTORS / "protocol_frames.json"
 DECODER_VECTORS = VECTORS / "protocol_decoder.json"
-OPS = {"update": "U", "gains": "G", "manual": "M", "auto": "A", "reset": "R"}
+OPS = {"update": "U", "gains": "G", "configure": "F", "manual": "M", "auto": "A", "reset": "R"}
 BIG = -32768
 
 
@@ -33,14 +35,22 @@ def mix(h, v):
 
 
 def fuzzy_rows(data):
-    """(op, a, b) per step; a 'K' row opens each case (a = axis, b = PWM limit)."""
+    """(op, a, b) per step, a 'K' row (pwm_limit, configuration) opening each
+    case; and the configurations (kp, ki, kd, ke, kec, 3 scales, fuzzy; Q16)
+    that 'K' and 'F' (configuration, bumpless) name."""
     rows = []
+    configs = []
     for case in data["cases"]:
-        rows.append(("K", 0 if case["config"]["axis"] == "forward" else 1,
-                     case["config"]["pwm_limit"]))
+        c = case["config"]
+        configs.append(c["gains_q16"] + [c["ke_q16"], c["kec_q16"]] + c["scales_q16"]
+                       + [c["fuzzy"]])
+        rows.append(("K", c["pwm_limit"], len(configs) - 1))
         for step in case["steps"]:
             op = OPS[step[0]]
-            if op in ("U", "A"):
+            if op == "F":
+                configs.append(list(step[1:10]))
+                a, b = len(configs) - 1, 1 if step[10] else 0
+            elif op in ("U", "A"):
                 a, b = step[1], step[2]
             elif op == "G":
                 a = (step[1] & 0xFFFF) | ((step[2] & 0xFFFF) << 16)
@@ -48,7 +58,7 @@ def fuzzy_rows(data):
             else:
                 a, b = step[1], 0
             rows.append((op, a, b))
-    return rows
+    return rows, configs
 
 
 def fuzzy_expected(data):
@@ -75,7 +85,7 @@ def c_array(ctype, name, values):
 
 def header():
     data = json.loads(FUZZY_VECTORS.read_text())
-    rows = fuzzy_rows(data)
+    rows, configs = fuzzy_rows(data)
     small, big = [], []
     for _, a, b in rows:
         for value in (a, b):
@@ -93,6 +103,9 @@ def header():
         c_array("uint8_t", "FUZZY_OPS", [str(ord(op)) for op, _, _ in rows]),
         c_array("int16_t", "FUZZY_AB", small),
         c_array("uint32_t", "FUZZY_BIG", big + ["0"]),
+        "static const uint32_t FUZZY_CONFIGS[][9] PROGMEM = {%s};"
+        % ", ".join("{%s}" % ", ".join("0x%08lxUL" % (v & 0xFFFFFFFF) for v in row)
+                    for row in configs),
         "static const uint16_t STREAM_BYTES = %d;" % len(stream),
         c_array("uint8_t", "STREAM", [str(b) for b in stream]),
     ]
