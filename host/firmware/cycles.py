@@ -10,10 +10,13 @@ pair of writes, measured in the same ELF):
                     with the fuzzy layer on (tests/vectors/fuzzy_pid_uno.json)
   pid_step          the PID step alone: every golden update with it off (the
                     same controller as the brain runs it, fuzzy off)
-  control_tick      both wheels plus the brain: the Robot's tick, a motion running
+  control_tick      both wheels plus the brain: Robot::tick over the golden drive
+                    scenarios (tests/vectors/drive_ticks.json) streamed in over
+                    UART0, a motion running, telemetry at 50 Hz
   frame_decode      FrameDecoder::feed_byte, per byte of the golden frames and streams
-and the outputs are checked against the golden integers (hashes), so the
-cycles are those of code that gives the right answers. With --elf it runs that
+and the outputs are checked against the golden integers (hashes; for the
+decoder and the Robot, those of shared/'s reference code on the same inputs),
+so the cycles are those of code that gives the right answers. With --elf it runs that
 ELF for 1 s of AVR time and reports what the sketch's markers show
 (firmware_arduino/alex/src/hal/markers.h): TICK (PC0, Arduino A0) is high
 during each robot.tick() call, and CONTROL (PC1, A1) rises before TICK falls
@@ -41,7 +44,10 @@ NAMES = ("fuzzy_pid_update", "pid_step", "control_tick", "frame_decode")
 BENCH_MARKERS = {"fuzzy_pid_update": "PB0", "pid_step": "PB1", "control_tick": "PB2",
                  "frame_decode": "PB3"}
 EMPTY_MARKER = "PB4"
-BENCH_GROUPS = {"fuzzy": ("fuzzy_pid_update", "pid_step"), "frame": ("frame_decode",)}
+BENCH_GROUPS = {"fuzzy": ("fuzzy_pid_update", "pid_step"), "frame": ("frame_decode",),
+                "tick": ("control_tick",)}
+# The tick group needs the brain's C++ port; the Makefile builds it when it is there.
+ROBOT_H = HARNESS_DIR.parent.parent / "firmware_arduino" / "alex" / "src" / "robot.h"
 # Why a name has no figure yet (filled while the firmware is being written).
 NOT_BUILT = {
     "control_tick": "needs the brain's C++ port (firmware_arduino/alex/src/robot.h)",
@@ -89,7 +95,8 @@ def build_bench(opt=None):
     if done.returncode != 0:
         tail = " | ".join((done.stderr or done.stdout).strip().splitlines()[-4:])
         raise BenchError("`make -C tools/uno_sim bench` failed: %s" % tail)
-    return {group: BENCH_BUILD / (group + ".elf") for group in BENCH_GROUPS}
+    return {group: BENCH_BUILD / (group + ".elf") for group in BENCH_GROUPS
+            if group != "tick" or ROBOT_H.exists()}
 
 
 def run_to_end(sim, limit_cycles=BENCH_LIMIT_CYCLES):
@@ -107,14 +114,19 @@ def run_to_end(sim, limit_cycles=BENCH_LIMIT_CYCLES):
     raise BenchError("%s did not finish within %d cycles" % (sim.elf, limit_cycles))
 
 
-def _frame_expected():
-    """The hash and per-result counts of shared/protocol's decoder over the
-    benchmark's byte stream (bench.cpp hashes the same fields)."""
+def _bench_data():
     sys.path.insert(0, str(BENCH_DIR))
     try:
         import bench_data
     finally:
         sys.path.remove(str(BENCH_DIR))
+    return bench_data
+
+
+def _frame_expected():
+    """The hash and per-result counts of shared/protocol's decoder over the
+    benchmark's byte stream (bench.cpp hashes the same fields)."""
+    bench_data = _bench_data()
     from shared.protocol import frame as fr
     decoder = fr.FrameDecoder()
     h = 0
@@ -128,7 +140,17 @@ def expected_results():
     frame_hash, frame_counts, bench_data = _frame_expected()
     fuzzy = json.loads(bench_data.FUZZY_VECTORS.read_text())
     return {"fuzzy": {"bench_fuzzy_hash": bench_data.fuzzy_expected(fuzzy)},
-            "frame": {"bench_frame_hash": frame_hash, "bench_frame_counts": frame_counts}}
+            "frame": {"bench_frame_hash": frame_hash, "bench_frame_counts": frame_counts},
+            "tick": {"bench_tick_hash": bench_data.tick_expected(bench_data.tick_script())}}
+
+
+def _uart_input(group):
+    """What the group's ELF reads from UART0: the tick script (it does not fit
+    the flash beside the Robot)."""
+    if group != "tick":
+        return b""
+    bench_data = _bench_data()
+    return bench_data.tick_stream(bench_data.tick_script())
 
 
 def _read_results(sim, wanted):
@@ -152,6 +174,10 @@ def run_bench(elves):
             names = BENCH_GROUPS[group]
             markers = {name: sim.add_marker(BENCH_MARKERS[name]) for name in names}
             empty = sim.add_marker(EMPTY_MARKER)
+            data = _uart_input(group)
+            if sim.uart_send(data) != len(data):
+                raise BenchError("the %s script (%d B) does not fit the harness's UART queue"
+                                 % (group, len(data)))
             edges = run_to_end(sim)
             overhead = set(marker_intervals(edges, empty))
             if len(overhead) != 1:

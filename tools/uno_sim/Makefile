@@ -20,10 +20,19 @@ AVR_CXX ?= avr-g++
 PYTHON ?= python3
 FIRMWARE_SRC := ../../firmware_arduino/alex/src
 VECTORS := ../../tests/vectors
-# The flags of tools/bench/avr_fuzzy_uno.py (measured fastest there for the
-# fuzzy-PID path); override with BENCH_OPT='-Os' to time another build.
-BENCH_OPT ?= -O3 -fno-tree-pre -fno-reorder-blocks -mrelax
-BENCH_CXXFLAGS := -mmcu=atmega328p -DF_CPU=16000000UL $(BENCH_OPT) -std=gnu++11 -Wall -Wextra \
+# Each group's flags: the fuzzy-PID path's are tools/bench/avr_fuzzy_uno.py's
+# (what it was tuned with), the decoder's tools/bench/avr_protocol.py's, and
+# the Robot's the sketch's (Arduino.mk: -Os -flto; the Robot fits the 32 KB
+# flash at -Os only). BENCH_OPT='...' sets every group's.
+BENCH_OPT_fuzzy ?= -O3 -fno-tree-pre -fno-reorder-blocks -mrelax
+BENCH_OPT_frame ?= -Os -mrelax
+BENCH_OPT_tick ?= -Os -flto -mrelax
+ifdef BENCH_OPT
+BENCH_OPT_fuzzy := $(BENCH_OPT)
+BENCH_OPT_frame := $(BENCH_OPT)
+BENCH_OPT_tick := $(BENCH_OPT)
+endif
+BENCH_CXXFLAGS = -mmcu=atmega328p -DF_CPU=16000000UL $(BENCH_OPT_$*) -std=gnu++11 -Wall -Wextra \
 	-Werror -fno-threadsafe-statics -I$(FIRMWARE_SRC) -I$(BUILD)/bench
 TEST_PROGRAMS := $(patsubst test/%.c,$(BUILD)/test/%.elf,$(wildcard test/*.c))
 
@@ -38,18 +47,20 @@ test-programs: $(TEST_PROGRAMS)
 $(BUILD)/test/%.elf: test/%.c Makefile | $(BUILD)/test
 	$(AVR_CC) $(AVR_CFLAGS) -o $@ $<
 
-BENCH_GROUPS := fuzzy frame
+# control_tick needs the brain's port, robot.h: built once it is in the tree.
+BENCH_GROUPS := fuzzy frame $(if $(wildcard $(FIRMWARE_SRC)/robot.h),tick)
 bench: $(patsubst %,$(BUILD)/bench/%.elf,$(BENCH_GROUPS))
 
 $(BUILD)/bench/bench_data.h: bench/bench_data.py $(VECTORS)/fuzzy_pid_uno.json \
-		$(VECTORS)/protocol_frames.json $(VECTORS)/protocol_decoder.json | $(BUILD)/bench
+		$(VECTORS)/protocol_frames.json $(VECTORS)/protocol_decoder.json \
+		$(VECTORS)/drive_ticks.json $(wildcard ../../shared/*.py ../../shared/*/*.py) | $(BUILD)/bench
 	$(PYTHON) bench/bench_data.py $@
 
 # Rebuilt when the flags change too (they are part of what is timed).
-$(BUILD)/bench/opt: FORCE | $(BUILD)/bench
-	@echo '$(BENCH_OPT)' | cmp -s - $@ || echo '$(BENCH_OPT)' > $@
+$(BUILD)/bench/%.opt: FORCE | $(BUILD)/bench
+	@echo '$(BENCH_OPT_$*)' | cmp -s - $@ || echo '$(BENCH_OPT_$*)' > $@
 
-$(BUILD)/bench/%.elf: bench/bench.cpp $(BUILD)/bench/bench_data.h $(BUILD)/bench/opt \
+$(BUILD)/bench/%.elf: bench/bench.cpp $(BUILD)/bench/bench_data.h $(BUILD)/bench/%.opt \
 		$(wildcard $(FIRMWARE_SRC)/*.h) Makefile
 	$(AVR_CXX) $(BENCH_CXXFLAGS) -DBENCH_$(shell echo $* | tr a-z A-Z) -o $@ $<
 

@@ -4,6 +4,8 @@
 // Markers, all on port B (sbi/cbi, 2 cycles each):
 //   PB0 fuzzy_pid_update   every golden update with the fuzzy layer on (3 outputs + PID)
 //   PB1 pid_step           every golden update with it off (the PID step alone)
+//   PB2 control_tick       Robot::tick, each a control tick (both wheels + the brain, the
+//                          link watchdog, telemetry when due) with a motion running
 //   PB3 frame_decode       FrameDecoder::feed_byte, per byte of the golden frames
 //                          and decoder streams
 //   PB4 empty              sbi then cbi: the markers' own cost, which the host subtracts
@@ -12,7 +14,8 @@
 // interrupts off, which ends the run. bench_data.h is made from tests/vectors/
 // by bench_data.py.
 // Together the sections overflow the 32 KB flash, so the Makefile builds one
-// ELF per group: -DBENCH_FUZZY (fuzzy_pid_update, pid_step), -DBENCH_FRAME.
+// ELF per group: -DBENCH_FUZZY (fuzzy_pid_update, pid_step), -DBENCH_FRAME,
+// -DBENCH_TICK.
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/pgmspace.h>
@@ -23,9 +26,12 @@
 #ifdef BENCH_FUZZY
 #include "fuzzy_pid_uno.h"
 #endif
+#ifdef BENCH_TICK
+#include "robot.h"
+#endif
 
-#if !defined(BENCH_FUZZY) && !defined(BENCH_FRAME)
-#error "define the section to build: BENCH_FUZZY or BENCH_FRAME"
+#if !defined(BENCH_FUZZY) && !defined(BENCH_FRAME) && !defined(BENCH_TICK)
+#error "define the section to build: BENCH_FUZZY, BENCH_FRAME or BENCH_TICK"
 #endif
 
 using namespace alex_uno;
@@ -33,12 +39,13 @@ using namespace alex_uno;
 #define MARK_ON(bit) __asm__ volatile("sbi %0, %1" : : "I"(_SFR_IO_ADDR(PORTB)), "I"(bit) : "memory")
 #define MARK_OFF(bit) __asm__ volatile("cbi %0, %1" : : "I"(_SFR_IO_ADDR(PORTB)), "I"(bit) : "memory")
 
-enum { MARK_FUZZY = 0, MARK_PID = 1, MARK_FRAME = 3, MARK_EMPTY = 4 };
-enum { SECTION_FUZZY = 1, SECTION_FRAME = 8 };
+enum { MARK_FUZZY = 0, MARK_PID = 1, MARK_TICK = 2, MARK_FRAME = 3, MARK_EMPTY = 4 };
+enum { SECTION_FUZZY = 1, SECTION_TICK = 4, SECTION_FRAME = 8 };
 
 extern "C" {
 volatile uint32_t bench_fuzzy_hash;
 volatile uint32_t bench_frame_hash;
+volatile uint32_t bench_tick_hash;
 volatile uint32_t bench_frame_counts[N_RESULTS];
 volatile uint8_t bench_sections;     // the SECTION_ bits that ran
 volatile uint8_t bench_done;
@@ -152,6 +159,82 @@ static uint32_t bench_frame() {
 }
 #endif
 
+#ifdef BENCH_TICK
+// -- control_tick: the Robot over the golden drive scenarios -----------------------
+// What the robot sends is copied during the call and hashed after it, so the
+// hash is not in the timed window.
+struct CopySink {
+    uint8_t data[2 * MAX_FRAME_BYTES + 2];
+    uint8_t n;
+    void write(const uint8_t *bytes, uint8_t count) {
+        for (uint8_t i = 0; i < count && n < sizeof data; ++i) data[n++] = bytes[i];
+    }
+};
+
+static Robot robot(0);
+static CopySink sink;
+
+__attribute__((noinline)) static void tick(uint32_t now_ms, int32_t left, int32_t right) {
+    robot.tick(now_ms, left, right, TICK_ROOM, sink);
+}
+
+static uint32_t drain(uint32_t hash) {
+    for (uint8_t i = 0; i < sink.n; ++i) hash = mix(hash, sink.data[i]);
+    sink.n = 0;
+    return hash;
+}
+
+// The script comes over UART0 at 1 Mbaud (UBRR0 1, U2X: exact at 16 MHz),
+// from the host (bench_data.py's tick_stream), read by polling.
+static uint8_t get() {
+    while (!(UCSR0A & _BV(RXC0))) {}
+    return UDR0;
+}
+
+static uint16_t get16() {
+    const uint8_t lo = get();
+    return (uint16_t)(lo | ((uint16_t)get() << 8));
+}
+
+static uint32_t bench_tick() {
+    UCSR0A = _BV(U2X0);
+    UBRR0H = 0;
+    UBRR0L = 1;
+    UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);
+    UCSR0B = _BV(RXEN0);
+    uint32_t hash = 0;
+    uint8_t frame[MAX_FRAME_BYTES + 1];
+    for (;;) {
+        const uint8_t op = get();
+        if (op == 'E') break;
+        const uint32_t now_ms = get16();
+        if (op == 'P') {
+            robot.power_on(now_ms);
+        } else if (op == 'B') {
+            const uint8_t n = get();
+            for (uint8_t i = 0; i < n; ++i) {
+                const uint8_t byte = get();
+                if (i < sizeof frame) frame[i] = byte;
+            }
+            robot.receive(frame, n < sizeof frame ? n : sizeof frame, now_ms, sink);
+            hash = drain(hash);
+        } else {
+            const int32_t left = (int16_t)get16();
+            const int32_t right = (int16_t)get16();
+            MARK_ON(MARK_TICK);
+            tick(now_ms, left, right);
+            MARK_OFF(MARK_TICK);
+            hash = drain(hash);
+            hash = mix(hash, (uint32_t)(int32_t)robot.left_pwm());
+            hash = mix(hash, (uint32_t)(int32_t)robot.right_pwm());
+            hash = mix(hash, robot.state());
+            hash = mix(hash, robot.ticked() ? 1u : 0u);
+        }
+    }
+    return hash;
+}
+#endif
+
 int main() {
     DDRB = 0x1F;
     cli();
@@ -162,6 +245,10 @@ int main() {
 #ifdef BENCH_FUZZY
     bench_fuzzy_hash = bench_fuzzy();
     bench_sections |= SECTION_FUZZY;
+#endif
+#ifdef BENCH_TICK
+    bench_tick_hash = bench_tick();
+    bench_sections |= SECTION_TICK;
 #endif
 #ifdef BENCH_FRAME
     bench_frame_hash = bench_frame();

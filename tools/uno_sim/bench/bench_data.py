@@ -11,21 +11,49 @@ Inputs, all in flash:
     (gains, ke, kec, scales in Q16, fuzzy on or off) the cases start from or
     switch to;
   * frames: every golden frame's wire bytes (tests/vectors/protocol_frames.json),
-    then every decoder stream (protocol_decoder.json).
-expected(...) gives the hashes (h = h * 31 + v, mod 2**32) that bench.cpp
-computes over the same integers; host/firmware/cycles.py compares them. Plain
-Python with no project imports, so make can run it with any python3; the frame
-hash needs shared/protocol and lives in cycles.py.
+    then every decoder stream (protocol_decoder.json);
+  * control ticks: not in flash (the Robot alone nearly fills it), but a
+    script the host streams into UART0 (tick_stream): for the Robot
+    (firmware_arduino/alex/src/robot.h) over the golden drive scenarios
+    (tests/vectors/drive_ticks.json), per scenario a power-on, HELLO,
+    telemetry at 50 Hz, its gains, its commands as frames at their ticks, and
+    every control tick with the golden encoder counts (so a motion is running,
+    on a plant that answers).
+*_expected() give the hashes (h = h * 31 + v, mod 2**32) that bench.cpp
+computes over the same integers: the golden vectors' own for the fuzzy-PID,
+shared/'s decoder and shared/'s Robot (the reference the firmware ports) for
+the others. host/firmware/cycles.py compares them. It imports only shared/
+(pure Python), so make can run it with any python3.
 """
 import json
+import struct
 import sys
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent.parent.parent
+if str(REPO_ROOT) not in sys.path:
+    sys.path.insert(0, str(REPO_ROOT))
+
+from shared.drive.robot import Robot  # noqa: E402
+from shared.protocol import frame as fr  # noqa: E402
+from shared.protocol import messages as m  # noqa: E402
+
 VECTORS = REPO_ROOT / "tests" / "vectors"
 FUZZY_VECTORS = VECTORS / "fuzzy_pid_uno.json"
 FRAME_VECTORS = VECTORS / "protocol_frames.json"
 DECODER_VECTORS = VECTORS / "protocol_decoder.json"
+DRIVE_VECTORS = VECTORS / "drive_ticks.json"
+# The scenarios the Robot can be put in over the link (the others change
+# settings no command sets, or are studies the firmware does not carry).
+TICK_SCENARIOS = ("move 500 mm, per_wheel, PID", "turn left 90 deg",
+                  "goto RB: turn, then straight", "fuzzy PID over hills",
+                  "open loop, then stop; gains changed mid-motion")
+TX_ROOM = 64                    # free bytes in the TX ring the sketch reports
+TELEMETRY_HZ = 50
+SESSION_ID = 1
+EVENT_COMMANDS = {"move": "MOVE", "turn": "TURN", "setpoint": "GOTO_SETPOINT",
+                  "open_loop": "DRIVE_OPEN_LOOP", "gains": "SET_GAINS", "stop": "STOP",
+                  "clear": "CLEAR"}
 OPS = {"update": "U", "gains": "G", "configure": "F", "manual": "M", "auto": "A", "reset": "R"}
 BIG = -32768
 
@@ -71,6 +99,75 @@ def fuzzy_expected(data):
     return h
 
 
+def tick_script():
+    """The Robot's inputs: ('P', now) power-on, ('B', now, bytes) received,
+    ('T', now, left_ticks, right_ticks) a tick (every one a control tick)."""
+    scenarios = {s["name"]: s for s in json.loads(DRIVE_VECTORS.read_text())["scenarios"]}
+    default_gains = list(Robot().brain.gains.to_wire())
+    ops = []
+    seq = [0]
+
+    def command(now, name, values):
+        seq[0] = (seq[0] + 1) & 0xFF
+        spec = m.BY_NAME[name]
+        ops.append(("B", now, bytes(fr.encode_frame(m.COMMAND, seq[0], spec.msg_id,
+                                                    spec.pack(values)))))
+    for name in TICK_SCENARIOS:
+        scenario = scenarios[name]
+        ops.append(("P", 0))
+        command(0, "HELLO", [SESSION_ID])
+        command(0, "SET_TELEMETRY", [TELEMETRY_HZ])
+        if list(scenario["gains"]) != default_gains:
+            command(0, "SET_GAINS", scenario["gains"])
+        events = scenario["events"]
+        at = 0
+        for index, row in enumerate(scenario["ticks"]):
+            while at < len(events) and events[at][0] == index:
+                kind, values = events[at][1], events[at][2:]
+                if kind == "open_loop":
+                    values = values[:3]          # the 4th is the brain's now_ms
+                command(row[0], EVENT_COMMANDS[kind], values)
+                at += 1
+            ops.append(("T", row[0], row[1], row[2]))
+    return ops
+
+
+def tick_stream(ops):
+    """The script as bench.cpp reads it from UART0: 'P' now16, 'B' now16 n8
+    bytes, 'T' now16 left16 right16 (little-endian), then 'E'."""
+    out = bytearray()
+    for op in ops:
+        out += op[0].encode()
+        if op[0] == "P":
+            out += struct.pack("<H", op[1])
+        elif op[0] == "B":
+            out += struct.pack("<HB", op[1], len(op[2])) + op[2]
+        else:
+            out += struct.pack("<Hhh", op[1], op[2], op[3])
+    return bytes(out + b"E")
+
+
+def tick_expected(ops):
+    """The hash of every byte shared/'s Robot sends, and after each tick its
+    PWMs, state and whether it ran the brain."""
+    robot = Robot()
+    h = 0
+    for op in ops:
+        if op[0] == "P":
+            robot.power_on(op[1])
+            continue
+        if op[0] == "B":
+            out = robot.receive(op[2], op[1])
+        else:
+            out = robot.tick(op[1], op[2], op[3], TX_ROOM)
+        for b in bytes(out or b""):
+            h = mix(h, b)
+        if op[0] == "T":
+            for v in (robot.left_pwm, robot.right_pwm, robot.state, 1 if robot.ticked else 0):
+                h = mix(h, v)
+    return h
+
+
 def frame_stream():
     frames = json.loads(FRAME_VECTORS.read_text())["frames"]
     streams = json.loads(DECODER_VECTORS.read_text())["streams"]
@@ -108,6 +205,7 @@ def header():
                     for row in configs),
         "static const uint16_t STREAM_BYTES = %d;" % len(stream),
         c_array("uint8_t", "STREAM", [str(b) for b in stream]),
+        "static const uint8_t TICK_ROOM = %d;" % TX_ROOM,
     ]
     return "\n".join(lines) + "\n"
 
