@@ -215,3 +215,30 @@ def test_the_sketch_control_tick_budget(sketch_elf):
     # issue 8: the whole control tick within 5 % of the 10 ms period, as built
     ticks = cycles.run_sketch(sketch_elf, run_ms=200)["names"]["control_tick"]
     assert ticks["max"] <= 160_000 * 5 // 100, ticks
+
+
+def test_control_tick_outputs_match_shared_robot(report):
+    if "control_tick" not in report["names"]:
+        pytest.skip("control_tick is not in the benchmark yet: "
+                    + cycles.NOT_BUILT["control_tick"])
+    tick_mismatches = [m for m in report["mismatches"] if m["value"] == "bench_tick_hash"]
+    assert not tick_mismatches, tick_mismatches
+    # every control tick of the carried scenarios was timed
+    ops = cycles._bench_data().tick_script()
+    assert report["names"]["control_tick"]["n"] == sum(1 for op in ops if op[0] == "T")
+
+
+def test_the_trace_build_names_the_first_differing_step(elves, monkeypatch):
+    if "tick" not in elves:
+        pytest.skip("control_tick is not in the benchmark yet: "
+                    + cycles.NOT_BUILT["control_tick"])
+    bench_data = cycles._bench_data()
+    real = bench_data.tick_trace
+
+    def one_step_off(ops):
+        steps = real(ops)
+        steps[40] = steps[40][:-1] + bytes([steps[40][-1] ^ 1])
+        return steps
+    monkeypatch.setattr(bench_data, "tick_trace", one_step_off)
+    monkeypatch.setattr(cycles, "_bench_data", lambda: bench_data)
+    assert cycles.first_tick_difference().startswith("step 40 ")

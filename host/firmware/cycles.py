@@ -164,6 +164,38 @@ def _read_results(sim, wanted):
     return got
 
 
+def first_tick_difference():
+    """Builds the tick group's trace ELF, runs it, and names the first step of
+    the script where the firmware's Robot and shared/'s differ."""
+    make = shutil.which("make")
+    done = subprocess.run([make, "-C", str(HARNESS_DIR), "bench-trace", "PYTHON=" + sys.executable],
+                          capture_output=True, text=True, timeout=BUILD_TIMEOUT_S)
+    if done.returncode != 0:
+        return "the trace build failed: " + " | ".join(done.stderr.strip().splitlines()[-2:])
+    bench_data = _bench_data()
+    ops = bench_data.tick_script()
+    with UnoSim(BENCH_BUILD / "tick_trace.elf") as sim:
+        sim.uart_send(bench_data.tick_stream(ops))
+        got = bytearray()
+        while sim.cycle < BENCH_LIMIT_CYCLES:
+            reason = sim.run(CHUNK_CYCLES)
+            got += sim.uart_receive()
+            if reason != "done":
+                break
+    at = 0
+    scenario = -1
+    for index, (op, want) in enumerate(zip(ops, bench_data.tick_trace(ops))):
+        if op[0] == "P":
+            scenario += 1
+        here = bytes(got[at:at + len(want)])
+        if here != want:
+            return ("step %d (%s at %d ms of %r): the firmware gave %s, shared/ %s"
+                    % (index, {"B": "bytes received", "T": "a tick"}[op[0]], op[1],
+                       bench_data.TICK_SCENARIOS[scenario], here.hex(), want.hex()))
+        at += len(want)
+    return "no step differs in the trace build (only the timed build does)"
+
+
 def run_bench(elves):
     """Runs every benchmark ELF; the report (names, stack, correctness)."""
     expected = expected_results()
@@ -192,8 +224,10 @@ def run_bench(elves):
             for key, want in expected[group].items():
                 if got[key] != want:
                     report["outputs_match"] = False
-                    report["mismatches"].append({"elf": str(elf), "value": key, "got": got[key],
-                                                 "want": want})
+                    mismatch = {"elf": str(elf), "value": key, "got": got[key], "want": want}
+                    if group == "tick":
+                        mismatch["first_difference"] = first_tick_difference()
+                    report["mismatches"].append(mismatch)
             report["stack"][group] = sim.stack()
     return report
 

@@ -6,6 +6,7 @@
 #   make -C tools/uno_sim bench           build/bench/*.elf, the cycles benchmark of
 #                                         `alex firmware cycles` (gcc-avr avr-libc),
 #                                         one ELF per group of sections (flash is 32 KB)
+#   make -C tools/uno_sim bench-trace     build/bench/tick_trace.elf, the Robot's steps traced
 #   make -C tools/uno_sim clean
 BUILD := build
 SIMAVR_INCLUDE ?= /usr/include/simavr
@@ -27,6 +28,7 @@ VECTORS := ../../tests/vectors
 BENCH_OPT_fuzzy ?= -O3 -fno-tree-pre -fno-reorder-blocks -mrelax
 BENCH_OPT_frame ?= -Os -mrelax
 BENCH_OPT_tick ?= -Os -flto -mrelax
+BENCH_OPT_tick_trace = $(BENCH_OPT_tick)
 ifdef BENCH_OPT
 BENCH_OPT_fuzzy := $(BENCH_OPT)
 BENCH_OPT_frame := $(BENCH_OPT)
@@ -51,6 +53,9 @@ $(BUILD)/test/%.elf: test/%.c Makefile | $(BUILD)/test
 BENCH_GROUPS := fuzzy frame $(if $(wildcard $(FIRMWARE_SRC)/robot.h),tick)
 bench: $(patsubst %,$(BUILD)/bench/%.elf,$(BENCH_GROUPS))
 
+# The tick group's diagnostic build: it also traces each step over UART0.
+bench-trace: $(BUILD)/bench/tick_trace.elf
+
 $(BUILD)/bench/bench_data.h: bench/bench_data.py $(VECTORS)/fuzzy_pid_uno.json \
 		$(VECTORS)/protocol_frames.json $(VECTORS)/protocol_decoder.json \
 		$(VECTORS)/drive_ticks.json $(wildcard ../../shared/*.py ../../shared/*/*.py) | $(BUILD)/bench
@@ -70,4 +75,4 @@ $(BUILD) $(BUILD)/test $(BUILD)/bench:
 clean:
 	rm -rf $(BUILD)
 
-.PHONY: all bench clean test-programs FORCE
+.PHONY: all bench bench-trace clean test-programs FORCE

@@ -26,6 +26,12 @@
 #ifdef BENCH_FUZZY
 #include "fuzzy_pid_uno.h"
 #endif
+// The tick group's diagnostic build (make bench-trace): it also writes, over
+// UART0, what each step gave, so the host can find the first step that
+// differs from shared/'s Robot. Its timings include that output: not used.
+#ifdef BENCH_TICK_TRACE
+#define BENCH_TICK
+#endif
 #ifdef BENCH_TICK
 #include "robot.h"
 #endif
@@ -178,7 +184,21 @@ __attribute__((noinline)) static void tick(uint32_t now_ms, int32_t left, int32_
     robot.tick(now_ms, left, right, TICK_ROOM, sink);
 }
 
+#ifdef BENCH_TICK_TRACE
+static void trace(uint8_t c) {
+    while (!(UCSR0A & _BV(UDRE0))) {}
+    UDR0 = c;
+}
+#else
+static void trace(uint8_t) {}
+#endif
+
+// Per step, the trace holds: 0xEE, n, the n bytes sent; after a tick also
+// 0xDD, left PWM, right PWM (low bytes), state, ticked.
 static uint32_t drain(uint32_t hash) {
+    trace(0xEE);
+    trace(sink.n);
+    for (uint8_t i = 0; i < sink.n; ++i) trace(sink.data[i]);
     for (uint8_t i = 0; i < sink.n; ++i) hash = mix(hash, sink.data[i]);
     sink.n = 0;
     return hash;
@@ -201,7 +221,11 @@ static uint32_t bench_tick() {
     UBRR0H = 0;
     UBRR0L = 1;
     UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);
+#ifdef BENCH_TICK_TRACE
+    UCSR0B = _BV(RXEN0) | _BV(TXEN0);
+#else
     UCSR0B = _BV(RXEN0);
+#endif
     uint32_t hash = 0;
     uint8_t frame[MAX_FRAME_BYTES + 1];
     for (;;) {
@@ -229,6 +253,11 @@ static uint32_t bench_tick() {
             hash = mix(hash, (uint32_t)(int32_t)robot.right_pwm());
             hash = mix(hash, robot.state());
             hash = mix(hash, robot.ticked() ? 1u : 0u);
+            trace(0xDD);
+            trace((uint8_t)robot.left_pwm());
+            trace((uint8_t)robot.right_pwm());
+            trace(robot.state());
+            trace(robot.ticked() ? 1 : 0);
         }
     }
     return hash;

@@ -147,6 +147,29 @@ def tick_stream(ops):
     return bytes(out + b"E")
 
 
+def tick_trace(ops):
+    """What the trace build (bench.cpp, BENCH_TICK_TRACE) writes for each step
+    of the script with shared/'s Robot: one bytes object per step (none for a
+    power-on)."""
+    robot = Robot()
+    out = []
+    for op in ops:
+        if op[0] == "P":
+            robot.power_on(op[1])
+            out.append(b"")
+            continue
+        if op[0] == "B":
+            sent = bytes(robot.receive(op[2], op[1]) or b"")
+        else:
+            sent = bytes(robot.tick(op[1], op[2], op[3], TX_ROOM) or b"")
+        step = bytes([0xEE, len(sent)]) + sent
+        if op[0] == "T":
+            step += bytes([0xDD, robot.left_pwm & 0xFF, robot.right_pwm & 0xFF, robot.state,
+                           1 if robot.ticked else 0])
+        out.append(step)
+    return out
+
+
 def tick_expected(ops):
     """The hash of every byte shared/'s Robot sends, and after each tick its
     PWMs, state and whether it ran the brain."""
