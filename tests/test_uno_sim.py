@@ -157,6 +157,13 @@ def test_uart_both_ways_at_the_baud_rate(program):
         echoed = early + sim.uart_receive()
         assert echoed == bytes(b ^ 0x20 for b in data)
         assert sim.uart_pending == 0 and sim.uart_dropped == 0
+        # a reset: bytes queued meanwhile wait for the receiver, unless dropped
+        sim.reset()
+        sim.uart_send(b"lost")
+        assert sim.uart_discard() == 4 and sim.uart_pending == 0
+        sim.uart_send(b"kept")
+        sim.run_ms(1)
+        assert sim.uart_receive() == b"UNO\n" + bytes(b ^ 0x20 for b in b"kept")
 
 
 def test_several_instances_at_once(program):

@@ -170,6 +170,7 @@ def _load():
         "uno_sim_pending_pin_events": (u32, [p]),
         "uno_sim_uart_send": (u32, [p, ctypes.c_void_p, u32]),
         "uno_sim_uart_pending": (u32, [p]),
+        "uno_sim_uart_discard": (u32, [p]),
         "uno_sim_uart_receive": (u32, [p, ctypes.c_void_p, ctypes.c_void_p, u32]),
         "uno_sim_uart_dropped": (u32, [p]),
         "uno_sim_marker_add": (ctypes.c_int, [p, u8, u8]),
@@ -335,7 +336,7 @@ class UnoSim:
 
     def drive(self, pin, level, at_cycle=None):
         """Drives an input pin to level, now or at an absolute cycle (applied
-        inside the run that reaches it)."""
+        inside the run that reaches it; a cycle already passed: at once)."""
         port, bit = parse_pin(pin)
         cycle = 0 if at_cycle is None else int(at_cycle)
         result = self._lib.uno_sim_pin_at(self._handle(), port, bit, 1 if level else 0, cycle)
@@ -356,7 +357,14 @@ class UnoSim:
 
     @property
     def uart_pending(self):
+        """Bytes queued for the AVR, not yet handed to its UART. They wait
+        while its receiver is off (after a reset, before the firmware enables
+        it), where a real line would lose them: uart_discard() does that."""
         return self._lib.uno_sim_uart_pending(self._handle())
+
+    def uart_discard(self):
+        """Drops the bytes not yet handed to the AVR; returns how many."""
+        return self._lib.uno_sim_uart_discard(self._handle())
 
     def uart_receive(self):
         """Every byte the AVR has sent since the last call."""

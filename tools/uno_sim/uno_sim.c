@@ -512,6 +512,14 @@ uint32_t uno_sim_uart_send(uno_sim_t *sim, const uint8_t *data, uint32_t n) {
 
 uint32_t uno_sim_uart_pending(const uno_sim_t *sim) { return queue_count(&sim->to_avr); }
 
+// Drops the bytes not yet handed to the AVR (what a line would lose while the
+// receiver is off, e.g. during a reset); returns how many.
+uint32_t uno_sim_uart_discard(uno_sim_t *sim) {
+    uint32_t n = queue_count(&sim->to_avr);
+    sim->to_avr.tail = sim->to_avr.head;
+    return n;
+}
+
 // Takes up to max bytes the AVR sent, and (if cycles is not NULL) the cycle at
 // which the firmware wrote each to UDR0: the byte is on the wire for the next
 // 10 bit times after it. Returns how many.
