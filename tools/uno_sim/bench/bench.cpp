@@ -33,6 +33,7 @@
 #define BENCH_TICK
 #endif
 #ifdef BENCH_TICK
+#include <avr/eeprom.h>
 #include "robot.h"
 #endif
 
@@ -176,6 +177,15 @@ struct CopySink {
         for (uint8_t i = 0; i < count && n < sizeof data; ++i) data[n++] = bytes[i];
     }
 };
+
+// storage.h on the EEPROM, as the hardware layer does it (simavr's starts
+// erased, as shared/'s Robot's blank storage: both boot on the defaults).
+void storage_read(uint16_t address, uint8_t *data, uint8_t n) {
+    eeprom_read_block(data, (const void *)address, n);
+}
+void storage_write(uint16_t address, const uint8_t *data, uint8_t n) {
+    eeprom_update_block(data, (void *)address, n);
+}
 
 static Robot robot(0);
 static CopySink sink;
