@@ -196,6 +196,22 @@ def first_tick_difference():
     return "no step differs in the trace build (only the timed build does)"
 
 
+def _by_scenario(intervals):
+    """The control ticks' figures per drive scenario (the i-th interval is the
+    script's i-th tick)."""
+    bench_data = _bench_data()
+    out = {}
+    scenario = -1
+    at = 0
+    for op in bench_data.tick_script():
+        if op[0] == "P":
+            scenario += 1
+        elif op[0] == "T" and at < len(intervals):
+            out.setdefault(bench_data.TICK_SCENARIOS[scenario], []).append(intervals[at])
+            at += 1
+    return {name: stats(values) for name, values in out.items()}
+
+
 def run_bench(elves):
     """Runs every benchmark ELF; the report (names, stack, correctness)."""
     expected = expected_results()
@@ -220,6 +236,8 @@ def run_bench(elves):
                 intervals = [c - overhead for c in marker_intervals(edges, index)]
                 if intervals:
                     report["names"][name] = stats(intervals)
+                if name == "control_tick" and intervals:
+                    report["control_tick_by_scenario"] = _by_scenario(intervals)
             got = _read_results(sim, expected[group])
             for key, want in expected[group].items():
                 if got[key] != want:
@@ -302,7 +320,8 @@ def as_json(report):
     out["outputs_match_golden"] = report["outputs_match"]
     out["mismatches"] = report["mismatches"]
     out["source"] = report["source"]
-    for key in ("control_tick_period", "tick_call", "run_ms", "markers", "resets"):
+    for key in ("control_tick_by_scenario", "control_tick_period", "tick_call", "run_ms",
+                "markers", "resets"):
         if key in report:
             out[key] = report[key]
     out["clock_hz"] = CYCLES_PER_MS * 1000
@@ -333,6 +352,9 @@ def print_table(report, out=None):
             budget += "  ok" if verdict["within"] else "  MISSED"
         print("%-18s %6d %7d %8g %7d  %s" % (name, figures["n"], figures["min"], figures["median"],
                                              figures["max"], budget), file=out)
+    for scenario, c in report.get("control_tick_by_scenario", {}).items():
+        print("  control_tick, %-44s n %4d  min %5d  median %7g  max %5d"
+              % (scenario, c["n"], c["min"], c["median"], c["max"]), file=out)
     if "tick_call" in report:
         c = report["tick_call"]
         print("every tick() call (TICK high): n %d, min %d, median %g, max %d cycles"
