@@ -212,6 +212,19 @@ def _by_scenario(intervals):
     return {name: stats(values) for name, values in out.items()}
 
 
+def _by_telemetry(intervals):
+    """The control ticks that sent a telemetry frame and those that did not
+    (which shared/'s Robot says, on the same script: the hashes agree)."""
+    bench_data = _bench_data()
+    ops = bench_data.tick_script()
+    sent = [len(step) > 2 + 5 for op, step in zip(ops, bench_data.tick_trace(ops))
+            if op[0] == "T"]
+    out = {"with telemetry": [], "without": []}
+    for interval, telemetry in zip(intervals, sent):
+        out["with telemetry" if telemetry else "without"].append(interval)
+    return {name: stats(values) for name, values in out.items() if values}
+
+
 def run_bench(elves):
     """Runs every benchmark ELF; the report (names, stack, correctness)."""
     expected = expected_results()
@@ -238,6 +251,7 @@ def run_bench(elves):
                     report["names"][name] = stats(intervals)
                 if name == "control_tick" and intervals:
                     report["control_tick_by_scenario"] = _by_scenario(intervals)
+                    report["control_tick_by_telemetry"] = _by_telemetry(intervals)
             got = _read_results(sim, expected[group])
             for key, want in expected[group].items():
                 if got[key] != want:
@@ -320,7 +334,7 @@ def as_json(report):
     out["outputs_match_golden"] = report["outputs_match"]
     out["mismatches"] = report["mismatches"]
     out["source"] = report["source"]
-    for key in ("control_tick_by_scenario", "control_tick_period", "tick_call", "run_ms",
+    for key in ("control_tick_by_scenario", "control_tick_by_telemetry", "control_tick_period", "tick_call", "run_ms",
                 "markers", "resets"):
         if key in report:
             out[key] = report[key]
@@ -352,6 +366,9 @@ def print_table(report, out=None):
             budget += "  ok" if verdict["within"] else "  MISSED"
         print("%-18s %6d %7d %8g %7d  %s" % (name, figures["n"], figures["min"], figures["median"],
                                              figures["max"], budget), file=out)
+    for part, c in report.get("control_tick_by_telemetry", {}).items():
+        print("  control_tick, %-44s n %4d  min %5d  median %7g  max %5d"
+              % (part, c["n"], c["min"], c["median"], c["max"]), file=out)
     for scenario, c in report.get("control_tick_by_scenario", {}).items():
         print("  control_tick, %-44s n %4d  min %5d  median %7g  max %5d"
               % (scenario, c["n"], c["min"], c["median"], c["max"]), file=out)
