@@ -75,4 +75,6 @@ $(BUILD) $(BUILD)/test $(BUILD)/bench:
 clean:
 	rm -rf $(BUILD)
 
+# Kept between runs: a flags file is only rewritten when the flags change.
+.PRECIOUS: $(BUILD)/bench/%.opt
 .PHONY: all bench bench-trace clean test-programs FORCE
