@@ -86,10 +86,11 @@ def test_pid_step_budget(report):
 
 
 # Known miss, kept visible: strict, so the test fails as soon as the budget holds
-# and this mark must go. Measured 2026-12-17 (docs/benchmarks.md): 645 / 9,338 /
-# 16,844 cycles at the sketch's -Os -flto, both wheels' fuzzy-PID included.
+# and this mark must go. Measured 2026-12-17 (docs/benchmarks.md): 667 / 4,962 /
+# 10,591 cycles at the sketch's -Os -flto (the max: goto RB, and both wheels'
+# fuzzy-PID over hills, 10,084).
 @pytest.mark.xfail(strict=True, reason="issue 8's control-tick budget (<= 8,000 cycles) is not "
-                   "met by the firmware's Robot yet: max 16,844 (docs/benchmarks.md)")
+                   "met by the firmware's Robot yet: max 10,591 (docs/benchmarks.md)")
 def test_control_tick_budget(report):
     if "control_tick" not in report["names"]:
         pytest.skip("control_tick is not in the benchmark yet: "
@@ -201,19 +202,30 @@ def sketch_elf():
     return SKETCH_DIR / "build" / "alex.elf"
 
 
-def test_the_sketch_runs_control_ticks_every_10_ms(sketch_elf):
-    report = cycles.run_sketch(sketch_elf, run_ms=1000)
+def check_sketch_report(report):
     assert report["resets"] == 0                      # no watchdog reset in 1 s
+    # it boots (the settings load, the brain's configuration) in a few tens of
+    # ms, then the brain runs every 10 ms: the 1 ms clock's interrupt wakes
+    # the loop, so a period is 160,000 cycles give or take what else the loop
+    # did before the tick
+    first_ms = report["first_control_tick_ms"]
+    assert first_ms < 100
     ticks = report["names"]["control_tick"]
-    assert 99 <= ticks["n"] <= 101
+    assert ticks["n"] >= (report["run_ms"] - first_ms) // 10 - 1
     period = report["control_tick_period"]
-    # the brain runs when the 1 ms clock reaches the next 10 ms; the loop wakes
-    # on that clock's interrupt, so a period is 160,000 cycles give or take
-    # what else the loop did before the tick
     assert period["median"] == 160_000
     assert 160_000 - 2_000 <= period["min"] and period["max"] <= 160_000 + 2_000
+    # the session was accepted, and the MOVE made the later ticks work harder
+    assert report["session"]["replies"] == ["VERSION", "ACK", "ACK"]
+    assert report["session"]["telemetry_frames"] >= 30
+    phases = report["control_tick_by_phase"]
+    assert phases["after the MOVE"]["median"] > phases["before the MOVE"]["median"]
     stack = report["stack"]["sketch"]
     assert stack["stack_used_bytes"] > 0 and stack["stack_headroom_bytes"] > 0
+
+
+def test_the_sketch_runs_control_ticks_every_10_ms(sketch_elf):
+    check_sketch_report(cycles.run_sketch(sketch_elf, run_ms=1000))
 
 
 def test_the_sketch_control_tick_budget(sketch_elf):
@@ -228,9 +240,12 @@ def test_control_tick_outputs_match_shared_robot(report):
                     + cycles.NOT_BUILT["control_tick"])
     tick_mismatches = [m for m in report["mismatches"] if m["value"] == "bench_tick_hash"]
     assert not tick_mismatches, tick_mismatches
-    # every control tick of the carried scenarios was timed
+    # every tick() call was timed, and every one that ran the brain (one in 10,
+    # as shared/'s Robot says) counted as a control tick
     ops = cycles._bench_data().tick_script()
-    assert report["names"]["control_tick"]["n"] == sum(1 for op in ops if op[0] == "T")
+    calls = sum(1 for op in ops if op[0] == "T")
+    assert report["tick_call"]["n"] == calls
+    assert report["names"]["control_tick"]["n"] == len(cycles._control_steps()) == calls // 10
 
 
 def test_the_trace_build_names_the_first_differing_step(elves, monkeypatch):

@@ -10,9 +10,11 @@ pair of writes, measured in the same ELF):
                     with the fuzzy layer on (tests/vectors/fuzzy_pid_uno.json)
   pid_step          the PID step alone: every golden update with it off (the
                     same controller as the brain runs it, fuzzy off)
-  control_tick      both wheels plus the brain: Robot::tick over the golden drive
-                    scenarios (tests/vectors/drive_ticks.json) streamed in over
-                    UART0, a motion running, telemetry at 50 Hz
+  control_tick      both wheels plus the brain: the Robot::tick calls that ran
+                    the brain, over the golden drive scenarios
+                    (tests/vectors/drive_ticks.json) streamed in over UART0,
+                    tick() called every ms as the sketch does, a motion
+                    running, telemetry at 50 Hz
   frame_decode      FrameDecoder::feed_byte, per byte of the golden frames and streams
 and the outputs are checked against the golden integers (hashes; for the
 decoder and the Robot, those of shared/'s reference code on the same inputs),
@@ -44,6 +46,9 @@ NAMES = ("fuzzy_pid_update", "pid_step", "control_tick", "frame_decode")
 BENCH_MARKERS = {"fuzzy_pid_update": "PB0", "pid_step": "PB1", "control_tick": "PB2",
                  "frame_decode": "PB3"}
 EMPTY_MARKER = "PB4"
+# control_tick's PB2 is high for every tick() call; PB5 rises inside it when
+# the call ran the brain (the sketch's TICK and CONTROL, hal/markers.h).
+BENCH_CONTROL_MARKER = "PB5"
 BENCH_GROUPS = {"fuzzy": ("fuzzy_pid_update", "pid_step"), "frame": ("frame_decode",),
                 "tick": ("control_tick",)}
 # The tick group needs the brain's C++ port; the Makefile builds it when it is there.
@@ -56,6 +61,8 @@ NOT_BUILT = {
 SKETCH_TICK_MARKER = "PC0"
 SKETCH_CONTROL_MARKER = "PC1"
 SKETCH_RUN_MS = 1000
+SKETCH_HELLO_MS = 100
+SKETCH_MOVE_MS = 200
 CONTROL_PERIOD_CYCLES = 160_000          # 10 ms at 16 MHz
 # Issue 8's budgets, in cycles.
 BUDGETS = {
@@ -196,31 +203,33 @@ def first_tick_difference():
     return "no step differs in the trace build (only the timed build does)"
 
 
-def _by_scenario(intervals):
-    """The control ticks' figures per drive scenario (the i-th interval is the
-    script's i-th tick)."""
+def _control_steps():
+    """(scenario, sent telemetry) of each control tick of the tick script, in
+    order, as shared/'s Robot runs it (the firmware's hash agrees)."""
     bench_data = _bench_data()
-    out = {}
+    ops = bench_data.tick_script()
+    out = []
     scenario = -1
-    at = 0
-    for op in bench_data.tick_script():
+    for op, step in zip(ops, bench_data.tick_trace(ops)):
         if op[0] == "P":
             scenario += 1
-        elif op[0] == "T" and at < len(intervals):
-            out.setdefault(bench_data.TICK_SCENARIOS[scenario], []).append(intervals[at])
-            at += 1
+        elif op[0] == "T" and step[-1] == 1:          # the trace's ticked flag
+            out.append((bench_data.TICK_SCENARIOS[scenario], len(step) > 2 + 5))
+    return out
+
+
+def _by_scenario(intervals):
+    """The control ticks' figures per drive scenario."""
+    out = {}
+    for interval, (scenario, _) in zip(intervals, _control_steps()):
+        out.setdefault(scenario, []).append(interval)
     return {name: stats(values) for name, values in out.items()}
 
 
 def _by_telemetry(intervals):
-    """The control ticks that sent a telemetry frame and those that did not
-    (which shared/'s Robot says, on the same script: the hashes agree)."""
-    bench_data = _bench_data()
-    ops = bench_data.tick_script()
-    sent = [len(step) > 2 + 5 for op, step in zip(ops, bench_data.tick_trace(ops))
-            if op[0] == "T"]
+    """The control ticks that also sent a telemetry frame, and those that did not."""
     out = {"with telemetry": [], "without": []}
-    for interval, telemetry in zip(intervals, sent):
+    for interval, (_, telemetry) in zip(intervals, _control_steps()):
         out["with telemetry" if telemetry else "without"].append(interval)
     return {name: stats(values) for name, values in out.items() if values}
 
@@ -235,6 +244,7 @@ def run_bench(elves):
             names = BENCH_GROUPS[group]
             markers = {name: sim.add_marker(BENCH_MARKERS[name]) for name in names}
             empty = sim.add_marker(EMPTY_MARKER)
+            control = sim.add_marker(BENCH_CONTROL_MARKER) if group == "tick" else None
             data = _uart_input(group)
             if sim.uart_send(data) != len(data):
                 raise BenchError("the %s script (%d B) does not fit the harness's UART queue"
@@ -246,7 +256,14 @@ def run_bench(elves):
                                  % (elf, sorted(overhead)))
             overhead = overhead.pop()
             for name, index in markers.items():
-                intervals = [c - overhead for c in marker_intervals(edges, index)]
+                if name == "control_tick":
+                    calls = [c - overhead for c in marker_intervals(edges, index)]
+                    if calls:
+                        report["tick_call"] = stats(calls)
+                    intervals = [fall - rise - overhead
+                                 for rise, fall in control_pulses(edges, index, control)]
+                else:
+                    intervals = [c - overhead for c in marker_intervals(edges, index)]
                 if intervals:
                     report["names"][name] = stats(intervals)
                 if name == "control_tick" and intervals:
@@ -277,28 +294,75 @@ def control_pulses(edges, tick, control):
     return out
 
 
+def sketch_session():
+    """What the host sends a sketch, by AVR time: HELLO, telemetry at 50 Hz,
+    then a 1,000 mm MOVE, so the later ticks run a motion (the wheels do not
+    turn: no plant here, so the controllers work at their limits)."""
+    from shared.protocol import frame as fr
+    from shared.protocol import messages as m
+    plan = [(SKETCH_HELLO_MS, "HELLO", [1]), (SKETCH_HELLO_MS + 10, "SET_TELEMETRY", [50]),
+            (SKETCH_MOVE_MS, "MOVE", [1000, 200])]
+    out = []
+    for seq, (at_ms, name, values) in enumerate(plan, 1):
+        spec = m.BY_NAME[name]
+        out.append((at_ms, name, bytes(fr.encode_frame(m.COMMAND, seq, spec.msg_id,
+                                                       spec.pack(values)))))
+    return out
+
+
+def _replies(data):
+    """The sketch's frames by kind: replies named, telemetry counted."""
+    from shared.protocol import frame as fr
+    from shared.protocol import messages as m
+    names = {spec.msg_id: spec.name for spec in m.SPECS}
+    replies, telemetry = [], 0
+    for frame in fr.FrameDecoder().feed(data):
+        if frame.kind == m.TELEMETRY:
+            telemetry += 1
+        else:
+            replies.append(names.get(frame.msg_id, "0x%02x" % frame.msg_id))
+    return replies, telemetry
+
+
 def run_sketch(elf, run_ms=SKETCH_RUN_MS):
-    """Runs a sketch's ELF for run_ms of AVR time in 1 ms steps; its control
-    ticks (cycles and period), every tick() call, and its stack."""
+    """Runs a sketch's ELF for run_ms of AVR time in 1 ms steps, with the
+    sketch_session() commands; its control ticks (cycles, before and after
+    the MOVE, and period), every tick() call, what it answered, its stack."""
+    session = sketch_session()
     with UnoSim(elf) as sim:
         tick = sim.add_marker(SKETCH_TICK_MARKER)
         control = sim.add_marker(SKETCH_CONTROL_MARKER)
         edges = []
-        for _ in range(run_ms):
+        sent = bytearray()
+        for ms in range(run_ms):
+            for at_ms, _, data in session:
+                if at_ms == ms:
+                    sim.uart_send(data)
             reason = sim.run(CYCLES_PER_MS)
             edges.extend(sim.marker_edges())
+            sent += sim.uart_receive()
             if reason != "done":
                 raise BenchError("%s stopped after %d cycles: %s (PC 0x%04x) %s"
                                  % (elf, sim.cycle, reason, sim.pc, sim.log.strip()[-300:]))
+        replies, telemetry = _replies(bytes(sent))
         report = {"source": str(elf), "names": {}, "stack": {"sketch": sim.stack()},
                   "outputs_match": None, "mismatches": [], "run_ms": run_ms,
                   "markers": {"tick": SKETCH_TICK_MARKER, "control": SKETCH_CONTROL_MARKER},
-                  "resets": sim.resets}
+                  "resets": sim.resets,
+                  "session": {"sent": [(at, name) for at, name, _ in session],
+                              "replies": replies, "telemetry_frames": telemetry}}
     pulses = control_pulses(edges, tick, control)
     if pulses:
         report["names"]["control_tick"] = stats([fall - rise for rise, fall in pulses])
+        move_cycle = SKETCH_MOVE_MS * CYCLES_PER_MS
+        for phase, chosen in (("before the MOVE", [p for p in pulses if p[0] < move_cycle]),
+                              ("after the MOVE", [p for p in pulses if p[0] >= move_cycle])):
+            if chosen:
+                report.setdefault("control_tick_by_phase", {})[phase] = stats(
+                    [fall - rise for rise, fall in chosen])
     if len(pulses) > 1:
         report["control_tick_period"] = stats([b[0] - a[0] for a, b in zip(pulses, pulses[1:])])
+        report["first_control_tick_ms"] = pulses[0][0] / CYCLES_PER_MS
     calls = marker_intervals(edges, tick)
     if calls:
         report["tick_call"] = stats(calls)
@@ -334,7 +398,8 @@ def as_json(report):
     out["outputs_match_golden"] = report["outputs_match"]
     out["mismatches"] = report["mismatches"]
     out["source"] = report["source"]
-    for key in ("control_tick_by_scenario", "control_tick_by_telemetry", "control_tick_period", "tick_call", "run_ms",
+    for key in ("control_tick_by_scenario", "control_tick_by_telemetry", "control_tick_by_phase",
+                "first_control_tick_ms", "session", "control_tick_period", "tick_call", "run_ms",
                 "markers", "resets"):
         if key in report:
             out[key] = report[key]
@@ -366,7 +431,11 @@ def print_table(report, out=None):
             budget += "  ok" if verdict["within"] else "  MISSED"
         print("%-18s %6d %7d %8g %7d  %s" % (name, figures["n"], figures["min"], figures["median"],
                                              figures["max"], budget), file=out)
-    for part, c in report.get("control_tick_by_telemetry", {}).items():
+    split = report.get("control_tick_by_telemetry", {})
+    for part, c in (split.items() if len(split) > 1 else ()):
+        print("  control_tick, %-44s n %4d  min %5d  median %7g  max %5d"
+              % (part, c["n"], c["min"], c["median"], c["max"]), file=out)
+    for part, c in report.get("control_tick_by_phase", {}).items():
         print("  control_tick, %-44s n %4d  min %5d  median %7g  max %5d"
               % (part, c["n"], c["min"], c["median"], c["max"]), file=out)
     for scenario, c in report.get("control_tick_by_scenario", {}).items():
@@ -376,6 +445,11 @@ def print_table(report, out=None):
         c = report["tick_call"]
         print("every tick() call (TICK high): n %d, min %d, median %g, max %d cycles"
               % (c["n"], c["min"], c["median"], c["max"]), file=out)
+    if "session" in report:
+        s = report["session"]
+        print("sent %s; replies %s; %d telemetry frames"
+              % (", ".join("%s at %d ms" % (name, at) for at, name in s["sent"]),
+                 ", ".join(s["replies"]) or "none", s["telemetry_frames"]), file=out)
     if "control_tick_period" in report:
         p = report["control_tick_period"]
         print("control tick period: min %d, median %g, max %d cycles (%g ms)"

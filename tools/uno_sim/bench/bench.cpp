@@ -4,8 +4,9 @@
 // Markers, all on port B (sbi/cbi, 2 cycles each):
 //   PB0 fuzzy_pid_update   every golden update with the fuzzy layer on (3 outputs + PID)
 //   PB1 pid_step           every golden update with it off (the PID step alone)
-//   PB2 control_tick       Robot::tick, each a control tick (both wheels + the brain, the
-//                          link watchdog, telemetry when due) with a motion running
+//   PB2 tick               every Robot::tick call (one a millisecond, as the sketch makes)
+//   PB5 control            raised before PB2 falls when that call ran the brain: a
+//                          control tick (both wheels + the brain), as hal/markers.h does
 //   PB3 frame_decode       FrameDecoder::feed_byte, per byte of the golden frames
 //                          and decoder streams
 //   PB4 empty              sbi then cbi: the markers' own cost, which the host subtracts
@@ -46,7 +47,7 @@ using namespace alex_uno;
 #define MARK_ON(bit) __asm__ volatile("sbi %0, %1" : : "I"(_SFR_IO_ADDR(PORTB)), "I"(bit) : "memory")
 #define MARK_OFF(bit) __asm__ volatile("cbi %0, %1" : : "I"(_SFR_IO_ADDR(PORTB)), "I"(bit) : "memory")
 
-enum { MARK_FUZZY = 0, MARK_PID = 1, MARK_TICK = 2, MARK_FRAME = 3, MARK_EMPTY = 4 };
+enum { MARK_FUZZY = 0, MARK_PID = 1, MARK_TICK = 2, MARK_FRAME = 3, MARK_EMPTY = 4, MARK_CONTROL = 5 };
 enum { SECTION_FUZZY = 1, SECTION_TICK = 4, SECTION_FRAME = 8 };
 
 extern "C" {
@@ -238,10 +239,13 @@ static uint32_t bench_tick() {
 #endif
     uint32_t hash = 0;
     uint8_t frame[MAX_FRAME_BYTES + 1];
+    uint32_t now_ms = 0;
+    int32_t left = 0, right = 0;
     for (;;) {
         const uint8_t op = get();
         if (op == 'E') break;
-        const uint32_t now_ms = get16();
+        if (op == 'N') now_ms += 1;       // the next millisecond, the same counts
+        else now_ms = get16();
         if (op == 'P') {
             robot.power_on(now_ms);
         } else if (op == 'B') {
@@ -253,10 +257,14 @@ static uint32_t bench_tick() {
             robot.receive(frame, n < sizeof frame ? n : sizeof frame, now_ms, sink);
             hash = drain(hash);
         } else {
-            const int32_t left = (int16_t)get16();
-            const int32_t right = (int16_t)get16();
+            if (op == 'T') {
+                left = (int16_t)get16();
+                right = (int16_t)get16();
+            }
+            MARK_OFF(MARK_CONTROL);
             MARK_ON(MARK_TICK);
             tick(now_ms, left, right);
+            if (robot.ticked()) MARK_ON(MARK_CONTROL);
             MARK_OFF(MARK_TICK);
             hash = drain(hash);
             hash = mix(hash, (uint32_t)(int32_t)robot.left_pwm());
@@ -275,7 +283,7 @@ static uint32_t bench_tick() {
 #endif
 
 int main() {
-    DDRB = 0x1F;
+    DDRB = 0x3F;
     cli();
     for (uint8_t i = 0; i < 16; ++i) {
         MARK_ON(MARK_EMPTY);

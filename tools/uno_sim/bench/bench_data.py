@@ -15,10 +15,10 @@ Inputs, all in flash:
   * control ticks: not in flash (the Robot alone nearly fills it), but a
     script the host streams into UART0 (tick_stream): for the Robot
     (firmware_arduino/alex/src/robot.h) over the golden drive scenarios
-    (tests/vectors/drive_ticks.json), per scenario a power-on, HELLO,
-    telemetry at 50 Hz, its gains, its commands as frames at their ticks, and
-    every control tick with the golden encoder counts (so a motion is running,
-    on a plant that answers).
+    (tests/vectors/drive_ticks.json), per scenario a power-on, HELLO, its
+    gains, telemetry at 50 Hz, its commands as frames at their ticks, and a
+    tick() every millisecond, as the sketch calls it, with the golden encoder
+    counts (so a motion is running, on a plant that answers).
 *_expected() give the hashes (h = h * 31 + v, mod 2**32) that bench.cpp
 computes over the same integers: the golden vectors' own for the fuzzy-PID,
 shared/'s decoder and shared/'s Robot (the reference the firmware ports) for
@@ -50,6 +50,7 @@ TICK_SCENARIOS = ("move 500 mm, per_wheel, PID", "turn left 90 deg",
                   "open loop, then stop; gains changed mid-motion")
 TX_ROOM = 64                    # free bytes in the TX ring the sketch reports
 TELEMETRY_HZ = 50
+TELEMETRY_START_MS = 5
 SESSION_ID = 1
 EVENT_COMMANDS = {"move": "MOVE", "turn": "TURN", "setpoint": "GOTO_SETPOINT",
                   "open_loop": "DRIVE_OPEN_LOOP", "gains": "SET_GAINS", "stop": "STOP",
@@ -100,50 +101,57 @@ def fuzzy_expected(data):
 
 
 def tick_script():
-    """The Robot's inputs: ('P', now) power-on, ('B', now, bytes) received,
-    ('T', now, left_ticks, right_ticks) a tick (every one a control tick)."""
+    """The Robot's inputs, as the sketch gives them: ('P', now) power-on,
+    ('B', now, bytes) received, ('T', now, left_ticks, right_ticks) a tick()
+    call, one every millisecond (the brain runs on every 10th: a control
+    tick), with the scenario's golden counts of the last 10 ms row."""
     scenarios = {s["name"]: s for s in json.loads(DRIVE_VECTORS.read_text())["scenarios"]}
     default_gains = list(Robot().brain.gains.to_wire())
     ops = []
     seq = [0]
 
-    def command(now, name, values):
+    def frame(name, values):
         seq[0] = (seq[0] + 1) & 0xFF
         spec = m.BY_NAME[name]
-        ops.append(("B", now, bytes(fr.encode_frame(m.COMMAND, seq[0], spec.msg_id,
-                                                    spec.pack(values)))))
+        return bytes(fr.encode_frame(m.COMMAND, seq[0], spec.msg_id, spec.pack(values)))
     for name in TICK_SCENARIOS:
         scenario = scenarios[name]
-        ops.append(("P", 0))
-        command(0, "HELLO", [SESSION_ID])
-        command(0, "SET_TELEMETRY", [TELEMETRY_HZ])
+        rows = scenario["ticks"]
+        period_ms = rows[1][0] - rows[0][0]
+        received = {0: [frame("HELLO", [SESSION_ID])]}
         if list(scenario["gains"]) != default_gains:
-            command(0, "SET_GAINS", scenario["gains"])
-        events = scenario["events"]
-        at = 0
-        for index, row in enumerate(scenario["ticks"]):
-            while at < len(events) and events[at][0] == index:
-                kind, values = events[at][1], events[at][2:]
-                if kind == "open_loop":
-                    values = values[:3]          # the 4th is the brain's now_ms
-                command(row[0], EVENT_COMMANDS[kind], values)
-                at += 1
-            ops.append(("T", row[0], row[1], row[2]))
+            received[0].append(frame("SET_GAINS", scenario["gains"]))
+        # telemetry half-way between control ticks, as an independent rate would fall
+        received.setdefault(TELEMETRY_START_MS, []).append(frame("SET_TELEMETRY", [TELEMETRY_HZ]))
+        for index, kind, *values in scenario["events"]:
+            if kind == "open_loop":
+                values = values[:3]              # the 4th is the brain's now_ms
+            received.setdefault(rows[index][0], []).append(frame(EVENT_COMMANDS[kind], values))
+        ops.append(("P", 0))
+        for now in range(rows[-1][0] + period_ms):
+            for data in received.get(now, ()):
+                ops.append(("B", now, data))
+            row = rows[now // period_ms]
+            ops.append(("T", now, row[1], row[2]))
     return ops
 
 
 def tick_stream(ops):
     """The script as bench.cpp reads it from UART0: 'P' now16, 'B' now16 n8
-    bytes, 'T' now16 left16 right16 (little-endian), then 'E'."""
+    bytes, 'T' now16 left16 right16 (little-endian), 'N' (a tick one ms after
+    the last, the same counts), then 'E'."""
     out = bytearray()
+    last = None
     for op in ops:
-        out += op[0].encode()
-        if op[0] == "P":
-            out += struct.pack("<H", op[1])
+        if op[0] == "T" and last is not None and op[1] == last[1] + 1 and op[2:] == last[2:]:
+            out += b"N"
+        elif op[0] == "P":
+            out += b"P" + struct.pack("<H", op[1])
         elif op[0] == "B":
-            out += struct.pack("<HB", op[1], len(op[2])) + op[2]
+            out += b"B" + struct.pack("<HB", op[1], len(op[2])) + op[2]
         else:
-            out += struct.pack("<Hhh", op[1], op[2], op[3])
+            out += b"T" + struct.pack("<Hhh", op[1], op[2], op[3])
+        last = op if op[0] == "T" else None
     return bytes(out + b"E")
 
 
