@@ -1,0 +1,264 @@
+"""`alex firmware cycles` (host/firmware/cycles.py): the benchmark firmware
+(tools/uno_sim/bench/) builds, runs to its end in the uno_sim harness, gives the
+golden integers, and meets issue 8's cycle budgets (simavr is deterministic,
+so the counts are the same on every run and may be asserted)."""
+import argparse
+import json
+import os
+import subprocess
+
+import pytest
+
+from conftest import REPO_ROOT, in_ci, require_tool
+from host.firmware import cycles, uno_sim
+from host.firmware.uno_sim import ElfError
+from shared.errors import AlexError
+
+FUZZY_VECTORS = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
+
+
+def require_simavr():
+    if not uno_sim.SIMAVR_HEADER.exists():
+        reason = "libsimavr-dev not installed (%s)" % uno_sim.INSTALL_HINT
+        if in_ci():
+            pytest.fail(reason + " (CI=true: a missing tool is a failure, not a skip)")
+        pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def elves():
+    require_simavr()
+    require_tool("make", "apt-get install make")
+    require_tool("avr-g++", "apt-get install gcc-avr avr-libc")
+    return cycles.build_bench()
+
+
+@pytest.fixture(scope="module")
+def report(elves):
+    return cycles.run_bench(elves)
+
+
+def golden_updates():
+    """Updates the benchmark times, (fuzzy on, fuzzy off): those in auto mode
+    (manual mode returns at once)."""
+    data = json.loads(FUZZY_VECTORS.read_text())
+    counts = [0, 0]
+    for case in data["cases"]:
+        auto, fuzzy = True, bool(case["config"]["fuzzy"])
+        for step in case["steps"]:
+            if step[0] == "manual":
+                auto = False
+            elif step[0] in ("auto", "reset"):
+                auto = True
+            elif step[0] == "configure":
+                fuzzy = bool(step[9])
+            elif step[0] == "update" and auto:
+                counts[0 if fuzzy else 1] += 1
+    return counts
+
+
+def test_outputs_are_the_golden_integers(report):
+    assert report["outputs_match"], report["mismatches"]
+    assert report["mismatches"] == []
+
+
+def test_every_golden_input_is_timed(report):
+    _, _, bench_data = cycles._frame_expected()
+    fuzzy, pid = golden_updates()
+    assert report["names"]["fuzzy_pid_update"]["n"] == fuzzy
+    assert report["names"]["pid_step"]["n"] == pid
+    assert report["names"]["frame_decode"]["n"] == len(bench_data.frame_stream())
+
+
+def test_fuzzy_pid_update_budget(report):
+    figures = report["names"]["fuzzy_pid_update"]
+    assert figures["median"] <= 2500
+    assert figures["max"] <= 3000
+    # a plausibility floor: the closed form cannot be cheaper than its 3 divisions
+    assert figures["min"] > 500
+
+
+def test_pid_step_budget(report):
+    figures = report["names"]["pid_step"]
+    assert figures["median"] <= 500
+    # three 16 x 16 multiplies and the anti-windup cannot take less
+    assert figures["min"] > 100
+
+
+# Known miss, kept visible: strict, so the test fails as soon as the budget holds
+# and this mark must go. Measured 2026-12-17 (docs/benchmarks.md): 667 / 4,962 /
+# 10,591 cycles at the sketch's -Os -flto (the max: goto RB, and both wheels'
+# fuzzy-PID over hills, 10,084).
+@pytest.mark.xfail(strict=True, reason="issue 8's control-tick budget (<= 8,000 cycles) is not "
+                   "met by the firmware's Robot yet: max 10,591 (docs/benchmarks.md)")
+def test_control_tick_budget(report):
+    if "control_tick" not in report["names"]:
+        pytest.skip("control_tick is not in the benchmark yet: "
+                    + cycles.NOT_BUILT["control_tick"])
+    assert report["names"]["control_tick"]["max"] <= 160_000 * 5 // 100
+
+
+def test_frame_decode_per_byte(report):
+    figures = report["names"]["frame_decode"]
+    # a plain byte is stored; a delimiter checks the whole chunk (CRC, COBS, header)
+    assert 10 < figures["min"] < figures["median"] < 200 < figures["max"] < 10_000
+
+
+def test_a_wrong_output_is_reported_and_fails_the_command(elves, monkeypatch, capsys):
+    real = cycles.expected_results
+
+    def off_by_one():
+        expected = real()
+        expected["fuzzy"]["bench_fuzzy_hash"] ^= 1
+        return expected
+    monkeypatch.setattr(cycles, "expected_results", off_by_one)
+    monkeypatch.setattr(cycles, "build_bench", lambda opt=None: elves)
+    assert cycles.cycles_command(argparse.Namespace(elf=None, json=None)) == 1
+    assert "outputs match the golden vectors: NO" in capsys.readouterr().out
+
+
+def test_the_command_prints_a_table_and_writes_json(elves, monkeypatch, tmp_path, capsys):
+    monkeypatch.setattr(cycles, "build_bench", lambda opt=None: elves)
+    path = tmp_path / "cycles.json"
+    code = cycles.cycles_command(argparse.Namespace(elf=None, json=str(path)))
+    out = capsys.readouterr().out
+    data = json.loads(path.read_text())
+    for name in cycles.NAMES:
+        assert name in data and name in out
+        if data[name] is not None:
+            assert data[name]["min"] <= data[name]["median"] <= data[name]["max"]
+        else:
+            assert data["missing"][name]
+    assert data["stack_headroom_bytes"] == min(s["stack_headroom_bytes"]
+                                               for s in data["stack"].values())
+    assert data["stack_headroom_bytes"] > 0
+    assert data["outputs_match_golden"] is True
+    assert code == (0 if all(v["within"] for v in data["budgets"].values()) else 1)
+
+
+def test_named_errors(tmp_path):
+    with pytest.raises(ElfError, match="no such file"):
+        cycles.cycles_command(argparse.Namespace(elf=str(tmp_path / "alex.elf"), json=None))
+    with pytest.raises(AlexError, match="is a directory"):
+        cycles.cycles_command(argparse.Namespace(elf=None, json=str(tmp_path)))
+    with pytest.raises(AlexError, match="no folder"):
+        cycles.cycles_command(argparse.Namespace(elf=None, json=str(tmp_path / "a" / "b.json")))
+
+
+@pytest.fixture(scope="module")
+def ticker():
+    require_simavr()
+    make = require_tool("make", "apt-get install make")
+    require_tool("avr-gcc", "apt-get install gcc-avr avr-libc")
+    harness = REPO_ROOT / "tools" / "uno_sim"
+    built = subprocess.run([make, "-C", str(harness), "test-programs"], capture_output=True,
+                           text=True, timeout=120)
+    assert built.returncode == 0, built.stdout + built.stderr
+    return harness / "build" / "test" / "ticker.elf"
+
+
+def test_an_elf_is_read_through_the_sketch_markers(ticker, tmp_path, capsys):
+    # ticker.c: TICK (PC0) high for each 1 ms tick, CONTROL (PC1) raised in
+    # every 10th, which takes 3,000 cycles more
+    report = cycles.run_sketch(ticker, run_ms=300)
+    control = report["names"]["control_tick"]
+    assert control["n"] == 29 or control["n"] == 30
+    assert control["min"] == control["max"]
+    assert 4000 <= control["median"] <= 4100
+    assert report["tick_call"]["n"] >= 299
+    assert report["tick_call"]["min"] < 1100
+    period = report["control_tick_period"]
+    # simavr's Timer2 and wake-up from idle jitter by a few cycles, never more
+    assert abs(period["median"] - 160_000) <= 5
+    assert period["max"] - period["min"] <= 10
+    assert report["stack"]["sketch"]["stack_used_bytes"] < 64
+    path = tmp_path / "sketch.json"
+    assert cycles.cycles_command(argparse.Namespace(elf=str(ticker), json=str(path))) == 0
+    data = json.loads(path.read_text())
+    assert data["control_tick"]["median"] == control["median"]
+    assert data["fuzzy_pid_update"] is None and "sketch" in data["missing"]["fuzzy_pid_update"]
+    assert "control_tick" in capsys.readouterr().out
+
+
+SKETCH_DIR = REPO_ROOT / "firmware_arduino"
+ARDUINO_MK = "/usr/share/arduino/Arduino.mk"
+
+
+@pytest.fixture(scope="module")
+def sketch_elf():
+    if not (SKETCH_DIR / "Makefile").exists() or not (SKETCH_DIR / "alex" / "alex.ino").exists():
+        pytest.skip("the sketch (firmware_arduino/Makefile, alex/alex.ino) is not in this tree")
+    require_simavr()
+    make = require_tool("make", "apt-get install make")
+    require_tool("avr-gcc", "apt-get install gcc-avr avr-libc")
+    if not os.path.exists(ARDUINO_MK):
+        reason = "arduino-mk not installed (apt-get install arduino-core-avr arduino-mk)"
+        if in_ci():
+            pytest.fail(reason + " (CI=true: a missing tool is a failure, not a skip)")
+        pytest.skip(reason)
+    built = subprocess.run([make, "-C", str(SKETCH_DIR)], capture_output=True, text=True,
+                           timeout=600)
+    assert built.returncode == 0, (built.stdout + built.stderr)[-3000:]
+    return SKETCH_DIR / "build" / "alex.elf"
+
+
+def check_sketch_report(report):
+    assert report["resets"] == 0                      # no watchdog reset in 1 s
+    # it boots (the settings load, the brain's configuration) in a few tens of
+    # ms, then the brain runs every 10 ms: the 1 ms clock's interrupt wakes
+    # the loop, so a period is 160,000 cycles give or take what else the loop
+    # did before the tick
+    first_ms = report["first_control_tick_ms"]
+    assert first_ms < 100
+    ticks = report["names"]["control_tick"]
+    assert ticks["n"] >= (report["run_ms"] - first_ms) // 10 - 1
+    period = report["control_tick_period"]
+    assert period["median"] == 160_000
+    assert 160_000 - 2_000 <= period["min"] and period["max"] <= 160_000 + 2_000
+    # the session was accepted, and the MOVE made the later ticks work harder
+    assert report["session"]["replies"] == ["VERSION", "ACK", "ACK"]
+    assert report["session"]["telemetry_frames"] >= 30
+    phases = report["control_tick_by_phase"]
+    assert phases["after the MOVE"]["median"] > phases["before the MOVE"]["median"]
+    stack = report["stack"]["sketch"]
+    assert stack["stack_used_bytes"] > 0 and stack["stack_headroom_bytes"] > 0
+
+
+def test_the_sketch_runs_control_ticks_every_10_ms(sketch_elf):
+    check_sketch_report(cycles.run_sketch(sketch_elf, run_ms=1000))
+
+
+def test_the_sketch_control_tick_budget(sketch_elf):
+    # issue 8: the whole control tick within 5 % of the 10 ms period, as built
+    ticks = cycles.run_sketch(sketch_elf, run_ms=200)["names"]["control_tick"]
+    assert ticks["max"] <= 160_000 * 5 // 100, ticks
+
+
+def test_control_tick_outputs_match_shared_robot(report):
+    if "control_tick" not in report["names"]:
+        pytest.skip("control_tick is not in the benchmark yet: "
+                    + cycles.NOT_BUILT["control_tick"])
+    tick_mismatches = [m for m in report["mismatches"] if m["value"] == "bench_tick_hash"]
+    assert not tick_mismatches, tick_mismatches
+    # every tick() call was timed, and every one that ran the brain (one in 10,
+    # as shared/'s Robot says) counted as a control tick
+    ops = cycles._bench_data().tick_script()
+    calls = sum(1 for op in ops if op[0] == "T")
+    assert report["tick_call"]["n"] == calls
+    assert report["names"]["control_tick"]["n"] == len(cycles._control_steps()) == calls // 10
+
+
+def test_the_trace_build_names_the_first_differing_step(elves, monkeypatch):
+    if "tick" not in elves:
+        pytest.skip("control_tick is not in the benchmark yet: "
+                    + cycles.NOT_BUILT["control_tick"])
+    bench_data = cycles._bench_data()
+    real = bench_data.tick_trace
+
+    def one_step_off(ops):
+        steps = real(ops)
+        steps[40] = steps[40][:-1] + bytes([steps[40][-1] ^ 1])
+        return steps
+    monkeypatch.setattr(bench_data, "tick_trace", one_step_off)
+    monkeypatch.setattr(cycles, "_bench_data", lambda: bench_data)
+    assert cycles.first_tick_difference().startswith("step 40 ")
