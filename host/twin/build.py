@@ -16,18 +16,39 @@ WHEELS = ("left", "right")
 
 
 def make_twin(course="flat", seed=0, params_path=None, structure=None, hold=None,
-              build_id=TWIN_BUILD_ID, baud=DEFAULT_BAUD, trace=None, on_tick=None):
+              build_id=TWIN_BUILD_ID, baud=DEFAULT_BAUD, trace=None, on_tick=None,
+              firmware=None):
+    """firmware: an AVR ELF to run in simavr as the brain (host/twin/firmware_brain.py)
+    instead of the Python one."""
     params = load_params(params_path)
-    settings = config.DriveSettings()
-    if structure is not None:
-        try:
-            settings.loop_structure = config.structure_by_name(structure)
-        except ValueError as error:
-            raise ConfigError(str(error)) from None
-    brain = PythonBrain(Robot(DriveBrain(settings), build_id=build_id), baud=baud)
+    if firmware is not None:
+        brain = _firmware_brain(firmware, structure, baud)
+    else:
+        brain = _python_brain(structure, build_id, baud)
     twin = Twin(params, course_from_arg(course, seed), seed, brain, trace, on_tick)
     if hold is not None:
         if hold not in WHEELS:
             raise ConfigError("--hold must be left or right, got %r" % (hold,))
         twin.plant.hold_wheel(hold)
     return twin
+
+
+def _python_brain(structure, build_id, baud):
+    settings = config.DriveSettings()
+    if structure is not None:
+        try:
+            settings.loop_structure = config.structure_by_name(structure)
+        except ValueError as error:
+            raise ConfigError(str(error)) from None
+    return PythonBrain(Robot(DriveBrain(settings), build_id=build_id), baud=baud)
+
+
+def _firmware_brain(elf, structure, baud):
+    if structure is not None:
+        raise ConfigError("--structure sets the Python brain's loops; the firmware's are "
+                          "compiled in (firmware_arduino/alex/src/drive_config.h)")
+    if baud != DEFAULT_BAUD:
+        raise ConfigError("--baud %d: the firmware sets its own UART (115200, hal/uart.cpp)"
+                          % baud)
+    from host.twin.firmware_brain import FirmwareBrain
+    return FirmwareBrain(elf)

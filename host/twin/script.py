@@ -72,7 +72,7 @@ def run_script(args, stdout=None):
                 args.trace, error.strerror or error)) from None
     try:
         twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
-                         baud=args.baud, trace=trace)
+                         baud=args.baud, trace=trace, firmware=getattr(args, "firmware", None))
         port = SimTimePort(twin)
         session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                           retries=1, auto_reconnect=False, session_id=SCRIPT_SESSION_ID)

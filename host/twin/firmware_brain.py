@@ -1,0 +1,308 @@
+"""The firmware ELF in simavr as the twin's brain, in lockstep with the plant.
+
+FirmwareBrain fills the brain slot (host/twin/brain_slot.py) with the binary
+that would be flashed: an ATmega328P at 16 MHz in the tools/uno_sim harness
+(host/firmware/uno_sim.py). The plant owns time. One twin step is 1 ms =
+16,000 AVR cycles, cut where the firmware's own millisecond falls: its Timer2
+interrupt starts a loop pass that reads the encoders (at cycle t_k of ms k),
+runs robot.tick() and writes the motors. Step k:
+
+  1. the encoder edges of the plant's last step (k-1 -> k), as quadrature
+     on the encoder pins, spread evenly over [B(k-1), A(k)), then run the
+     AVR to A(k) = t_k - EDGE_GUARD_CYCLES: every edge is counted before the
+     firmware reads its counters, so it reads exactly the plant's counts;
+  2. run to B(k) = t_k + TICK_WINDOW_CYCLES: the pass of ms k (the control
+     tick every 10 ms) has written the motors;
+  3. decode each motor's signed PWM from the timer compare registers and
+     the DRV8833 input pins as hal/motors.cpp drives them;
+  4. the UART bytes the firmware finished sending by B(k) go to the host;
+     bytes the host writes go into the AVR's receiver at once (at B(k-1),
+     where the AVR stands between steps), at the firmware's baud rate.
+
+The twin then steps the plant 1 ms under those PWMs. A pass that has not
+written the motors by B(k) (a control tick longer than the window) is
+counted in late_ticks: the plant then ran a step on the old PWM. The
+result is deterministic: the same ELF, script, course and seed give the
+same trace. The firmware boots (reset to its first loop pass, about 136 ms
+of AVR time) before the twin's time 0, with the plant at rest, as the Python
+brain is ready at 0; so twin ms k is the firmware's clock_ms k and the two
+brains' control ticks fall on the same milliseconds.
+
+The trace's brain columns come from the firmware's memory: its Robot
+object, located by host/twin/firmware_layout.py.
+"""
+from host.firmware.uno_sim import CYCLES_PER_MS, UnoSim
+from host.twin.firmware_layout import robot_fields
+from host.twin.firmware_pins import COMPARE_OUTPUTS, PinMapError, read_pin_map
+
+# Edges end this long before the pass of the next ms reads the counters
+# (the interrupt's entry and the wake-up take well under 100 cycles).
+EDGE_GUARD_CYCLES = 1000
+# The longest loop pass of a millisecond, to the motors' write, that the
+# lockstep leaves room for. Measured on the real ELF (docs/benchmarks.md):
+# control ticks of 436-456 cycles idle and up to ~5,800 in motion with
+# fuzzy-PID on. Over 2.5x that, under the 16,000 of the firmware's own ms.
+TICK_WINDOW_CYCLES = 12000
+MOTOR_WRITE_CYCLES = 400        # from the TICK marker's fall to motors_write() done
+MIN_EDGE_SLOT_CYCLES = 400     # B, then A a quarter slot apart: the ISR reads B settled
+BOOT_LIMIT_MS = 3000            # the firmware must reach its loop within this
+UART_BITS_PER_BYTE = 10         # 8N1
+UCSR0A, UBRR0L = 0xC0, 0xC4
+U2X0 = 1
+PWM_MAX = 255
+
+
+class FirmwareBrainError(PinMapError):
+    """The firmware does something the co-simulation cannot map onto the plant."""
+
+
+def _um_to_mm(um):
+    # drive_brain.h um_to_mm: rounded half away from zero
+    return (um + 500) // 1000 if um >= 0 else -((-um + 500) // 1000)
+
+
+class FirmwareBrain:
+    name = "firmware"
+    robot = None        # no Python robot behind this slot: the robot is in the ELF
+
+    def __init__(self, elf):
+        self.pins = read_pin_map()
+        self.robot_address, self.layout = robot_fields(elf)
+        self.sim = UnoSim(elf)
+        self.elf = self.sim.elf
+        pins = self.pins
+        self.tick_marker = self.sim.add_marker(pins["MARKER_TICK"])
+        self.control_marker = self.sim.add_marker(pins["MARKER_CONTROL"])
+        self._wheels = (self._wheel_decoder("LEFT"), self._wheel_decoder("RIGHT"))
+        self._sleep_port, self._sleep_bit = "BCD".index(pins["MOTOR_SLEEP"][1]), \
+            int(pins["MOTOR_SLEEP"][2])
+        # encoder pins: [A pin, B pin, A level, B level, reversed] per wheel
+        self._encoders = [[pins["%s_A" % w], pins["%s_B" % w], 0, 0,
+                           pins["%s_ENCODER_REVERSED" % w]] for w in ("LEFT", "RIGHT")]
+        for encoder in self._encoders:
+            self.sim.drive(encoder[0], 0)
+            self.sim.drive(encoder[1], 0)
+        self.left_pwm = 0
+        self.right_pwm = 0
+        self.control_ticked = False
+        self.late_ticks = 0
+        self.control_tick_cycles = []   # TICK pulses that ran the brain, in cycles
+        self.boots = 0
+        self._tx_out = bytearray()
+        self._tx_wait = []              # (cycle the byte is off the wire, byte)
+        self._rx_waiting = b""          # what the harness's 128 KiB queue did not take
+        self._plant_ticks = None        # the counts the encoder pins have shown
+        self._control_level = 0
+        self._tick_high_since = None
+        self._last_tick_fall = 0
+        self._last_tick_rise = 0
+        self._first_step = False
+        self._control_now = False
+        self._boot()
+
+    # -- the slot's interface ------------------------------------------------
+    def write(self, data):
+        data = self._rx_waiting + bytes(data)
+        taken = self.sim.uart_send(data)
+        self._rx_waiting = data[taken:]
+
+    def read(self):
+        data = bytes(self._tx_out)
+        self._tx_out.clear()
+        return data
+
+    def power_on(self, now_ms):
+        """The RESET pin: the firmware boots again (its ~136 ms run in twin
+        time, motors off meanwhile) and its encoder counters restart at 0."""
+        self.sim.reset()
+        self._tx_wait.clear()
+        self._rx_waiting = b""
+        self._t0 = None
+        self._first_step = False
+        self._tick_high_since = None
+        self.boots += 1
+
+    def step(self, now_ms, left_ticks, right_ticks):
+        sim = self.sim
+        if self._first_step:                         # ms 0's pass ran as the boot's last
+            self._first_step = False
+            self._plant_ticks = (left_ticks, right_ticks)
+        elif self._t0 is None:                       # booting: 1 ms at a time until its loop runs
+            self._control_now = False
+            start = sim.target_cycle
+            self._inject(left_ticks, right_ticks, start, start + CYCLES_PER_MS - EDGE_GUARD_CYCLES)
+            self._run_to(start + CYCLES_PER_MS)
+            if self._t0 is not None and self._next_b <= sim.target_cycle:
+                self._next_b += CYCLES_PER_MS
+        else:
+            self._control_now = False
+            a = self._next_b - TICK_WINDOW_CYCLES - EDGE_GUARD_CYCLES
+            self._inject(left_ticks, right_ticks, sim.target_cycle, a)
+            self._run_to(max(a, sim.target_cycle))
+            self._run_to(self._next_b)
+            self._check_motors_written(a)
+            self._next_b += CYCLES_PER_MS
+        self.control_ticked = self._control_now
+        self.left_pwm, self.right_pwm = self._decode_pwm()
+        self._move_tx(sim.target_cycle)
+
+    def trace_row(self):
+        f = self._field
+        return (f("state"), f("last_left"), f("last_right"), f("left_pwm"), f("right_pwm"),
+                _um_to_mm(f("x_um")), _um_to_mm(f("y_um")), f("heading_mdeg"))
+
+    # -- more than the slot asks ----------------------------------------------
+    def close(self):
+        self.sim.close()
+
+    @property
+    def resets(self):
+        return self.sim.resets
+
+    def stack(self):
+        return self.sim.stack()
+
+    # -- inside ---------------------------------------------------------------
+    def _boot(self):
+        """Runs the AVR from reset to its first loop pass's end: twin ms 0."""
+        self._t0 = None
+        self._plant_ticks = None
+        limit = self.sim.target_cycle + BOOT_LIMIT_MS * CYCLES_PER_MS
+        while self._t0 is None or self._tick_high_since is not None:
+            if self.sim.target_cycle >= limit:
+                raise FirmwareBrainError(
+                    "%s never ran its loop (no TICK marker pulse on %s in %d ms of AVR time): "
+                    "is it ALEX's sketch? `make -C firmware_arduino`"
+                    % (self.elf, self.pins["MARKER_TICK"], BOOT_LIMIT_MS))
+            self._run_to(self.sim.target_cycle + CYCLES_PER_MS // 16)
+        # Twin ms 0 is this pass's window: the first step only reports it.
+        self._run_to(self._next_b)
+        self._next_b += CYCLES_PER_MS
+        self._first_step = True
+
+    def _run_to(self, cycle):
+        state = self.sim.run_until(cycle)
+        if state != "done":
+            raise FirmwareBrainError("the firmware stopped in simavr (%s) at PC 0x%04x, cycle "
+                                     "%d: %s" % (state, self.sim.pc, self.sim.cycle,
+                                                 self.sim.log.strip()[-200:] or "no log"))
+        tick, control = self.tick_marker, self.control_marker
+        for cycle_at, marker, level in self.sim.marker_edges():
+            if marker == control:
+                self._control_level = level
+            elif marker == tick:
+                if level:
+                    self._tick_high_since = cycle_at
+                    self._last_tick_rise = cycle_at
+                    if self._t0 is None:            # the first pass after a reset: sync
+                        self._t0 = cycle_at
+                        self._next_b = cycle_at + TICK_WINDOW_CYCLES
+                elif self._tick_high_since is not None:
+                    if self._control_level:
+                        self._control_now = True
+                        self.control_tick_cycles.append(cycle_at - self._tick_high_since)
+                    self._tick_high_since = None
+                    self._last_tick_fall = cycle_at
+
+    def _check_motors_written(self, window_start):
+        """Did a pass of this ms start after the edges and write the motors
+        before the window's end? If not, the plant runs on the old PWM."""
+        if self._tick_high_since is not None or self._last_tick_rise < window_start or \
+                self.sim.target_cycle - self._last_tick_fall < MOTOR_WRITE_CYCLES:
+            self.late_ticks += 1
+
+    def _inject(self, left_ticks, right_ticks, start, end):
+        """Quadrature edges for the counts' change, spread over [start, end):
+        per tick, B first (if it must change) then A half a slot later, so
+        the A edge's interrupt reads a settled B (hal/encoders.cpp)."""
+        if self._plant_ticks is None:
+            self._plant_ticks = (left_ticks, right_ticks)
+            return
+        deltas = (left_ticks - self._plant_ticks[0], right_ticks - self._plant_ticks[1])
+        self._plant_ticks = (left_ticks, right_ticks)
+        events = []
+        for encoder, delta in zip(self._encoders, deltas):
+            count = abs(delta)
+            if not count:
+                continue
+            slot = max(MIN_EDGE_SLOT_CYCLES, (end - start) // count)
+            forward = (delta > 0) != encoder[4]
+            for i in range(count):
+                at = start + i * slot
+                # +1 when A differs from B after A's edge: so B must equal A before it
+                if (encoder[2] == encoder[3]) != forward:
+                    encoder[3] ^= 1
+                    events.append((at + slot // 4, encoder[1], encoder[3]))
+                encoder[2] ^= 1
+                events.append((at + (3 * slot) // 4, encoder[0], encoder[2]))
+        events.sort()
+        for at, pin, level in events:
+            self.sim.drive(pin, level, at_cycle=at)
+
+    def _wheel_decoder(self, wheel):
+        pins = self.pins
+        out = []
+        for side in ("IN1", "IN2"):
+            pin = pins["%s_%s" % (wheel, side)]
+            _, control, com_shift, ocr, ocr_size = COMPARE_OUTPUTS[pin]
+            out.append(("BCD".index(pin[1]), int(pin[2]), control, com_shift, ocr, ocr_size))
+        return out, pins["%s_MOTOR_REVERSED" % wheel]
+
+    def _decode_pwm(self):
+        """Each wheel's signed PWM as the DRV8833 sees its inputs: IN1 PWM and
+        IN2 low forward, the reverse backward, both low (or the drivers
+        asleep) 0. Fast PWM at TOP 0xFF: the duty is OCR (of 255)."""
+        sim = self.sim
+        ports = (sim.port("B"), sim.port("C"), sim.port("D"))
+        if not (ports[self._sleep_port] >> self._sleep_bit) & 1:
+            return 0, 0
+        out = []
+        for inputs, reversed_ in self._wheels:
+            levels = []
+            for port, bit, control, com_shift, ocr, ocr_size in inputs:
+                com = (sim.read_int(control, 1) >> com_shift) & 3
+                if com == 2:                         # non-inverting PWM on this input
+                    levels.append(min(PWM_MAX, sim.read_int(ocr, ocr_size)))
+                elif com == 0:                       # a plain output pin
+                    levels.append(PWM_MAX if (ports[port] >> bit) & 1 else 0)
+                else:
+                    raise FirmwareBrainError("a motor input's compare output is in mode COM=%d "
+                                             "(only 0, off, and 2, non-inverting PWM, are "
+                                             "decoded)" % com)
+            in1, in2 = levels
+            if in1 and in2:
+                if in1 == PWM_MAX and in2 == PWM_MAX:
+                    pwm = 0                          # both high: the driver brakes
+                else:
+                    raise FirmwareBrainError("both inputs of a DRV8833 bridge are driven (IN1 "
+                                             "%d, IN2 %d of 255): not a state the sketch uses"
+                                             % (in1, in2))
+            else:
+                pwm = in1 - in2
+            out.append(-pwm if reversed_ else pwm)
+        return out[0], out[1]
+
+    def _move_tx(self, now_cycle):
+        sim = self.sim
+        sent = sim.uart_receive_stamped()
+        if sent:
+            byte_cycles = self._byte_cycles()
+            self._tx_wait.extend((cycle + byte_cycles, byte) for cycle, byte in sent)
+        if self._tx_wait:
+            done = 0
+            for off_wire, byte in self._tx_wait:
+                if off_wire > now_cycle:
+                    break
+                self._tx_out.append(byte)
+                done += 1
+            del self._tx_wait[:done]
+
+    def _byte_cycles(self):
+        sim = self.sim
+        ubrr = sim.read_int(UBRR0L, 2) & 0x0FFF
+        per_bit = 8 if (sim.read_int(UCSR0A, 1) >> U2X0) & 1 else 16
+        return UART_BITS_PER_BYTE * per_bit * (ubrr + 1)
+
+    def _field(self, name):
+        offset, size, signed = self.layout[name]
+        return self.sim.read_int(self.robot_address + offset, size, signed=signed)
