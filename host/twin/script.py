@@ -12,6 +12,7 @@ goes on; the exit code is then 1.
 import io
 import sys
 
+from shared.drive.config import CONTROL_PERIOD_MS
 from shared.errors import AlexError
 
 from host.console import Console
@@ -73,7 +74,7 @@ def run_script(args, stdout=None):
     try:
         twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
                          baud=args.baud, trace=trace, firmware=getattr(args, "firmware", None))
-        port = SimTimePort(twin)
+        port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS)
         session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                           retries=1, auto_reconnect=False, session_id=SCRIPT_SESSION_ID)
         session.open()

@@ -6,6 +6,14 @@ wall clock: write() hands the bytes to the twin and runs it, 1 ms at a time,
 until the reply frame is out (at most REPLY_WAIT_MS of simulated time); the
 console's `wait` and `sleep` advance the twin through SimClock. The same
 script, course and seed give the same trace, byte for byte.
+
+With grid_ms (alex twin --script uses the control period, 10 ms), each
+command is sent GRID_PHASE_MS after a grid point (just after a control tick)
+and write() returns on the next such point once the reply is in: so what the
+host does, and when, does not depend on the brain's UART latency, and the
+Python brain and the firmware in simavr (host/twin/firmware_brain.py), which
+answer in 1-3 ms, see every command before the same control tick and the
+host at the same simulated times (docs/twin.md, "The co-simulation").
 """
 import threading
 
@@ -13,12 +21,14 @@ from shared.protocol import frame as framing
 from shared.protocol import messages as m
 
 REPLY_WAIT_MS = 200
+GRID_PHASE_MS = 1   # the step after a control tick's
 
 
 class SimTimePort:
-    def __init__(self, twin, reply_wait_ms=REPLY_WAIT_MS):
+    def __init__(self, twin, reply_wait_ms=REPLY_WAIT_MS, grid_ms=None):
         self.twin = twin
         self.reply_wait_ms = reply_wait_ms
+        self.grid_ms = grid_ms
         self.timeout = 0.02
         self.is_open = True
         self._buffer = bytearray()
@@ -29,6 +39,8 @@ class SimTimePort:
     # -- the host's side ------------------------------------------------------
     def write(self, data):
         with self._lock:
+            if self.grid_ms:
+                self._to_grid()
             self.twin.write(bytes(data))
             waited = 0
             while waited < self.reply_wait_ms:
@@ -36,7 +48,15 @@ class SimTimePort:
                 waited += 1
                 if self._collect():
                     break
+            if self.grid_ms:
+                self._to_grid()
         return len(data)
+
+    def _to_grid(self):
+        behind = (GRID_PHASE_MS - self.twin.now_ms) % self.grid_ms
+        if behind:
+            self.twin.run_ms(behind)
+            self._collect()
 
     def advance_ms(self, duration_ms):
         with self._lock:
