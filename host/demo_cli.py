@@ -1,7 +1,7 @@
 """`alex demo`: the rescue mission in the twin, with ALEX's default configuration.
 
     alex demo [--seed N] [--course maze] [--structure single|per_wheel] [--json FILE]
-              [--plot FILE.png]
+              [--plot FILE.png] [--firmware ELF]
 
 It prints a line per leg as the robot goes, then a summary: the path, the
 simulated time, disconnects, and the victims found (colour and position)
@@ -34,6 +34,8 @@ def register(subparsers):
     demo.add_argument("--json", metavar="FILE", help="write the summary as JSON")
     demo.add_argument("--plot", metavar="FILE.png",
                       help="draw the path over the terrain and the speed/PWM curves")
+    from host.twin_cli import add_firmware_option
+    add_firmware_option(demo)
     demo.set_defaults(func=_demo)
 
 
@@ -58,10 +60,11 @@ def _demo(args):
     for path in (args.json, args.plot):
         _check_writable(path)
     started = time.perf_counter()
-    print("ALEX rescue mission on the twin: course %s, seed %d, %s loops" % (
-        args.course, args.seed, args.structure or "per_wheel"))
+    print("ALEX rescue mission on the twin: course %s, seed %d, %s" % (
+        args.course, args.seed, "the firmware %s in simavr" % args.firmware if args.firmware
+        else "%s loops" % (args.structure or "per_wheel")))
     summary = run_mission(args.seed, args.course, progress=lambda line: print(line, flush=True),
-                          record=recorder, structure=args.structure)
+                          record=recorder, structure=args.structure, firmware=args.firmware)
     wall_s = time.perf_counter() - started
     print()
     _print_summary(summary, wall_s)

@@ -3,6 +3,7 @@ console script on simulated time.
 
     alex twin --pty [--course NAME|FILE] [--seed N] [--params FILE] [--speed X]
     alex twin --script FILE|- [--trace FILE.csv] [--course ...] [--seed N]
+    alex twin --firmware ELF --pty|--script ...   the firmware ELF in simavr as the brain
 
 --pty prints the pty's path alone on the first stdout line and serves, paced
 to the wall clock (X times faster with --speed), until SIGINT or SIGTERM:
@@ -58,6 +59,14 @@ def add_twin_options(parser):
                         help="hold that wheel still (a jammed wheel: the autopilot disconnects)")
     parser.add_argument("--baud", type=BAUD, default=115200,
                         help="the virtual Uno's UART rate (default 115200)")
+    add_firmware_option(parser)
+
+
+def add_firmware_option(parser):
+    parser.add_argument("--firmware", metavar="ELF", default=None,
+                        help="the brain is this AVR ELF (`make -C firmware_arduino` builds "
+                             "firmware_arduino/build/alex.elf) run in simavr in lockstep with "
+                             "the plant, instead of the Python brain (docs/twin.md)")
 
 
 def _twin(args):
@@ -68,8 +77,11 @@ def _twin(args):
         if os.name != "posix":
             raise AlexError("alex twin --pty needs a POSIX system (Linux, macOS)")
         from host.peer import run_pty_twin
+        if args.firmware and args.verbose:
+            raise AlexError("-v logs the Python brain's commands; with --firmware the commands "
+                            "run inside the ELF (use alex console -v on the host side)")
         twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
-                         baud=args.baud)
+                         baud=args.baud, firmware=args.firmware)
         return run_pty_twin(twin, args)
     from host.twin.script import run_script
     return run_script(args)

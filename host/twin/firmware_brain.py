@@ -31,7 +31,7 @@ brains' control ticks fall on the same milliseconds.
 The trace's brain columns come from the firmware's memory: its Robot
 object, located by host/twin/firmware_layout.py.
 """
-from host.firmware.uno_sim import CYCLES_PER_MS, UnoSim
+from host.firmware.uno_sim import CYCLES_PER_MS, UnoSim, check_avr_elf
 from host.twin.firmware_layout import robot_fields
 from host.twin.firmware_pins import COMPARE_OUTPUTS, PinMapError, read_pin_map
 
@@ -66,6 +66,7 @@ class FirmwareBrain:
     robot = None        # no Python robot behind this slot: the robot is in the ELF
 
     def __init__(self, elf):
+        elf = check_avr_elf(elf)
         self.pins = read_pin_map()
         self.robot_address, self.layout = robot_fields(elf)
         self.sim = UnoSim(elf)

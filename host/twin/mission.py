@@ -79,12 +79,14 @@ class CardReader:
         self.hal.close()
 
 
-def run_mission(seed=0, course="maze", progress=None, record=None, structure=None):
+def run_mission(seed=0, course="maze", progress=None, record=None, structure=None,
+                firmware=None):
     """Drives the route; returns the summary dict. progress(text) gets a line
     per leg; record(twin) is called every control tick (for plots); structure
-    overrides ALEX's loop structure ("single" is the seed's)."""
+    overrides ALEX's loop structure ("single" is the seed's); firmware, an AVR
+    ELF, is the brain in simavr instead of the Python one."""
     stops = make_scene(seed)
-    twin = make_twin(course, seed, structure=structure, on_tick=record)
+    twin = make_twin(course, seed, structure=structure, on_tick=record, firmware=firmware)
     port = SimTimePort(twin)
     clock = SimClock(port)
     session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0, retries=1,
@@ -120,6 +122,7 @@ def run_mission(seed=0, course="maze", progress=None, record=None, structure=Non
         reader.close()
     summary = _summary(seed, twin, legs, disconnects)
     summary["structure"] = structure or "per_wheel"
+    summary["brain"] = "firmware" if firmware else "python"
     return summary
 
 
