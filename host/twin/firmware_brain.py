@@ -19,9 +19,10 @@ runs robot.tick() and writes the motors. Step k:
      bytes the host writes go into the AVR's receiver at once (at B(k-1),
      where the AVR stands between steps), at the firmware's baud rate.
 
-The twin then steps the plant 1 ms under those PWMs. A pass that has not
-written the motors by B(k) (a control tick longer than the window) is
-counted in late_ticks: the plant then ran a step on the old PWM. The
+The twin then steps the plant 1 ms under those PWMs. A control tick that
+has not written the motors by B(k) (longer than the window, or started late
+behind a long command) is counted in late_ticks: the plant then ran a step
+on the old PWM. The
 result is deterministic: the same ELF, script, course and seed give the
 same trace. The firmware boots (reset to its first loop pass, about 136 ms
 of AVR time) before the twin's time 0, with the plant at rest, as the Python
@@ -40,8 +41,8 @@ from host.twin.firmware_pins import COMPARE_OUTPUTS, PinMapError, read_pin_map
 EDGE_GUARD_CYCLES = 1000
 # The longest loop pass of a millisecond, to the motors' write, that the
 # lockstep leaves room for. Measured on the real ELF (docs/benchmarks.md):
-# control ticks of 436-456 cycles idle and up to ~5,800 in motion with
-# fuzzy-PID on. Over 2.5x that, under the 16,000 of the firmware's own ms.
+# control ticks of 436 cycles idle, up to ~4,900 in motion with PID and
+# ~9,850 with fuzzy-PID. Over 1.2x that, under the 16,000 of the firmware's ms.
 TICK_WINDOW_CYCLES = 12000
 MOTOR_WRITE_CYCLES = 400        # from the TICK marker's fall to motors_write() done
 MIN_EDGE_SLOT_CYCLES = 400     # B, then A a quarter slot apart: the ISR reads B settled
@@ -95,8 +96,6 @@ class FirmwareBrain:
         self._plant_ticks = None        # the counts the encoder pins have shown
         self._control_level = 0
         self._tick_high_since = None
-        self._last_tick_fall = 0
-        self._last_tick_rise = 0
         self._first_step = False
         self._control_now = False
         self._boot()
@@ -141,7 +140,6 @@ class FirmwareBrain:
             self._inject(left_ticks, right_ticks, sim.target_cycle, a)
             self._run_to(max(a, sim.target_cycle))
             self._run_to(self._next_b)
-            self._check_motors_written(a)
             self._next_b += CYCLES_PER_MS
         self.control_ticked = self._control_now
         self.left_pwm, self.right_pwm = self._decode_pwm()
@@ -194,7 +192,6 @@ class FirmwareBrain:
             elif marker == tick:
                 if level:
                     self._tick_high_since = cycle_at
-                    self._last_tick_rise = cycle_at
                     if self._t0 is None:            # the first pass after a reset: sync
                         self._t0 = cycle_at
                         self._next_b = cycle_at + TICK_WINDOW_CYCLES
@@ -202,15 +199,11 @@ class FirmwareBrain:
                     if self._control_level:
                         self._control_now = True
                         self.control_tick_cycles.append(cycle_at - self._tick_high_since)
+                        if self._t0 is not None and (cycle_at - self._t0) % CYCLES_PER_MS > \
+                                TICK_WINDOW_CYCLES - MOTOR_WRITE_CYCLES:
+                            # its motors were written after the step's PWM was read
+                            self.late_ticks += 1
                     self._tick_high_since = None
-                    self._last_tick_fall = cycle_at
-
-    def _check_motors_written(self, window_start):
-        """Did a pass of this ms start after the edges and write the motors
-        before the window's end? If not, the plant runs on the old PWM."""
-        if self._tick_high_since is not None or self._last_tick_rise < window_start or \
-                self.sim.target_cycle - self._last_tick_fall < MOTOR_WRITE_CYCLES:
-            self.late_ticks += 1
 
     def _inject(self, left_ticks, right_ticks, start, end):
         """Quadrature edges for the counts' change, spread over [start, end):
