@@ -38,14 +38,21 @@ from host.twin.firmware_pins import COMPARE_OUTPUTS, PinMapError, read_pin_map
 
 # Edges end this long before the pass of the next ms reads the counters
 # (the interrupt's entry and the wake-up take well under 100 cycles).
-EDGE_GUARD_CYCLES = 1000
+EDGE_GUARD_CYCLES = 400
 # The longest loop pass of a millisecond, to the motors' write, that the
 # lockstep leaves room for. Measured on the real ELF (docs/benchmarks.md):
 # control ticks of 436 cycles idle, up to ~4,900 in motion with PID and
 # ~9,850 with fuzzy-PID. Over 1.2x that, under the 16,000 of the firmware's ms.
 TICK_WINDOW_CYCLES = 12000
+# A step in which host bytes arrive samples the motors later: the Python
+# brain's UART model hands a step's bytes (up to 11) to the robot at the
+# step's start, so a 10-byte STOP acts in the step it was written in; the
+# firmware has it after 10 x 1,360 cycles on the wire and then decodes it.
+# 14,500 leaves ~4,900 cycles for that decode, and the STOP lands in the same
+# plant step as the Python brain's (docs/twin.md, "The co-simulation").
+RX_WINDOW_CYCLES = 14500
 MOTOR_WRITE_CYCLES = 400        # from the TICK marker's fall to motors_write() done
-MIN_EDGE_SLOT_CYCLES = 400     # B, then A a quarter slot apart: the ISR reads B settled
+MIN_EDGE_SLOT_CYCLES = 200     # B, then A half a slot later: the ISR reads B settled
 BOOT_LIMIT_MS = 3000            # the firmware must reach its loop within this
 UART_BITS_PER_BYTE = 10         # 8N1
 UCSR0A, UBRR0L = 0xC0, 0xC4
@@ -98,10 +105,12 @@ class FirmwareBrain:
         self._tick_high_since = None
         self._first_step = False
         self._control_now = False
+        self._rx_step = False
         self._boot()
 
     # -- the slot's interface ------------------------------------------------
     def write(self, data):
+        self._rx_step = True
         data = self._rx_waiting + bytes(data)
         taken = self.sim.uart_send(data)
         self._rx_waiting = data[taken:]
@@ -139,7 +148,9 @@ class FirmwareBrain:
             a = self._next_b - TICK_WINDOW_CYCLES - EDGE_GUARD_CYCLES
             self._inject(left_ticks, right_ticks, sim.target_cycle, a)
             self._run_to(max(a, sim.target_cycle))
-            self._run_to(self._next_b)
+            extra = RX_WINDOW_CYCLES - TICK_WINDOW_CYCLES if self._rx_step else 0
+            self._rx_step = False
+            self._run_to(self._next_b + extra)
             self._next_b += CYCLES_PER_MS
         self.control_ticked = self._control_now
         self.left_pwm, self.right_pwm = self._decode_pwm()
