@@ -5,7 +5,7 @@
     alex tune steps --axis forward|steering [--course flat] [--seed N] [--json FILE]
     alex tune metrics --gains KP,KI,KD --axis forward|steering
                       [--distance MM | --angle DEG] [--plot out.png] [--json FILE]
-    alex compare [--courses N] [--seed S] [--jobs J] [--json FILE]
+    alex compare [--courses N] [--seed S] [--jobs J] [--json FILE] [--firmware ELF]
 
 `tune relay` exits 1 when the limit cycle is not readable (a named warning,
 no gains), 2 on a usage error. Gains are the brain's: per control tick (10 ms), PWM per tick of error
@@ -78,6 +78,8 @@ def register(subparsers):
                     help="the MOVE's cruise speed (default 200 mm/s)")
     cp.add_argument("--json", metavar="FILE", help="write the matrix as JSON")
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
+    from host.twin_cli import add_firmware_option
+    add_firmware_option(cp)
     cp.set_defaults(func=cmd_compare)
 
 
@@ -210,10 +212,19 @@ def cmd_compare(args):
     if not 20 <= args.speed <= 600:
         raise AlexError(f"--speed must be 20..600 mm/s, got {args.speed}")
     t0 = time.time()
-    result = compare.run_matrix(args.courses, args.seed, args.jobs, speed_mm_s=args.speed,
-                                progress=not args.quiet)
+    if args.firmware:
+        from host.firmware.uno_sim import check_avr_elf
+        from host.twin import compare_firmware
+        check_avr_elf(args.firmware)
+        result = compare_firmware.run_matrix(args.firmware, args.courses, args.seed, args.jobs,
+                                             speed_mm_s=args.speed, progress=not args.quiet)
+    else:
+        result = compare.run_matrix(args.courses, args.seed, args.jobs, speed_mm_s=args.speed,
+                                    progress=not args.quiet)
     elapsed = time.time() - t0
-    print(f"alex compare: {args.courses} courses, seed {args.seed}, MOVE course length at "
+    brain = ("the firmware %s in simavr (per_wheel only: its loops are compiled in)"
+             % args.firmware if args.firmware else "the Python brain")
+    print(f"alex compare: {args.courses} courses, seed {args.seed}, {brain}, MOVE course length at "
           f"{args.speed} mm/s; tuned gains (4-step, flat): forward "
           f"{_gains_text(result['tuned_gains']['forward'])}, steering "
           f"{_gains_text(result['tuned_gains']['steering'])}")

@@ -391,3 +391,22 @@ def test_the_cli_runs_the_firmware_and_names_what_is_missing(elf, tmp_path):
         assert result.returncode == 2, result.stdout + result.stderr
         assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
         assert all(w in result.stderr for w in words), result.stderr
+
+
+def test_compare_runs_on_the_firmware_measure_what_the_python_brain_does(elf):
+    """`alex compare --firmware`: one run per configuration kind through the
+    protocol on the ELF gives compare.py's metrics of the Python brain, all
+    but the simulated time (the boot and the UART start the MOVE later)."""
+    from host.twin import compare, compare_firmware
+    fuzzy = compare.Configuration("per_wheel", "fuzzy_pid", "seed",
+                                  compare.build_gains(compare.seed_base(), "fuzzy_pid"))
+    for configuration, kind, cseed in ((compare.default_configuration(), "bumps", 3),
+                                       (fuzzy, "up", 1)):
+        python = compare.run_course(configuration, kind, cseed)
+        firmware = compare_firmware.run_course(configuration, kind, cseed, 200, elf)
+        assert firmware.pop("late_ticks") == 0
+        assert firmware.pop("sim_ms") > python.pop("sim_ms")
+        assert firmware == python
+    result = run_alex(["compare", "--courses", "1", "--firmware", str(elf) + ".missing"])
+    assert result.returncode == 2 and "no such file" in result.stderr
+    assert "Traceback" not in result.stderr

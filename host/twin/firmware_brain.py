@@ -56,6 +56,8 @@ MIN_EDGE_SLOT_CYCLES = 200     # B, then A half a slot later: the ISR reads B se
 BOOT_LIMIT_MS = 3000            # the firmware must reach its loop within this
 UART_BITS_PER_BYTE = 10         # 8N1
 UCSR0A, UBRR0L = 0xC0, 0xC4
+PORT_REGISTERS = 0x23           # PINB; DDRB, PORTB, PINC ... PORTD follow (data space)
+TIMER_BLOCK_BYTES = 12          # TCCRnA up to the last OCRn (Timer1's OCR1BH at +11)
 U2X0 = 1
 PWM_MAX = 255
 
@@ -82,6 +84,7 @@ class FirmwareBrain:
         pins = self.pins
         self.tick_marker = self.sim.add_marker(pins["MARKER_TICK"])
         self.control_marker = self.sim.add_marker(pins["MARKER_CONTROL"])
+        self._blocks = []               # the timers' register blocks the motor inputs use
         self._wheels = (self._wheel_decoder("LEFT"), self._wheel_decoder("RIGHT"))
         self._sleep_port, self._sleep_bit = "BCD".index(pins["MOTOR_SLEEP"][1]), \
             int(pins["MOTOR_SLEEP"][2])
@@ -162,6 +165,10 @@ class FirmwareBrain:
                 _um_to_mm(f("x_um")), _um_to_mm(f("y_um")), f("heading_mdeg"))
 
     # -- more than the slot asks ----------------------------------------------
+    def field(self, name):
+        """One of firmware_layout.FIELDS, read from the firmware's Robot now."""
+        return self._field(name)
+
     def close(self):
         self.sim.close()
 
@@ -245,12 +252,17 @@ class FirmwareBrain:
             self.sim.drive(pin, level, at_cycle=at)
 
     def _wheel_decoder(self, wheel):
+        """Per input: (port, bit, timer block index, COM offset and shift, OCR
+        offset and size) into the register blocks _decode_pwm reads."""
         pins = self.pins
         out = []
         for side in ("IN1", "IN2"):
             pin = pins["%s_%s" % (wheel, side)]
             _, control, com_shift, ocr, ocr_size = COMPARE_OUTPUTS[pin]
-            out.append(("BCD".index(pin[1]), int(pin[2]), control, com_shift, ocr, ocr_size))
+            if control not in self._blocks:
+                self._blocks.append(control)
+            out.append(("BCD".index(pin[1]), int(pin[2]), self._blocks.index(control),
+                        com_shift, ocr - control, ocr_size))
         return out, pins["%s_MOTOR_REVERSED" % wheel]
 
     def _decode_pwm(self):
@@ -258,16 +270,20 @@ class FirmwareBrain:
         IN2 low forward, the reverse backward, both low (or the drivers
         asleep) 0. Fast PWM at TOP 0xFF: the duty is OCR (of 255)."""
         sim = self.sim
-        ports = (sim.port("B"), sim.port("C"), sim.port("D"))
+        io = sim.read(PORT_REGISTERS, 9)            # PINB DDRB PORTB PINC ... PORTD
+        ports = (io[2], io[5], io[8])               # the output latches: what an output drives
         if not (ports[self._sleep_port] >> self._sleep_bit) & 1:
             return 0, 0
+        blocks = [sim.read(control, TIMER_BLOCK_BYTES) for control in self._blocks]
         out = []
         for inputs, reversed_ in self._wheels:
             levels = []
-            for port, bit, control, com_shift, ocr, ocr_size in inputs:
-                com = (sim.read_int(control, 1) >> com_shift) & 3
+            for port, bit, block, com_shift, ocr, ocr_size in inputs:
+                registers = blocks[block]
+                com = (registers[0] >> com_shift) & 3
                 if com == 2:                         # non-inverting PWM on this input
-                    levels.append(min(PWM_MAX, sim.read_int(ocr, ocr_size)))
+                    duty = registers[ocr] | (registers[ocr + 1] << 8 if ocr_size == 2 else 0)
+                    levels.append(min(PWM_MAX, duty))
                 elif com == 0:                       # a plain output pin
                     levels.append(PWM_MAX if (ports[port] >> bit) & 1 else 0)
                 else:

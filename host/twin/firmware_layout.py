@@ -4,16 +4,18 @@ The trace's brain columns (state, the encoder counts, the PWMs, the pose)
 live in the sketch's one `alex_uno::Robot` object. Their offsets are not
 guessed: avr-g++ computes them (offsetof) from the firmware's own headers,
 firmware_arduino/alex/src/robot.h, in a probe object compiled once per
-header content and cached under firmware_arduino/build/cosim/. The ELF's
+header content (and field list) and cached under firmware_arduino/build/cosim/. The ELF's
 symbol table gives the object's address and size; a size that differs from
 the headers' sizeof(Robot) means the ELF was built from other sources, a
 named error (rebuild with `make -C firmware_arduino`).
 """
 import hashlib
 import json
+import os
 import shutil
 import struct
 import subprocess
+import tempfile
 from pathlib import Path
 
 from shared.errors import AlexError
@@ -35,6 +37,13 @@ FIELDS = (
     ("x_um", "brain.odometry.x_um", 4, True),
     ("y_um", "brain.odometry.y_um", 4, True),
     ("heading_mdeg", "brain.odometry.heading_mdeg", 4, True),
+    # what `alex compare --firmware` measures a motion by (host/twin/compare.py)
+    ("start_left", "brain.start_left", 4, True),
+    ("start_right", "brain.start_right", 4, True),
+    ("left_sign", "brain.left_sign", 1, True),
+    ("right_sign", "brain.right_sign", 1, True),
+    ("target_ticks", "brain.target_ticks", 4, True),
+    ("profile_done", "brain.profile.done", 1, False),
 )
 
 _PROBE = """\
@@ -54,7 +63,7 @@ class FirmwareLayoutError(AlexError):
 
 
 def _sources_digest():
-    digest = hashlib.sha256()
+    digest = hashlib.sha256(repr(FIELDS).encode())
     for path in sorted(SOURCE_DIR.glob("*.h")):
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()[:16]
@@ -78,9 +87,8 @@ def robot_layout():
     if cached.exists():
         return _decode(json.loads(cached.read_text()))
     gxx, objcopy = _tool("avr-g++"), _tool("avr-objcopy")
-    probe = cached.with_suffix(".cpp")
-    obj = cached.with_suffix(".o")
-    raw = cached.with_suffix(".bin")
+    work = Path(tempfile.mkdtemp(dir=CACHE_DIR))   # several processes may probe at once
+    probe, obj, raw = work / "probe.cpp", work / "probe.o", work / "probe.bin"
     probe.write_text(_PROBE % "\n".join(
         "    (uint16_t)offsetof(alex_uno::Robot, %s)," % expr for _, expr, _, _ in FIELDS))
     for command in ([gxx, "-mmcu=atmega328p", "-std=gnu++11", "-Os", "-Wno-invalid-offsetof",
@@ -99,9 +107,10 @@ def robot_layout():
     values = struct.unpack("<%dH" % (1 + len(FIELDS)), raw.read_bytes())
     record = {"size": values[0]}
     record.update({name: offset for (name, _, _, _), offset in zip(FIELDS, values[1:])})
-    cached.write_text(json.dumps(record))
-    for path in (probe, obj, raw):
-        path.unlink()
+    staged = work / "layout.json"
+    staged.write_text(json.dumps(record))
+    os.replace(staged, cached)
+    shutil.rmtree(work, ignore_errors=True)
     return _decode(record)
 
 

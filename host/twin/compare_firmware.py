@@ -1,0 +1,132 @@
+"""`alex compare --firmware ELF`: the controller matrix with the firmware in
+simavr as the brain (host/twin/firmware_brain.py).
+
+A run is compare.run_course's, through the protocol: a fresh twin with the
+ELF in the slot; SET_GAINS with the configuration's gains and MOVE the
+course's length go over the simulated UART (a Session on the control
+period's grid, sim_port.py); the motion is followed in the firmware's own
+memory at every control tick (the same fields compare.py reads from the
+Python brain), with no further link traffic. The metrics are compare.py's,
+and for one configuration and course they are the Python brain's
+(tests/test_cosim.py): only sim_ms differs, as the boot and the UART put the
+MOVE a few ticks later. The firmware's loop structure is compiled in (per_wheel), so the `single`
+configurations are not run. The runs are slower than the Python brain's
+(about 5-8x real time against ~100x), so the default course count is small.
+"""
+import math
+
+from host.link import Session
+from host.twin import compare
+from host.twin.firmware_brain import FirmwareBrain
+from host.twin.sim_port import SimTimePort
+from host.twin.twin import Twin
+from shared.drive.config import CONTROL_PERIOD_MS
+from shared.protocol.messages import STATE_DISCONNECTED, STATE_MOVING
+
+SESSION_ID = 1
+
+
+def firmware_configurations(tuned):
+    return [c for c in compare.matrix_configurations(tuned) if c.structure == "per_wheel"]
+
+
+def run_course(configuration, kind, cseed, speed_mm_s, elf):
+    course = compare.make_course(kind, cseed)
+    twin = Twin(None, course, cseed, FirmwareBrain(elf))
+    brain = twin.brain
+    try:
+        compare.share_terrain(twin.plant, (kind, cseed))
+        port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS)
+        session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0, retries=1,
+                          auto_reconnect=False, session_id=SESSION_ID)
+        session.open()
+        session.request("SET_GAINS", configuration.gains.to_wire())
+        twin.run_ms(compare.START_MS)
+        distance = int(round(course.length_mm))
+        rec = {"peak": 0, "max_mean": 0.0, "ref_done_ms": None, "end_ms": None}
+        f = brain.field
+
+        def on_tick(tw):
+            if rec["end_ms"] is not None:
+                return
+            rec["peak"] = max(rec["peak"], abs(brain.left_pwm), abs(brain.right_pwm))
+            if f("state") != STATE_MOVING:
+                rec["end_ms"] = tw.now_ms       # the tick the motion ended on
+            else:
+                mean = (f("left_sign") * (f("last_left") - f("start_left"))
+                        + f("right_sign") * (f("last_right") - f("start_right"))) / 2.0
+                rec["max_mean"] = max(rec["max_mean"], mean)
+                if rec["ref_done_ms"] is None and f("profile_done"):
+                    rec["ref_done_ms"] = tw.now_ms
+
+        session.move(distance, speed_mm_s)
+        twin.on_tick = on_tick
+        timeout = int(1000 * distance / speed_mm_s) + 20000
+        twin.run_until(lambda tw: rec["end_ms"] is not None, timeout, chunk_ms=1)
+        state = f("state")
+        twin.on_tick = None
+        # at rest REST_MS after that tick, as compare.run_lockstep counts it
+        end_ms = twin.now_ms if rec["end_ms"] is None else rec["end_ms"]
+        twin.run_ms(end_ms + compare.REST_MS - twin.now_ms)
+        plant = twin.plant
+        target = f("target_ticks")
+        left = f("last_left") - f("start_left")
+        right = f("last_right") - f("start_right")
+        disconnected = state == STATE_DISCONNECTED
+        out = {"course": kind, "course_seed": cseed, "disconnected": disconnected,
+               "final_error_mm": math.hypot(plant.path_mm - distance, plant.y_mm),
+               "final_error_ticks": max(abs(target - left), abs(target - right)),
+               "heading_error_deg": abs(math.degrees(plant.heading_rad)),
+               "overshoot_pct": None, "settle_ms": None, "peak_pwm": rec["peak"],
+               "timed_out": state == STATE_MOVING, "sim_ms": twin.now_ms,
+               "late_ticks": brain.late_ticks}
+        if not disconnected and rec["ref_done_ms"] is not None:
+            out["overshoot_pct"] = max(0.0, rec["max_mean"] - target) * 100.0 / target
+            out["settle_ms"] = twin.now_ms - rec["ref_done_ms"]
+        session.close()             # after the measurement: closing talks to the robot
+        return out
+    finally:
+        brain.close()
+
+
+def _work(task):
+    index, configuration, kind, cseed, speed, elf = task
+    return index, kind, run_course(configuration, kind, cseed, speed, elf)
+
+
+def run_matrix(elf, n, seed=0, jobs=1, speed_mm_s=compare.RUN_SPEED_MM_S, progress=True,
+               tuned=None):
+    """compare.run_matrix's result, every run on the firmware."""
+    import multiprocessing
+    import sys
+    tuned = tuned or compare.tune.tuned_gains()
+    configurations = firmware_configurations(tuned) + [compare.default_configuration()]
+    plan = compare.course_plan(n, seed)
+    tasks = [(ci, c, kind, cseed, speed_mm_s, str(elf)) for _, kind, cseed in plan
+             for ci, c in enumerate(configurations)]
+    results = [[] for _ in configurations]
+    bar = compare.Progress(len(tasks), enabled=progress)
+    if jobs > 1:
+        ctx = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
+        with ctx.Pool(jobs) as pool:
+            for index, kind, run in pool.imap_unordered(_work, tasks,
+                                                        chunksize=len(configurations)):
+                results[index].append(run)
+                bar.step()
+    else:
+        for task in tasks:
+            index, kind, run = _work(task)
+            results[index].append(run)
+            bar.step()
+    order = {cseed: i for i, _, cseed in plan}
+    summaries = []
+    for configuration, runs in zip(configurations, results):
+        runs.sort(key=lambda r: order[r["course_seed"]])
+        summary = compare.summarise(configuration, runs)
+        summary["late_ticks"] = sum(r["late_ticks"] for r in runs)
+        summaries.append(summary)
+    return {"courses": n, "seed": seed, "speed_mm_s": speed_mm_s, "brain": "firmware",
+            "firmware": str(elf), "course_kinds": list(compare.COURSE_KINDS),
+            "runs": summaries[:-1], "default": summaries[-1],
+            "tuned_gains": {"forward": list(tuned[0]), "steering": list(tuned[1]),
+                            "method": "four_step on flat, per_wheel (on the Python brain)"}}
