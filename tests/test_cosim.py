@@ -62,12 +62,15 @@ class Rig:
     """A twin and a Session over its simulated-time port (the commands on the
     control period's grid, as `alex twin --script` sends them)."""
 
-    def __init__(self, firmware=None, course="flat", seed=0, hold=None, auto_reconnect=False):
+    def __init__(self, firmware=None, course="flat", seed=0, hold=None, auto_reconnect=False,
+                 before_open=None):
         self.twin = make_twin(course, seed, hold=hold, firmware=firmware)
         self.port = SimTimePort(self.twin, grid_ms=CONTROL_PERIOD_MS)
         self.clock = SimClock(self.port)
         self.session = Session(port=self.port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                                retries=1, auto_reconnect=auto_reconnect, session_id=SESSION_ID)
+        if before_open:
+            before_open(self)
         self.session.open()
 
     def request(self, name, values=()):
@@ -351,11 +354,20 @@ def test_out_of_range_commands_get_their_nacks(rigs, elf):
     assert firmware.request("PING")[0] == "ACK"
 
 
-def test_a_reset_mid_session_is_noticed_and_the_session_comes_back(rigs, elf):
+def test_a_reset_mid_session_is_noticed_and_the_session_comes_back(rigs, elf, monkeypatch):
     """The harness resets the AVR while the robot moves: the motors are 0
     from the reset on, the next motion command is NACKed no-session, the
     Session says HELLO again and the command then runs."""
-    rig = rigs(elf, auto_reconnect=True)
+    import types
+    import host.link.handshake as handshake
+
+    def on_twin_time(rig):
+        # The Session tells a reboot from another host's HELLO by the robot's
+        # uptime against the time since its own HELLO, on time.monotonic; here
+        # time is the twin's (the co-simulation runs ~15x faster than the wall).
+        monkeypatch.setattr(handshake, "time", types.SimpleNamespace(
+            monotonic=rig.clock.monotonic, sleep=rig.clock.sleep))
+    rig = rigs(elf, auto_reconnect=True, before_open=on_twin_time)
     rig.session.move(1000, 200)
     twin = rig.twin
     twin.run_ms(300)

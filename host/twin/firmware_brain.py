@@ -89,11 +89,9 @@ class FirmwareBrain:
         self._sleep_port, self._sleep_bit = "BCD".index(pins["MOTOR_SLEEP"][1]), \
             int(pins["MOTOR_SLEEP"][2])
         # encoder pins: [A pin, B pin, A level, B level, reversed] per wheel
-        self._encoders = [[pins["%s_A" % w], pins["%s_B" % w], 0, 0,
+        self._encoders = [[pins["%s_A" % w], pins["%s_B" % w], 1, 1,
                            pins["%s_ENCODER_REVERSED" % w]] for w in ("LEFT", "RIGHT")]
-        for encoder in self._encoders:
-            self.sim.drive(encoder[0], 0)
-            self.sim.drive(encoder[1], 0)
+        self._encoders_idle_high()
         self.left_pwm = 0
         self.right_pwm = 0
         self.control_ticked = False
@@ -126,6 +124,7 @@ class FirmwareBrain:
     def power_on(self, now_ms):
         """The RESET pin: the firmware boots again (its ~136 ms run in twin
         time, motors off meanwhile) and its encoder counters restart at 0."""
+        self._encoders_idle_high()
         self.sim.reset()
         self._tx_wait.clear()
         self._rx_waiting = b""
@@ -141,8 +140,10 @@ class FirmwareBrain:
             self._plant_ticks = (left_ticks, right_ticks)
         elif self._t0 is None:                       # booting: 1 ms at a time until its loop runs
             self._control_now = False
+            # no edges while it boots: its counters start at 0 when its loop
+            # starts, and an INT pin low at reset stalls simavr (_encoders_idle_high)
+            self._plant_ticks = (left_ticks, right_ticks)
             start = sim.target_cycle
-            self._inject(left_ticks, right_ticks, start, start + CYCLES_PER_MS - EDGE_GUARD_CYCLES)
             self._run_to(start + CYCLES_PER_MS)
             if self._t0 is not None and self._next_b <= sim.target_cycle:
                 self._next_b += CYCLES_PER_MS
@@ -222,6 +223,17 @@ class FirmwareBrain:
                             # its motors were written after the step's PWM was read
                             self.late_ticks += 1
                     self._tick_high_since = None
+
+    def _encoders_idle_high(self):
+        """Both channels high (an idle open-collector encoder on its pull-up)
+        while the AVR resets: simavr 1.6 starts polling an INT0/INT1 pin that
+        is low at reset as a low-level interrupt (EICRA is 0 then) and keeps
+        polling it after the firmware selects any-edge, which ran the
+        co-simulation ~200x slower (0.26 s of CPU per 0.3 s simulated)."""
+        for encoder in self._encoders:
+            encoder[2] = encoder[3] = 1
+            self.sim.drive(encoder[0], 1)
+            self.sim.drive(encoder[1], 1)
 
     def _inject(self, left_ticks, right_ticks, start, end):
         """Quadrature edges for the counts' change, spread over [start, end):
