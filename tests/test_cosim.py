@@ -422,3 +422,78 @@ def test_compare_runs_on_the_firmware_measure_what_the_python_brain_does(elf):
     result = run_alex(["compare", "--courses", "1", "--firmware", str(elf) + ".missing"])
     assert result.returncode == 2 and "no such file" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_the_lockstep_counts_every_edge_before_the_firmware_reads_its_encoders(elf):
+    """At every step the firmware's own encoder counters (hal/encoders.cpp)
+    hold the plant's counts exactly, in both directions, and every control
+    tick's pass wrote the motors before the step's PWM was read."""
+    from host.twin.firmware_layout import elf_symbol
+    rig = Rig(elf, course="bumps", seed=5)
+    try:
+        brain = rig.twin.brain
+        counters = [elf_symbol(elf, "_ZN8alex_halL%d%s_countE" % (len(w) + 6, w))
+                    for w in ("left", "right")]
+        assert None not in counters
+        seen = []
+        original = brain.step
+
+        def step(now_ms, left_ticks, right_ticks):
+            original(now_ms, left_ticks, right_ticks)
+            seen.append(((left_ticks, right_ticks),
+                         tuple(brain.sim.read_int(a - 0x800000, 4, signed=True)
+                               for a, _ in counters)))
+        brain.step = step
+        rig.session.move(400, 300)
+        rig.wait_idle()
+        rig.session.turn(-120, 180)
+        rig.wait_idle()
+        assert len(seen) > 2000
+        assert all(plant == firmware for plant, firmware in seen)
+        rights = [plant[1] for plant, _ in seen]
+        # forward, then the right wheel backs in the right turn
+        assert max(rights) > 300 and rights[-1] < max(rights) - 50
+        assert brain.late_ticks == 0
+    finally:
+        rig.close()
+
+
+def test_the_same_elf_script_and_seed_give_a_byte_identical_trace(elf, tmp_path):
+    script = tmp_path / "s.txt"
+    script.write_text("goto LB\nwait\nf 200\nwait\n")
+    traces = []
+    for name in ("a", "b"):
+        trace = tmp_path / (name + ".csv")
+        result = run_alex(["twin", "--firmware", str(elf), "--script", str(script), "--course",
+                           "maze", "--seed", "4", "--trace", str(trace)], timeout=120)
+        assert result.returncode == 0, result.stderr
+        traces.append(trace.read_bytes())
+    assert traces[0] == traces[1] and len(traces[0].splitlines()) > 300
+
+
+def test_alex_console_drives_the_firmware_over_a_real_pty(elf, tmp_path):
+    """`alex twin --firmware ELF --pty`, paced to the wall clock (2x here),
+    driven by `alex console` as a real Uno would be."""
+    import signal
+    import sys
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    twin = subprocess.Popen([sys.executable, "-m", "host", "twin", "--firmware", str(elf),
+                             "--pty", "--speed", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=str(REPO_ROOT), env=env)
+    try:
+        from test_peer import readline_within
+        path = readline_within(twin.stdout, 30)
+        assert path.startswith("/dev/") and " " not in path, twin.stderr.read()
+        script = tmp_path / "drive.txt"
+        script.write_text("version\nf 200\nwait 20\nstatus\n")
+        result = run_alex(["console", path, "--script", str(script)], timeout=90)
+        assert result.returncode == 0, result.stdout + result.stderr
+        assert "state IDLE" in result.stdout
+        ticks = result.stdout.split("ticks L ")[1].split()
+        assert abs(int(ticks[0]) - round(200 * 192 / (math.pi * 65))) <= 1
+    finally:
+        twin.send_signal(signal.SIGTERM)
+        assert twin.wait(timeout=20) == 0
+    result = run_alex(["twin", "--firmware", str(elf), "--pty", "-v"], timeout=30)
+    assert result.returncode == 2 and "-v" in result.stderr and "Traceback" not in result.stderr
