@@ -155,6 +155,18 @@ def main(argv=None):
     ap.add_argument("--json", metavar="FILE")
     args = ap.parse_args(argv)
     elf = args.elf
+    sketch = ROOT / "firmware_arduino"
+    if not os.path.exists(elf) and Path(elf) == sketch / "build" / "alex.elf":
+        if not (sketch / "Makefile").exists():
+            print("bench_cosim: skipped, the sketch (firmware_arduino/Makefile) is not in this "
+                  "tree")
+            return 0
+        built = subprocess.run(["make", "-C", str(sketch)], capture_output=True, text=True,
+                               timeout=600)
+        if built.returncode != 0:
+            print("bench_cosim: `make -C firmware_arduino` failed: %s"
+                  % (built.stderr or built.stdout).strip()[-300:], file=sys.stderr)
+            return 2
     out = {"elf": elf, "load_average": os.getloadavg()[0] if hasattr(os, "getloadavg") else None}
     script = Path(os.environ.get("TMPDIR", "/tmp")) / ("bench_cosim_%d.txt" % os.getpid())
     script.write_text(SCRIPT)
