@@ -9,9 +9,10 @@ memory at every control tick (the same fields compare.py reads from the
 Python brain), with no further link traffic. The metrics are compare.py's,
 and for one configuration and course they are the Python brain's
 (tests/test_cosim.py): only sim_ms differs, as the boot and the UART put the
-MOVE a few ticks later. The firmware's loop structure is compiled in (per_wheel), so the `single`
-configurations are not run. The runs are slower than the Python brain's
-(about 5-8x real time against ~100x), so the default course count is small.
+MOVE a few ticks later. The firmware's loop structure is compiled in
+(per_wheel), so the `single` configurations are not run; the `tuned` gains
+are the 4-step method's on the Python brain. A run is about 15x real time
+against the Python brain's ~100x: choose --courses accordingly.
 """
 import math
 

@@ -11,8 +11,9 @@ runs robot.tick() and writes the motors. Step k:
      on the encoder pins, spread evenly over [B(k-1), A(k)), then run the
      AVR to A(k) = t_k - EDGE_GUARD_CYCLES: every edge is counted before the
      firmware reads its counters, so it reads exactly the plant's counts;
-  2. run to B(k) = t_k + TICK_WINDOW_CYCLES: the pass of ms k (the control
-     tick every 10 ms) has written the motors;
+  2. run to B(k) = t_k + TICK_WINDOW_CYCLES (RX_WINDOW_CYCLES in a step the
+     host wrote bytes in): the pass of ms k (the control tick every 10 ms)
+     has written the motors;
   3. decode each motor's signed PWM from the timer compare registers and
      the DRV8833 input pins as hal/motors.cpp drives them;
   4. the UART bytes the firmware finished sending by B(k) go to the host;
@@ -22,9 +23,8 @@ runs robot.tick() and writes the motors. Step k:
 The twin then steps the plant 1 ms under those PWMs. A control tick that
 has not written the motors by B(k) (longer than the window, or started late
 behind a long command) is counted in late_ticks: the plant then ran a step
-on the old PWM. The
-result is deterministic: the same ELF, script, course and seed give the
-same trace. The firmware boots (reset to its first loop pass, about 136 ms
+on the old PWM. The result is deterministic: the same ELF, script, course
+and seed give the same trace. The firmware boots (reset to its first loop pass, about 136 ms
 of AVR time) before the twin's time 0, with the plant at rest, as the Python
 brain is ready at 0; so twin ms k is the firmware's clock_ms k and the two
 brains' control ticks fall on the same milliseconds.
@@ -32,6 +32,8 @@ brains' control ticks fall on the same milliseconds.
 The trace's brain columns come from the firmware's memory: its Robot
 object, located by host/twin/firmware_layout.py.
 """
+from array import array
+
 from host.firmware.uno_sim import CYCLES_PER_MS, UnoSim, check_avr_elf
 from host.twin.firmware_layout import robot_fields
 from host.twin.firmware_pins import COMPARE_OUTPUTS, PinMapError, read_pin_map
@@ -96,7 +98,7 @@ class FirmwareBrain:
         self.right_pwm = 0
         self.control_ticked = False
         self.late_ticks = 0
-        self.control_tick_cycles = []   # TICK pulses that ran the brain, in cycles
+        self.control_tick_cycles = array("I")   # TICK pulses that ran the brain, in cycles
         self.boots = 0
         self._tx_out = bytearray()
         self._tx_wait = []              # (cycle the byte is off the wire, byte)
@@ -112,9 +114,12 @@ class FirmwareBrain:
     # -- the slot's interface ------------------------------------------------
     def write(self, data):
         self._rx_step = True
-        data = self._rx_waiting + bytes(data)
-        taken = self.sim.uart_send(data)
-        self._rx_waiting = data[taken:]
+        self._rx_waiting += bytes(data)
+        self._feed_rx()
+
+    def _feed_rx(self):
+        taken = self.sim.uart_send(self._rx_waiting)
+        self._rx_waiting = self._rx_waiting[taken:]
 
     def read(self):
         data = bytes(self._tx_out)
@@ -135,6 +140,8 @@ class FirmwareBrain:
 
     def step(self, now_ms, left_ticks, right_ticks):
         sim = self.sim
+        if self._rx_waiting:                         # the harness's queue was full
+            self._feed_rx()
         if self._first_step:                         # ms 0's pass ran as the boot's last
             self._first_step = False
             self._plant_ticks = (left_ticks, right_ticks)

@@ -102,7 +102,7 @@ def control_tick_cycles(elf, fuzzy):
         session.open()
         if fuzzy:
             session.set_gains(fuzzy=True)
-        twin.brain.control_tick_cycles.clear()
+        del twin.brain.control_tick_cycles[:]
         session.move(500, 200)
         twin.run_ms(4000)
         ticks = sorted(twin.brain.control_tick_cycles)
