@@ -426,8 +426,9 @@ def test_compare_runs_on_the_firmware_measure_what_the_python_brain_does(elf):
 
 def test_the_lockstep_counts_every_edge_before_the_firmware_reads_its_encoders(elf):
     """At every step the firmware's own encoder counters (hal/encoders.cpp)
-    hold the plant's counts exactly, in both directions, and every control
-    tick's pass wrote the motors before the step's PWM was read."""
+    hold the plant's counts exactly, in both directions, the PWMs decoded
+    from the timers and pins are the brain's, and every control tick's pass
+    wrote the motors before the step's PWM was read."""
     from host.twin.firmware_layout import elf_symbol
     rig = Rig(elf, course="bumps", seed=5)
     try:
@@ -436,6 +437,7 @@ def test_the_lockstep_counts_every_edge_before_the_firmware_reads_its_encoders(e
                     for w in ("left", "right")]
         assert None not in counters
         seen = []
+        decoded = []
         original = brain.step
 
         def step(now_ms, left_ticks, right_ticks):
@@ -443,6 +445,9 @@ def test_the_lockstep_counts_every_edge_before_the_firmware_reads_its_encoders(e
             seen.append(((left_ticks, right_ticks),
                          tuple(brain.sim.read_int(a - 0x800000, 4, signed=True)
                                for a, _ in counters)))
+            # the PWM decoded from the timers and pins is the brain's own
+            decoded.append(((brain.left_pwm, brain.right_pwm),
+                            (brain.field("left_pwm"), brain.field("right_pwm"))))
         brain.step = step
         rig.session.move(400, 300)
         rig.wait_idle()
@@ -450,6 +455,9 @@ def test_the_lockstep_counts_every_edge_before_the_firmware_reads_its_encoders(e
         rig.wait_idle()
         assert len(seen) > 2000
         assert all(plant == firmware for plant, firmware in seen)
+        assert all(pins == memory for pins, memory in decoded)
+        assert {p[0] > 0 for p, _ in decoded} == {True, False}
+        assert any(p[1] < 0 for p, _ in decoded)            # reverse decoded too
         rights = [plant[1] for plant, _ in seen]
         # forward, then the right wheel backs in the right turn
         assert max(rights) > 300 and rights[-1] < max(rights) - 50
