@@ -505,3 +505,14 @@ def test_alex_console_drives_the_firmware_over_a_real_pty(elf, tmp_path):
         assert twin.wait(timeout=20) == 0
     result = run_alex(["twin", "--firmware", str(elf), "--pty", "-v"], timeout=30)
     assert result.returncode == 2 and "-v" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_the_rescue_mission_on_the_firmware_is_the_python_brains(elf):
+    """`alex demo --firmware`: the whole mission (ten legs over the maze, the
+    cards read at the stops) gives the Python brain's summary, to the mm."""
+    from host.twin.mission import run_mission
+    python = run_mission(0, "maze")
+    firmware = run_mission(0, "maze", firmware=str(elf))
+    assert (python.pop("brain"), firmware.pop("brain")) == ("python", "firmware")
+    assert firmware == python
+    assert firmware["victims_found_correct"] == firmware["victims_expected"] > 0
