@@ -3,6 +3,7 @@ console script on simulated time.
 
     alex twin --pty [--course NAME|FILE] [--seed N] [--params FILE] [--speed X]
     alex twin --script FILE|- [--trace FILE.csv] [--course ...] [--seed N]
+    ... [--eeprom FILE]   the virtual Uno's EEPROM (what SAVE stores) in FILE
     alex twin --firmware ELF --pty|--script ...   the firmware ELF in simavr as the brain
 
 --pty prints the pty's path alone on the first stdout line and serves, paced
@@ -40,6 +41,9 @@ def register(subparsers):
                       default=1.0, help="with --pty: run X times faster than real time")
     twin.add_argument("--link", metavar="PATH",
                       help="with --pty: also make PATH a symlink to the pty")
+    twin.add_argument("--eeprom", metavar="FILE",
+                      help="keep the virtual Uno's EEPROM (what SAVE stores) in FILE across "
+                           "runs; a missing FILE starts erased")
     twin.add_argument("-v", "--verbose", action="store_true",
                       help="with --pty: log each command executed to stderr")
     twin.set_defaults(func=_twin)
@@ -81,7 +85,7 @@ def _twin(args):
             raise AlexError("-v logs the Python brain's commands; with --firmware the commands "
                             "run inside the ELF (use alex console -v on the host side)")
         twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
-                         baud=args.baud, firmware=args.firmware)
+                         baud=args.baud, eeprom=args.eeprom, firmware=args.firmware)
         return run_pty_twin(twin, args)
     from host.twin.script import run_script
     return run_script(args)

@@ -8,6 +8,7 @@ from shared.errors import ConfigError
 
 from host.twin.brain_slot import DEFAULT_BAUD, PythonBrain
 from host.twin.courses import course_from_arg
+from host.twin.eeprom_file import file_writer, load_eeprom
 from host.twin.params import load_params
 from host.twin.twin import Twin
 
@@ -17,14 +18,19 @@ WHEELS = ("left", "right")
 
 def make_twin(course="flat", seed=0, params_path=None, structure=None, hold=None,
               build_id=TWIN_BUILD_ID, baud=DEFAULT_BAUD, trace=None, on_tick=None,
-              firmware=None):
-    """firmware: an AVR ELF to run in simavr as the brain (host/twin/firmware_brain.py)
-    instead of the Python one."""
+              eeprom=None, firmware=None):
+    """eeprom: a file that holds the virtual Uno's EEPROM across runs
+    (host/twin/eeprom_file.py); None: an erased one, for this run only.
+    firmware: an AVR ELF to run in simavr as the brain
+    (host/twin/firmware_brain.py) instead of the Python one."""
     params = load_params(params_path)
     if firmware is not None:
+        if eeprom is not None:
+            raise ConfigError("--eeprom is the Python brain's EEPROM file; the firmware's "
+                              "EEPROM is simavr's, erased at each run")
         brain = _firmware_brain(firmware, structure, baud)
     else:
-        brain = _python_brain(structure, build_id, baud)
+        brain = _python_brain(structure, build_id, baud, eeprom)
     twin = Twin(params, course_from_arg(course, seed), seed, brain, trace, on_tick)
     if hold is not None:
         if hold not in WHEELS:
@@ -33,14 +39,18 @@ def make_twin(course="flat", seed=0, params_path=None, structure=None, hold=None
     return twin
 
 
-def _python_brain(structure, build_id, baud):
+def _python_brain(structure, build_id, baud, eeprom):
     settings = config.DriveSettings()
     if structure is not None:
         try:
             settings.loop_structure = config.structure_by_name(structure)
         except ValueError as error:
             raise ConfigError(str(error)) from None
-    return PythonBrain(Robot(DriveBrain(settings), build_id=build_id), baud=baud)
+    storage = None if eeprom is None else load_eeprom(eeprom)
+    robot = Robot(DriveBrain(settings), build_id=build_id, storage=storage)
+    if eeprom is not None:
+        robot.on_storage_write = file_writer(eeprom, robot.storage)
+    return PythonBrain(robot, baud=baud)
 
 
 def _firmware_brain(elf, structure, baud):
