@@ -105,6 +105,7 @@ def rigs(elf):
         rig = Rig(*args, **kwargs)
         made.append(rig)
         return rig
+    make.made = made
     yield make
     for rig in made:
         rig.close()
@@ -121,6 +122,9 @@ def every_command_sequence():
         ("SET_GAINS", "gains"),          # filled from GET_GAINS below, kp_f changed
         ("GET_GAINS", ()),
         ("GET_PARAMS", ()),
+        ("SET_PARAMS", "params"),        # filled from GET_PARAMS, disconnect limit changed
+        ("GET_PARAMS", ()),
+        ("SAVE", ()),
         ("SET_TELEMETRY", (0,)),
         ("HEARTBEAT", (SESSION_ID, 0)),
         ("MOVE", (100, 200)),
@@ -149,6 +153,10 @@ def run_sequence(rig):
             g = dict(last["GAINS"])
             g["kp_f_q16"] += 1 << 16
             values = tuple(g[f] for f in gains_fields)
+        elif values == "params":
+            p = dict(last["PARAMS"])
+            p["disconnect_limit_ticks"] += 5
+            values = tuple(p[f] for f in m.BY_NAME["SET_PARAMS"].field_names)
         reply, fields = rig.request(name, values)
         last[reply] = fields
         if reply == "VERSION":
@@ -159,33 +167,33 @@ def run_sequence(rig):
 
 
 def test_every_command_round_trips_to_the_firmware_as_to_the_python_brain(rigs, elf):
-    """HELLO, PING, GET_STATUS and every other command (SET_PARAMS: the test
-    below), on the real ELF: the replies are those of the Python brain given
-    the same bytes at the same simulated times, field for field (the build id
-    aside), and none is a NACK."""
+    """HELLO, PING, GET_STATUS and every other command, on the real ELF: the
+    replies are those of the Python brain given the same bytes at the same
+    simulated times, field for field (the build id aside), none is a NACK,
+    and nothing reset the firmware (SET_PARAMS's configuration and SAVE's
+    EEPROM writes stay within its watchdog)."""
     commands = {s.name for s in m.SPECS if s.kind == m.COMMAND}
     sequence, _ = every_command_sequence()
-    assert {name for name, _ in sequence} == commands - {"SET_PARAMS"}
+    assert {name for name, _ in sequence} == commands
     python = run_sequence(rigs())
     firmware = run_sequence(rigs(elf))
+    # SAVE writes the EEPROM at 3.4 ms a byte on the AVR, time the Python
+    # brain's model does not spend: the reply then comes a grid point (10 ms)
+    # later, and every uptime after it is that much more (at most 2 points).
+    saved = [i for i, entry in enumerate(firmware) if entry[0] == "SAVE"][0]
+    late = []
+    for i in range(saved + 1, len(firmware)):
+        (name, reply, got), (_, _, want) = firmware[i], python[i]
+        if reply == "STATUS":
+            late.append(dict(got)["uptime_ms"] - dict(want)["uptime_ms"])
+            firmware[i] = (name, reply, tuple(kv for kv in got if kv[0] != "uptime_ms"))
+            python[i] = (name, reply, tuple(kv for kv in want if kv[0] != "uptime_ms"))
+    assert late and all(0 <= d <= 2 * CONTROL_PERIOD_MS for d in late), late
     python[0] = tuple(kv for kv in python[0][1] if kv[0] != "build_id")
     firmware[0] = tuple(kv for kv in firmware[0][1] if kv[0] != "build_id")
     assert firmware == python
     assert all(reply != "NACK" for _, reply, _ in firmware[1:])
-
-
-@pytest.mark.xfail(strict=True, reason="firmware bug found here: SET_PARAMS re-runs the brain's "
-                   "configuration (~70 ms on the AVR, as at boot) inside one loop pass, past the "
-                   "64 ms AVR watchdog (hal/watchdog.h): the board resets and NACKs no-session")
-def test_set_params_is_acked_without_a_reset(rigs, elf):
-    rig = rigs(elf)
-    params = dict(rig.request("GET_PARAMS")[1])
-    params["disconnect_limit_ticks"] += 5
-    values = tuple(params[f] for f in m.BY_NAME["SET_PARAMS"].field_names)
-    reply = rig.request("SET_PARAMS", values)
-    assert rig.twin.brain.resets == 0
-    assert reply[0] == "ACK"
-    assert dict(rig.request("GET_PARAMS")[1]) == params
+    assert rigs.made[-1].twin.brain.resets == 0
 
 
 def plant_pose_error(plant, angle_deg, distance_mm):
