@@ -177,10 +177,10 @@ def test_every_command_round_trips_to_the_firmware_as_to_the_python_brain(rigs, 
     assert {name for name, _ in sequence} == commands
     python = run_sequence(rigs())
     firmware = run_sequence(rigs(elf))
-    # SAVE writes the EEPROM at 3.4 ms a byte on the AVR, time the Python
-    # brain's model does not spend: the reply then comes a grid point (10 ms)
-    # later, and every uptime after it is that much more (at most 2 points).
-    saved = [i for i, entry in enumerate(firmware) if entry[0] == "SAVE"][0]
+    # SET_PARAMS re-runs the brain's configuration, 17 ms on the AVR, time the
+    # Python brain's model does not spend: the reply then comes a grid point
+    # (10 ms) later, and every uptime after it is that much more.
+    saved = [i for i, entry in enumerate(firmware) if entry[0] == "SET_PARAMS"][0]
     late = []
     for i in range(saved + 1, len(firmware)):
         (name, reply, got), (_, _, want) = firmware[i], python[i]
@@ -188,7 +188,7 @@ def test_every_command_round_trips_to_the_firmware_as_to_the_python_brain(rigs, 
             late.append(dict(got)["uptime_ms"] - dict(want)["uptime_ms"])
             firmware[i] = (name, reply, tuple(kv for kv in got if kv[0] != "uptime_ms"))
             python[i] = (name, reply, tuple(kv for kv in want if kv[0] != "uptime_ms"))
-    assert late and all(0 <= d <= 2 * CONTROL_PERIOD_MS for d in late), late
+    assert late and set(late) <= {0, CONTROL_PERIOD_MS}, late
     python[0] = tuple(kv for kv in python[0][1] if kv[0] != "build_id")
     firmware[0] = tuple(kv for kv in firmware[0][1] if kv[0] != "build_id")
     assert firmware == python
