@@ -43,8 +43,8 @@ from host.twin.firmware_pins import COMPARE_OUTPUTS, PinMapError, read_pin_map
 EDGE_GUARD_CYCLES = 400
 # The longest loop pass of a millisecond, to the motors' write, that the
 # lockstep leaves room for. Measured on the real ELF (docs/benchmarks.md):
-# control ticks of 436 cycles idle, up to ~4,900 in motion with PID and
-# ~9,850 with fuzzy-PID. Over 1.2x that, under the 16,000 of the firmware's ms.
+# control ticks of 524 cycles idle, up to ~5,000 in motion with PID and
+# ~10,000 with fuzzy-PID. 1.2x that, under the 16,000 of the firmware's ms.
 TICK_WINDOW_CYCLES = 12000
 # A step in which host bytes arrive samples the motors later: the Python
 # brain's UART model hands a step's bytes (up to 11) to the robot at the
