@@ -20,7 +20,7 @@ from host.link import Session
 from host.link.errors import NackError
 from host.twin.build import make_twin
 from host.twin.sim_port import SimClock, SimTimePort
-from shared.drive.config import CONTROL_PERIOD_MS, SETPOINT_PLANS
+from shared.drive.config import CONTROL_PERIOD_MS
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
 

@@ -88,7 +88,7 @@ def run_mission(seed=0, course="maze", progress=None, record=None, structure=Non
     ELF, is the brain in simavr instead of the Python one."""
     stops = make_scene(seed)
     twin = make_twin(course, seed, structure=structure, on_tick=record, firmware=firmware)
-    port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS)  # the host on the control grid (sim_port.py)
+    port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS)  # commands on the control grid
     clock = SimClock(port)
     session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0, retries=1,
                       auto_reconnect=False, session_id=1)
