@@ -18,10 +18,28 @@ WHEELS = ("left", "right")
 
 def make_twin(course="flat", seed=0, params_path=None, structure=None, hold=None,
               build_id=TWIN_BUILD_ID, baud=DEFAULT_BAUD, trace=None, on_tick=None,
-              eeprom=None):
+              eeprom=None, firmware=None):
     """eeprom: a file that holds the virtual Uno's EEPROM across runs
-    (host/twin/eeprom_file.py); None: an erased one, for this run only."""
+    (host/twin/eeprom_file.py); None: an erased one, for this run only.
+    firmware: an AVR ELF to run in simavr as the brain
+    (host/twin/firmware_brain.py) instead of the Python one."""
     params = load_params(params_path)
+    if firmware is not None:
+        if eeprom is not None:
+            raise ConfigError("--eeprom is the Python brain's EEPROM file; the firmware's "
+                              "EEPROM is simavr's, erased at each run")
+        brain = _firmware_brain(firmware, structure, baud)
+    else:
+        brain = _python_brain(structure, build_id, baud, eeprom)
+    twin = Twin(params, course_from_arg(course, seed), seed, brain, trace, on_tick)
+    if hold is not None:
+        if hold not in WHEELS:
+            raise ConfigError("--hold must be left or right, got %r" % (hold,))
+        twin.plant.hold_wheel(hold)
+    return twin
+
+
+def _python_brain(structure, build_id, baud, eeprom):
     settings = config.DriveSettings()
     if structure is not None:
         try:
@@ -32,10 +50,15 @@ def make_twin(course="flat", seed=0, params_path=None, structure=None, hold=None
     robot = Robot(DriveBrain(settings), build_id=build_id, storage=storage)
     if eeprom is not None:
         robot.on_storage_write = file_writer(eeprom, robot.storage)
-    brain = PythonBrain(robot, baud=baud)
-    twin = Twin(params, course_from_arg(course, seed), seed, brain, trace, on_tick)
-    if hold is not None:
-        if hold not in WHEELS:
-            raise ConfigError("--hold must be left or right, got %r" % (hold,))
-        twin.plant.hold_wheel(hold)
-    return twin
+    return PythonBrain(robot, baud=baud)
+
+
+def _firmware_brain(elf, structure, baud):
+    if structure is not None:
+        raise ConfigError("--structure sets the Python brain's loops; the firmware's are "
+                          "compiled in (firmware_arduino/alex/src/drive_config.h)")
+    if baud != DEFAULT_BAUD:
+        raise ConfigError("--baud %d: the firmware sets its own UART (115200, hal/uart.cpp)"
+                          % baud)
+    from host.twin.firmware_brain import FirmwareBrain
+    return FirmwareBrain(elf)
