@@ -5,6 +5,8 @@
   that lacks it, and fails under CI=true, where a missing tool is a defect.
 - require_tool(name): the same rule for any system tool.
 - transcript(stdout): a script run's output as (command, reply lines) pairs.
+- host_driver(tmp_path_factory, source): a firmware host driver
+  (firmware_arduino/test/*.cpp) built with g++ under ASan and UBSan.
 """
 import os
 import shutil
@@ -39,6 +41,30 @@ def require_tool(name, why=""):
     if in_ci():
         pytest.fail(f"{reason} (CI=true: a missing tool is a failure, not a skip)")
     pytest.skip(reason)
+
+
+HOST_DRIVER_FLAGS = ["-std=c++11", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
+                     "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
+
+
+def host_driver(tmp_path_factory, source):
+    """Builds the driver `source` under the sanitizers; returns run(lines,
+    timeout=300) -> its stdout lines, asserting a clean exit and an empty
+    stderr (where a sanitizer's finding would be)."""
+    gxx = require_tool("g++", "the host C++ compiler (apt-get install g++)")
+    source = Path(source)
+    binary = tmp_path_factory.mktemp(source.stem) / source.stem
+    build = subprocess.run([gxx, *HOST_DRIVER_FLAGS, "-o", str(binary), str(source)],
+                           capture_output=True, text=True, timeout=300)
+    assert build.returncode == 0, build.stderr
+
+    def run(lines, timeout=300):
+        result = subprocess.run([str(binary)], input="\n".join(lines) + "\n",
+                                capture_output=True, text=True, timeout=timeout)
+        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+        assert result.stderr == "", result.stderr[-3000:]
+        return result.stdout.splitlines()
+    return run
 
 
 def run_alex(args, stdin=None, timeout=60, env=None):

@@ -18,7 +18,7 @@ import sys
 
 import pytest
 
-from conftest import REPO_ROOT, VECTORS_DIR, require_tool
+from conftest import REPO_ROOT, VECTORS_DIR, host_driver, require_tool
 from shared.drive import config
 from shared.drive.brain import DriveBrain
 from shared.drive.motor_output import MotorOutput
@@ -32,8 +32,6 @@ from shared.protocol import messages as m
 from unit_plant import UnitPlant
 
 TEST_DIR = REPO_ROOT / "firmware_arduino" / "test"
-FLAGS = ["-std=c++11", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
-         "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 
 
 def test_generated_config_is_not_stale():
@@ -43,19 +41,7 @@ def test_generated_config_is_not_stale():
 
 
 def build_host(tmp_path_factory, name):
-    gxx = require_tool("g++", "the host C++ compiler (apt-get install g++)")
-    binary = tmp_path_factory.mktemp(name) / name
-    build = subprocess.run([gxx, *FLAGS, "-o", str(binary), str(TEST_DIR / (name + ".cpp"))],
-                           capture_output=True, text=True, timeout=300)
-    assert build.returncode == 0, build.stderr
-
-    def run(lines, timeout=300):
-        result = subprocess.run([str(binary)], input="\n".join(lines) + "\n",
-                                capture_output=True, text=True, timeout=timeout)
-        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-        assert result.stderr == "", result.stderr[-3000:]
-        return result.stdout.splitlines()
-    return run
+    return host_driver(tmp_path_factory, TEST_DIR / (name + ".cpp"))
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,7 @@ import time
 
 import pytest
 
-from conftest import REPO_ROOT, VECTORS_DIR, require_tool
+from conftest import REPO_ROOT, VECTORS_DIR, host_driver, require_tool
 from shared.protocol import frame as fr
 from shared.protocol import messages as m
 from shared.protocol.cobs import cobs_decode_into, cobs_encode
@@ -29,8 +29,6 @@ from shared.protocol.crc16 import crc16
 from shared.protocol.endpoint import Endpoint
 
 SOURCE = REPO_ROOT / "firmware_arduino" / "test" / "protocol_host.cpp"
-FLAGS = ["-std=c++11", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
-         "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 TYPE_RANGE = {"B": (0, 0xFF), "b": (-0x80, 0x7F), "H": (0, 0xFFFF), "h": (-0x8000, 0x7FFF),
               "I": (0, 0xFFFFFFFF), "i": (-0x80000000, 0x7FFFFFFF)}
 COMMANDS = [s for s in m.SPECS if s.kind == m.COMMAND]
@@ -50,19 +48,7 @@ def test_generated_table_is_not_stale():
 
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
-    gxx = require_tool("g++", "the host C++ compiler (apt-get install g++)")
-    binary = tmp_path_factory.mktemp("protocol") / "protocol_host"
-    build = subprocess.run([gxx, *FLAGS, "-o", str(binary), str(SOURCE)],
-                           capture_output=True, text=True, timeout=300)
-    assert build.returncode == 0, build.stderr
-
-    def run(lines, timeout=300):
-        result = subprocess.run([str(binary)], input="\n".join(lines) + "\n",
-                                capture_output=True, text=True, timeout=timeout)
-        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-        assert result.stderr == "", result.stderr[-3000:]
-        return result.stdout.splitlines()
-    return run
+    return host_driver(tmp_path_factory, SOURCE)
 
 
 # -- CRC, COBS, frames --------------------------------------------------------------

@@ -18,7 +18,7 @@ import sys
 
 import pytest
 
-from conftest import REPO_ROOT, require_tool
+from conftest import REPO_ROOT, host_driver, require_tool
 from shared.drive import config
 from shared.drive import settings_image as si
 from shared.protocol import messages as m
@@ -26,8 +26,6 @@ from shared.protocol.crc16 import crc16
 
 SOURCE = REPO_ROOT / "firmware_arduino" / "test" / "settings_host.cpp"
 SRC = REPO_ROOT / "firmware_arduino" / "alex" / "src"
-FLAGS = ["-std=c++11", "-O1", "-g", "-Wall", "-Wextra", "-Werror",
-         "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 GAINS = m.BY_NAME["SET_GAINS"]
 PARAMS = m.BY_NAME["SET_PARAMS"]
 TYPE_RANGE = {"B": (0, 0xFF), "b": (-0x80, 0x7F), "H": (0, 0xFFFF), "h": (-0x8000, 0x7FFF),
@@ -44,19 +42,11 @@ def test_generated_layout_is_not_stale():
 
 @pytest.fixture(scope="module")
 def host(tmp_path_factory):
-    gxx = require_tool("g++", "the host C++ compiler (apt-get install g++)")
-    binary = tmp_path_factory.mktemp("settings") / "settings_host"
-    build = subprocess.run([gxx, *FLAGS, "-o", str(binary), str(SOURCE)],
-                           capture_output=True, text=True, timeout=300)
-    assert build.returncode == 0, build.stderr
+    run_driver = host_driver(tmp_path_factory, SOURCE)
 
     def run(lines):
-        result = subprocess.run([str(binary)], input="\n".join(lines) + "\n",
-                                capture_output=True, text=True, timeout=300)
-        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-        assert result.stderr == "", result.stderr[-3000:]
-        out = result.stdout.splitlines()
-        assert len(out) == len(lines)
+        out = run_driver(lines)
+        assert len(out) == len(lines)          # one answer per line
         return out
     return run
 
