@@ -289,6 +289,33 @@ class Progress:
             self.stream.flush()
 
 
+def run_courses(configurations, plan, work, extra, jobs, progress):
+    """Every configuration on every course of plan: work((index, configuration,
+    kind, course_seed) + extra) -> (index, kind, run). Returns each
+    configuration's runs in course order, from jobs processes."""
+    # Course-major, one course's runs per chunk: the terrain cache then serves them all.
+    tasks = [(ci, c, kind, cseed) + tuple(extra) for _, kind, cseed in plan
+             for ci, c in enumerate(configurations)]
+    results = [[] for _ in configurations]
+    bar = Progress(len(tasks), enabled=progress)
+    if jobs > 1:
+        ctx = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
+        with ctx.Pool(jobs) as pool:
+            for index, kind, run in pool.imap_unordered(work, tasks,
+                                                        chunksize=len(configurations)):
+                results[index].append(run)
+                bar.step()
+    else:
+        for task in tasks:
+            index, kind, run = work(task)
+            results[index].append(run)
+            bar.step()
+    order = {cseed: i for i, _, cseed in plan}
+    for runs in results:
+        runs.sort(key=lambda r: order[r["course_seed"]])
+    return results
+
+
 def run_matrix(n=100, seed=0, jobs=1, configurations=None, include_default=True, tuned=None,
                speed_mm_s=RUN_SPEED_MM_S, progress=True):
     """The matrix: {"courses", "seed", "runs": [...], "default": {...}} (the issue's JSON)."""
@@ -298,29 +325,9 @@ def run_matrix(n=100, seed=0, jobs=1, configurations=None, include_default=True,
     configurations = list(configurations)
     if include_default:
         configurations.append(default_configuration())
-    plan = course_plan(n, seed)
-    # Course-major, one course's runs per chunk: the terrain cache then serves them all.
-    tasks = [(ci, c, kind, cseed, speed_mm_s) for _, kind, cseed in plan
-             for ci, c in enumerate(configurations)]
-    results = [[] for _ in configurations]
-    bar = Progress(len(tasks), enabled=progress)
-    if jobs > 1:
-        ctx = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
-        with ctx.Pool(jobs) as pool:
-            for index, kind, run in pool.imap_unordered(_work, tasks,
-                                                        chunksize=len(configurations)):
-                results[index].append(run)
-                bar.step()
-    else:
-        for task in tasks:
-            index, kind, run = _work(task)
-            results[index].append(run)
-            bar.step()
-    order = {cseed: i for i, _, cseed in plan}
-    summaries = []
-    for configuration, runs in zip(configurations, results):
-        runs.sort(key=lambda r: order[r["course_seed"]])
-        summaries.append(summarise(configuration, runs))
+    results = run_courses(configurations, course_plan(n, seed), _work, (speed_mm_s,), jobs,
+                          progress)
+    summaries = [summarise(c, runs) for c, runs in zip(configurations, results)]
     out = {"courses": n, "seed": seed, "speed_mm_s": speed_mm_s,
            "course_kinds": list(COURSE_KINDS)}
     if include_default:

@@ -98,31 +98,12 @@ def _work(task):
 def run_matrix(elf, n, seed=0, jobs=1, speed_mm_s=compare.RUN_SPEED_MM_S, progress=True,
                tuned=None):
     """compare.run_matrix's result, every run on the firmware."""
-    import multiprocessing
-    import sys
     tuned = tuned or compare.tune.tuned_gains()
     configurations = firmware_configurations(tuned) + [compare.default_configuration()]
-    plan = compare.course_plan(n, seed)
-    tasks = [(ci, c, kind, cseed, speed_mm_s, str(elf)) for _, kind, cseed in plan
-             for ci, c in enumerate(configurations)]
-    results = [[] for _ in configurations]
-    bar = compare.Progress(len(tasks), enabled=progress)
-    if jobs > 1:
-        ctx = multiprocessing.get_context("fork" if sys.platform != "win32" else "spawn")
-        with ctx.Pool(jobs) as pool:
-            for index, kind, run in pool.imap_unordered(_work, tasks,
-                                                        chunksize=len(configurations)):
-                results[index].append(run)
-                bar.step()
-    else:
-        for task in tasks:
-            index, kind, run = _work(task)
-            results[index].append(run)
-            bar.step()
-    order = {cseed: i for i, _, cseed in plan}
+    results = compare.run_courses(configurations, compare.course_plan(n, seed), _work,
+                                  (speed_mm_s, str(elf)), jobs, progress)
     summaries = []
     for configuration, runs in zip(configurations, results):
-        runs.sort(key=lambda r: order[r["course_seed"]])
         summary = compare.summarise(configuration, runs)
         summary["late_ticks"] = sum(r["late_ticks"] for r in runs)
         summaries.append(summary)
