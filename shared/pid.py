@@ -335,9 +335,11 @@ def _gain_exponent(gain_q16):
     return exponent
 
 
-def _scaled_term_q12(mantissa, right_shift, signal):
-    """mantissa * signal / 2**right_shift, rounded, saturated to TERM_LIMIT_Q12.
-    A negative right_shift is a left shift, done as a multiplication."""
+def scaled_term(mantissa, signal, right_shift, limit):
+    """mantissa * signal / 2**right_shift, rounded, saturated to +-limit. A
+    negative right_shift is a left shift, done as a multiplication after a
+    pre-limit that keeps the product within range. Shared by PIDFixed (Q12
+    terms) and the Uno's PID (shared/pid_uno.py, Q16 terms)."""
     product = mantissa * signal                  # < 2**15 * 2**14
     if right_shift > 0:
         value = shr_round(product, right_shift)
@@ -345,9 +347,14 @@ def _scaled_term_q12(mantissa, right_shift, signal):
         value = product
     else:
         left_shift = -right_shift
-        pre_limit = TERM_LIMIT_Q12 >> left_shift
+        pre_limit = limit >> left_shift
         value = saturate(product, -pre_limit, pre_limit) * (1 << left_shift)
-    return saturate(value, -TERM_LIMIT_Q12, TERM_LIMIT_Q12)
+    return saturate(value, -limit, limit)
+
+
+def _scaled_term_q12(mantissa, right_shift, signal):
+    """PIDFixed's term in Q12 output units."""
+    return scaled_term(mantissa, signal, right_shift, TERM_LIMIT_Q12)
 
 
 class PIDFixed:

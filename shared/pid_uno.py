@@ -40,7 +40,7 @@ error. Nothing here allocates after construction.
 """
 from shared.errors import ConfigError
 from shared.fixed import saturate, shr_round
-from shared.pid import integrate_within
+from shared.pid import integrate_within, scaled_term
 
 INPUT_LIMIT = (1 << 29) - 1     # setpoint and measurement, as PIDFixed's
 ERROR_LIMIT = (1 << 14) - 1     # error and measurement delta: int16
@@ -73,17 +73,8 @@ def q16_from_mantissa(mantissa, g):
 
 def scaled_term_q16(mantissa, signal, shift):
     """mantissa * signal / 2**shift in Q16, rounded and saturated; a negative
-    shift is a left shift (its pre-limit keeps the product within range)."""
-    product = mantissa * signal                 # < 2**15 * 2**14
-    if shift > 0:
-        value = shr_round(product, shift)
-    elif shift == 0:
-        value = product
-    else:
-        left = -shift
-        pre_limit = TERM_LIMIT_Q16 >> left
-        value = saturate(product, -pre_limit, pre_limit) * (1 << left)
-    return saturate(value, -TERM_LIMIT_Q16, TERM_LIMIT_Q16)
+    shift is a left shift (pre-limited, shared.pid.scaled_term)."""
+    return scaled_term(mantissa, signal, shift, TERM_LIMIT_Q16)
 
 
 class PIDUno:

@@ -236,7 +236,7 @@ def test_every_step_keeps_ints_within_2_pow_30_and_the_documented_int16_ranges()
         controller = uno_controller(c["pwm_limit"], c["gains_q16"], c["ke_q16"], c["kec_q16"],
                                     c["scales_q16"], c["fuzzy"])
         old = sys.gettrace()
-        with IntsWithin2Pow30(("uniform.py", "fuzzy_pid_uno.py", "pid_uno.py", "fixed.py")):
+        with IntsWithin2Pow30(("uniform.py", "fuzzy_pid_uno.py", "pid_uno.py", "pid.py", "fixed.py")):
             tracer = sys.gettrace()
 
             def both(frame, event, arg):
