@@ -57,7 +57,7 @@ DRIVER_NAMES  = $(subst $(alex_space),|,$(strip $(basename $(notdir $(HOST_DRIVE
 HOST_TESTS    = $(patsubst ../%,%,$(sort $(shell grep -l -E '$(DRIVER_NAMES)' ../tests/test_*.py)))
 .PHONY: test host_drivers
 host_drivers: $(patsubst test/%.cpp,$(HOST_BUILD)/%,$(HOST_DRIVERS))
-$(HOST_BUILD)/%: test/%.cpp $(wildcard alex/src/*.h)
+$(HOST_BUILD)/%: test/%.cpp $(wildcard alex/src/*.h) $(wildcard test/*.h)
 	@mkdir -p $(HOST_BUILD)
 	$(HOST_CXX) $(HOST_FLAGS) -o $@ $<
 test: host_drivers

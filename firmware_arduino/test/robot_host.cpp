@@ -16,10 +16,10 @@
 #include <stdlib.h>
 #include <string.h>
 #include "../alex/src/robot.h"
+#include "host_io.h"
 
 using namespace alex_uno;
 
-static const unsigned MAX_BYTES = 8192;
 
 // The EEPROM of storage.h on a RAM array: erased at each P, kept across W (a reset).
 static uint8_t eeprom[EEPROM_BYTES];
@@ -33,54 +33,7 @@ void storage_write(uint16_t address, const uint8_t *data, uint8_t n) {
     memcpy(eeprom + address, data, n);
 }
 
-struct BufferSink {
-    uint8_t data[MAX_BYTES];
-    unsigned n;
-    BufferSink() : n(0) {}
-    void write(const uint8_t *bytes, uint8_t count) {
-        if (n + count > MAX_BYTES) { printf("SINK OVERFLOW\n"); exit(2); }
-        memcpy(data + n, bytes, count);
-        n += count;
-    }
-};
-
-static int unhex(const char *text, uint8_t *out) {
-    if (text[0] == '-') return 0;
-    int n = 0;
-    while (text[0] && text[1] && text[0] != ' ' && text[0] != '\n') {
-        unsigned v;
-        if (sscanf(text, "%2x", &v) != 1) break;
-        out[n++] = (uint8_t)v;
-        text += 2;
-    }
-    return n;
-}
-
-static void print_hex(const uint8_t *data, unsigned n) {
-    if (!n) { printf("-"); return; }
-    for (unsigned i = 0; i < n; ++i) printf("%02x", data[i]);
-}
-
-static const char *field(const char *line, int index) {  // the index-th space-separated word
-    const char *p = line;
-    for (int i = 0; i < index; ++i) {
-        p = strchr(p, ' ');
-        if (!p) return "-";
-        while (*p == ' ') ++p;
-    }
-    return p;
-}
-
 // -- the fuzz run ------------------------------------------------------------------
-static uint32_t rng_state;
-static uint32_t rnd() {  // xorshift32
-    uint32_t x = rng_state;
-    x ^= x << 13;
-    x ^= x >> 17;
-    x ^= x << 5;
-    return rng_state = x;
-}
-
 // Decodes everything the robot sends: it must be valid replies and telemetry only.
 struct CheckingSink {
     FrameDecoder out;
