@@ -6,45 +6,19 @@ counter-clockwise (left) turn is a positive angle. Speeds are in any length
 unit per second as long as the track is in the same length unit; the names
 say mm.
 
-Float methods are for the host and for configuration. The *_int methods are
-the firmware's integer path: each conversion factor is kept as a 15-bit
-mantissa and a shift (value ~= mantissa / 2**shift, shift <= 15), and an
-input of at most INT_INPUT_LIMIT (32767) keeps every product below 2**30;
-results are rounded half away from zero. The error against the float path is
-at most 0.5 + |input| * 0.5 / 2**shift (tests/test_kinematics.py).
+Floats, for the host (the twin, planning, analysis). The brain's integer
+conversions, which the firmware shares, are shared/drive/geometry.py's.
 """
 import math
 
 from shared.errors import AlexError, ConfigError
-from shared.fixed import mantissa_shift, mul_shift, to_fixed
+from shared.fixed import to_fixed
 
-INT_INPUT_LIMIT = (1 << 15) - 1
-MANTISSA_LIMIT = 1 << 15
 DEG_PER_RAD = 180.0 / math.pi
 
 
 class UnknownSetpointError(AlexError):
     """A setpoint name that is not one of the seed's 8."""
-
-
-def _factor_mantissa_shift(factor, what):
-    """The largest shift <= 15 with round(factor * 2**shift) < 2**15, and that
-    mantissa. Capping the shift at 15 keeps the rounding half (2**14) plus a
-    product below 2**30 - 2**16 + 1 within 2**30."""
-    if not 0 < factor < MANTISSA_LIMIT:
-        raise ConfigError("%s = %r cannot be held as a 15-bit integer factor" % (what, factor))
-    mantissa, shift = mantissa_shift(factor, 15, 15)
-    if mantissa < 64:
-        raise ConfigError("%s = %r is too small for the integer path" % (what, factor))
-    return mantissa, shift
-
-
-def _scale_int(value, mantissa, shift, what):
-    """value * mantissa / 2**shift, rounded half away from zero."""
-    if not -INT_INPUT_LIMIT <= value <= INT_INPUT_LIMIT:
-        raise ConfigError("%s %r is outside +-%d for the integer path"
-                          % (what, value, INT_INPUT_LIMIT))
-    return mul_shift(value, mantissa, shift)     # product < 2**15 * 2**15
 
 
 class DriveGeometry:
@@ -62,12 +36,6 @@ class DriveGeometry:
         self.mm_per_tick = math.pi * wheel_diameter_mm / ticks_per_rev
         # Turning in place by theta moves each wheel along an arc of theta * track / 2.
         self.ticks_per_deg = (track_mm / 2.0) / DEG_PER_RAD / self.mm_per_tick
-        self.ticks_per_mm_m, self.ticks_per_mm_shift = _factor_mantissa_shift(
-            1.0 / self.mm_per_tick, "ticks per mm")
-        self.mm_per_tick_m, self.mm_per_tick_shift = _factor_mantissa_shift(
-            self.mm_per_tick, "mm per tick")
-        self.ticks_per_deg_m, self.ticks_per_deg_shift = _factor_mantissa_shift(
-            self.ticks_per_deg, "ticks per degree")
 
     def forward(self, v_left, v_right):
         """Eq. 9: wheel speeds -> (v, omega): v = (vr + vl)/2, omega = (vr - vl)/track."""
@@ -90,18 +58,6 @@ class DriveGeometry:
 
     def ticks_to_turn_deg(self, ticks):
         return ticks / self.ticks_per_deg
-
-    def mm_to_ticks_int(self, distance_mm):
-        """Integer mm -> integer ticks, the firmware's way (|mm| <= 32767)."""
-        return _scale_int(distance_mm, self.ticks_per_mm_m, self.ticks_per_mm_shift, "distance_mm")
-
-    def ticks_to_mm_int(self, ticks):
-        """Integer ticks -> integer mm (|ticks| <= 32767)."""
-        return _scale_int(ticks, self.mm_per_tick_m, self.mm_per_tick_shift, "ticks")
-
-    def turn_deg_to_ticks_int(self, turn_deg):
-        """Integer degrees -> integer ticks per wheel (|deg| <= 32767)."""
-        return _scale_int(turn_deg, self.ticks_per_deg_m, self.ticks_per_deg_shift, "turn_deg")
 
 
 def wrap_angle_rad(angle_rad):

@@ -2,17 +2,30 @@
 import csv
 import os
 import re
+import select
 import signal
 import subprocess
 import sys
+
+import pytest
 
 from host.link.gains import gains_from_wire
 from shared.drive.config import (DEFAULT_FORWARD_GAINS, DEFAULT_GAINS, DEFAULT_PARAMS,
                                  DEFAULT_STEERING_GAINS, PARAM_FIELDS)
 from shared.protocol import messages as m
 from conftest import REPO_ROOT, pongs, run_alex, transcript
-from test_peer import readline_within, start_peer, stop_peer
+from test_peer import start_peer, stop_peer
 
+
+def next_line(console, timeout_s=10):
+    """The console's next line of stdout; a failure after timeout_s shows
+    what the console said on stderr (a test never hangs on a pipe)."""
+    ready, _, _ = select.select([console.stdout], [], [], timeout_s)
+    if not ready:
+        console.kill()
+        pytest.fail("no output from the console within %.0f s; its stderr:\n%s"
+                    % (timeout_s, console.stderr.read()))
+    return console.stdout.readline().strip()
 
 
 def assert_peer_stopped_after_moving(peer):
@@ -177,8 +190,8 @@ def test_ctrl_c_sends_stop_before_exiting():
                                    stderr=subprocess.PIPE, text=True, cwd=str(REPO_ROOT), env=env)
         console.stdin.write("f 3000 100\n")
         console.stdin.flush()
-        assert readline_within(console.stdout, 10).strip() == "> f 3000 100"
-        assert readline_within(console.stdout, 10).strip() == "ok"
+        assert next_line(console) == "> f 3000 100"
+        assert next_line(console) == "ok"
         console.send_signal(signal.SIGINT)  # the operator hits Ctrl-C
         code = console.wait(timeout=10)
         err = console.stderr.read()
@@ -196,7 +209,6 @@ def test_the_cli_lists_console_and_peer():
     assert result.returncode == 2 and "--pty" in result.stderr
 
 
-import pytest  # noqa: E402
 
 
 @pytest.mark.parametrize("signame, code", [("SIGTERM", 143), ("SIGHUP", 129)])
@@ -212,14 +224,14 @@ def test_sigterm_and_sighup_stop_the_robot_and_keep_the_record(tmp_path, signame
             cwd=str(REPO_ROOT), env=env)
         console.stdin.write("telemetry on 50\n")
         console.stdin.flush()
-        assert readline_within(console.stdout, 10).strip() == "> telemetry on 50"
-        assert readline_within(console.stdout, 10).strip() == "ok"
+        assert next_line(console) == "> telemetry on 50"
+        assert next_line(console) == "ok"
         # the header is on disk at once, not when the file is closed
         assert record.read_text().startswith("host_time_s,seq,time_ms,state,")
         console.stdin.write("f 3000 100\n")
         console.stdin.flush()
-        assert readline_within(console.stdout, 10).strip() == "> f 3000 100"
-        assert readline_within(console.stdout, 10).strip() == "ok"
+        assert next_line(console) == "> f 3000 100"
+        assert next_line(console) == "ok"
         import time
         time.sleep(1.0)
         rows_while_running = len(record.read_text().splitlines()) - 1
@@ -315,8 +327,8 @@ def test_a_burst_of_signals_still_stops_the_robot_and_exits_by_its_code(tmp_path
                                 "--script", path], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True, cwd=str(REPO_ROOT), env=env)
     try:
-        assert readline_within(console.stdout, 10) == "> f 3000 100"
-        assert readline_within(console.stdout, 10) == "ok"
+        assert next_line(console) == "> f 3000 100"
+        assert next_line(console) == "ok"
         time.sleep(0.3)
         for _ in range(5):
             console.send_signal(getattr(signal, signame))

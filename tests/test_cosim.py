@@ -177,9 +177,9 @@ def test_every_command_round_trips_to_the_firmware_as_to_the_python_brain(rigs, 
     assert {name for name, _ in sequence} == commands
     python = run_sequence(rigs())
     firmware = run_sequence(rigs(elf))
-    # SET_PARAMS re-runs the brain's configuration, 17 ms on the AVR, time the
-    # Python brain's model does not spend: the reply then comes a grid point
-    # (10 ms) later, and every uptime after it is that much more.
+    # SET_PARAMS re-runs the brain's configuration, 7.3 ms on the AVR, time the
+    # Python brain's model does not spend: when it crosses a grid point the
+    # reply comes 10 ms later, and every uptime after it is that much more.
     saved = [i for i, entry in enumerate(firmware) if entry[0] == "SET_PARAMS"][0]
     late = []
     for i in range(saved + 1, len(firmware)):
@@ -504,7 +504,11 @@ def test_alex_console_drives_the_firmware_over_a_real_pty(elf, tmp_path):
         script = tmp_path / "drive.txt"
         script.write_text("version\nf 200\nwait 20\nstatus\n")
         result = run_alex(["console", path, "--script", str(script)], timeout=90)
-        assert result.returncode == 0, result.stdout + result.stderr
+        if result.returncode != 0:  # what both ends said
+            twin.send_signal(signal.SIGTERM)
+            twin.wait(timeout=20)
+            pytest.fail("the console: %s%s\nthe twin: %s" % (result.stdout, result.stderr,
+                                                            twin.stderr.read()))
         assert "state IDLE" in result.stdout
         ticks = result.stdout.split("ticks L ")[1].split()
         assert abs(int(ticks[0]) - round(200 * 192 / (math.pi * 65))) <= 1

@@ -5,6 +5,7 @@ from hypothesis import given, settings, strategies as st
 
 from shared.drive import config
 from shared.drive.brain import DriveBrain
+from shared.drive.geometry import odometry_factors
 from shared.drive.motor_output import PWM_MAX, MotorOutput
 from shared.drive.odometry import Odometry, cos_q14, sin_q14
 from shared.drive.profile import ONE_Q10, SPEED_LIMIT_Q10, TrapezoidProfile
@@ -66,7 +67,7 @@ def test_motor_output_compensates_the_deadband_boosts_from_rest_and_slews_up_onl
 @settings(max_examples=150, deadline=None)
 def test_integer_odometry_follows_the_float_odometry(steps):
     odometry = Odometry()
-    odometry.configure(65000, 140000, 192)
+    odometry.configure(*odometry_factors(65000, 140000, 192))
     reference = FloatOdometry(DriveGeometry(65.0, 140.0, 192))
     left = right = 0
     for dl, dr in steps:

@@ -1,32 +1,29 @@
 """The C++ port of the drive brain and the robot (firmware_arduino/alex/src/
-soft_double.h, drive_geometry.h, profile.h, motor_output.h, odometry.h,
+drive_geometry.h, profile.h, motor_output.h, odometry.h,
 drive_brain.h, robot.h and the generated drive_config.h) against shared/, under
 the host g++ with AddressSanitizer and UBSan:
   * drive_config.h is not stale (tools/gen_firmware_drive.py --check);
-  * the parts, differentially on many random inputs: IEEE double arithmetic
-    against CPython's, the configuration's factors and refusals against
-    DriveBrain.configure, the profile, motor output, odometry and its
+  * the parts, differentially on many random inputs: the long division
+    against geometry.py's exact ratios, the configuration's factors and
+    refusals against DriveBrain.configure, the profile, motor output, odometry and its
     trigonometry against shared/drive/;
 firmware_arduino/test/drive_host.cpp answers one request a line."""
 import json
-import math
-from fractions import Fraction
 import random
-import struct
 import subprocess
+from fractions import Fraction
 import sys
 
 import pytest
 
 from conftest import REPO_ROOT, VECTORS_DIR, host_driver, require_tool
-from shared.drive import config
+from shared.drive import config, geometry
 from shared.drive.brain import DriveBrain
 from shared.drive.motor_output import MotorOutput
 from shared.drive.odometry import Odometry, cos_q14, sin_q14, wrap_mdeg
 from shared.drive.profile import TrapezoidProfile
 from shared.drive.robot import Robot
 from shared.errors import ConfigError
-from shared.fixed import mantissa_shift, to_fixed
 from shared.protocol import frame as fr
 from shared.protocol import messages as m
 from unit_plant import UnitPlant
@@ -57,82 +54,37 @@ def compare(out, expected, lines):
 
 
 # -- IEEE doubles, as CPython computes them ------------------------------------------
-def bits(x):
-    return "%016x" % struct.unpack("<Q", struct.pack("<d", x))[0]
-
-
-def random_double(rng):
-    """Positive normal doubles of the kinds the configuration forms: integers,
-    ratios of integers (ties are likely in their products), and any magnitude."""
-    roll = rng.random()
-    if roll < 0.25:
-        return float(rng.randint(1, 10 ** 7))
-    if roll < 0.5:
-        return rng.randint(1, 10 ** 6) / rng.choice((3.0, 7.0, 10.0, 1000.0, 1024.0, 360.0,
-                                                      float(rng.randint(1, 20000))))
-    if roll < 0.6:  # an exact binary fraction: sums and products tie often
-        return math.ldexp(rng.randint(1, 1 << 20), rng.randint(-30, 10))
-    return math.ldexp(rng.random() + 0.5, rng.randint(-60, 60))
-
-
-def test_soft_double_arithmetic_matches_cpython_bit_for_bit(parts):
+def test_ratio_factors_match_geometry_py_to_the_bit(parts):
+    """The long division against Python's exact integers: ratios that round
+    up, down and exactly half, near each mantissa boundary, up to 2**62."""
     rng = random.Random(11)
     lines, expected = [], []
-    ties = 0
-    for _ in range(30000):
-        a, b = random_double(rng), random_double(rng)
-        if rng.random() < 0.2:  # odd 27-bit mantissas: a 54-bit product, often a tie
-            a = math.ldexp(rng.randrange(1 << 26, 1 << 27) | 1, rng.randint(-30, 0))
-            b = math.ldexp(rng.randrange(1 << 26, 1 << 27) | 1, rng.randint(-30, 0))
-        for op, value in (("DM", a * b), ("DD", a / b)):
-            lines.append("%s %s %s" % (op, bits(a), bits(b)))
-            expected.append("D " + bits(value))
-        ties += is_tie(Fraction(a) * Fraction(b), a * b)
-        n = rng.choice((rng.randint(1, 20000), rng.randint(1, 1 << 32 - 1), 1000, 180000))
-        x = float(n) if rng.random() < 0.1 else a  # x == n now and then
-        lines.append("DU %s %d" % (bits(x), n))
-        expected.append("DU %s %s %d" % (bits(x * n), bits(x / n), (x > n) - (x < n)))
-    compare(parts(lines), expected, lines)
-    assert ties > 1000  # round-half-even really decided many products
-
-
-def is_tie(exact, rounded):
-    """Whether exact lies halfway between rounded and a neighbouring double."""
-    if Fraction(rounded) == exact:
-        return False
-    for toward in (math.inf, -math.inf):
-        if (Fraction(rounded) + Fraction(math.nextafter(rounded, toward))) / 2 == exact:
-            return True
-    return False
-
-
-def test_soft_double_conversions_match_shared_fixed(parts):
-    rng = random.Random(12)
-    # where x * 2**bits + 0.5 rounds in the double: just below 0.5, halves, ties
-    tricky = [0.5 - 2 ** -54, 0.5 - 2 ** -53, 0.5, 0.25 - 2 ** -55, 1.5, 2.5, 0.49999999999999994,
-              math.nextafter(1.5, 0), math.nextafter(2.5, 9), 32767.5, 32767.49999999999]
-    values = tricky + [random_double(rng) for _ in range(20000)]
-    lines, expected = [], []
-    for x in values:
-        if x > 2.0 ** 30:
-            x = math.ldexp(x, -40)
-        shift = rng.randint(0, 15) if x not in tricky else 0
-        if x * 2 ** shift < 2 ** 30:
-            lines.append("DT %s %d" % (bits(x), shift))
-            expected.append("DT %d" % to_fixed(x, shift))
-        half = math.floor(x) + 0.5 if rng.random() < 0.2 and x < 2 ** 30 else x
-        lines.append("DR %s" % bits(half))
-        expected.append("DR %d" % round(half))
-        lines.append("DS %s 15 15" % bits(x))
+    halves = 0
+    for _ in range(20000):
+        roll = rng.random()
+        den = rng.choice((rng.randint(1, 1000), rng.randint(1, 1 << 40), rng.randint(1, (1 << 62) - 1)))
+        if roll < 0.3:    # near 2**15 / 2**k: where the shift search turns
+            target = Fraction(1 << 15, 1 << rng.randint(0, 15))
+            numerator = int(target * den) + rng.randint(-3, 3)
+        elif roll < 0.5:  # mantissa + 1/2 exactly at some shift
+            shift, mantissa = rng.randint(0, 15), rng.randint(1, (1 << 15) - 1)
+            den = rng.randint(1, 1 << 40) * 2 << shift
+            numerator = (2 * mantissa + 1) * den // (2 << shift)
+            halves += 1
+        else:
+            numerator = rng.randint(0, (1 << 62) - 1) >> rng.randint(0, 61)
+        numerator = min(max(numerator, 0), (1 << 62) - 1)
+        lines.append("RF %d %d" % (numerator, den))
         try:
-            m, s = mantissa_shift(x, 15, 15)
-            expected.append("DS %d %d" % (m, s))
-        except ValueError:
-            expected.append("DS -")
+            expected.append("RF %d %d" % geometry.ratio_factor(numerator, den, "x"))
+        except ConfigError:
+            expected.append("RF -")
+        lines.append("RA %d %d" % (numerator, den))
+        expected.append("RA %d" % geometry.acceleration_q10(numerator, den))
     compare(parts(lines), expected, lines)
-    assert to_fixed(0.5 - 2 ** -54, 0) == 1 and to_fixed(0.5 - 2 ** -53, 0) == 0  # the one exception
-    assert sum(1 for e in expected if e == "DS -") > 100
-    assert sum(1 for e in expected if e.startswith("DR ") and int(e.split()[1]) % 2 == 0) > 100
+    assert halves > 3000
+    assert sum(1 for e in expected if e == "RF -") > 1000
+    assert sum(1 for e in expected if e.startswith("RF ") and e.endswith(" 15")) > 1000
 
 
 # -- the configuration's factors ------------------------------------------------------
@@ -143,12 +95,10 @@ def python_factors(d_um, track_um, tpr, accel, turn_accel):
         brain.configure(config.DriveParams(d_um, track_um, tpr))
     except (ConfigError, ValueError):
         return "G -"
-    g, o = brain.geometry, brain.odometry
+    f = brain.factors
     return "G " + " ".join(str(v) for v in (
-        g.ticks_per_mm_m, g.ticks_per_mm_shift, g.ticks_per_deg_m, g.ticks_per_deg_shift,
-        brain.move_speed_m, brain.move_speed_shift, brain.turn_speed_m, brain.turn_speed_shift,
-        brain.move_accel_q10, brain.turn_accel_q10, o.um_per_tick_m, o.um_per_tick_shift,
-        o.mdeg_per_diff_m, o.mdeg_per_diff_shift))
+        f.ticks_per_mm + f.ticks_per_deg + f.move_speed + f.turn_speed
+        + (f.move_accel_q10, f.turn_accel_q10) + f.um_per_tick + f.mdeg_per_diff))
 
 
 def test_configuration_factors_and_refusals_match_drive_brain(parts):
@@ -235,7 +185,7 @@ def test_odometry_matches_odometry_py(parts):
                     rng.randint(1, 20000)
                 odometry = Odometry()
                 try:
-                    odometry.configure(d, t, tpr)
+                    odometry.configure(*geometry.odometry_factors(d, t, tpr))
                     break
                 except ConfigError:
                     continue

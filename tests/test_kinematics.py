@@ -6,7 +6,7 @@ import pytest
 from hypothesis import assume, example, given, settings, strategies as st
 
 from shared.errors import AlexError, ConfigError
-from shared.kinematics import (INT_INPUT_LIMIT, SETPOINT_HEADINGS_DEG, SETPOINT_NAMES,
+from shared.kinematics import (SETPOINT_HEADINGS_DEG, SETPOINT_NAMES,
                                DriveGeometry, Odometry, SetpointPlans, UnknownSetpointError,
                                wrap_angle_rad)
 
@@ -81,44 +81,7 @@ def test_ticks_mm_round_trip(geometry, distance_mm):
     assert close(geometry.ticks_to_turn_deg(geometry.turn_deg_to_ticks(distance_mm)), distance_mm)
 
 
-# Stated bound of the integer path: |int - float| <= 0.5 + |x| * 0.5 / 2**shift.
-def integer_bound(value, shift):
-    return 0.5 + abs(value) * 0.5 / 2 ** shift + 1e-9
-
-
-@PROPERTY
-@given(geometries(), st.integers(-INT_INPUT_LIMIT, INT_INPUT_LIMIT))
-def test_integer_conversions_are_within_the_stated_bound(geometry, value):
-    ticks = geometry.mm_to_ticks_int(value)
-    assert isinstance(ticks, int)
-    assert abs(ticks - geometry.mm_to_ticks(value)) <= integer_bound(
-        value, geometry.ticks_per_mm_shift)
-    mm = geometry.ticks_to_mm_int(value)
-    assert abs(mm - geometry.ticks_to_mm(value)) <= integer_bound(
-        value, geometry.mm_per_tick_shift)
-    turn = geometry.turn_deg_to_ticks_int(value)
-    assert abs(turn - geometry.turn_deg_to_ticks(value)) <= integer_bound(
-        value, geometry.ticks_per_deg_shift)
-    # Symmetric rounding: the integer path is odd, as C++ must reproduce.
-    assert geometry.mm_to_ticks_int(-value) == -ticks
-
-
-@PROPERTY
-@given(geometries(), st.integers(-INT_INPUT_LIMIT, INT_INPUT_LIMIT))
-def test_integer_ticks_round_trip_within_half_a_tick(geometry, ticks):
-    mm = geometry.ticks_to_mm_int(ticks)
-    # Rounding to whole mm loses at most half a mm (+ the factor's error);
-    # back in ticks that is at most half a tick plus that much in ticks.
-    slack_mm = integer_bound(ticks, geometry.mm_per_tick_shift)
-    assume(abs(mm) <= INT_INPUT_LIMIT)
-    back = geometry.mm_to_ticks_int(mm)
-    assert abs(back - ticks) <= (slack_mm / geometry.mm_per_tick
-                                 + integer_bound(mm, geometry.ticks_per_mm_shift))
-
-
-def test_integer_path_rejects_out_of_range_inputs_by_name():
-    with pytest.raises(ConfigError, match="distance_mm"):
-        ALEX.mm_to_ticks_int(INT_INPUT_LIMIT + 1)
+def test_bad_geometry_is_refused_by_name():
     with pytest.raises(ConfigError, match="wheel_diameter_mm"):
         DriveGeometry(0, 150, 192)
     with pytest.raises(ConfigError, match="ticks_per_rev"):

@@ -1,9 +1,10 @@
-"""Kinematics under the real micropython binary: the integer path gives the
-same integers as CPython (it is the firmware's reference), the float path the
-same values to double precision."""
+"""Kinematics under the real micropython binary: the brain's integer geometry
+(shared/drive/geometry.py, the firmware's reference) gives the same integers
+as CPython, the float kinematics the same values to double precision."""
 import json
 
 from conftest import run_micropython
+from shared.drive.geometry import DriveFactors
 from shared.kinematics import DriveGeometry, Odometry, SetpointPlans, SETPOINT_NAMES
 
 GEOMETRIES = [(65.0, 150.0, 192), (42.0, 98.5, 20), (80.0, 230.0, 1440), (33.3, 120.0, 4096)]
@@ -11,12 +12,15 @@ VALUES = [0, 1, -1, 7, -7, 100, -250, 999, 12345, -32767, 32767]
 
 SCRIPT = r"""
 import json
+from shared.drive.geometry import DriveFactors
 from shared.kinematics import DriveGeometry, Odometry, SetpointPlans, SETPOINT_NAMES
 out = []
 for d, t, n in %s:
     g = DriveGeometry(d, t, n)
-    ints = [[g.mm_to_ticks_int(v), g.ticks_to_mm_int(v), g.turn_deg_to_ticks_int(v)]
-            for v in %s]
+    f = DriveFactors(int(d * 1000), int(t * 1000), n, 600, 720)
+    ints = [[f.mm_to_ticks(v), f.turn_deg_to_ticks(v), f.move_speed_q10(v), f.turn_speed_q10(v)]
+            for v in %s] + [[f.move_accel_q10, f.turn_accel_q10] + list(f.um_per_tick)
+                            + list(f.mdeg_per_diff)]
     plans = SetpointPlans(g, 300.0)
     odo = Odometry(g)
     for k in range(200):
@@ -31,8 +35,10 @@ def cpython_results():
     out = []
     for d, t, n in GEOMETRIES:
         g = DriveGeometry(d, t, n)
-        ints = [[g.mm_to_ticks_int(v), g.ticks_to_mm_int(v), g.turn_deg_to_ticks_int(v)]
-                for v in VALUES]
+        f = DriveFactors(int(d * 1000), int(t * 1000), n, 600, 720)
+        ints = [[f.mm_to_ticks(v), f.turn_deg_to_ticks(v), f.move_speed_q10(v),
+                 f.turn_speed_q10(v)] for v in VALUES] + [
+            [f.move_accel_q10, f.turn_accel_q10] + list(f.um_per_tick) + list(f.mdeg_per_diff)]
         plans = SetpointPlans(g, 300.0)
         odo = Odometry(g)
         for k in range(200):

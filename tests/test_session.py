@@ -284,6 +284,50 @@ def test_a_vanished_port_is_reopened(tmp_path):
         assert robot.ping().name == "ACK"
 
 
+def test_one_empty_read_is_not_a_lost_link(port):
+    """A pty on a loaded machine may report data and then give none once:
+    pyserial raises for it, and a session must not drop its link over it."""
+    events = []
+    with session_on(port, on_event=events.append) as robot:
+        real_read = port.read
+        hiccups = []
+
+        def read_once_failing(size=1):
+            if not hiccups:
+                hiccups.append(size)
+                raise serial.SerialException("device reports readiness to read but returned "
+                                             "no data (device disconnected or multiple access "
+                                             "on port?)")
+            return real_read(size)
+        port.read = read_once_failing
+        deadline = time.monotonic() + 3
+        while not hiccups and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert hiccups
+        assert robot.ping().name == "ACK"
+        assert robot.stats.reconnects == 0 and robot.connected
+    assert not any("link lost" in event for event in events), events
+
+
+def test_a_read_that_keeps_failing_is_a_lost_link_with_its_reason():
+    events = []
+    robot = Session("alexpeer://", timeout_s=0.1, heartbeat_s=0.05, reconnect_timeout_s=3,
+                    on_event=events.append)
+    with robot:
+        port = robot._port
+
+        def broken_read(size=1):
+            raise serial.SerialException("read failed: [Errno 5] Input/output error")
+        port.read = broken_read
+        deadline = time.monotonic() + 3
+        while robot.stats.reconnects == 0 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert robot.stats.reconnects == 1
+        assert robot.ping().name == "ACK"
+    lost = [event for event in events if "link lost" in event]
+    assert lost and "(read failed: [Errno 5] Input/output error)" in lost[0], events
+
+
 def test_commands_from_two_threads_are_serialised(port):
     with session_on(port) as robot:
         errors = []

@@ -1,14 +1,10 @@
 // Host driver for the drive brain's parts (firmware_arduino/alex/src/
-// soft_double.h, drive_geometry.h, profile.h, motor_output.h, odometry.h),
-// run by tests/test_firmware_drive.py under the host g++ with AddressSanitizer
-// and UBSan. One request a line on stdin, one answer line each; the test
-// computes the same answers with shared/ and compares. Doubles go as the hex
-// of their IEEE bits.
-//   DM a b | DD a b            -> "D bits"          a * b, a / b
-//   DU x n                     -> "DU x*n x/n cmp"  with an integer n, and x compared with n
-//   DT x bits                  -> "DT n"            to_fixed(x, bits)
-//   DR x                       -> "DR n"            round(x)
-//   DS x mantissa_bits max     -> "DS m s" | "DS -" mantissa_shift
+// drive_geometry.h, profile.h, motor_output.h, odometry.h), run by
+// tests/test_firmware_drive.py under the host g++ with AddressSanitizer and
+// UBSan. One request a line on stdin, one answer line each; the test
+// computes the same answers with shared/ and compares.
+//   RF numerator denominator   -> "RF m s" | "RF -"  geometry.ratio_factor
+//   RA numerator denominator   -> "RA q10"           geometry.acceleration_q10
 //   G d_um track_um tpr accel turn_accel
 //                              -> "G tpm_m tpm_s tpd_m tpd_s move_m move_s turn_m turn_s
 //                                  move_accel turn_accel um_m um_s mdeg_m mdeg_s" | "G -"
@@ -39,21 +35,10 @@
 
 using namespace alex_uno;
 
-static SoftDouble hex_double(const char *text) {
-    const uint64_t value = strtoull(text, 0, 16);
-    uint8_t bits[8];
-    for (int k = 0; k < 8; ++k) bits[k] = (uint8_t)(value >> (8 * k));
-    SoftDouble x;
-    sd_set_bits(x, bits);
-    return x;
-}
-
-static uint64_t bits_of(const SoftDouble &x) {
-    uint8_t bits[8];
-    sd_get_bits(x, bits);
-    uint64_t value = 0;
-    for (int k = 7; k >= 0; --k) value = (value << 8) | bits[k];
-    return value;
+static Wide wide_of_u64(unsigned long long value) {
+    Wide w;
+    for (int i = 0; i < 8; ++i, value >>= 8) w.b[i] = (uint8_t)value;
+    return w;
 }
 
 static void read_longs(const char *text, long *out, int n) {
@@ -103,8 +88,6 @@ static bool brain_event(DriveBrain &brain, const char *text) {
     return true;
 }
 
-static void print_double(const SoftDouble &x) { printf("D %016" PRIx64 "\n", bits_of(x)); }
-
 int main() {
     static char line[1024];
     MotorOutput *output = new MotorOutput();  // host test only: the core allocates nothing
@@ -112,37 +95,19 @@ int main() {
     Odometry *odometry = new Odometry();
     while (fgets(line, sizeof line, stdin)) {
         char op[4] = {0};
-        char a[40] = {0}, b[40] = {0}, c[40] = {0};
         long v[6] = {0};
         if (sscanf(line, "%3s", op) != 1) continue;
-        if (!strcmp(op, "DM") || !strcmp(op, "DD")) {
-            sscanf(line + 2, "%39s %39s", a, b);
-            SoftDouble x = hex_double(a);
-            const SoftDouble y = hex_double(b);
-            if (op[1] == 'M') sd_mul(x, y); else sd_div(x, y);
-            print_double(x);
-        } else if (!strcmp(op, "DU")) {
-            sscanf(line + 2, "%39s %ld", a, &v[0]);
-            SoftDouble x = hex_double(a);
-            sd_mul_u32(x, (uint32_t)v[0]);
-            printf("DU %016" PRIx64 " ", bits_of(x));
-            x = hex_double(a);
-            sd_div_u32(x, (uint32_t)v[0]);
-            printf("%016" PRIx64 " %d\n", bits_of(x), sd_compare_u32(hex_double(a), (uint32_t)v[0]));
-        } else if (!strcmp(op, "DT")) {
-            sscanf(line + 2, "%39s %ld", a, &v[0]);
-            printf("DT %" PRId32 "\n", sd_to_fixed(hex_double(a), (int16_t)v[0]));
-        } else if (!strcmp(op, "DR")) {
-            sscanf(line + 2, "%39s", a);
-            printf("DR %" PRId32 "\n", sd_round_even(hex_double(a)));
-        } else if (!strcmp(op, "DS")) {
-            sscanf(line + 2, "%39s %ld %ld", a, &v[0], &v[1]);
-            int32_t m;
-            uint8_t s;
-            if (sd_mantissa_shift(hex_double(a), (uint8_t)v[0], (uint8_t)v[1], m, s))
-                printf("DS %" PRId32 " %u\n", m, s);
+        if (!strcmp(op, "RF") || !strcmp(op, "RA")) {
+            unsigned long long numerator = 0, denominator = 0;
+            sscanf(line + 2, "%llu %llu", &numerator, &denominator);
+            const Wide n = wide_of_u64(numerator), d = wide_of_u64(denominator);
+            Factor f;
+            if (op[1] == 'A')
+                printf("RA %" PRId32 "\n", acceleration_q10(n, d));
+            else if (ratio_factor(n, d, f))
+                printf("RF %d %u\n", f.m, f.shift);
             else
-                printf("DS -\n");
+                printf("RF -\n");
         } else if (!strcmp(op, "G")) {
             sscanf(line + 1, "%ld %ld %ld %ld %ld", &v[0], &v[1], &v[2], &v[3], &v[4]);
             DriveParams p = default_params();
@@ -244,7 +209,6 @@ int main() {
         } else {
             printf("? %s", line);
         }
-        (void)c;
     }
     delete output;
     delete odometry;

@@ -11,6 +11,16 @@ from shared.protocol import messages as m
 from host.link.errors import LinkLost
 
 
+READ_FAILURES_TO_LOSE = 3    # failed reads in a row that mean the port is gone
+READ_RETRY_PAUSE_S = 0.02
+
+
+def _read_failure(error):
+    """The reason a link was lost, in one line: "read failed: <why>"."""
+    text = (str(error).strip() or type(error).__name__).splitlines()[0]
+    return text if text.startswith("read failed") else "read failed: " + text
+
+
 def default_boot_wait_s(url):
     """An Uno resets when its port opens and sits in the bootloader ~1-2 s.
     A pty or a URL has no such boot."""
@@ -95,14 +105,24 @@ class Transport:
 
     def _read_loop(self, generation):
         port = self.port
+        failures = 0
         while generation == self._generation:
             try:
                 waiting = port.in_waiting
                 data = port.read(waiting if waiting > 0 else 1)
-            except Exception:
+            except Exception as error:
+                # A port that reported data and then gave none once (pyserial's
+                # "readiness to read but returned no data") is not yet a lost
+                # link: on a loaded machine a pseudo-terminal does that. A
+                # pulled cable keeps failing, so a few failures in a row are.
+                failures += 1
+                if failures < READ_FAILURES_TO_LOSE and generation == self._generation:
+                    time.sleep(READ_RETRY_PAUSE_S)
+                    continue
                 if generation == self._generation:
-                    self._on_read_failed("read failed")
+                    self._on_read_failed(_read_failure(error))
                 return
+            failures = 0
             if not data:
                 continue
             for frame in self.decoder.feed(data):

@@ -23,12 +23,12 @@ MicroPython); configuration and command methods may allocate.
 """
 from shared.drive import config
 from shared.drive.controllers import WheelController
+from shared.drive.geometry import DriveFactors
 from shared.drive.motor_output import MotorOutput
 from shared.drive.odometry import Odometry
 from shared.drive.profile import FRACTION_BITS, TrapezoidProfile
 from shared.errors import ConfigError
-from shared.fixed import mantissa_shift, mul_shift, shr_round
-from shared.kinematics import DriveGeometry
+from shared.fixed import shr_round
 from shared.protocol.messages import (MOTION_STATES, STATE_DISCONNECTED, STATE_DRIVING,
                                       STATE_IDLE, STATE_MOVING, STATE_STOPPED, STATE_TURNING)
 NO_LEG = -1
@@ -58,28 +58,11 @@ class DriveBrain:
     def configure(self, params):
         """New geometry and limits; raises ConfigError (nothing changed) if the
         integer path cannot hold them."""
-        geometry = DriveGeometry(params.wheel_diameter_um / 1000.0, params.track_um / 1000.0,
-                                 params.ticks_per_rev)
-        Odometry().configure(params.wheel_diameter_um, params.track_um,
-                             params.ticks_per_rev)   # raises before anything changes
-        period_s = config.CONTROL_PERIOD_MS / 1000.0
-        one_q10 = 1 << FRACTION_BITS
-        ticks_per_mm = 1.0 / geometry.mm_per_tick
-        try:
-            move_m, move_s = mantissa_shift(ticks_per_mm * one_q10 * period_s, 15, 15)
-            turn_m, turn_s = mantissa_shift(geometry.ticks_per_deg * one_q10 * period_s, 15, 15)
-        except ValueError:
-            raise ConfigError("this geometry gives too many ticks per control period")
         settings = self.settings
-        self.geometry = geometry
-        self.move_speed_m, self.move_speed_shift = move_m, move_s
-        self.turn_speed_m, self.turn_speed_shift = turn_m, turn_s
-        self.move_accel_q10 = max(1, int(round(settings.accel_mm_s2 * ticks_per_mm * one_q10
-                                               * period_s * period_s)))
-        self.turn_accel_q10 = max(1, int(round(settings.turn_accel_deg_s2
-                                               * geometry.ticks_per_deg * one_q10
-                                               * period_s * period_s)))
-        self.odometry.configure(params.wheel_diameter_um, params.track_um, params.ticks_per_rev)
+        factors = DriveFactors(params.wheel_diameter_um, params.track_um, params.ticks_per_rev,
+                               settings.accel_mm_s2, settings.turn_accel_deg_s2)
+        self.factors = factors
+        self.odometry.configure(factors.um_per_tick, factors.mdeg_per_diff)
         for output in (self.left_output, self.right_output):
             output.configure(params.pwm_deadband, max(settings.boost_pwm, params.pwm_deadband),
                              settings.slew_pwm_per_tick)
@@ -173,17 +156,17 @@ class DriveBrain:
     # -- motions --------------------------------------------------------------
     def start_move(self, distance_mm, speed_mm_s):
         sign = 1 if distance_mm >= 0 else -1
-        ticks = self.geometry.mm_to_ticks_int(distance_mm if distance_mm >= 0 else -distance_mm)
-        cruise = mul_shift(speed_mm_s, self.move_speed_m, self.move_speed_shift)
-        self._start(config.AXIS_FORWARD, sign, sign, ticks, cruise, self.move_accel_q10,
+        ticks = self.factors.mm_to_ticks(distance_mm if distance_mm >= 0 else -distance_mm)
+        cruise = self.factors.move_speed_q10(speed_mm_s)
+        self._start(config.AXIS_FORWARD, sign, sign, ticks, cruise, self.factors.move_accel_q10,
                     STATE_MOVING)
 
     def start_turn(self, angle_deg, speed_deg_s):
         # Positive angles turn left (counter-clockwise): the left wheel backs.
         sign = 1 if angle_deg >= 0 else -1
-        ticks = self.geometry.turn_deg_to_ticks_int(angle_deg if angle_deg >= 0 else -angle_deg)
-        cruise = mul_shift(speed_deg_s, self.turn_speed_m, self.turn_speed_shift)
-        self._start(config.AXIS_STEERING, -sign, sign, ticks, cruise, self.turn_accel_q10,
+        ticks = self.factors.turn_deg_to_ticks(angle_deg if angle_deg >= 0 else -angle_deg)
+        cruise = self.factors.turn_speed_q10(speed_deg_s)
+        self._start(config.AXIS_STEERING, -sign, sign, ticks, cruise, self.factors.turn_accel_q10,
                     STATE_TURNING)
 
     def start_setpoint(self, index, speed_mm_s):

@@ -17,8 +17,7 @@ deltas are saturated to +-2**14 ticks a tick, the centre step to +-2**15 um
 """
 import math
 
-from shared.errors import ConfigError
-from shared.fixed import mantissa_shift, mul_shift, saturate, shr_round
+from shared.fixed import mul_shift, saturate, shr_round
 
 MDEG_HALF_TURN = 180000
 MDEG_TURN = 360000
@@ -32,7 +31,6 @@ TABLE_POS_PER_MDEG_M = 5965
 TABLE_POS_PER_MDEG_SHIFT = 9
 WHEEL_DELTA_LIMIT = 1 << 14
 CENTRE_STEP_LIMIT_UM = 1 << 15
-UM_PER_TICK_RANGE = (4, 8192)
 HEADING_LIMIT_MDEG = (1 << 30) - 1
 
 
@@ -75,16 +73,11 @@ class Odometry:
         self.mdeg_per_diff_shift = 0
         self.reset(0, 0)
 
-    def configure(self, wheel_diameter_um, track_um, ticks_per_rev):
-        """Raises ConfigError for a geometry the integer path cannot hold."""
-        um_per_tick = math.pi * wheel_diameter_um / ticks_per_rev
-        low, high = UM_PER_TICK_RANGE
-        if not low <= um_per_tick <= high:
-            raise ConfigError("wheel_diameter_um / ticks_per_rev gives %.1f um per tick; the "
-                              "odometry needs %d..%d" % (um_per_tick, low, high))
-        self.um_per_tick_m, self.um_per_tick_shift = mantissa_shift(um_per_tick, 15, 15)
-        mdeg_per_diff = um_per_tick / track_um * MDEG_HALF_TURN / math.pi
-        self.mdeg_per_diff_m, self.mdeg_per_diff_shift = mantissa_shift(mdeg_per_diff, 15, 15)
+    def configure(self, um_per_tick, mdeg_per_diff):
+        """The (mantissa, shift) factors of geometry.odometry_factors, which
+        refuses a geometry the integer path cannot hold."""
+        self.um_per_tick_m, self.um_per_tick_shift = um_per_tick
+        self.mdeg_per_diff_m, self.mdeg_per_diff_shift = mdeg_per_diff
 
     def reset(self, left_ticks, right_ticks):
         self.last_left = left_ticks

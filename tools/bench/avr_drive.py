@@ -9,7 +9,7 @@ against firmware_arduino/alex/src/ and that scenario's data, runs it in simavr
 at 16 MHz and reports, timed with Timer1 at clk/1 minus an empty measurement:
   control_tick   cycles of DriveBrain::tick (odometry, the profile, both wheels'
                  controllers, motor output, the autopilot), every recorded tick;
-  configure      cycles of DriveBrain::configure (SET_PARAMS: the soft doubles);
+  configure      cycles of DriveBrain::configure (SET_PARAMS: the geometry's long divisions);
   set_gains      cycles of DriveBrain::set_gains (SET_GAINS);
 and checks a hash of every tick's outputs against the vectors, so the figures
 are of a path that gives shared/'s integers. Then the whole robot

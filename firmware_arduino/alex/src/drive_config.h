@@ -77,8 +77,6 @@ static const int32_t TABLE_POS_PER_MDEG_M = 5965;
 static const uint8_t TABLE_POS_PER_MDEG_SHIFT = 9;
 static const int32_t WHEEL_DELTA_LIMIT = 16384;
 static const int32_t CENTRE_STEP_LIMIT_UM = 32768;
-static const int32_t UM_PER_TICK_LOW = 4;
-static const int32_t UM_PER_TICK_HIGH = 8192;
 static const int32_t HEADING_LIMIT_MDEG = 1073741823;
 static const uint16_t SIN_TABLE_STEPS = 256;
 static const int16_t ONE_Q14 = 16384;
@@ -108,15 +106,31 @@ static const int16_t SIN_Q14[257] ALEX_PROGMEM = {
     16379, 16381, 16383, 16384, 16384,
 };
 
-// shared/kinematics.py
+// shared/drive/geometry.py: its limits and RATIOS, which drive_geometry.h interprets
+static const uint8_t FACTOR_BITS = 15;
+static const uint8_t FACTOR_MAX_SHIFT = 15;
+static const int16_t MIN_KINEMATICS_MANTISSA = 64;
 static const int32_t INT_INPUT_LIMIT = 32767;
-static const int32_t KINEMATICS_MANTISSA_LIMIT = 32768;
-static const int32_t KINEMATICS_MIN_MANTISSA = 64;
-
-// The CPython doubles the configuration uses, as IEEE-754 bits (soft_double.h)
-static const uint8_t PI_BITS[8] ALEX_PROGMEM = {0x18, 0x2d, 0x44, 0x54, 0xfb, 0x21, 0x09, 0x40};  // math.pi = 3.141592653589793
-static const uint8_t DEG_PER_RAD_BITS[8] ALEX_PROGMEM = {0xf8, 0xc1, 0x63, 0x1a, 0xdc, 0xa5, 0x4c, 0x40};  // kinematics.DEG_PER_RAD = 57.29577951308232
-static const uint8_t PERIOD_S_BITS[8] ALEX_PROGMEM = {0x7b, 0x14, 0xae, 0x47, 0xe1, 0x7a, 0x84, 0x3f};  // CONTROL_PERIOD_MS / 1000.0 = 0.01
+static const int32_t ACCEL_LIMIT_Q10 = 2147483647;
+static const int32_t UM_PER_TICK_LOW = 4;
+static const int32_t UM_PER_TICK_HIGH = 8192;
+static const uint8_t PARAMETER_BITS = 5;  // d, t, n, accel, turn_accel
+enum { KIND_DISTANCE = 0, KIND_FACTOR = 1, KIND_UM_PER_TICK = 2, KIND_ACCEL = 3 };
+struct GeometryRatio {
+    uint32_t numerator, denominator;
+    uint8_t numerator_parameters, denominator_parameters, kind;
+};
+static const uint8_t N_RATIOS = 8;
+static const GeometryRatio GEOMETRY_RATIOS[N_RATIOS] ALEX_PROGMEM = {
+    {22600u, 71u, 0x04, 0x01, 0},  // ticks_per_mm
+    {1u, 360u, 0x06, 0x01, 0},  // ticks_per_deg
+    {231424u, 71u, 0x04, 0x01, 1},  // move_speed
+    {32u, 1125u, 0x06, 0x01, 1},  // turn_speed
+    {355u, 113u, 0x01, 0x04, 2},  // um_per_tick
+    {180000u, 1u, 0x01, 0x06, 1},  // mdeg_per_diff
+    {57856u, 1775u, 0x0C, 0x01, 3},  // move_accel_q10
+    {8u, 28125u, 0x16, 0x01, 3},  // turn_accel_q10
+};
 
 // shared/drive/robot.py: bit id of a command id's set, bit s of a state's
 static const uint32_t MOTION_COMMAND_MASK = 0x000000F0u;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT

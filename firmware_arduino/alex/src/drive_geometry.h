@@ -1,15 +1,17 @@
 // The brain's configuration: from the SET_PARAMS geometry to the integer
-// factors its control steps multiply by. A port of what shared/drive/ computes
-// in CPython floats (kinematics.DriveGeometry, odometry.Odometry.configure and
-// brain.DriveBrain.configure), expression for expression, in soft_double.h's
-// IEEE binary64, so the mantissas, shifts and refusals are the very same.
-// Configuration time only (SET_PARAMS, power_on): ~no cost in a control step.
+// factors its control steps multiply by. A port of shared/drive/geometry.py:
+// each factor is an exact ratio of the parameters (its constant part from
+// drive_config.h's GEOMETRY_RATIOS, generated from geometry.RATIOS), made
+// mantissa / 2**shift by the same rounding, so the mantissas, shifts and
+// refusals are the very same. No floating point and no 64-bit arithmetic: a
+// long division one quotient bit at a time over byte-wide integers.
+// Configuration time only (SET_PARAMS, power_on).
 #ifndef ALEX_DRIVE_GEOMETRY_H
 #define ALEX_DRIVE_GEOMETRY_H
 #include <stdint.h>
 #include "drive_config.h"
+#include "drive_fixed.h"
 #include "drive_types.h"
-#include "soft_double.h"
 
 namespace alex_uno {
 
@@ -21,161 +23,211 @@ struct Factor {
 
 // Everything DriveBrain.configure derives from the parameters, by index.
 enum {
-    F_TICKS_PER_MM,   // geometry.ticks_per_mm_m / _shift (mm_to_ticks_int)
-    F_TICKS_PER_DEG,  // geometry.ticks_per_deg_m / _shift (turn_deg_to_ticks_int)
+    F_TICKS_PER_MM,   // geometry.DriveFactors.ticks_per_mm (MOVE's distance)
+    F_TICKS_PER_DEG,  // .ticks_per_deg (TURN's angle)
     F_MOVE_SPEED,     // mm/s -> Q10 ticks per control tick
     F_TURN_SPEED,     // deg/s -> Q10 ticks per control tick
     F_UM_PER_TICK,    // odometry
     F_MDEG_PER_DIFF,  // odometry
-    N_FACTORS,
-    F_CHECK_ONLY = N_FACTORS  // DriveGeometry's mm_per_tick: checked, not used
+    N_FACTORS
 };
 enum { A_MOVE, A_TURN };  // the accelerations, Q10 ticks per control tick squared
 
 struct DriveFactors {
-    Factor factor[N_FACTORS + 1];
+    Factor factor[N_FACTORS];
     int32_t accel_q10[2];
 };
 
-ALEX_CONFIG_CODE bool factor_of(const SoftDouble &x, Factor &out) {
-    int32_t m;
-    uint8_t s;
-    if (!sd_mantissa_shift(x, 15, 15, m, s)) return false;
-    out.m = (int16_t)m;
-    out.shift = s;
+// An unsigned 64-bit integer as 8 bytes, little-endian, worked on in byte
+// loops: avr-gcc expands each 64-bit operation inline at great length, and
+// these run only when the robot is configured. geometry.py's bounds keep
+// every value below 2**62.
+struct Wide {
+    uint8_t b[8];
+};
+
+ALEX_CONFIG_CODE Wide wide_of(uint32_t v) {
+    Wide w;
+    for (uint8_t i = 0; i < 8; ++i, v >>= 8) w.b[i] = (uint8_t)v;
+    return w;
+}
+
+ALEX_CONFIG_CODE bool wide_is_zero(const Wide &w) {
+    uint8_t any = 0;
+    for (uint8_t i = 0; i < 8; ++i) any |= w.b[i];
+    return any == 0;
+}
+
+// w *= v, byte by byte.
+ALEX_CONFIG_CODE void wide_multiply(Wide &w, uint32_t v) {
+    Wide product = wide_of(0);
+    for (uint8_t i = 0; i < 4; ++i, v >>= 8) {
+        uint16_t carry = 0;
+        for (uint8_t j = 0; i + j < 8; ++j) {
+            const uint16_t t = (uint16_t)((uint16_t)w.b[j] * (uint8_t)v) + product.b[i + j] + carry;
+            product.b[i + j] = (uint8_t)t;
+            carry = t >> 8;
+        }
+    }
+    w = product;
+}
+
+ALEX_CONFIG_CODE bool wide_at_least(const Wide &a, const Wide &b) {
+    for (uint8_t i = 8; i-- > 0;)
+        if (a.b[i] != b.b[i]) return a.b[i] > b.b[i];
     return true;
 }
 
-// The configuration as a program over 6 double registers, so that its ~40
-// steps cost 2 bytes of flash each rather than a call sequence. An
-// instruction is (op << 4 | register, argument); a source argument is
-// (kind << 4 | index): kind S_REG a register, S_INT an integer of the
-// parameters or a literal (CPython converts an int to a double exactly, so
-// x * n is x * float(n)), S_CONST a double of drive_config.h.
-enum { OP_END, OP_LOAD, OP_MUL, OP_DIV, OP_SCALE2, OP_KINEMATICS, OP_FACTOR, OP_UM_RANGE, OP_ACCEL };
-enum { S_REG = 0x00, S_INT = 0x10, S_CONST = 0x20 };
-enum { I_WHEEL_UM, I_TRACK_UM, I_TPR, I_ACCEL, I_TURN_ACCEL, I_ONE, I_THOUSAND, I_HALF_TURN, N_INTS };
-enum { C_PI, C_DEG_PER_RAD, C_PERIOD_S };
-enum { R_MM_PER_TICK, R_TICKS_PER_DEG, R_TICKS_PER_MM, R_UM_PER_TICK, R_X, R_Y };
-#define ALEX_OP(op, reg) (uint8_t)((op) << 4 | (reg))
+ALEX_CONFIG_CODE void wide_subtract(Wide &a, const Wide &b) {
+    uint8_t borrow = 0;
+    for (uint8_t i = 0; i < 8; ++i) {
+        const int16_t t = (int16_t)a.b[i] - b.b[i] - borrow;
+        a.b[i] = (uint8_t)t;
+        borrow = t < 0 ? 1 : 0;
+    }
+}
 
-static const uint8_t CONFIGURE_PROGRAM[] ALEX_PROGMEM = {
-    // DriveGeometry: mm_per_tick = math.pi * (wheel_diameter_um / 1000.0) / ticks_per_rev
-    ALEX_OP(OP_LOAD, R_X), S_INT | I_WHEEL_UM,
-    ALEX_OP(OP_DIV, R_X), S_INT | I_THOUSAND,
-    ALEX_OP(OP_LOAD, R_MM_PER_TICK), S_CONST | C_PI,
-    ALEX_OP(OP_MUL, R_MM_PER_TICK), S_REG | R_X,
-    ALEX_OP(OP_DIV, R_MM_PER_TICK), S_INT | I_TPR,
-    // ticks_per_deg = ((track_um / 1000.0) / 2.0) / DEG_PER_RAD / mm_per_tick
-    ALEX_OP(OP_LOAD, R_TICKS_PER_DEG), S_INT | I_TRACK_UM,
-    ALEX_OP(OP_DIV, R_TICKS_PER_DEG), S_INT | I_THOUSAND,
-    ALEX_OP(OP_SCALE2, R_TICKS_PER_DEG), (uint8_t)-1,
-    ALEX_OP(OP_DIV, R_TICKS_PER_DEG), S_CONST | C_DEG_PER_RAD,
-    ALEX_OP(OP_DIV, R_TICKS_PER_DEG), S_REG | R_MM_PER_TICK,
-    // ticks_per_mm = 1.0 / mm_per_tick; then _factor_mantissa_shift of each
-    ALEX_OP(OP_LOAD, R_TICKS_PER_MM), S_INT | I_ONE,
-    ALEX_OP(OP_DIV, R_TICKS_PER_MM), S_REG | R_MM_PER_TICK,
-    ALEX_OP(OP_KINEMATICS, R_TICKS_PER_MM), F_TICKS_PER_MM,
-    ALEX_OP(OP_KINEMATICS, R_MM_PER_TICK), F_CHECK_ONLY,
-    ALEX_OP(OP_KINEMATICS, R_TICKS_PER_DEG), F_TICKS_PER_DEG,
-    // Odometry.configure: um_per_tick = math.pi * wheel_diameter_um / ticks_per_rev, in 4..8192
-    ALEX_OP(OP_LOAD, R_UM_PER_TICK), S_CONST | C_PI,
-    ALEX_OP(OP_MUL, R_UM_PER_TICK), S_INT | I_WHEEL_UM,
-    ALEX_OP(OP_DIV, R_UM_PER_TICK), S_INT | I_TPR,
-    ALEX_OP(OP_UM_RANGE, R_UM_PER_TICK), 0,
-    // mdeg_per_diff = um_per_tick / track_um * MDEG_HALF_TURN / math.pi
-    ALEX_OP(OP_LOAD, R_X), S_REG | R_UM_PER_TICK,
-    ALEX_OP(OP_DIV, R_X), S_INT | I_TRACK_UM,
-    ALEX_OP(OP_MUL, R_X), S_INT | I_HALF_TURN,
-    ALEX_OP(OP_DIV, R_X), S_CONST | C_PI,
-    ALEX_OP(OP_FACTOR, R_UM_PER_TICK), F_UM_PER_TICK,
-    ALEX_OP(OP_FACTOR, R_X), F_MDEG_PER_DIFF,
-    // DriveBrain.configure: ticks_per_mm * one_q10 * period_s (one_q10 = 2**10: exact)
-    ALEX_OP(OP_LOAD, R_X), S_REG | R_TICKS_PER_MM,
-    ALEX_OP(OP_SCALE2, R_X), PROFILE_FRACTION_BITS,
-    ALEX_OP(OP_MUL, R_X), S_CONST | C_PERIOD_S,
-    ALEX_OP(OP_FACTOR, R_X), F_MOVE_SPEED,
-    // geometry.ticks_per_deg * one_q10 * period_s
-    ALEX_OP(OP_LOAD, R_X), S_REG | R_TICKS_PER_DEG,
-    ALEX_OP(OP_SCALE2, R_X), PROFILE_FRACTION_BITS,
-    ALEX_OP(OP_MUL, R_X), S_CONST | C_PERIOD_S,
-    ALEX_OP(OP_FACTOR, R_X), F_TURN_SPEED,
-    // max(1, int(round(accel_mm_s2 * ticks_per_mm * one_q10 * period_s * period_s)))
-    // (IEEE multiplication commutes: 600 * x is x * 600.0)
-    ALEX_OP(OP_LOAD, R_Y), S_REG | R_TICKS_PER_MM,
-    ALEX_OP(OP_MUL, R_Y), S_INT | I_ACCEL,
-    ALEX_OP(OP_SCALE2, R_Y), PROFILE_FRACTION_BITS,
-    ALEX_OP(OP_MUL, R_Y), S_CONST | C_PERIOD_S,
-    ALEX_OP(OP_MUL, R_Y), S_CONST | C_PERIOD_S,
-    ALEX_OP(OP_ACCEL, R_Y), A_MOVE,
-    // max(1, int(round(turn_accel_deg_s2 * ticks_per_deg * one_q10 * period_s * period_s)))
-    ALEX_OP(OP_LOAD, R_Y), S_REG | R_TICKS_PER_DEG,
-    ALEX_OP(OP_MUL, R_Y), S_INT | I_TURN_ACCEL,
-    ALEX_OP(OP_SCALE2, R_Y), PROFILE_FRACTION_BITS,
-    ALEX_OP(OP_MUL, R_Y), S_CONST | C_PERIOD_S,
-    ALEX_OP(OP_MUL, R_Y), S_CONST | C_PERIOD_S,
-    ALEX_OP(OP_ACCEL, R_Y), A_TURN,
-    ALEX_OP(OP_END, 0), 0,
+ALEX_CONFIG_CODE void wide_double(Wide &w) {
+    uint8_t carry = 0;
+    for (uint8_t i = 0; i < 8; ++i) {
+        const uint8_t out = (uint8_t)(w.b[i] >> 7);
+        w.b[i] = (uint8_t)(w.b[i] << 1 | carry);
+        carry = out;
+    }
+}
+
+ALEX_CONFIG_CODE void wide_halve(Wide &w) {
+    uint8_t carry = 0;
+    for (uint8_t i = 8; i-- > 0;) {
+        const uint8_t out = (uint8_t)(w.b[i] & 1);
+        w.b[i] = (uint8_t)(w.b[i] >> 1 | carry << 7);
+        carry = out;
+    }
+}
+
+// A quotient developed one bit at a time: numerator / den = q + r / den, and
+// then, bit by bit, numerator * 2**s / den.
+struct LongDivision {
+    Wide den;
+    Wide r;
+    uint32_t q;
 };
-#undef ALEX_OP
 
-// false where shared/ raises ConfigError (SET_PARAMS is NACKed, nothing
-// changes); accel_mm_s2 and turn_accel_deg_s2 are DriveSettings'.
+// The integer part, if below 2**limit_bits (false otherwise): den is shifted
+// up under the numerator, then one quotient bit per halving, so the loop runs
+// once per quotient bit rather than once per numerator bit.
+ALEX_CONFIG_CODE bool long_divide(const Wide &numerator, const Wide &den, uint8_t limit_bits,
+                                  LongDivision &d) {
+    d.den = den;
+    d.r = numerator;
+    d.q = 0;
+    Wide shifted = den;
+    uint8_t bits = 1;  // of the quotient
+    for (;;) {
+        Wide twice = shifted;
+        wide_double(twice);
+        if (!wide_at_least(d.r, twice)) break;
+        if (bits == limit_bits) return false;  // the quotient has more bits
+        shifted = twice;
+        ++bits;
+    }
+    for (;;) {
+        d.q <<= 1;
+        if (wide_at_least(d.r, shifted)) {
+            wide_subtract(d.r, shifted);
+            d.q |= 1;
+        }
+        if (--bits == 0) return true;
+        wide_halve(shifted);
+    }
+}
+
+// The next quotient bit: q, r of twice the dividend.
+ALEX_CONFIG_CODE uint8_t next_quotient_bit(LongDivision &d) {
+    wide_double(d.r);  // r < den < 2**62: nothing shifts out
+    const uint8_t bit = wide_at_least(d.r, d.den) ? 1 : 0;
+    if (bit) wide_subtract(d.r, d.den);
+    d.q = d.q << 1 | bit;
+    return bit;
+}
+
+// geometry.ratio_factor: the largest shift <= 15 whose rounded mantissa stays
+// below 2**15; false where it raises ConfigError. A mantissa rounded half up
+// is q plus the next quotient bit.
+ALEX_CONFIG_CODE bool ratio_factor(const Wide &numerator, const Wide &den, Factor &out) {
+    LongDivision d;
+    if (wide_is_zero(numerator) || !long_divide(numerator, den, FACTOR_BITS, d))
+        return false;
+    uint32_t floor = d.q;
+    uint32_t mantissa = floor + next_quotient_bit(d);
+    if (mantissa >> FACTOR_BITS) return false;
+    uint8_t shift = 0;
+    while (shift < FACTOR_MAX_SHIFT) {
+        floor = d.q;  // of the numerator times 2**(shift + 1)
+        const uint32_t next_mantissa = floor + next_quotient_bit(d);
+        if (next_mantissa >> FACTOR_BITS) break;
+        mantissa = next_mantissa;
+        ++shift;
+    }
+    out.m = (int16_t)mantissa;
+    out.shift = shift;
+    return true;
+}
+
+// geometry.acceleration_q10: rounded, at least 1, at most ACCEL_LIMIT_Q10.
+ALEX_CONFIG_CODE int32_t acceleration_q10(const Wide &numerator, const Wide &den) {
+    LongDivision d;
+    if (!long_divide(numerator, den, 31, d)) return ACCEL_LIMIT_Q10;
+    const uint32_t floor = d.q;
+    const uint32_t v = floor + next_quotient_bit(d);
+    if (v > (uint32_t)ACCEL_LIMIT_Q10) return ACCEL_LIMIT_Q10;
+    return v < 1 ? 1 : (int32_t)v;
+}
+
+// geometry.py's UM_PER_TICK_RANGE check: low * den <= numerator <= high * den.
+ALEX_CONFIG_CODE bool within_um_per_tick_range(const Wide &numerator, const Wide &den) {
+    Wide low = den, high = den;
+    wide_multiply(low, (uint32_t)UM_PER_TICK_LOW);
+    wide_multiply(high, (uint32_t)UM_PER_TICK_HIGH);
+    return wide_at_least(numerator, low) && wide_at_least(high, numerator);
+}
+
+// Constant times the parameters a mask selects (geometry._product).
+ALEX_CONFIG_CODE Wide ratio_product(uint32_t constant, uint8_t mask, const uint32_t *parameters) {
+    Wide w = wide_of(constant);
+    for (uint8_t bit = 0; bit < PARAMETER_BITS; ++bit, mask >>= 1)
+        if (mask & 1) wide_multiply(w, parameters[bit]);
+    return w;
+}
+
+// geometry.DriveFactors over GEOMETRY_RATIOS: false where it raises
+// ConfigError (SET_PARAMS is NACKed, nothing changes). accel_mm_s2 and
+// turn_accel_deg_s2 are DriveSettings'.
 ALEX_CONFIG_CODE bool compute_factors(const DriveParams &p, int16_t accel_mm_s2,
                                       int16_t turn_accel_deg_s2, DriveFactors &out) {
     if (p.wheel_diameter_um == 0 || p.track_um == 0 || p.ticks_per_rev == 0) return false;
-    const uint32_t ints[N_INTS] = {
+    const uint32_t parameters[PARAMETER_BITS] = {
         p.wheel_diameter_um, p.track_um, p.ticks_per_rev,
         accel_mm_s2 > 0 ? (uint32_t)accel_mm_s2 : 0u,
-        turn_accel_deg_s2 > 0 ? (uint32_t)turn_accel_deg_s2 : 0u,
-        1, 1000, (uint32_t)MDEG_HALF_TURN};
-    SoftDouble reg[R_Y + 1];
-    for (const uint8_t *pc = CONFIGURE_PROGRAM;; pc += 2) {
-        const uint8_t op = ALEX_READ_BYTE(pc), arg = ALEX_READ_BYTE(pc + 1);
-        SoftDouble &r = reg[op & 0x0F];
-        const uint8_t code = (uint8_t)(op >> 4);
-        SoftDouble source;  // the argument of LOAD, MUL and DIV
-        if (code == OP_LOAD || code == OP_MUL || code == OP_DIV) {
-            if ((arg & 0xF0) == S_REG) source = reg[arg & 0x0F];
-            else if ((arg & 0xF0) == S_INT) sd_set_u32(source, ints[arg & 0x0F]);
-            else sd_set_bits(source, (arg & 0x0F) == C_PI ? PI_BITS
-                                     : (arg & 0x0F) == C_DEG_PER_RAD ? DEG_PER_RAD_BITS : PERIOD_S_BITS);
+        turn_accel_deg_s2 > 0 ? (uint32_t)turn_accel_deg_s2 : 0u};
+    for (uint8_t i = 0; i < N_RATIOS; ++i) {
+        const GeometryRatio *ratio = &GEOMETRY_RATIOS[i];
+        const Wide numerator = ratio_product(ALEX_READ_DWORD(&ratio->numerator),
+                                             ALEX_READ_BYTE(&ratio->numerator_parameters),
+                                             parameters);
+        const Wide den = ratio_product(ALEX_READ_DWORD(&ratio->denominator),
+                                       ALEX_READ_BYTE(&ratio->denominator_parameters), parameters);
+        const uint8_t kind = ALEX_READ_BYTE(&ratio->kind);
+        if (kind == KIND_ACCEL) {
+            out.accel_q10[i - N_FACTORS] = acceleration_q10(numerator, den);
+            continue;
         }
-        switch (code) {
-        case OP_END:
-            return true;
-        case OP_LOAD:
-            r = source;
-            break;
-        case OP_MUL:
-            sd_mul(r, source);
-            break;
-        case OP_DIV:
-            sd_div(r, source);
-            break;
-        case OP_SCALE2:
-            sd_scale2(r, (int8_t)arg);
-            break;
-        case OP_KINEMATICS:  // kinematics._factor_mantissa_shift: 0 < x < 2**15, mantissa >= 64
-            if (sd_is_zero(r) || sd_compare_u32(r, (uint32_t)KINEMATICS_MANTISSA_LIMIT) >= 0
-                    || !factor_of(r, out.factor[arg]) || out.factor[arg].m < KINEMATICS_MIN_MANTISSA)
-                return false;
-            break;
-        case OP_FACTOR:  // mantissa_shift(x, 15, 15): ValueError -> ConfigError
-            if (!factor_of(r, out.factor[arg])) return false;
-            break;
-        case OP_UM_RANGE:
-            if (sd_compare_u32(r, (uint32_t)UM_PER_TICK_LOW) < 0
-                    || sd_compare_u32(r, (uint32_t)UM_PER_TICK_HIGH) > 0)
-                return false;
-            break;
-        case OP_ACCEL: {
-            const int32_t v = sd_round_even(r);
-            out.accel_q10[arg] = v > 1 ? v : 1;
-            break;
-        }
-        }
+        if (kind == KIND_UM_PER_TICK && !within_um_per_tick_range(numerator, den)) return false;
+        Factor &f = out.factor[i];
+        if (!ratio_factor(numerator, den, f)) return false;
+        if (kind == KIND_DISTANCE && f.m < MIN_KINEMATICS_MANTISSA) return false;
     }
+    return true;
 }
 
 }  // namespace alex_uno

@@ -6,7 +6,7 @@
 // Timed with Timer1 at clk/1 and its wraps (cycles.h), the empty measurement's
 // cost subtracted:
 //   "T cycles"   one DriveBrain::tick
-//   "C cycles"   one DriveBrain::configure (the SET_PARAMS path, soft doubles)
+//   "C cycles"   one DriveBrain::configure (the SET_PARAMS path, the geometry's long divisions)
 //   "G cycles"   one DriveBrain::set_gains
 // and "H hash" of every tick's outputs (state, PWMs, x_mm, y_mm, heading_mdeg).
 #include <avr/io.h>
