@@ -15,6 +15,13 @@ output set that fires, the value it takes (its strongest rule's, as
 shared/fuzzy/uniform.py aggregates) and the value that gives its overlap with
 the set before it: no comparisons at run time.
 
+A plan depends only on the 4 rules' sets relative to the lowest of them (the
+cell's pattern) and on the triangle, so the table holds each pattern's 8
+plans once, with sets counted from that lowest one, and a byte per (cell,
+output) names the pattern and the lowest set (the seed's 108 (cell, output)
+pairs have 28 patterns: 1,004 B where a plan per (cell, triangle, output)
+took 3,456 B).
+
     python tools/gen_firmware_fuzzy_uno.py          # rewrite the header
     python tools/gen_firmware_fuzzy_uno.py --check  # exit 1 if it is stale
 """
@@ -41,6 +48,8 @@ FORMATS_HEADER = SOURCE_DIR / "pid_uno_formats.h"
 # int16, which needs (N - 1) * 4096 < 2**15.
 C_MAX_SETS = 8
 END_OF_PLAN = 0x01
+# A cell's code byte: the pattern in 5 bits, its lowest set in 3.
+MAX_PATTERNS = 32
 
 
 def strengths(a, b):
@@ -131,26 +140,69 @@ def plans(centroid):
                 rank = ranks[code]
                 per_output = []
                 for j in range(len(centroid.output_sets)):
-                    best = {}
-                    for r, cell in enumerate(cells):
-                        k = centroid.consequents[j][cell]
-                        if k not in best or rank[r] < rank[best[k]]:
-                            best[k] = r
-                    entries = []
-                    previous = None
-                    previous_k = None
-                    for k in sorted(best):
-                        r = best[k]
-                        weaker = r if previous is None or rank[r] >= rank[previous] else previous
-                        neighbour = 1 if previous_k is not None and k == previous_k + 1 else 0
-                        entries.append((k << 5) | (value_index[code][r] << 3)
-                                       | (value_index[code][weaker] << 1) | neighbour)
-                        previous = r
-                        previous_k = k
-                    per_output.append(entries + [END_OF_PLAN] * (4 - len(entries)))
+                    ks = [centroid.consequents[j][cell] for cell in cells]
+                    per_output.append(plan_of(ks, rank, value_index[code]))
                 per_region.append(per_output)
             rows.append(per_region)
     return rows
+
+
+def plan_of(ks, rank, value_index):
+    """The plan of one output in one region: ks are the 4 rules' sets."""
+    best = {}
+    for r, k in enumerate(ks):
+        if k not in best or rank[r] < rank[best[k]]:
+            best[k] = r
+    entries = []
+    previous = None
+    previous_k = None
+    for k in sorted(best):
+        r = best[k]
+        weaker = r if previous is None or rank[r] >= rank[previous] else previous
+        neighbour = 1 if previous_k is not None and k == previous_k + 1 else 0
+        entries.append((k << 5) | (value_index[r] << 3) | (value_index[weaker] << 1) | neighbour)
+        previous = r
+        previous_k = k
+    return entries + [END_OF_PLAN] * (4 - len(entries))
+
+
+def compact_plans(centroid):
+    """(patterns, cell_codes): patterns[p][region] are the 8 plans of a pattern,
+    its sets counted from the lowest of its 4 rules'; cell_codes[cell][output]
+    is (p << 3) | lowest. Adding lowest << 5 to an entry (never to
+    END_OF_PLAN) gives PLAN's entry: plans() is checked against this."""
+    ranks = strength_ranks()
+    value_index = value_of_rule()
+    n_e, n_ec = centroid.input_sets
+    patterns = []
+    index = {}
+    cell_codes = []
+    for i in range(n_e - 1):
+        for m in range(n_ec - 1):
+            cells = [i * n_ec + m, i * n_ec + m + 1, (i + 1) * n_ec + m, (i + 1) * n_ec + m + 1]
+            codes = []
+            for j in range(len(centroid.output_sets)):
+                ks = [centroid.consequents[j][cell] for cell in cells]
+                low = min(ks)
+                relative = tuple(k - low for k in ks)
+                if relative not in index:
+                    index[relative] = len(patterns)
+                    patterns.append([plan_of(relative, ranks[code], value_index[code])
+                                     for code in range(8)])
+                codes.append((index[relative] << 3) | low)
+            cell_codes.append(codes)
+    if len(patterns) > MAX_PATTERNS:
+        raise SystemExit("the C port holds at most %d rule patterns per cell, this system has %d"
+                         % (MAX_PATTERNS, len(patterns)))
+    # the compact form gives every plan of the full table
+    full = plans(centroid)
+    for cell, codes in enumerate(cell_codes):
+        for j, code in enumerate(codes):
+            for region in range(8):
+                plan = [e if e == END_OF_PLAN else e + ((code & 7) << 5)
+                        for e in patterns[code >> 3][region]]
+                assert plan == full[cell][region][j], (cell, j, region)
+    return patterns, cell_codes
 
 
 def fuzzy_formats(system, centroid):
@@ -242,17 +294,23 @@ def render():
         lines.append("    " + ", ".join(str(v) for v in RECIP_Q28[start:start + 10]) + ",")
     lines.append("};")
     lines.append("")
-    rows = plans(centroid)
-    lines.append("// PLAN[cell][triangle][output][entry], cell = i * (N_EC - 1) + m;")
-    lines.append("// entry = (k << 5) | (v << 3) | (o << 1) | n, 0x01 ends a plan")
-    lines.append("static const uint8_t PLAN[%d][8][%d][4] ALEX_PROGMEM = {"
-                 % (len(rows), len(centroid.output_sets)))
-    for row in rows:
-        lines.append("    {")
-        for per_output in row:
-            lines.append("        {" + ", ".join("{" + ", ".join("0x%02x" % e for e in entries)
-                                                 + "}" for entries in per_output) + "},")
-        lines.append("    },")
+    patterns, cell_codes = compact_plans(centroid)
+    lines.append("// PATTERN_PLANS[pattern][triangle][entry]: a plan's entries (k << 5) | (v << 3)")
+    lines.append("// | (o << 1) | n with k counted from the pattern's lowest set; 0x01 ends a plan")
+    lines.append("static const uint8_t PATTERN_PLANS[%d][8][4] ALEX_PROGMEM = {" % len(patterns))
+    for number, per_region in enumerate(patterns):
+        halves = [", ".join("{" + ", ".join("0x%02x" % e for e in entries) + "}"
+                            for entries in per_region[start:start + 4]) for start in (0, 4)]
+        lines.append("    {" + halves[0] + ",  // %d" % number)
+        lines.append("     " + halves[1] + "},")
+    lines.append("};")
+    lines.append("")
+    lines.append("// CELL_PLANS[cell][output] = (pattern << 3) | lowest set, cell = i * (N_EC - 1) + m")
+    lines.append("static const uint8_t CELL_PLANS[%d][%d] ALEX_PROGMEM = {"
+                 % (len(cell_codes), len(centroid.output_sets)))
+    for start in range(0, len(cell_codes), 6):
+        lines.append("    " + " ".join("{" + ", ".join("0x%02x" % c for c in codes) + "},"
+                                       for codes in cell_codes[start:start + 6]))
     lines.append("};")
     lines.append("")
     lines.extend(fuzzy_formats(system, centroid))

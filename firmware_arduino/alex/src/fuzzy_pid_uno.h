@@ -89,15 +89,18 @@ ALEX_INLINE uint8_t set_of(uint8_t entry) {
 // sum (2k - 1 - last) * overlap = 2 K - last * area + sum overlap (+ the end
 // sets' tips), with K = sum k * (part - overlap): one 16-bit multiply an entry,
 // since 0 <= part - overlap <= 8192 and k <= 7.
-ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
+// The plan's sets count from the cell's lowest one: low5 (lowest << 5) added to
+// an entry gives its set.
+ALEX_INLINE int16_t centroid(const uint8_t *plan, uint8_t low5, const CellTerms &t) {
     const uint8_t last = N_OUT_SETS - 1;
     uint16_t area = 0;
     uint16_t overlaps = 0;
     int16_t tips = 0;
     uint32_t k_sum = 0;
     for (uint8_t e = 0; e < 4; ++e) {
-        const uint8_t entry = ALEX_READ_BYTE(plan + e);
+        uint8_t entry = ALEX_READ_BYTE(plan + e);
         if (entry == END_OF_PLAN) break;
+        entry = (uint8_t)(entry + low5);
         const uint8_t k = set_of(entry);
         const RuleTerms &q = rule_at(t, entry & 0x18u);
         uint16_t part = q.half;
@@ -164,7 +167,8 @@ static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t
     const uint8_t below = a < b;
     const uint8_t left = a + b < 4096u;
     const uint8_t third = below == left ? (uint8_t)(b < 2048u) : (uint8_t)(a < 2048u);
-    const uint8_t *plan = &PLAN[i * (N_EC - 1) + m][(below << 2) | (left << 1) | third][0][0];
+    const uint8_t triangle4 = (uint8_t)(((below << 2) | (left << 1) | third) << 2);
+    const uint8_t *codes = CELL_PLANS[i * (N_EC - 1) + m];
     // One copy of the centroid for the 3 outputs: the empty asm hides the
     // count from the optimiser, which would otherwise lay the centroid out
     // three times over (measured: 3.8 KB more flash for ~20 cycles less).
@@ -172,7 +176,12 @@ static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t
 #ifdef __AVR__
     __asm__("" : "+r"(outputs));
 #endif
-    for (uint8_t o = 0; o < outputs; ++o, plan += 4) offsets[o] = centroid(plan, t);
+    for (uint8_t o = 0; o < outputs; ++o) {
+        // the cell's code for output o: its pattern's plans (32 bytes each) and lowest set
+        const uint8_t code = ALEX_READ_BYTE(codes + o);
+        const uint8_t *plan = &PATTERN_PLANS[0][0][0] + ((uint16_t)(code & 0xF8u) << 2) + triangle4;
+        offsets[o] = centroid(plan, (uint8_t)(code << 5), t);
+    }
 }
 
 // The same for any positions, clamped first (UniformCentroid.evaluate_q12).
