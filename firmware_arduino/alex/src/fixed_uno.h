@@ -8,6 +8,13 @@
 #include "pid_uno_formats.h"
 
 #define ALEX_INLINE static inline __attribute__((always_inline))
+// The control step's functions, one copy each, compiled for speed whatever the
+// build's flags (the sketch is built -Os, where the fuzzy-PID update misses
+// issue 8's cycle budget); the ALEX_INLINE helpers they call are compiled with
+// them. Measured: docs/benchmarks.md, "The Uno's fuzzy-PID path".
+#define ALEX_HOT static __attribute__((noinline, optimize("O3", "no-tree-pre", "no-reorder-blocks")))
+// Configuration-time functions: small rather than fast, one copy.
+#define ALEX_CONFIG_TIME static __attribute__((noinline, unused, optimize("Os")))
 
 namespace alex_uno {
 
@@ -122,9 +129,11 @@ ALEX_INLINE int16_t sat_error(int32_t v) {
     return v < 0 ? (int16_t)-ERROR_LIMIT : ERROR_LIMIT;
 }
 
-ALEX_INLINE int32_t mul_shift(int16_t value, int16_t mantissa, uint8_t shift) {
-    const int32_t product = mul16s(value, mantissa);
-    return shift == 0 ? product : shr_round(product, shift);
+// shr_round for configuration time: any shift (>= 1), plain C shifts, small.
+ALEX_CONFIG_TIME int32_t shr_round_small(int32_t value, uint8_t shift) {
+    const uint32_t half = (uint32_t)1 << (shift - 1);
+    if (value < 0) return -(int32_t)((half - (uint32_t)value) >> shift);
+    return (int32_t)(((uint32_t)value + half) >> shift);
 }
 
 // mantissa * signal / 2**shift in Q16, saturated; a negative shift is a left
@@ -149,6 +158,16 @@ ALEX_INLINE int32_t scaled_term_q16(int16_t mantissa, int16_t signal, int8_t shi
     const int16_t high_limit = (int16_t)((pre_limit >> 16) - 1);
     const int16_t high = (int16_t)((uint32_t)product >> 16);
     if (high >= -high_limit && high <= high_limit) return product * ((int32_t)1 << left);
+    return sat32(product, -pre_limit, pre_limit) * ((int32_t)1 << left);
+}
+
+// scaled_term_q16 for configuration time (the same integers): small rather than fast.
+ALEX_CONFIG_TIME int32_t scaled_term_q16_small(int16_t mantissa, int16_t signal, int8_t shift) {
+    const int32_t product = (int32_t)mantissa * signal;
+    if (shift > 0) return sat32(shr_round_small(product, (uint8_t)shift), -TERM_LIMIT_Q16, TERM_LIMIT_Q16);
+    if (shift == 0) return sat32(product, -TERM_LIMIT_Q16, TERM_LIMIT_Q16);
+    const uint8_t left = (uint8_t)(-shift);
+    const int32_t pre_limit = TERM_LIMIT_Q16 >> left;
     return sat32(product, -pre_limit, pre_limit) * ((int32_t)1 << left);
 }
 

@@ -14,8 +14,6 @@
 #include "fuzzy_pid_uno_tables.h"
 
 #define END_OF_PLAN 0x01u
-// Configuration-time functions: small rather than fast, one copy.
-#define ALEX_CONFIG_TIME static __attribute__((noinline, unused, optimize("Os")))
 
 namespace alex_uno {
 
@@ -82,6 +80,17 @@ ALEX_INLINE uint8_t set_of(uint8_t entry) {
 #endif
 }
 
+// An end set's tip: its moment about its own peak, w/2 - w^2/2 + w^3/6, times 2
+// half-steps. Not inlined: the centroid's entries are laid out 4 times over, and
+// an update meets an end set less than once on average (the golden vectors: 0.85).
+ALEX_HOT int16_t end_tip(const RuleTerms &q) {
+    const uint16_t w = q.s;
+    const uint16_t square = q.square;
+    const uint16_t cube = mul_q12(square, w);
+    const int16_t third = (int16_t)((mul16u(cube, 21846u) + 32768u) >> 16);
+    return (int16_t)(2 * ((int16_t)w - (int16_t)square + third));
+}
+
 // One output: the plan's entries (set k, the rule giving its strength, the rule
 // giving its overlap with the entry before), then the closed form. A set whose
 // rule has strength 0 adds 0 to every sum, as shared/ skips it.
@@ -105,16 +114,7 @@ ALEX_INLINE int16_t centroid(const uint8_t *plan, uint8_t low5, const CellTerms 
         const RuleTerms &q = rule_at(t, entry & 0x18u);
         uint16_t part = q.half;
         if (k == 0 || k == last) {
-            const uint16_t w = q.s;
-            const uint16_t square = q.square;
-            uint16_t cube = mul_q12(square, w);
-#ifdef __AVR__
-            // An empty asm that pins cube to registers. Measured: without it avr-gcc
-            // 5.4 allocates the loop worse, and the median update is ~90 cycles slower.
-            __asm__("" : "+r"(cube));
-#endif
-            const int16_t third = (int16_t)((mul16u(cube, 21846u) + 32768u) >> 16);
-            const int16_t tip = (int16_t)(2 * ((int16_t)w - (int16_t)square + third));
+            const int16_t tip = end_tip(q);
             tips += k == 0 ? tip : (int16_t)-tip;
         } else {
             part <<= 1;
@@ -133,7 +133,7 @@ ALEX_INLINE int16_t centroid(const uint8_t *plan, uint8_t low5, const CellTerms 
 
 // The closed-form centroids of all outputs at positions ye, yec (Q12 steps,
 // already within [0, (N - 1) * 4096]).
-static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t yec, int16_t *offsets) {
+ALEX_HOT void offsets_from_positions(int16_t ye, int16_t yec, int16_t *offsets) {
     uint8_t i = (uint8_t)(ye >> 12);
     uint16_t a = (uint16_t)ye & 4095u;
     if (i == N_E - 1) { i -= 1; a = 4096u; }
@@ -210,21 +210,29 @@ ALEX_INLINE int16_t input_position(int16_t value, int16_t limit, int16_t mantiss
     return (int16_t)(y < 0 ? 0 : (y > top_q16 ? top_q16 : y));
 }
 
-// The gains the next step runs with: tuned by the offsets, or the base.
-ALEX_INLINE void fuzzy_pid_retune(FuzzyPidUno &s) {
-    int16_t *gains = s.pid.gains;
-    if (!s.fuzzy) {
-        gains[0] = s.base[0];
-        gains[1] = s.base[1];
-        gains[2] = s.base[2];
-        return;
+// Which output tunes gain g (0 kp, 1 ki, 2 kd): g itself in the seed's order.
+ALEX_INLINE uint8_t output_of_gain(uint8_t g) {
+    if (OUT_KP == 0 && OUT_KI == 1 && OUT_KD == 2) return g;
+    return g == 0 ? OUT_KP : (g == 1 ? OUT_KI : OUT_KD);
+}
+
+// The gains the next step runs with, tuned by the offsets (the fuzzy layer on).
+ALEX_INLINE void fuzzy_pid_retune_step(FuzzyPidUno &s) {
+    for (uint8_t g = 0; g < 3; ++g)
+        s.pid.gains[g] = sat16(s.base[g] + shr_round(mul16s(s.offsets[output_of_gain(g)],
+                                                            s.slope[g]), SLOPE_FRACTION_BITS),
+                               s.min[g], s.max[g]);
+}
+
+// The same at configuration time, small: tuned by the offsets, or the base.
+ALEX_CONFIG_TIME void fuzzy_pid_retune(FuzzyPidUno &s) {
+    for (uint8_t g = 0; g < 3; ++g) {
+        int16_t gain = s.base[g];
+        if (s.fuzzy)
+            gain = sat16(gain + shr_round_small((int32_t)s.offsets[output_of_gain(g)] * s.slope[g],
+                                                SLOPE_FRACTION_BITS), s.min[g], s.max[g]);
+        s.pid.gains[g] = gain;
     }
-    gains[0] = sat16(s.base[0] + shr_round(mul16s(s.offsets[OUT_KP], s.slope[0]),
-                                           SLOPE_FRACTION_BITS), s.min[0], s.max[0]);
-    gains[1] = sat16(s.base[1] + shr_round(mul16s(s.offsets[OUT_KI], s.slope[1]),
-                                           SLOPE_FRACTION_BITS), s.min[1], s.max[1]);
-    gains[2] = sat16(s.base[2] + shr_round(mul16s(s.offsets[OUT_KD], s.slope[2]),
-                                           SLOPE_FRACTION_BITS), s.min[2], s.max[2]);
 }
 
 ALEX_CONFIG_TIME void fuzzy_pid_reset(FuzzyPidUno &s, int32_t measurement) {
@@ -256,7 +264,7 @@ ALEX_INLINE int32_t gain_max_q16(uint8_t g) {
 
 // mantissa_from_q16: a Q16.16 value at `bits` fraction bits.
 ALEX_INLINE int32_t q16_to_format(int32_t value_q16, uint8_t bits) {
-    return bits == 16 ? value_q16 : shr_round(value_q16, (uint8_t)(16 - bits));
+    return bits == 16 ? value_q16 : shr_round_small(value_q16, (uint8_t)(16 - bits));
 }
 
 // The wire's values (SET_GAINS: Q16.16 per control tick). Returns false, and
@@ -278,7 +286,7 @@ ALEX_CONFIG_TIME bool fuzzy_pid_configure_q16(FuzzyPidUno &s, const int32_t *gai
         const int32_t k_q16 = k == 0 ? ke_q16 : kec_q16;
         const int16_t zero = k == 0 ? ZERO_E_Q12 : ZERO_EC_Q12;
         const int16_t top = k == 0 ? (N_E - 1) * 4096 : (N_EC - 1) * 4096;
-        const int16_t mantissa = (int16_t)shr_round(k_q16, 16 - 12 + INPUT_FRACTION_BITS);
+        const int16_t mantissa = (int16_t)shr_round_small(k_q16, 16 - 12 + INPUT_FRACTION_BITS);
         const int32_t reach = zero > top - zero ? zero : top - zero;
         // a 32-bit division, at configuration only
         const int32_t limit = ((reach + 1) / mantissa) + 1;
@@ -330,8 +338,7 @@ ALEX_CONFIG_TIME void fuzzy_pid_set_auto(FuzzyPidUno &s, int32_t setpoint, int32
 
 // One step: setpoint and measurement in ticks, the PWM out.
 // Not inlined: the brain calls it for each wheel, and one copy keeps the flash small.
-static __attribute__((noinline)) int16_t fuzzy_pid_update(FuzzyPidUno &s, int32_t setpoint,
-                                                         int32_t measurement) {
+ALEX_HOT int16_t fuzzy_pid_update(FuzzyPidUno &s, int32_t setpoint, int32_t measurement) {
     const int16_t error = pid_uno_measure(s.pid, setpoint, measurement);
     const int16_t last_error = s.last_error;
     const uint8_t started = s.started;
@@ -347,7 +354,7 @@ static __attribute__((noinline)) int16_t fuzzy_pid_update(FuzzyPidUno &s, int32_
         const int16_t yec = input_position(change, s.input_limit[1], s.input_m[1],
                                            ZERO_EC_Q12, (N_EC - 1) * 4096);
         offsets_from_positions(ye, yec, s.offsets);
-        fuzzy_pid_retune(s);
+        fuzzy_pid_retune_step(s);
     }
     return pid_uno_step(s.pid);
 }

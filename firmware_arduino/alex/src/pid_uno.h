@@ -52,8 +52,8 @@ static inline void pid_uno_set_gains(PidUno &s, int16_t kp, int16_t ki, int16_t 
     if (bumpless && s.auto_mode) {
         const int32_t imin = s.integral_min_q16;
         const int32_t imax = s.integral_max_q16;
-        const int32_t new_p = scaled_term_q16(s.gains[0], s.error, TERM_SHIFT_KP);
-        const int32_t new_d = -scaled_term_q16(s.gains[2], s.delta, TERM_SHIFT_KD);
+        const int32_t new_p = scaled_term_q16_small(s.gains[0], s.error, TERM_SHIFT_KP);
+        const int32_t new_d = -scaled_term_q16_small(s.gains[2], s.delta, TERM_SHIFT_KD);
         const int32_t integral = sat32(s.integral_q16 + (s.p_q16 - new_p), imin, imax);
         s.integral_q16 = sat32(integral + (s.d_q16 - new_d), imin, imax);
         s.p_q16 = new_p;
@@ -74,7 +74,7 @@ static inline void pid_uno_set_auto(PidUno &s, int32_t setpoint, int32_t measure
     s.last_measurement = measurement;
     s.delta = 0;
     s.d_q16 = 0;
-    s.p_q16 = scaled_term_q16(s.gains[0], s.error, TERM_SHIFT_KP);
+    s.p_q16 = scaled_term_q16_small(s.gains[0], s.error, TERM_SHIFT_KP);
     s.integral_q16 = sat32(((int32_t)s.output * TERM_ONE) - s.p_q16, s.integral_min_q16,
                            s.integral_max_q16);
     s.auto_mode = 1;
