@@ -129,11 +129,17 @@ ALEX_INLINE int16_t sat_error(int32_t v) {
     return v < 0 ? (int16_t)-ERROR_LIMIT : ERROR_LIMIT;
 }
 
-// shr_round for configuration time: any shift (>= 1), plain C shifts, small.
+// shr_round for configuration time: any shift (>= 1), small; a whole byte
+// first, so that a variable shift loops at most 7 times.
+ALEX_CONFIG_TIME uint32_t lsr_small(uint32_t t, uint8_t shift) {
+    if (shift >= 8) { t >>= 8; shift = (uint8_t)(shift - 8); }
+    if (shift >= 8) { t >>= 8; shift = (uint8_t)(shift - 8); }
+    return t >> shift;
+}
 ALEX_CONFIG_TIME int32_t shr_round_small(int32_t value, uint8_t shift) {
     const uint32_t half = (uint32_t)1 << (shift - 1);
-    if (value < 0) return -(int32_t)((half - (uint32_t)value) >> shift);
-    return (int32_t)(((uint32_t)value + half) >> shift);
+    if (value < 0) return -(int32_t)lsr_small(half - (uint32_t)value, shift);
+    return (int32_t)lsr_small((uint32_t)value + half, shift);
 }
 
 // mantissa * signal / 2**shift in Q16, saturated; a negative shift is a left

@@ -224,13 +224,13 @@ ALEX_INLINE void fuzzy_pid_retune_step(FuzzyPidUno &s) {
                                s.min[g], s.max[g]);
 }
 
-// The same at configuration time, small: tuned by the offsets, or the base.
+// The same at configuration time, a loop: tuned by the offsets, or the base.
 ALEX_CONFIG_TIME void fuzzy_pid_retune(FuzzyPidUno &s) {
     for (uint8_t g = 0; g < 3; ++g) {
         int16_t gain = s.base[g];
         if (s.fuzzy)
-            gain = sat16(gain + shr_round_small((int32_t)s.offsets[output_of_gain(g)] * s.slope[g],
-                                                SLOPE_FRACTION_BITS), s.min[g], s.max[g]);
+            gain = sat16(gain + shr_round(mul16s(s.offsets[output_of_gain(g)], s.slope[g]),
+                                          SLOPE_FRACTION_BITS), s.min[g], s.max[g]);
         s.pid.gains[g] = gain;
     }
 }
@@ -264,7 +264,7 @@ ALEX_INLINE int32_t gain_max_q16(uint8_t g) {
 
 // mantissa_from_q16: a Q16.16 value at `bits` fraction bits.
 ALEX_INLINE int32_t q16_to_format(int32_t value_q16, uint8_t bits) {
-    return bits == 16 ? value_q16 : shr_round_small(value_q16, (uint8_t)(16 - bits));
+    return bits == 16 ? value_q16 : shr_round(value_q16, (uint8_t)(16 - bits));
 }
 
 // The wire's values (SET_GAINS: Q16.16 per control tick). Returns false, and
@@ -286,7 +286,7 @@ ALEX_CONFIG_TIME bool fuzzy_pid_configure_q16(FuzzyPidUno &s, const int32_t *gai
         const int32_t k_q16 = k == 0 ? ke_q16 : kec_q16;
         const int16_t zero = k == 0 ? ZERO_E_Q12 : ZERO_EC_Q12;
         const int16_t top = k == 0 ? (N_E - 1) * 4096 : (N_EC - 1) * 4096;
-        const int16_t mantissa = (int16_t)shr_round_small(k_q16, 16 - 12 + INPUT_FRACTION_BITS);
+        const int16_t mantissa = (int16_t)shr_round(k_q16, 16 - 12 + INPUT_FRACTION_BITS);
         const int32_t reach = zero > top - zero ? zero : top - zero;
         // a 32-bit division, at configuration only
         const int32_t limit = ((reach + 1) / mantissa) + 1;
