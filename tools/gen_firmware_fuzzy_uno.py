@@ -305,7 +305,8 @@ def render():
         lines.append("     " + halves[1] + "},")
     lines.append("};")
     lines.append("")
-    lines.append("// CELL_PLANS[cell][output] = (pattern << 3) | lowest set, cell = i * (N_EC - 1) + m")
+    lines.append("// CELL_PLANS[cell][output] = (pattern << 3) | lowest set,")
+    lines.append("// cell = i * (N_EC - 1) + m")
     lines.append("static const uint8_t CELL_PLANS[%d][%d] ALEX_PROGMEM = {"
                  % (len(cell_codes), len(centroid.output_sets)))
     for start in range(0, len(cell_codes), 6):

@@ -12,7 +12,8 @@
 // build's flags (the sketch is built -Os, where the fuzzy-PID update misses
 // issue 8's cycle budget); the ALEX_INLINE helpers they call are compiled with
 // them. Measured: docs/benchmarks.md, "The Uno's fuzzy-PID path".
-#define ALEX_HOT static __attribute__((noinline, optimize("O3", "no-tree-pre", "no-reorder-blocks")))
+#define ALEX_HOT \
+    static __attribute__((noinline, optimize("O3", "no-tree-pre", "no-reorder-blocks")))
 // Configuration-time functions: small rather than fast, one copy.
 #define ALEX_CONFIG_TIME static __attribute__((noinline, unused, optimize("Os")))
 
@@ -170,7 +171,8 @@ ALEX_INLINE int32_t scaled_term_q16(int16_t mantissa, int16_t signal, int8_t shi
 // scaled_term_q16 for configuration time (the same integers): small rather than fast.
 ALEX_CONFIG_TIME int32_t scaled_term_q16_small(int16_t mantissa, int16_t signal, int8_t shift) {
     const int32_t product = (int32_t)mantissa * signal;
-    if (shift > 0) return sat32(shr_round_small(product, (uint8_t)shift), -TERM_LIMIT_Q16, TERM_LIMIT_Q16);
+    if (shift > 0)
+        return sat32(shr_round_small(product, (uint8_t)shift), -TERM_LIMIT_Q16, TERM_LIMIT_Q16);
     if (shift == 0) return sat32(product, -TERM_LIMIT_Q16, TERM_LIMIT_Q16);
     const uint8_t left = (uint8_t)(-shift);
     const int32_t pre_limit = TERM_LIMIT_Q16 >> left;
