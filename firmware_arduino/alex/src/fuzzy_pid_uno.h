@@ -14,8 +14,6 @@
 #include "fuzzy_pid_uno_tables.h"
 
 #define END_OF_PLAN 0x01u
-// Configuration-time functions: small rather than fast, one copy.
-#define ALEX_CONFIG_TIME static __attribute__((noinline, unused, optimize("Os")))
 
 namespace alex_uno {
 
@@ -82,6 +80,17 @@ ALEX_INLINE uint8_t set_of(uint8_t entry) {
 #endif
 }
 
+// An end set's tip: its moment about its own peak, w/2 - w^2/2 + w^3/6, times 2
+// half-steps. Not inlined: the centroid's entries are laid out 4 times over, and
+// an update meets an end set less than once on average (the golden vectors: 0.85).
+ALEX_HOT int16_t end_tip(const RuleTerms &q) {
+    const uint16_t w = q.s;
+    const uint16_t square = q.square;
+    const uint16_t cube = mul_q12(square, w);
+    const int16_t third = (int16_t)((mul16u(cube, 21846u) + 32768u) >> 16);
+    return (int16_t)(2 * ((int16_t)w - (int16_t)square + third));
+}
+
 // One output: the plan's entries (set k, the rule giving its strength, the rule
 // giving its overlap with the entry before), then the closed form. A set whose
 // rule has strength 0 adds 0 to every sum, as shared/ skips it.
@@ -89,29 +98,23 @@ ALEX_INLINE uint8_t set_of(uint8_t entry) {
 // sum (2k - 1 - last) * overlap = 2 K - last * area + sum overlap (+ the end
 // sets' tips), with K = sum k * (part - overlap): one 16-bit multiply an entry,
 // since 0 <= part - overlap <= 8192 and k <= 7.
-ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
+// The plan's sets count from the cell's lowest one: low5 (lowest << 5) added to
+// an entry gives its set.
+ALEX_INLINE int16_t centroid(const uint8_t *plan, uint8_t low5, const CellTerms &t) {
     const uint8_t last = N_OUT_SETS - 1;
     uint16_t area = 0;
     uint16_t overlaps = 0;
     int16_t tips = 0;
     uint32_t k_sum = 0;
     for (uint8_t e = 0; e < 4; ++e) {
-        const uint8_t entry = ALEX_READ_BYTE(plan + e);
+        uint8_t entry = ALEX_READ_BYTE(plan + e);
         if (entry == END_OF_PLAN) break;
+        entry = (uint8_t)(entry + low5);
         const uint8_t k = set_of(entry);
         const RuleTerms &q = rule_at(t, entry & 0x18u);
         uint16_t part = q.half;
         if (k == 0 || k == last) {
-            const uint16_t w = q.s;
-            const uint16_t square = q.square;
-            uint16_t cube = mul_q12(square, w);
-#ifdef __AVR__
-            // An empty asm that pins cube to registers. Measured: without it avr-gcc
-            // 5.4 allocates the loop worse, and the median update is ~90 cycles slower.
-            __asm__("" : "+r"(cube));
-#endif
-            const int16_t third = (int16_t)((mul16u(cube, 21846u) + 32768u) >> 16);
-            const int16_t tip = (int16_t)(2 * ((int16_t)w - (int16_t)square + third));
+            const int16_t tip = end_tip(q);
             tips += k == 0 ? tip : (int16_t)-tip;
         } else {
             part <<= 1;
@@ -130,7 +133,7 @@ ALEX_INLINE int16_t centroid(const uint8_t *plan, const CellTerms &t) {
 
 // The closed-form centroids of all outputs at positions ye, yec (Q12 steps,
 // already within [0, (N - 1) * 4096]).
-static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t yec, int16_t *offsets) {
+ALEX_HOT void offsets_from_positions(int16_t ye, int16_t yec, int16_t *offsets) {
     uint8_t i = (uint8_t)(ye >> 12);
     uint16_t a = (uint16_t)ye & 4095u;
     if (i == N_E - 1) { i -= 1; a = 4096u; }
@@ -164,7 +167,8 @@ static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t
     const uint8_t below = a < b;
     const uint8_t left = a + b < 4096u;
     const uint8_t third = below == left ? (uint8_t)(b < 2048u) : (uint8_t)(a < 2048u);
-    const uint8_t *plan = &PLAN[i * (N_EC - 1) + m][(below << 2) | (left << 1) | third][0][0];
+    const uint8_t triangle4 = (uint8_t)(((below << 2) | (left << 1) | third) << 2);
+    const uint8_t *codes = CELL_PLANS[i * (N_EC - 1) + m];
     // One copy of the centroid for the 3 outputs: the empty asm hides the
     // count from the optimiser, which would otherwise lay the centroid out
     // three times over (measured: 3.8 KB more flash for ~20 cycles less).
@@ -172,7 +176,12 @@ static __attribute__((noinline)) void offsets_from_positions(int16_t ye, int16_t
 #ifdef __AVR__
     __asm__("" : "+r"(outputs));
 #endif
-    for (uint8_t o = 0; o < outputs; ++o, plan += 4) offsets[o] = centroid(plan, t);
+    for (uint8_t o = 0; o < outputs; ++o) {
+        // the cell's code for output o: its pattern's plans (32 bytes each) and lowest set
+        const uint8_t code = ALEX_READ_BYTE(codes + o);
+        const uint8_t *plan = &PATTERN_PLANS[0][0][0] + ((uint16_t)(code & 0xF8u) << 2) + triangle4;
+        offsets[o] = centroid(plan, (uint8_t)(code << 5), t);
+    }
 }
 
 // The same for any positions, clamped first (UniformCentroid.evaluate_q12).
@@ -201,21 +210,29 @@ ALEX_INLINE int16_t input_position(int16_t value, int16_t limit, int16_t mantiss
     return (int16_t)(y < 0 ? 0 : (y > top_q16 ? top_q16 : y));
 }
 
-// The gains the next step runs with: tuned by the offsets, or the base.
-ALEX_INLINE void fuzzy_pid_retune(FuzzyPidUno &s) {
-    int16_t *gains = s.pid.gains;
-    if (!s.fuzzy) {
-        gains[0] = s.base[0];
-        gains[1] = s.base[1];
-        gains[2] = s.base[2];
-        return;
+// Which output tunes gain g (0 kp, 1 ki, 2 kd): g itself in the seed's order.
+ALEX_INLINE uint8_t output_of_gain(uint8_t g) {
+    if (OUT_KP == 0 && OUT_KI == 1 && OUT_KD == 2) return g;
+    return g == 0 ? OUT_KP : (g == 1 ? OUT_KI : OUT_KD);
+}
+
+// The gains the next step runs with, tuned by the offsets (the fuzzy layer on).
+ALEX_INLINE void fuzzy_pid_retune_step(FuzzyPidUno &s) {
+    for (uint8_t g = 0; g < 3; ++g)
+        s.pid.gains[g] = sat16(s.base[g] + shr_round(mul16s(s.offsets[output_of_gain(g)],
+                                                            s.slope[g]), SLOPE_FRACTION_BITS),
+                               s.min[g], s.max[g]);
+}
+
+// The same at configuration time, a loop: tuned by the offsets, or the base.
+ALEX_CONFIG_TIME void fuzzy_pid_retune(FuzzyPidUno &s) {
+    for (uint8_t g = 0; g < 3; ++g) {
+        int16_t gain = s.base[g];
+        if (s.fuzzy)
+            gain = sat16(gain + shr_round(mul16s(s.offsets[output_of_gain(g)], s.slope[g]),
+                                          SLOPE_FRACTION_BITS), s.min[g], s.max[g]);
+        s.pid.gains[g] = gain;
     }
-    gains[0] = sat16(s.base[0] + shr_round(mul16s(s.offsets[OUT_KP], s.slope[0]),
-                                           SLOPE_FRACTION_BITS), s.min[0], s.max[0]);
-    gains[1] = sat16(s.base[1] + shr_round(mul16s(s.offsets[OUT_KI], s.slope[1]),
-                                           SLOPE_FRACTION_BITS), s.min[1], s.max[1]);
-    gains[2] = sat16(s.base[2] + shr_round(mul16s(s.offsets[OUT_KD], s.slope[2]),
-                                           SLOPE_FRACTION_BITS), s.min[2], s.max[2]);
 }
 
 ALEX_CONFIG_TIME void fuzzy_pid_reset(FuzzyPidUno &s, int32_t measurement) {
@@ -321,8 +338,7 @@ ALEX_CONFIG_TIME void fuzzy_pid_set_auto(FuzzyPidUno &s, int32_t setpoint, int32
 
 // One step: setpoint and measurement in ticks, the PWM out.
 // Not inlined: the brain calls it for each wheel, and one copy keeps the flash small.
-static __attribute__((noinline)) int16_t fuzzy_pid_update(FuzzyPidUno &s, int32_t setpoint,
-                                                         int32_t measurement) {
+ALEX_HOT int16_t fuzzy_pid_update(FuzzyPidUno &s, int32_t setpoint, int32_t measurement) {
     const int16_t error = pid_uno_measure(s.pid, setpoint, measurement);
     const int16_t last_error = s.last_error;
     const uint8_t started = s.started;
@@ -338,7 +354,7 @@ static __attribute__((noinline)) int16_t fuzzy_pid_update(FuzzyPidUno &s, int32_
         const int16_t yec = input_position(change, s.input_limit[1], s.input_m[1],
                                            ZERO_EC_Q12, (N_EC - 1) * 4096);
         offsets_from_positions(ye, yec, s.offsets);
-        fuzzy_pid_retune(s);
+        fuzzy_pid_retune_step(s);
     }
     return pid_uno_step(s.pid);
 }
