@@ -33,6 +33,12 @@ CPPFLAGS += -MP
 
 include $(ARDMK_DIR)/Arduino.mk
 
+# Prologues and epilogues as calls to one shared copy: -870 B of flash for
+# +64 cycles in a control tick (2.3 %; docs/benchmarks.md). Link time too,
+# where LTO generates the code.
+CPPFLAGS += -mcall-prologues
+LDFLAGS += -mcall-prologues
+
 # Our files, and only ours (the core has warnings of its own), at -Wextra.
 $(LOCAL_OBJS): CPPFLAGS += -Wextra
 
