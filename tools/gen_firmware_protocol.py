@@ -4,8 +4,10 @@ shared/protocol/messages.py (the message table, the single source of truth):
 the protocol version, the kinds, every message's id and payload size, the
 command fields' types, offsets and ranges (for the out-of-range NACK's
 detail), the error codes, the autopilot states, the capability bits,
-MAX_FRAME_BYTES, and the decoder's flat PAYLOAD_SIZE / KIND_OF_ID tables (in
-flash on the AVR, through progmem.h). Never edit the header by hand.
+MAX_FRAME_BYTES, and the decoder's message table: MESSAGE_RUNS (runs of
+consecutive ids of one kind) and MESSAGE_SIZES, 32 bytes where messages.py's
+flat PAYLOAD_SIZE / KIND_OF_ID would take 512 (in flash on the AVR, through
+progmem.h). Never edit the header by hand.
 
     python tools/gen_firmware_protocol.py          # rewrite the header
     python tools/gen_firmware_protocol.py --check  # exit 1 if it is stale
@@ -21,13 +23,18 @@ from shared.protocol import messages as m  # noqa: E402
 from tools.firmware_header import write_or_check  # noqa: E402
 
 HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "protocol_table.h"
-# struct code -> (C field type code: size in bits 0..2, bit 7 signed), and its range
+# struct code -> (C field type code: the size in bytes less one in bits 0..1,
+# bit 7 signed), and its range
 FIELD_TYPES = {
-    "B": (0x01, 0, 0xFF), "b": (0x81, -0x80, 0x7F),
-    "H": (0x02, 0, 0xFFFF), "h": (0x82, -0x8000, 0x7FFF),
-    "I": (0x04, 0, 0xFFFFFFFF), "i": (0x84, -0x80000000, 0x7FFFFFFF),
+    "B": (0x00, 0, 0xFF), "b": (0x80, -0x80, 0x7F),
+    "H": (0x01, 0, 0xFFFF), "h": (0x81, -0x8000, 0x7FFF),
+    "I": (0x03, 0, 0xFFFFFFFF), "i": (0x83, -0x80000000, 0x7FFFFFFF),
 }
-
+FIELD_SIZE_MASK = 0x03
+FIELD_SIGNED = 0x80
+# A field's byte: its type code | the index of its range in FIELD_RANGES << 2.
+FIELD_RANGE_SHIFT = 2
+FIELD_RANGE_MASK = 0x7C
 
 
 def constants(prefix, c_type, number):
@@ -38,22 +45,45 @@ def constants(prefix, c_type, number):
     return ["static const %s %s = %s;" % (c_type, name, number % value) for value, name in found]
 
 
-def flat_table(name, values, comment):
-    lines = ["// %s" % comment,
-             "static const uint8_t %s[256] ALEX_PROGMEM = {" % name]
-    for row in range(0, 256, 16):
-        lines.append("    " + ", ".join("0x%02x" % v for v in values[row:row + 16]) + ",")
-    lines.append("};")
-    return lines
+def c_int32(value):
+    """An int32 as a C++ literal (-2**31 has none of its own)."""
+    return "(-2147483647 - 1)" if value == -0x80000000 else "%d" % value
+
+
+def message_runs():
+    """The ids in runs of consecutive ids of one kind, as (first id, count,
+    kind), in id order; MESSAGE_SIZES lists the sizes in the same order."""
+    runs = []
+    for spec in sorted(m.SPECS, key=lambda spec: spec.msg_id):
+        if runs and runs[-1][0] + runs[-1][1] == spec.msg_id and runs[-1][2] == spec.kind:
+            runs[-1][1] += 1
+        else:
+            runs.append([spec.msg_id, 1, spec.kind])
+    sizes = [spec.size for spec in sorted(m.SPECS, key=lambda spec: spec.msg_id)]
+    # the same answers as messages.py's flat tables, for every id
+    for msg_id in range(256):
+        start = 0
+        kind, size = 0, 0xFF
+        for first, count, run_kind in runs:
+            if first <= msg_id < first + count:
+                kind, size = run_kind, sizes[start + msg_id - first]
+            start += count
+        assert (kind, size) == (m.KIND_OF_ID[msg_id], m.PAYLOAD_SIZE[msg_id]), msg_id
+    assert all(0 < kind for _, _, kind in runs) and max(sizes) < 0xFF
+    return runs, sizes
 
 
 def command_fields():
     """The COMMAND messages' fields, flat, and per command id the index of its
-    first field (ids up to the largest command id, plus one end entry)."""
+    first field (ids up to the largest command id, plus one end entry). Each
+    field's range is an index into the list of distinct ranges. The firmware
+    compares every value as an int32 (a field's bytes sign- or zero-extended),
+    so an unsigned 4-byte field's bounds must lie below 2**31 (a value above
+    is then below the lowest bound as an int32, out of range as here)."""
     commands = [s for s in m.SPECS if s.kind == m.COMMAND]
     last_id = max(s.msg_id for s in commands)
     assert last_id < 0x40, "command ids must stay small: the first-field table is indexed by id"
-    fields, first = [], []
+    fields, first, ranges = [], [], []
     by_id = {s.msg_id: s for s in commands}
     for msg_id in range(last_id + 1):
         first.append(len(fields))
@@ -64,12 +94,15 @@ def command_fields():
         for name, code, low, high in spec.fields:
             type_code, type_low, type_high = FIELD_TYPES[code]
             assert type_low <= low <= high <= type_high, (spec.name, name)
-            fields.append((spec.name, name, offset, type_code, low, high))
-            offset += type_code & 0x07
+            assert -0x80000000 <= low and high <= 0x7FFFFFFF, (spec.name, name)
+            if (low, high) not in ranges:
+                ranges.append((low, high))
+            fields.append((spec.name, name, type_code, ranges.index((low, high)), low, high))
+            offset += (type_code & FIELD_SIZE_MASK) + 1
         assert offset == spec.size
     first.append(len(fields))
-    assert len(fields) < 256
-    return fields, first, last_id
+    assert len(fields) < 128 and len(ranges) <= (FIELD_RANGE_MASK >> FIELD_RANGE_SHIFT) + 1
+    return fields, first, last_id, ranges
 
 
 def render():
@@ -109,32 +142,47 @@ def render():
     lines += ["", "// capability bits (VERSION.capabilities)"]
     lines += constants("CAP_", "uint16_t", "0x%04X")
     lines += [""]
-    lines += flat_table("PAYLOAD_SIZE", m.PAYLOAD_SIZE,
-                        "PAYLOAD_SIZE[id]: the payload bytes of id; 0xff: no such id")
-    lines += [""]
-    lines += flat_table("KIND_OF_ID", m.KIND_OF_ID, "KIND_OF_ID[id]: the kind of id; 0: no such id")
-    fields, first, last_id = command_fields()
+    runs, sizes = message_runs()
+    lines += [
+        "// The decoder's message table: each run is (first id, count, kind) for",
+        "// consecutive ids of one kind, in id order; MESSAGE_SIZES has the payload",
+        "// sizes of the runs' ids in the same order (messages.py's PAYLOAD_SIZE and",
+        "// KIND_OF_ID give the same answers: 0xff and 0 for an id in no run).",
+        "static const uint8_t N_MESSAGE_RUNS = %d;" % len(runs),
+        "static const uint8_t MESSAGE_RUNS[%d][3] ALEX_PROGMEM = {" % len(runs),
+    ]
+    lines += ["    {0x%02x, %d, %d},  // %s" % (first, count, kind, m.KIND_NAMES[kind])
+              for first, count, kind in runs]
+    lines += [
+        "};",
+        "static const uint8_t MESSAGE_SIZES[%d] ALEX_PROGMEM = {" % len(sizes),
+        "    " + ", ".join(str(v) for v in sizes) + ",",
+        "};",
+    ]
+    fields, first, last_id, ranges = command_fields()
     lines += [
         "",
-        "// A command field: its offset in the payload, its type (bits 0..2 the size",
-        "// in bytes, bit 7 signed) and its inclusive range, as the field's own type",
-        "// reads it (the bits of a signed bound are its two's complement).",
-        "static const uint8_t FIELD_SIGNED = 0x80;",
-        "static const uint8_t FIELD_SIZE_MASK = 0x07;",
-        "struct FieldRange {",
-        "    uint8_t offset;",
-        "    uint8_t type;",
-        "    uint32_t lowest;",
-        "    uint32_t highest;",
+        "// A command field is one byte: its size in bytes less one (bits 0..1),",
+        "// signed (bit 7), and in bits 2..6 the index of its inclusive range in",
+        "// FIELD_RANGES (distinct ranges, once each); the fields of a command lie",
+        "// back to back from offset 0.",
+        "static const uint8_t FIELD_SIZE_MASK = 0x%02x;" % FIELD_SIZE_MASK,
+        "static const uint8_t FIELD_SIGNED = 0x%02x;" % FIELD_SIGNED,
+        "static const uint8_t FIELD_RANGE_SHIFT = %d;" % FIELD_RANGE_SHIFT,
+        "static const uint8_t FIELD_RANGE_MASK = 0x%02x;" % FIELD_RANGE_MASK,
+        "static const uint8_t N_FIELD_RANGES = %d;" % len(ranges),
+        "static const int32_t FIELD_RANGES[%d][2] ALEX_PROGMEM = {" % len(ranges),
+    ]
+    lines += ["    {%s, %s}," % (c_int32(low), c_int32(high)) for low, high in ranges]
+    lines += [
         "};",
         "static const uint8_t MAX_COMMAND_ID = 0x%02X;" % last_id,
         "static const uint8_t N_COMMAND_FIELDS = %d;" % len(fields),
-        "static const FieldRange COMMAND_FIELDS[%d] ALEX_PROGMEM = {" % len(fields),
+        "static const uint8_t COMMAND_FIELDS[%d] ALEX_PROGMEM = {" % len(fields),
     ]
-    for spec_name, name, offset, type_code, low, high in fields:
-        lines.append("    {%d, 0x%02x, 0x%08xu, 0x%08xu},  // %s.%s %d..%d"
-                     % (offset, type_code, low & 0xFFFFFFFF, high & 0xFFFFFFFF,
-                        spec_name, name, low, high))
+    for spec_name, name, type_code, range_index, low, high in fields:
+        lines.append("    0x%02x,  // %s.%s %d..%d" % (type_code | (range_index << FIELD_RANGE_SHIFT),
+                                                      spec_name, name, low, high))
     lines += [
         "};",
         "// FIRST_FIELD[id]..FIRST_FIELD[id + 1]: command id's fields in COMMAND_FIELDS",

@@ -129,7 +129,7 @@ static void fuzz(uint32_t seed, uint32_t chunks) {
             uint8_t payload[MAX_PAYLOAD_BYTES];
             uint8_t id = (uint8_t)(rnd() % 0x12);
             if (rnd() % 8 == 0) id = (uint8_t)rnd();
-            uint8_t size = ALEX_READ_BYTE(&PAYLOAD_SIZE[id]);
+            uint8_t size = payload_size(id);
             if (size == 0xFF || rnd() % 10 == 0) size = (uint8_t)(rnd() % (MAX_PAYLOAD_BYTES + 1));
             for (uint8_t i = 0; i < size; ++i) payload[i] = (uint8_t)(rnd() % 3 ? rnd() : 0);
             const uint8_t kind = rnd() % 10 ? KIND_COMMAND : (uint8_t)(rnd() % 5);

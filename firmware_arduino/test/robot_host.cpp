@@ -56,7 +56,7 @@ struct CheckingSink {
 static uint8_t random_command(uint8_t *chunk, uint16_t session) {
     uint8_t payload[MAX_PAYLOAD_BYTES];
     uint8_t id = (uint8_t)(1 + rnd() % MAX_COMMAND_ID);
-    const uint8_t size = ALEX_READ_BYTE(&PAYLOAD_SIZE[id]);
+    const uint8_t size = payload_size(id);
     for (uint8_t i = 0; i < size; ++i) payload[i] = (uint8_t)rnd();
     switch (id) {  // bring most fields into range
     case ID_HELLO: case ID_HEARTBEAT:

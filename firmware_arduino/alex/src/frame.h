@@ -83,6 +83,31 @@ static inline uint8_t frame_length(uint8_t payload_bytes) {
     return (uint8_t)(cobs_encoded_length((uint16_t)(HEADER_BYTES + payload_bytes)) + TRAILER_BYTES + 1);
 }
 
+// The kind of id (KIND_OF_ID[id] in messages.py; 0: no such id) and, in size,
+// its payload bytes (PAYLOAD_SIZE[id]; 0xff: no such id), from the generated
+// runs of ids (protocol_table.h).
+static inline uint8_t message_kind(uint8_t id, uint8_t &size) {
+    const uint8_t *sizes = MESSAGE_SIZES;
+    for (uint8_t r = 0; r < N_MESSAGE_RUNS; ++r) {
+        const uint8_t offset = (uint8_t)(id - ALEX_READ_BYTE(&MESSAGE_RUNS[r][0]));
+        const uint8_t count = ALEX_READ_BYTE(&MESSAGE_RUNS[r][1]);
+        if (offset < count) {
+            size = ALEX_READ_BYTE(sizes + offset);
+            return ALEX_READ_BYTE(&MESSAGE_RUNS[r][2]);
+        }
+        sizes += count;
+    }
+    size = 0xFF;
+    return 0;
+}
+
+// The payload bytes of id; 0xff: no such id.
+static inline uint8_t payload_size(uint8_t id) {
+    uint8_t size;
+    message_kind(id, size);
+    return size;
+}
+
 // A streaming state machine: feed it bytes one at a time. Bytes collect in
 // buffer until a delimiter; each delimited chunk is then checked in order
 // (size, trailer, CRC, COBS, version, kind, id, payload size) and is either a
@@ -168,10 +193,11 @@ private:
         if (buffer[0] != PROTOCOL_VERSION && id != ID_HELLO && id != ID_VERSION) return REJECT_VERSION;
         const uint8_t k = buffer[1];
         if (k < KIND_COMMAND || k > KIND_TELEMETRY) return REJECT_KIND;
-        const uint8_t id_kind = ALEX_READ_BYTE(&KIND_OF_ID[id]);
+        uint8_t size;
+        const uint8_t id_kind = message_kind(id, size);
         if (id_kind == 0) return REJECT_UNKNOWN_ID;
         if (id_kind != k) return REJECT_KIND;
-        if (ALEX_READ_BYTE(&PAYLOAD_SIZE[id]) != raw_n - HEADER_BYTES) return REJECT_LENGTH;
+        if (size != raw_n - HEADER_BYTES) return REJECT_LENGTH;
         return RESULT_FRAME;
     }
 
@@ -201,29 +227,31 @@ static inline void put_le32(uint8_t *p, uint32_t v) {
 
 // The index of a command's first field outside its range, or -1
 // (MessageSpec.out_of_range in messages.py). payload holds the command's whole
-// payload (PAYLOAD_SIZE[msg_id] bytes). Only COMMAND ids have ranges here: -1
-// for any other id.
+// payload (payload_size(msg_id) bytes). Only COMMAND ids have ranges here: -1
+// for any other id. Each field is read little-endian into an int32, sign- or
+// zero-extended, and compared with its range as an int32 (the generator
+// checks that every bound fits one, so an unsigned 4-byte value of 2**31 or
+// more, negative here, is below its lowest bound as in messages.py).
 static inline int8_t first_out_of_range(uint8_t msg_id, const uint8_t *payload) {
     if (msg_id > MAX_COMMAND_ID) return -1;
     const uint8_t first = ALEX_READ_BYTE(&FIRST_FIELD[msg_id]);
     const uint8_t end = ALEX_READ_BYTE(&FIRST_FIELD[msg_id + 1]);
     for (uint8_t i = first; i < end; ++i) {
-        const FieldRange *field = &COMMAND_FIELDS[i];
-        const uint8_t *at = payload + ALEX_READ_BYTE(&field->offset);
-        const uint8_t type = ALEX_READ_BYTE(&field->type);
-        const uint32_t lowest = ALEX_READ_DWORD(&field->lowest);
-        const uint32_t highest = ALEX_READ_DWORD(&field->highest);
-        const uint8_t size = type & FIELD_SIZE_MASK;
-        const uint32_t raw = size == 1 ? at[0] : size == 2 ? get_le16(at) : get_le32(at);
-        bool outside;
-        if (type & FIELD_SIGNED) {
-            const int32_t value = size == 1 ? (int32_t)(int8_t)raw
-                                  : size == 2 ? (int32_t)(int16_t)raw : (int32_t)raw;
-            outside = value < (int32_t)lowest || value > (int32_t)highest;
-        } else {
-            outside = raw < lowest || raw > highest;
-        }
-        if (outside) return (int8_t)(i - first);
+        const uint8_t field = ALEX_READ_BYTE(&COMMAND_FIELDS[i]);
+        uint8_t n = (uint8_t)((field & FIELD_SIZE_MASK) + 1);
+        payload += n;
+        // from the top byte down: a shift by 8 is a byte move
+        uint32_t value = (field & FIELD_SIGNED) && (payload[-1] & 0x80u) ? 0xFFFFFFFFu : 0u;
+        const uint8_t *at = payload;
+        do {
+            value = (value << 8) | *--at;
+        } while (--n);
+        // FIELD_RANGES[index]: 8 bytes, so the byte offset is index * 8
+        const int32_t *range = (const int32_t *)((const uint8_t *)FIELD_RANGES
+                                                 + (uint16_t)((field & FIELD_RANGE_MASK) << 1));
+        if ((int32_t)value < (int32_t)ALEX_READ_DWORD(&range[0])
+            || (int32_t)value > (int32_t)ALEX_READ_DWORD(&range[1]))
+            return (int8_t)(i - first);
     }
     return -1;
 }
