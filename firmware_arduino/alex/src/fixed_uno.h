@@ -5,6 +5,7 @@
 #ifndef ALEX_FIXED_UNO_H
 #define ALEX_FIXED_UNO_H
 #include <stdint.h>
+#include "drive_fixed.h"
 #include "pid_uno_formats.h"
 
 #define ALEX_INLINE static inline __attribute__((always_inline))
@@ -16,6 +17,13 @@
     static __attribute__((noinline, optimize("O3", "no-tree-pre", "no-reorder-blocks")))
 // Configuration-time functions: small rather than fast, one copy.
 #define ALEX_CONFIG_TIME static __attribute__((noinline, unused, optimize("Os")))
+// Hides a loop's counter from the optimiser, which at -Os still lays a short
+// loop out once per value when the values fold constants (configuration code).
+#ifdef __AVR__
+#define ALEX_OPAQUE(x) __asm__("" : "+r"(x))
+#else
+#define ALEX_OPAQUE(x) (void)0
+#endif
 
 namespace alex_uno {
 
@@ -115,6 +123,11 @@ ALEX_INLINE int32_t sat32(int32_t v, int32_t lo, int32_t hi) {
 
 ALEX_INLINE int16_t sat16(int32_t v, int16_t lo, int16_t hi) {
     return (int16_t)(v < lo ? lo : (v > hi ? hi : v));
+}
+
+// sat16 for configuration time: one copy, called.
+ALEX_CONFIG_TIME int16_t sat16_small(int32_t v, int16_t lo, int16_t hi) {
+    return sat16(v, lo, hi);
 }
 
 // sat32(v, -INPUT_LIMIT, INPUT_LIMIT) with a one-byte test for the usual case:

@@ -224,14 +224,22 @@ ALEX_INLINE void fuzzy_pid_retune_step(FuzzyPidUno &s) {
                                s.min[g], s.max[g]);
 }
 
+// Configuration time from here to fuzzy_pid_set_auto: small rather than fast
+// (one copy each, loops the optimiser may not unroll, libgcc's multiply and
+// drive_fixed.h's round_shift instead of the step's inline forms; the same
+// integers).
+
+// Gain g tuned by the offsets, within [min, max] (fuzzy_pid_retune_step's).
+ALEX_CONFIG_TIME int16_t tuned_gain(const FuzzyPidUno &s, uint8_t g) {
+    const int32_t product = (int32_t)s.offsets[output_of_gain(g)] * s.slope[g];
+    return sat16_small(s.base[g] + round_shift(product, SLOPE_FRACTION_BITS), s.min[g], s.max[g]);
+}
+
 // The same at configuration time, a loop: tuned by the offsets, or the base.
 ALEX_CONFIG_TIME void fuzzy_pid_retune(FuzzyPidUno &s) {
     for (uint8_t g = 0; g < 3; ++g) {
-        int16_t gain = s.base[g];
-        if (s.fuzzy)
-            gain = sat16(gain + shr_round(mul16s(s.offsets[output_of_gain(g)], s.slope[g]),
-                                          SLOPE_FRACTION_BITS), s.min[g], s.max[g]);
-        s.pid.gains[g] = gain;
+        ALEX_OPAQUE(g);
+        s.pid.gains[g] = s.fuzzy ? tuned_gain(s, g) : s.base[g];
     }
 }
 
@@ -245,13 +253,19 @@ ALEX_CONFIG_TIME void fuzzy_pid_reset(FuzzyPidUno &s, int32_t measurement) {
 
 // New base gains (clamped to [min, max]) from the next step on; bumpless folds
 // the P and D change into the integral.
+ALEX_CONFIG_TIME void fuzzy_pid_set_gain_array(FuzzyPidUno &s, const int16_t *k, bool bumpless) {
+    for (uint8_t g = 0; g < 3; ++g) {
+        ALEX_OPAQUE(g);
+        s.base[g] = sat16_small(k[g], s.min[g], s.max[g]);
+    }
+    fuzzy_pid_retune(s);
+    pid_uno_set_gain_array(s.pid, s.pid.gains, bumpless);
+}
+
 ALEX_CONFIG_TIME void fuzzy_pid_set_gain_mantissas(FuzzyPidUno &s, int16_t kp, int16_t ki,
                                                 int16_t kd, bool bumpless) {
-    s.base[0] = sat16(kp, s.min[0], s.max[0]);
-    s.base[1] = sat16(ki, s.min[1], s.max[1]);
-    s.base[2] = sat16(kd, s.min[2], s.max[2]);
-    fuzzy_pid_retune(s);
-    pid_uno_set_gains(s.pid, s.pid.gains[0], s.pid.gains[1], s.pid.gains[2], bumpless);
+    const int16_t k[3] = {kp, ki, kd};
+    fuzzy_pid_set_gain_array(s, k, bumpless);
 }
 
 // Gain g's (0 kp, 1 ki, 2 kd) format and range, without a table in RAM.
@@ -262,9 +276,23 @@ ALEX_INLINE int32_t gain_max_q16(uint8_t g) {
     return g == 0 ? GAIN_MAX_Q16_KP : (g == 1 ? GAIN_MAX_Q16_KI : GAIN_MAX_Q16_KD);
 }
 
-// mantissa_from_q16: a Q16.16 value at `bits` fraction bits.
-ALEX_INLINE int32_t q16_to_format(int32_t value_q16, uint8_t bits) {
-    return bits == 16 ? value_q16 : shr_round(value_q16, (uint8_t)(16 - bits));
+// mantissa_from_q16: a Q16.16 value at gain g's fraction bits. A shift by 8
+// (kp's and kd's formats) is a byte move: a motion's start converts 4 such
+// values a wheel, where round_shift would loop over 7 bits for its half.
+ALEX_CONFIG_TIME int16_t q16_to_gain(int32_t value_q16, uint8_t g) {
+    const uint8_t shift = (uint8_t)(16 - gain_bits(g));
+    if (shift == 0) return (int16_t)value_q16;
+    if (shift == 8) {
+        // shr_round(value_q16, 8) on the magnitude, one shift
+        const uint32_t t = value_q16 < 0 ? (uint32_t)0 - (uint32_t)value_q16 : (uint32_t)value_q16;
+        const int16_t q = (int16_t)((t + 128u) >> 8);
+        return value_q16 < 0 ? (int16_t)-q : q;
+    }
+    return (int16_t)round_shift(value_q16, shift);
+}
+
+ALEX_INLINE bool within(int32_t value, int32_t lowest, int32_t highest) {
+    return value >= lowest && value <= highest;
 }
 
 // The wire's values (SET_GAINS: Q16.16 per control tick). Returns false, and
@@ -275,36 +303,55 @@ ALEX_CONFIG_TIME bool fuzzy_pid_configure_q16(FuzzyPidUno &s, const int32_t *gai
                                            const int32_t *scales_q16, bool fuzzy,
                                            bool bumpless) {
     for (uint8_t g = 0; g < 3; ++g) {
+        ALEX_OPAQUE(g);
         const int32_t top = gain_max_q16(g);
-        if (gains_q16[g] < 0 || gains_q16[g] > top) return false;
-        if (scales_q16[g] < 0 || scales_q16[g] > top) return false;
+        if (!within(gains_q16[g], 0, top) || !within(scales_q16[g], 0, top)) return false;
     }
-    if (ke_q16 < INPUT_Q16_MIN || ke_q16 > INPUT_Q16_MAX) return false;
-    if (kec_q16 < INPUT_Q16_MIN || kec_q16 > INPUT_Q16_MAX) return false;
+    if (!within(ke_q16, INPUT_Q16_MIN, INPUT_Q16_MAX)) return false;
+    if (!within(kec_q16, INPUT_Q16_MIN, INPUT_Q16_MAX)) return false;
     // Nothing can fail from here on.
+    const int32_t k_q16[2] = {ke_q16, kec_q16};
+    static_assert(ZERO_E_Q12 == ZERO_EC_Q12 && N_E == N_EC, "one reach for E and EC");
+    // the mantissas are >= 1 (the least input rounds to 1) and reach + 1 < 2**16
+    static_assert(INPUT_Q16_MIN >= (1 << (16 - 12 + INPUT_FRACTION_BITS - 1)), "mantissa >= 1");
+    static_assert((N_E - 1) * 4096 < 65535, "reach + 1 fits 16 bits");
+    const int16_t zero = ZERO_E_Q12;
+    const int16_t top = (N_E - 1) * 4096;
+    const int32_t reach = zero > top - zero ? zero : top - zero;
     for (uint8_t k = 0; k < 2; ++k) {
-        const int32_t k_q16 = k == 0 ? ke_q16 : kec_q16;
-        const int16_t zero = k == 0 ? ZERO_E_Q12 : ZERO_EC_Q12;
-        const int16_t top = k == 0 ? (N_E - 1) * 4096 : (N_EC - 1) * 4096;
-        const int16_t mantissa = (int16_t)shr_round(k_q16, 16 - 12 + INPUT_FRACTION_BITS);
-        const int32_t reach = zero > top - zero ? zero : top - zero;
-        // a 32-bit division, at configuration only
-        const int32_t limit = ((reach + 1) / mantissa) + 1;
+        ALEX_OPAQUE(k);
+        const int16_t mantissa = (int16_t)round_shift(k_q16[k], 16 - 12 + INPUT_FRACTION_BITS);
+        // a 16-bit division (both positive), at configuration only
+        const int32_t limit = (int32_t)((uint16_t)(reach + 1) / (uint16_t)mantissa) + 1;
         s.input_m[k] = mantissa;
         s.input_limit[k] = (int16_t)(limit < ERROR_LIMIT ? limit : ERROR_LIMIT);
     }
     int16_t base[3];
     for (uint8_t g = 0; g < 3; ++g) {
-        base[g] = (int16_t)q16_to_format(gains_q16[g], gain_bits(g));
-        const int16_t slope = (int16_t)q16_to_format(scales_q16[g], gain_bits(g));
-        const int32_t reach = (int32_t)REACH_STEPS * slope;
+        ALEX_OPAQUE(g);
+        base[g] = q16_to_gain(gains_q16[g], g);
+        const int16_t slope = q16_to_gain(scales_q16[g], g);
+        const int32_t reach_g = (int32_t)REACH_STEPS * slope;
         s.slope[g] = slope;
-        s.min[g] = sat16(base[g] - reach, 0, MANTISSA_LIMIT);
-        s.max[g] = sat16(base[g] + reach, 0, MANTISSA_LIMIT);
+        s.min[g] = sat16_small(base[g] - reach_g, 0, MANTISSA_LIMIT);
+        s.max[g] = sat16_small(base[g] + reach_g, 0, MANTISSA_LIMIT);
     }
     s.fuzzy = fuzzy ? 1 : 0;
-    fuzzy_pid_set_gain_mantissas(s, base[0], base[1], base[2], bumpless);
+    fuzzy_pid_set_gain_array(s, base, bumpless);
     return true;
+}
+
+// The controller before its first configuration: out on +-pwm_limit, every
+// gain, range and offset 0, positions unscaled (fuzzy_pid_init's first half;
+// its fuzzy_pid_reset then sets the PID's state as pid_uno_init would).
+ALEX_CONFIG_TIME void fuzzy_pid_blank(FuzzyPidUno &s, int16_t pwm_limit) {
+    // every field 0 but those set below (a byte loop: smaller than a store each)
+    uint8_t *bytes = (uint8_t *)&s;
+    for (uint8_t i = 0; i < sizeof s; ++i) bytes[i] = 0;
+    pid_uno_limits(s.pid, (int16_t)-pwm_limit, pwm_limit);
+    s.input_m[0] = s.input_m[1] = 1;
+    s.input_limit[0] = s.input_limit[1] = ERROR_LIMIT;
+    s.fuzzy = 1;
 }
 
 // Out on +-pwm_limit, configured from the wire's values and reset
@@ -312,14 +359,7 @@ ALEX_CONFIG_TIME bool fuzzy_pid_configure_q16(FuzzyPidUno &s, const int32_t *gai
 ALEX_CONFIG_TIME bool fuzzy_pid_init(FuzzyPidUno &s, int16_t pwm_limit, const int32_t *gains_q16,
                                   int32_t ke_q16, int32_t kec_q16, const int32_t *scales_q16,
                                   bool fuzzy) {
-    pid_uno_init(s.pid, (int16_t)-pwm_limit, pwm_limit);
-    s.offsets[0] = s.offsets[1] = s.offsets[2] = 0;
-    s.started = 0;
-    s.last_error = 0;
-    for (uint8_t g = 0; g < 3; ++g) s.base[g] = s.min[g] = s.max[g] = s.slope[g] = 0;
-    s.input_m[0] = s.input_m[1] = 1;
-    s.input_limit[0] = s.input_limit[1] = ERROR_LIMIT;
-    s.fuzzy = 1;
+    fuzzy_pid_blank(s, pwm_limit);
     const bool ok = fuzzy_pid_configure_q16(s, gains_q16, ke_q16, kec_q16, scales_q16, fuzzy,
                                             false);
     fuzzy_pid_reset(s, 0);

@@ -23,7 +23,7 @@ struct PidUno {
     uint8_t auto_mode;
 };
 
-static inline void pid_uno_reset(PidUno &s, int32_t measurement) {
+ALEX_CONFIG_TIME void pid_uno_reset(PidUno &s, int32_t measurement) {
     s.auto_mode = 1;
     s.error = s.delta = 0;
     s.integral_q16 = s.p_q16 = s.d_q16 = 0;
@@ -31,34 +31,49 @@ static inline void pid_uno_reset(PidUno &s, int32_t measurement) {
     s.output = sat16(0, s.out_min, s.out_max);
 }
 
-static inline void pid_uno_init(PidUno &s, int16_t out_min, int16_t out_max) {
+// The output's limits, and the integral's (pid_uno_init's first half).
+static inline void pid_uno_limits(PidUno &s, int16_t out_min, int16_t out_max) {
     s.out_min = out_min;
     s.out_max = out_max;
     s.out_min_q16 = (int32_t)out_min * TERM_ONE;
     s.out_max_q16 = (int32_t)out_max * TERM_ONE;
     s.integral_min_q16 = out_min < 0 ? s.out_min_q16 : 0;
     s.integral_max_q16 = out_max > 0 ? s.out_max_q16 : 0;
+}
+
+static inline void pid_uno_init(PidUno &s, int16_t out_min, int16_t out_max) {
+    pid_uno_limits(s, out_min, out_max);
     s.gains[0] = s.gains[1] = s.gains[2] = 0;
     pid_uno_reset(s, 0);
 }
 
-// New gains from the next step on. Bumpless: the P and D change goes into the
-// integral, so the last output stands (SET_GAINS may come mid-motion).
-static inline void pid_uno_set_gains(PidUno &s, int16_t kp, int16_t ki, int16_t kd,
-                                     bool bumpless) {
-    s.gains[0] = sat16(kp, -MANTISSA_LIMIT, MANTISSA_LIMIT);
-    s.gains[1] = sat16(ki, -MANTISSA_LIMIT, MANTISSA_LIMIT);
-    s.gains[2] = sat16(kd, -MANTISSA_LIMIT, MANTISSA_LIMIT);
+// A term's change into the integral, within the integral's limits.
+ALEX_CONFIG_TIME void pid_uno_fold(PidUno &s, int32_t change_q16) {
+    s.integral_q16 = sat32(s.integral_q16 + change_q16, s.integral_min_q16, s.integral_max_q16);
+}
+
+// New gains (k[0..2]: kp, ki, kd) from the next step on. Bumpless: the P and
+// D change goes into the integral, so the last output stands (SET_GAINS may
+// come mid-motion). Configuration time: one copy, a loop.
+ALEX_CONFIG_TIME void pid_uno_set_gain_array(PidUno &s, const int16_t *k, bool bumpless) {
+    for (uint8_t g = 0; g < 3; ++g) {
+        ALEX_OPAQUE(g);
+        s.gains[g] = sat16_small(k[g], -MANTISSA_LIMIT, MANTISSA_LIMIT);
+    }
     if (bumpless && s.auto_mode) {
-        const int32_t imin = s.integral_min_q16;
-        const int32_t imax = s.integral_max_q16;
         const int32_t new_p = scaled_term_q16_small(s.gains[0], s.error, TERM_SHIFT_KP);
         const int32_t new_d = -scaled_term_q16_small(s.gains[2], s.delta, TERM_SHIFT_KD);
-        const int32_t integral = sat32(s.integral_q16 + (s.p_q16 - new_p), imin, imax);
-        s.integral_q16 = sat32(integral + (s.d_q16 - new_d), imin, imax);
+        pid_uno_fold(s, s.p_q16 - new_p);
+        pid_uno_fold(s, s.d_q16 - new_d);
         s.p_q16 = new_p;
         s.d_q16 = new_d;
     }
+}
+
+static inline void pid_uno_set_gains(PidUno &s, int16_t kp, int16_t ki, int16_t kd,
+                                     bool bumpless) {
+    const int16_t k[3] = {kp, ki, kd};
+    pid_uno_set_gain_array(s, k, bumpless);
 }
 
 static inline void pid_uno_set_manual(PidUno &s, int16_t output) {
