@@ -38,6 +38,12 @@ include $(ARDMK_DIR)/Arduino.mk
 # where LTO generates the code.
 CPPFLAGS += -mcall-prologues
 LDFLAGS += -mcall-prologues
+# Linker relaxation (a call or jump within reach becomes rcall/rjmp: -244 B)
+# and X not used as a base register for offsets it cannot take (-66 B); both
+# also save cycles (fuzzy_pid_update -10 median, a control tick -54 median;
+# docs/benchmarks.md). Link time too, where LTO generates the code.
+CPPFLAGS += -mrelax -mstrict-X
+LDFLAGS += -mrelax -mstrict-X
 
 # Our files, and only ours (the core has warnings of its own), at -Wextra.
 $(LOCAL_OBJS): CPPFLAGS += -Wextra

@@ -24,10 +24,10 @@ VECTORS := ../../tests/vectors
 # Each group's flags: the fuzzy-PID path's are tools/bench/avr_fuzzy_uno.py's
 # (what it was tuned with), the decoder's tools/bench/avr_protocol.py's, and
 # the Robot's the sketch's (Arduino.mk's -Os -flto and firmware_arduino/
-# Makefile's -mcall-prologues). BENCH_OPT='...' sets every group's.
+# Makefile's -mcall-prologues -mrelax -mstrict-X). BENCH_OPT='...' sets every group's.
 BENCH_OPT_fuzzy ?= -O3 -fno-tree-pre -fno-reorder-blocks -mrelax
 BENCH_OPT_frame ?= -Os -mrelax
-BENCH_OPT_tick ?= -Os -flto -mrelax -mcall-prologues
+BENCH_OPT_tick ?= -Os -flto -mrelax -mcall-prologues -mstrict-X
 BENCH_OPT_tick_trace = $(BENCH_OPT_tick)
 ifdef BENCH_OPT
 BENCH_OPT_fuzzy := $(BENCH_OPT)
