@@ -99,7 +99,7 @@ def test_the_firmware_fits_the_uno(avr_build, capsys):
 
 
 @pytest.mark.xfail(strict=True, reason="issue 8's budgets (flash <= 16 KB, static RAM <= 1 KB) "
-                   "are not met yet: 28.5 KB and 1,092 B (docs/benchmarks.md, the levers)")
+                   "are not met yet: 24.6 KB and 1,089 B (docs/benchmarks.md, the levers)")
 def test_size_within_issue_8_budgets(avr_build):
     objdir, result = avr_build
     assert result.returncode == 0, result.stderr[-4000:]
