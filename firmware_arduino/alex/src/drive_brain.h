@@ -293,12 +293,12 @@ private:
             disconnect();
             return;
         }
-        const int32_t reference = round_shift(profile.step(), PROFILE_FRACTION_BITS);
+        const int32_t reference = round_shift_by<PROFILE_FRACTION_BITS>(profile.step());
         reference_ticks = reference;
         // Speed feedforward: the PWM the reference's speed needs, so the loop
         // corrects only what the motor does not do by itself.
-        const int32_t feedforward = round_shift(
-            mul16(profile.speed_q10, settings.speed_feedforward_pwm), PROFILE_FRACTION_BITS);  // speed <= 2**15 - 1
+        const int32_t feedforward = round_shift_by<PROFILE_FRACTION_BITS>(
+            mul16(profile.speed_q10, settings.speed_feedforward_pwm));  // speed <= 2**15 - 1
         int32_t left_command = controllers.update(0, reference, left_progress) + feedforward;
         const bool single = settings.loop_structure == STRUCTURE_SINGLE;
         int32_t right_command = single ? left_command

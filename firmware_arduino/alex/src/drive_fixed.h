@@ -48,11 +48,26 @@ static inline uint32_t shift_left_u32(uint32_t t, uint8_t s) {
     return t;
 }
 
-// fixed.py shr_round: value / 2**shift, half away from zero (shift >= 1).
+// fixed.py shr_round: value / 2**shift, half away from zero (shift >= 1), on
+// the magnitude, with one shift: (m + 2**(shift-1)) >> shift is
+// ((m >> (shift-1)) + 1) >> 1, and needs no 2**(shift-1) (a second run-time
+// shift) nor room above m.
 static inline int32_t round_shift(int32_t value, uint8_t shift) {
-    const uint32_t half = shift_left_u32(1u, (uint8_t)(shift - 1));
-    if (value < 0) return -(int32_t)shift_right_u32(half - (uint32_t)value, shift);
-    return (int32_t)shift_right_u32((uint32_t)value + half, shift);
+    const bool negative = value < 0;
+    uint32_t m = negative ? 0u - (uint32_t)value : (uint32_t)value;
+    m = (shift_right_u32(m, (uint8_t)(shift - 1)) + 1u) >> 1;
+    return negative ? -(int32_t)m : (int32_t)m;
+}
+
+// The same for a shift known at compile time, inlined so that the shift is
+// byte moves and a few single bits (the control tick's Q10 references).
+template <uint8_t SHIFT>
+__attribute__((always_inline)) static inline int32_t round_shift_by(int32_t value) {
+    static_assert(SHIFT >= 1 && SHIFT < 32, "round_shift_by: 1 <= SHIFT < 32");
+    const bool negative = value < 0;
+    uint32_t m = negative ? 0u - (uint32_t)value : (uint32_t)value;
+    m = (shift_right_u32(m, (uint8_t)(SHIFT - 1)) + 1u) >> 1;
+    return negative ? -(int32_t)m : (int32_t)m;
 }
 
 // a * b for a in int16 (the caller knows): the 16 x 16 -> 32 path.

@@ -19,33 +19,50 @@
 
 namespace alex_uno {
 
-// sin of an angle in mdeg within [-180000, 180000], as Q14.
-static inline int32_t sin_q14(int32_t mdeg) {
-    const bool negative = mdeg < 0;
-    if (negative) mdeg = -mdeg;
+// |sin| of an angle in mdeg within [0, 180000], as Q14 (0..16384).
+static inline uint16_t sin_q14_magnitude(uint32_t mdeg) {
     if (mdeg > 90000) mdeg = MDEG_HALF_TURN - mdeg;
     // mdeg <= 90000 does not fit 16 bits, its half does: the product on the 16 x 16 path.
-    const uint16_t half_mdeg = (uint16_t)((uint32_t)mdeg >> 1);
+    const uint16_t half_mdeg = (uint16_t)(mdeg >> 1);
     const uint32_t product = ((uint32_t)half_mdeg * (uint16_t)TABLE_POS_PER_MDEG_M << 1)
                              + ((mdeg & 1) ? (uint32_t)TABLE_POS_PER_MDEG_M : 0u);
     const uint32_t position = shift_right_u32(product, TABLE_POS_PER_MDEG_SHIFT);
     const uint16_t index = (uint16_t)shift_right_u32(position, 12);
-    int32_t value;
-    if (index >= SIN_TABLE_STEPS) {
-        value = ONE_Q14;
-    } else {
-        const int16_t low = (int16_t)ALEX_READ_WORD(&SIN_Q14[index]);
-        const int16_t high = (int16_t)ALEX_READ_WORD(&SIN_Q14[index + 1]);
-        // The difference is >= 0 (sin rises on the quarter wave): a plain shift rounds it.
-        const uint32_t step = (uint32_t)(uint16_t)(high - low) * (uint16_t)(position & 4095);
-        value = low + (int32_t)shift_right_u32(step + 2048, 12);
-    }
-    return negative ? -value : value;
+    if (index >= SIN_TABLE_STEPS) return (uint16_t)ONE_Q14;
+    const uint16_t low = ALEX_READ_WORD(&SIN_Q14[index]);
+    const uint16_t high = ALEX_READ_WORD(&SIN_Q14[index + 1]);
+    // The difference is >= 0 (sin rises on the quarter wave): a plain shift rounds it.
+    const uint32_t step = (uint32_t)(uint16_t)(high - low) * (uint16_t)(position & 4095);
+    return (uint16_t)(low + (uint16_t)shift_right_u32(step + 2048, 12));
+}
+
+// sin of an angle in mdeg within [-180000, 180000], as Q14.
+static inline int32_t sin_q14(int32_t mdeg) {
+    if (mdeg < 0) return -(int32_t)sin_q14_magnitude((uint32_t)-mdeg);
+    return sin_q14_magnitude((uint32_t)mdeg);
+}
+
+// The angle whose sin is the cos of mdeg, within [-90000, 180000].
+static inline int32_t cos_as_sin_mdeg(int32_t mdeg) {
+    return mdeg >= -90000 ? 90000 - mdeg : -270000 - mdeg;
 }
 
 // cos of an angle in mdeg within [-180000, 180000], as Q14.
-static inline int32_t cos_q14(int32_t mdeg) {
-    return sin_q14(mdeg >= -90000 ? 90000 - mdeg : -270000 - mdeg);
+static inline int32_t cos_q14(int32_t mdeg) { return sin_q14(cos_as_sin_mdeg(mdeg)); }
+
+// round(magnitude * q14 / 2**14) (fixed.py shr_round of the product, for a
+// magnitude <= 2**15 and a Q14 value of +-2**14 at most), the sign of q14 kept.
+// The product is on the unsigned 16 x 16 path, < 2**29; its rounded shift by
+// 14 is taken as a shift left by 2 and the high word.
+static inline int32_t mul_q14(uint16_t magnitude, int32_t mdeg_of_sin) {
+    const bool negative = mdeg_of_sin < 0;
+    const uint16_t q14 = sin_q14_magnitude(negative ? (uint32_t)-mdeg_of_sin : (uint32_t)mdeg_of_sin);
+    uint32_t t = (uint32_t)magnitude * q14 + 8192u;
+    t <<= 1;
+    ALEX_KEEP(t);
+    t <<= 1;
+    const int32_t rounded = (int32_t)(uint16_t)(t >> 16);
+    return negative ? -rounded : rounded;
 }
 
 static inline int32_t wrap_mdeg(int32_t mdeg) {
@@ -88,6 +105,10 @@ public:
         heading_residual = 0;
     }
 
+    // Per tick, so shaped for the AVR (the same integers as odometry.py):
+    // products on the 16 x 16 path where the factors fit, the trigonometry's
+    // sign apart from its magnitude, and the pose steps' rounding by 14 bits
+    // a high word (mul_q14).
     void update(int32_t left_ticks, int32_t right_ticks) {
         const int32_t left_delta = clamp32(wrap_diff(left_ticks, last_left), -WHEEL_DELTA_LIMIT,
                                            WHEEL_DELTA_LIMIT);
@@ -97,7 +118,8 @@ public:
         last_right = right_ticks;
         if (left_delta == 0 && right_delta == 0) return;
         const uint8_t shift = mdeg_per_diff_shift;
-        const int32_t scaled = (right_delta - left_delta) * mdeg_per_diff_m + heading_residual;
+        // |right - left| <= 2**15: 16 x 16 unless it is 2**15 exactly
+        const int32_t scaled = mul_delta(right_delta - left_delta, mdeg_per_diff_m) + heading_residual;
         int32_t step_mdeg = shift ? round_shift(scaled, shift) : scaled;
         heading_residual = scaled - (int32_t)shift_left_u32((uint32_t)step_mdeg, shift);
         step_mdeg = clamp32(step_mdeg, -MDEG_HALF_TURN, MDEG_HALF_TURN);
@@ -107,14 +129,25 @@ public:
         const int32_t old = wrapped_mdeg;
         wrapped_mdeg = wrap_mdeg(old + step_mdeg);
         const int32_t centre_um = clamp32(
-            scale_by(left_delta + right_delta, um_per_tick_m, (uint8_t)(um_per_tick_shift + 1)),
+            round_shift(mul_delta(left_delta + right_delta, um_per_tick_m),
+                        (uint8_t)(um_per_tick_shift + 1)),
             -CENTRE_STEP_LIMIT_UM, CENTRE_STEP_LIMIT_UM);
         if (centre_um == 0) return;
         const int32_t middle = wrap_mdeg(step_mdeg ? old + round_shift(step_mdeg, 1) : old);
-        x_um = clamp32(x_um + round_shift(centre_um * cos_q14(middle), 14),
-                       -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
-        y_um = clamp32(y_um + round_shift(centre_um * sin_q14(middle), 14),
-                       -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
+        const bool backward = centre_um < 0;
+        const uint16_t centre = (uint16_t)(backward ? -centre_um : centre_um);  // <= 2**15
+        const int32_t dx = mul_q14(centre, cos_as_sin_mdeg(middle));
+        const int32_t dy = mul_q14(centre, middle);
+        x_um = clamp32(x_um + (backward ? -dx : dx), -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
+        y_um = clamp32(y_um + (backward ? -dy : dy), -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
+    }
+
+private:
+    // delta * mantissa for |delta| <= 2**15 and a mantissa < 2**15 (the
+    // product within +-2**30): on the 16 x 16 path unless |delta| is 2**15.
+    static int32_t mul_delta(int32_t delta, int16_t mantissa) {
+        if (delta == -INT16_LOW) return delta * mantissa;
+        return mul16(delta, mantissa);
     }
 };
 

@@ -45,11 +45,16 @@ public:
     }
 
     // A motion on axis starts: its controllers, as the last gains left them, reset.
+    // The two wheels' controllers are built alike (the same output limits,
+    // gains and inputs), and a configuration without bumpless and a reset
+    // leave nothing of the past in them; so once the left one is configured and
+    // reset, the right one is the same bytes: it is copied, not built again
+    // (the configuration's two 32-bit divisions, once instead of twice: a
+    // GOTO_SETPOINT starts its straight leg inside a control tick).
     __attribute__((noinline)) void start(const Gains &g, uint8_t axis) {
-        for (uint8_t w = 0; w < 2; ++w) {
-            configure(wheel[w], g, axis, false);
-            fuzzy_pid_reset(wheel[w], 0);
-        }
+        configure(wheel[0], g, axis, false);
+        fuzzy_pid_reset(wheel[0], 0);
+        wheel[1] = wheel[0];
     }
 
     int32_t update(uint8_t w, int32_t setpoint_ticks, int32_t measured_ticks) {
