@@ -81,6 +81,7 @@ public:
     // New geometry and limits; false (nothing changed) where the integer path
     // cannot hold them.
     bool configure(const DriveParams &p) {
+        catch_up();  // the pending pose step, with the factors it was counted under
         DriveFactors f;
         if (!compute_factors(p, settings.accel_mm_s2, settings.turn_accel_deg_s2, f)) return false;
         factors = f;
@@ -198,14 +199,21 @@ public:
     }
 
     // -- the control tick ----------------------------------------------------------
+    // The pose step of a tick (odometry.update with its counts) is taken
+    // after it, by catch_up(): the robot's next loop pass runs it, and
+    // whatever reads or resets the pose, or changes its factors, runs it first
+    // (x_mm, y_mm, heading_mdeg, configure; the next tick too, if no pass came
+    // between). Nothing in a tick reads the pose, so every pose anyone reads
+    // is brain.py's, integer for integer, and the control tick is spared the
+    // trigonometry.
     uint8_t tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
+        catch_up();
         const bool left_moved = left_ticks != last_left;
         const bool right_moved = right_ticks != last_right;
         left_speed_tps = speed_tps(wrap_diff(left_ticks, last_left));
         right_speed_tps = speed_tps(wrap_diff(right_ticks, last_right));
         last_left = left_ticks;
         last_right = right_ticks;
-        odometry.update(left_ticks, right_ticks);
         if (state == STATE_MOVING || state == STATE_TURNING) {
             track(left_moved, right_moved);
         } else if (state == STATE_DRIVING) {
@@ -219,10 +227,25 @@ public:
         return state;
     }
 
+    // The last tick's pose step, if it has not run yet (if the counts are the
+    // odometry's own, its update would change nothing).
+    __attribute__((always_inline)) void catch_up() {
+        if (odometry.last_left != last_left || odometry.last_right != last_right) pose_step();
+    }
+
     // -- the pose, for STATUS ------------------------------------------------------
-    int32_t x_mm() const { return um_to_mm(odometry.x_um); }
-    int32_t y_mm() const { return um_to_mm(odometry.y_um); }
-    int32_t heading_mdeg() const { return odometry.heading_mdeg; }
+    int32_t x_mm() {
+        catch_up();
+        return um_to_mm(odometry.x_um);
+    }
+    int32_t y_mm() {
+        catch_up();
+        return um_to_mm(odometry.y_um);
+    }
+    int32_t heading_mdeg() {
+        catch_up();
+        return odometry.heading_mdeg;
+    }
 
 private:
     // A tick delta * TICKS_PER_S_PER_DELTA, saturated to int16 (shared/ keeps
@@ -238,6 +261,8 @@ private:
     static int32_t um_to_mm(int32_t um) {
         return um >= 0 ? (um + 500) / 1000 : -((-um + 500) / 1000);
     }
+
+    __attribute__((noinline)) void pose_step() { odometry.update(last_left, last_right); }
 
     __attribute__((noinline)) void halt(uint8_t new_state) {
         profile.stop();

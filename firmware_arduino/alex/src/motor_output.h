@@ -29,14 +29,20 @@ public:
     void stop() { pwm = 0; }
 
     // command: the controller's signed output (+ feedforward); returns (and keeps) the PWM.
+    // min_pwm and boost_pwm >= 0 (the brain's are a deadband and a boost of
+    // 0..255): then a magnitude beyond MAGNITUDE_CAP ends as PWM_MAX, as it
+    // would uncapped, and the rest is 16-bit arithmetic.
     int16_t shape(int32_t command, bool wheel_moved) {
         if (command == 0) {
             pwm = 0;
             return 0;
         }
-        int32_t magnitude = (command > 0 ? command : -command) + min_pwm;
-        if (!wheel_moved && magnitude < boost_pwm) magnitude = boost_pwm;
-        return slewed(magnitude, command > 0);
+        const bool forward = command > 0;
+        const uint32_t size = forward ? (uint32_t)command : 0u - (uint32_t)command;
+        uint16_t magnitude = (uint16_t)((size < MAGNITUDE_CAP ? (uint16_t)size : MAGNITUDE_CAP)
+                                        + (uint16_t)min_pwm);  // <= 2**14 + 2**15
+        if (!wheel_moved && magnitude < (uint16_t)boost_pwm) magnitude = (uint16_t)boost_pwm;
+        return slewed(magnitude, forward);
     }
 
     // Open loop: the operator's PWM, saturated and slew-limited, no compensation.
@@ -45,17 +51,20 @@ public:
             pwm = 0;
             return 0;
         }
-        return slewed(value > 0 ? value : -value, value > 0);
+        return slewed((uint16_t)(value > 0 ? value : -(int32_t)value), value > 0);
     }
 
 private:
-    int16_t slewed(int32_t magnitude, bool forward) {
-        if (magnitude > PWM_MAX) magnitude = PWM_MAX;
-        int32_t last_magnitude = 0;  // reversing: the old direction's drive is released at once
-        if (pwm != 0 && (pwm > 0) == forward) last_magnitude = pwm > 0 ? pwm : -pwm;
-        if (magnitude > last_magnitude + slew_pwm_per_tick)
-            magnitude = last_magnitude + slew_pwm_per_tick;
-        pwm = (int16_t)(forward ? magnitude : -magnitude);
+    static const uint16_t MAGNITUDE_CAP = 1u << 14;  // > PWM_MAX
+
+    int16_t slewed(uint16_t magnitude, bool forward) {
+        int16_t m = magnitude > (uint16_t)PWM_MAX ? (int16_t)PWM_MAX : (int16_t)magnitude;
+        int16_t last_magnitude = 0;  // reversing: the old direction's drive is released at once
+        if (pwm != 0 && (pwm > 0) == forward) last_magnitude = pwm > 0 ? pwm : (int16_t)-pwm;
+        // last_magnitude <= PWM_MAX and a slew of at most 2**15 - 1: in 32 bits, as motor_output.py
+        if ((int32_t)m > (int32_t)last_magnitude + slew_pwm_per_tick)
+            m = (int16_t)(last_magnitude + slew_pwm_per_tick);
+        pwm = forward ? m : (int16_t)-m;
         return pwm;
     }
 };

@@ -19,21 +19,26 @@
 
 namespace alex_uno {
 
-// |sin| of an angle in mdeg within [0, 180000], as Q14 (0..16384).
+// |sin| of an angle in mdeg within [0, 180000], as Q14 (0..16384): odometry.py's
+// sin_q14 on the magnitude, every step on the 16 x 16 path or on 16-bit words.
 static inline uint16_t sin_q14_magnitude(uint32_t mdeg) {
+    static_assert(TABLE_POS_PER_MDEG_SHIFT == 9, "the table position's bits are read at fixed places");
     if (mdeg > 90000) mdeg = MDEG_HALF_TURN - mdeg;
     // mdeg <= 90000 does not fit 16 bits, its half does: the product on the 16 x 16 path.
     const uint16_t half_mdeg = (uint16_t)(mdeg >> 1);
     const uint32_t product = ((uint32_t)half_mdeg * (uint16_t)TABLE_POS_PER_MDEG_M << 1)
                              + ((mdeg & 1) ? (uint32_t)TABLE_POS_PER_MDEG_M : 0u);
-    const uint32_t position = shift_right_u32(product, TABLE_POS_PER_MDEG_SHIFT);
-    const uint16_t index = (uint16_t)shift_right_u32(position, 12);
+    // position = product >> 9 (< 2**21); its index (>> 12) is product >> 21,
+    // its fraction (& 4095) the product's bits 9..20: both from 16-bit words.
+    const uint16_t index = (uint16_t)(product >> 16) >> 5;
     if (index >= SIN_TABLE_STEPS) return (uint16_t)ONE_Q14;
+    const uint16_t fraction = ((uint16_t)(product >> 8) >> 1) & 4095u;
     const uint16_t low = ALEX_READ_WORD(&SIN_Q14[index]);
     const uint16_t high = ALEX_READ_WORD(&SIN_Q14[index + 1]);
-    // The difference is >= 0 (sin rises on the quarter wave): a plain shift rounds it.
-    const uint32_t step = (uint32_t)(uint16_t)(high - low) * (uint16_t)(position & 4095);
-    return (uint16_t)(low + (uint16_t)shift_right_u32(step + 2048, 12));
+    // The difference is >= 0 (sin rises on the quarter wave): a plain shift
+    // rounds it; step * fraction + 2048 < 2**20, so its >> 12 is a 16-bit >> 4.
+    const uint32_t step = (uint32_t)(uint16_t)(high - low) * fraction + 2048u;
+    return (uint16_t)(low + ((uint16_t)(step >> 8) >> 4));
 }
 
 // sin of an angle in mdeg within [-180000, 180000], as Q14.
@@ -133,7 +138,7 @@ public:
                         (uint8_t)(um_per_tick_shift + 1)),
             -CENTRE_STEP_LIMIT_UM, CENTRE_STEP_LIMIT_UM);
         if (centre_um == 0) return;
-        const int32_t middle = wrap_mdeg(step_mdeg ? old + round_shift(step_mdeg, 1) : old);
+        const int32_t middle = wrap_mdeg(step_mdeg ? old + round_shift_by<1>(step_mdeg) : old);
         const bool backward = centre_um < 0;
         const uint16_t centre = (uint16_t)(backward ? -centre_um : centre_um);  // <= 2**15
         const int32_t dx = mul_q14(centre, cos_as_sin_mdeg(middle));

@@ -89,6 +89,8 @@ public:
             if (wrap_diff(now_ms, next_control_ms) >= 0)  // fell behind: resynchronise, never burst
                 next_control_ms = now_ms + CONTROL_PERIOD_MS;
             brain.tick(now_ms, wrap_diff(left_ticks, left_offset), wrap_diff(right_ticks, right_offset));
+        } else {
+            brain.catch_up();  // the last control tick's pose step (drive_brain.h)
         }
         if (watchdog_ms && is_motion_state(brain.state)
                 && now_ms - endpoint.last_rx_ms > (uint32_t)watchdog_ms) {
