@@ -96,6 +96,8 @@ def render():
         lines.append("static const uint8_t ID_%s = 0x%02X;" % (spec.name, spec.msg_id))
     for spec in m.SPECS:
         lines.append("static const uint8_t SIZE_%s = %d;" % (spec.name, spec.size))
+    lines.append("static const uint8_t MAX_REPLY_PAYLOAD = %d;  // the largest REPLY payload"
+                 % max(spec.size for spec in m.SPECS if spec.kind == m.REPLY))
     lines += ["", "// NACK error codes (also STATUS.last_error; 0 means none)"]
     lines += constants("ERR_", "uint8_t", "%d")
     lines.append("static const uint8_t NO_DETAIL = 0x%02X;  // NACK.detail when no field is at fault"

@@ -161,7 +161,7 @@ static void fuzz(uint32_t seed, uint32_t chunks) {
     delete robot;
 }
 
-static void status_line(const Robot &robot) {
+static void status_line(Robot &robot) {
     printf("Q %u %u %u %u %u %u %u %" PRId32 " %" PRId32 " %" PRId32 " %u\n", robot.state(),
            robot.session_id, robot.watchdog_ms, robot.watchdog_stops, robot.telemetry_skipped,
            robot.telemetry_rate_hz, robot.endpoint.last_rx_ms, robot.brain.x_mm(),

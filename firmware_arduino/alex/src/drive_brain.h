@@ -229,7 +229,7 @@ public:
 
     // The last tick's pose step, if it has not run yet (if the counts are the
     // odometry's own, its update would change nothing).
-    __attribute__((always_inline)) void catch_up() {
+    __attribute__((noinline)) void catch_up() {
         if (odometry.last_left != last_left || odometry.last_right != last_right) pose_step();
     }
 

@@ -16,9 +16,12 @@
 // handler.state() is the state a NACK reports. Bytes out go to a sink with
 // write(const uint8_t *data, uint8_t n).
 //
-// RAM: HISTORY + 1 reply slots of MAX_FRAME_BYTES (one is always free: it
-// takes the reply being built, an advisory NACK or telemetry), the decoder's
-// 61-byte buffer and counters; no heap.
+// RAM: the retransmit cache holds what rebuilds each reply, not its frame:
+// HISTORY entries of the command's seq, id and CRC and the reply's seq, id and
+// payload (MAX_REPLY_PAYLOAD bytes, the table's largest). Frames are streamed
+// to the sink as they are encoded (frame.h FrameWriter), so no frame buffer
+// is kept: a cached reply is encoded again when it is re-sent, to the same
+// bytes. Besides: the decoder's 61-byte buffer and counters; no heap.
 #ifndef ALEX_ENDPOINT_H
 #define ALEX_ENDPOINT_H
 #include <stdint.h>
@@ -60,10 +63,9 @@ public:
     uint8_t last_error;
     bool lead_zero;
 
-    explicit Endpoint(Handler &handler, uint32_t now_ms = 0) : handler_(handler) {
-        for (uint8_t s = 0; s <= HISTORY; ++s)
-            for (uint8_t i = 0; i < MAX_FRAME_BYTES; ++i) slots_[s][i] = 0;
-        power_on(now_ms);
+    explicit Endpoint(Handler &handler, uint32_t now_ms = 0)
+        : handler_(handler), head_(0), pending_(0) {
+        power_on(now_ms);  // the entries are read only once written
     }
 
     // Everything a reset forgets.
@@ -75,7 +77,6 @@ public:
         last_rx_ms = now_ms;
         telemetry_seq = 0;
         last_error = ERR_NONE;
-        reply_length_ = 0;
     }
 
     void clear_counters() {
@@ -85,8 +86,12 @@ public:
     }
 
     // After a HELLO: a new host's sequence numbers start afresh. The reply
-    // being built (in the free slot) is not touched.
-    void forget_history() { history_count_ = 0; }
+    // being built (in the pending entry) is not touched: the history restarts
+    // at that entry, so the HELLO's own reply is the first one cached.
+    void forget_history() {
+        history_count_ = 0;
+        head_ = pending_;
+    }
 
     uint8_t history_size() const { return history_count_; }
 
@@ -95,29 +100,22 @@ public:
     void receive_byte(uint8_t byte, uint32_t now_ms, Sink &sink) {
         const uint8_t result = decoder.feed_byte(byte);
         if (result == RESULT_EMPTY) return;
-        const uint8_t *reply = 0;
-        uint8_t length = 0;
         if (result == RESULT_FRAME) {
             last_rx_ms = now_ms;
-            if (decoder.kind == KIND_COMMAND) length = command(now_ms, reply);
-        } else {
-            lead_zero = true;  // the line is noisy: end any partial frame first
-            const uint8_t error = reject_error(result);
-            if (decoder.header_valid && decoder.version == PROTOCOL_VERSION
-                    && decoder.kind == KIND_COMMAND && error != ERR_NONE) {
-                reply_length_ = 0;
-                nack(decoder.seq, decoder.msg_id, error);
-                reply = slots_[free_slot_];
-                length = reply_length_;
+            if (decoder.kind == KIND_COMMAND) {
+                const Entry &entry = command(now_ms);
+                if (entry.reply_id != NO_REPLY)
+                    send(sink, entry.reply_seq, entry.reply_id, entry.payload, entry.reply_size);
             }
+            return;
         }
-        if (length) {
-            if (lead_zero) {
-                const uint8_t zero = DELIMITER;
-                sink.write(&zero, 1);
-                lead_zero = false;
-            }
-            sink.write(reply, length);
+        lead_zero = true;  // the line is noisy: end any partial frame first
+        const uint8_t error = reject_error(result);
+        if (decoder.header_valid && decoder.version == PROTOCOL_VERSION
+                && decoder.kind == KIND_COMMAND && error != ERR_NONE) {
+            uint8_t payload[SIZE_NACK];
+            nack_payload(payload, decoder.msg_id, error, NO_DETAIL);
+            send(sink, decoder.seq, ID_NACK, payload, SIZE_NACK);
         }
     }
 
@@ -127,16 +125,28 @@ public:
     }
 
     // -- frames out (the handler builds its reply with these) -----------------
-    void reply(uint8_t seq, uint8_t msg_id, const uint8_t *payload, uint8_t size) {
-        reply_length_ = encode_frame(slots_[free_slot_], KIND_REPLY, seq, msg_id, payload, size);
+    // The reply to the command being handled; the last call wins. A payload
+    // longer than any reply's (MAX_REPLY_PAYLOAD) is no reply: nothing is
+    // sent (encode_frame refused those beyond MAX_PAYLOAD_BYTES, and the
+    // table has no reply between the two).
+    __attribute__((noinline)) void reply(uint8_t seq, uint8_t msg_id, const uint8_t *payload,
+                                         uint8_t size) {
+        Entry &entry = history_[pending_];
+        if (size > MAX_REPLY_PAYLOAD) {
+            entry.reply_id = NO_REPLY;
+            return;
+        }
+        entry.reply_seq = seq;
+        entry.reply_id = msg_id;
+        entry.reply_size = size;
+        for (uint8_t i = 0; i < size; ++i) entry.payload[i] = payload[i];
     }
 
     void ack(uint8_t seq, uint8_t command_id) { reply(seq, ID_ACK, &command_id, 1); }
 
     void nack(uint8_t seq, uint8_t command_id, uint8_t error, uint8_t detail = NO_DETAIL) {
-        ++nacks_sent;
-        last_error = error;
-        const uint8_t payload[SIZE_NACK] = {command_id, error, detail, handler_.state()};
+        uint8_t payload[SIZE_NACK];
+        nack_payload(payload, command_id, error, detail);
         reply(seq, ID_NACK, payload, SIZE_NACK);
     }
 
@@ -145,83 +155,91 @@ public:
     // no seq used) if the payload cannot fit a frame.
     template <class Sink>
     bool telemetry(const uint8_t *payload, uint8_t size, Sink &sink) {
-        uint8_t *out = slots_[free_slot_];
-        const uint8_t length = encode_frame(out, KIND_TELEMETRY, telemetry_seq, ID_TELEMETRY,
-                                            payload, size);
-        if (!length) return false;
+        if (size > MAX_PAYLOAD_BYTES) return false;
+        write_frame(sink, KIND_TELEMETRY, telemetry_seq, ID_TELEMETRY, payload, size,
+                    PROTOCOL_VERSION, lead_zero);
+        lead_zero = false;
         telemetry_seq = (uint8_t)(telemetry_seq + 1);
-        if (lead_zero) {
-            const uint8_t zero = DELIMITER;
-            sink.write(&zero, 1);
-            lead_zero = false;
-        }
-        sink.write(out, length);
         return true;
     }
 
 private:
+    static const uint8_t NO_REPLY = 0;  // no message has id 0
+
+    // One retransmit-cache entry: the command's identity and what rebuilds the
+    // reply it got (reply_id NO_REPLY: none was sent).
     struct Entry {
         uint8_t seq;
         uint8_t msg_id;
         uint16_t crc;
-        uint8_t length;  // of the reply; 0: none was sent
-        uint8_t slot;
+        uint8_t reply_seq;
+        uint8_t reply_id;
+        uint8_t reply_size;
+        uint8_t payload[MAX_REPLY_PAYLOAD];
     };
 
-    // A decoded COMMAND: re-answers a retransmit from the cache, else hands it
-    // to the handler and caches its reply. Returns the reply's length.
-    uint8_t command(uint32_t now_ms, const uint8_t *&reply_out) {
+    void nack_payload(uint8_t *payload, uint8_t command_id, uint8_t error, uint8_t detail) {
+        ++nacks_sent;
+        last_error = error;
+        payload[0] = command_id;
+        payload[1] = error;
+        payload[2] = detail;
+        payload[3] = handler_.state();
+    }
+
+    // A REPLY frame to sink, after a 0x00 if one is due.
+    template <class Sink>
+    void send(Sink &sink, uint8_t seq, uint8_t msg_id, const uint8_t *payload, uint8_t size) {
+        write_frame(sink, KIND_REPLY, seq, msg_id, payload, size, PROTOCOL_VERSION, lead_zero);
+        lead_zero = false;
+    }
+
+    static uint8_t next(uint8_t k) { return (uint8_t)(k + 1 == HISTORY ? 0 : k + 1); }
+
+    // A decoded COMMAND: a retransmit finds its entry in the cache, else the
+    // handler runs and its reply is cached. Returns the entry to answer from.
+    const Entry &command(uint32_t now_ms) {
         const uint8_t seq = decoder.seq;
         const uint8_t msg_id = decoder.msg_id;
         const uint16_t crc = decoder.crc;
-        for (uint8_t k = 0; k < history_count_; ++k) {
+        uint8_t k = head_;
+        for (uint8_t n = 0; n < history_count_; ++n, k = next(k)) {  // oldest first, as endpoint.py
             const Entry &entry = history_[k];
             if (entry.seq == seq && entry.msg_id == msg_id && entry.crc == crc) {
                 ++duplicates;
-                reply_out = slots_[entry.slot];
-                return entry.length;
+                return entry;
             }
         }
+        // The entry the reply is built in, and cached in: the next free one,
+        // or (the cache full) the oldest, which no one reads again (endpoint.py
+        // appends, then drops the oldest past HISTORY).
+        uint8_t at = head_;
+        for (uint8_t n = 0; n < history_count_ && history_count_ < HISTORY; ++n) at = next(at);
+        pending_ = at;
+        history_[at].reply_id = NO_REPLY;
         Command cmd;
         cmd.seq = seq;
         cmd.msg_id = msg_id;
         cmd.length = decoder.payload_length;
         cmd.payload = decoder.payload();
-        reply_length_ = 0;
         handler_.handle_command(*this, cmd, now_ms);
-        // Append, dropping the oldest past HISTORY (append, then pop(0) in endpoint.py).
         if (history_count_ == HISTORY) {
-            for (uint8_t k = 1; k < HISTORY; ++k) history_[k - 1] = history_[k];
+            head_ = next(head_);
             --history_count_;
         }
-        Entry &added = history_[history_count_];
+        ++history_count_;  // the new entry is history_[pending_]: see forget_history
+        Entry &added = history_[pending_];
         added.seq = seq;
         added.msg_id = msg_id;
         added.crc = crc;
-        added.length = reply_length_;
-        added.slot = free_slot_;
-        ++history_count_;
-        reply_out = slots_[free_slot_];
-        free_slot_ = unused_slot();
-        return reply_length_;
-    }
-
-    // A slot no cache entry holds (there are HISTORY + 1 slots).
-    uint8_t unused_slot() const {
-        for (uint8_t s = 0; s <= HISTORY; ++s) {
-            bool used = false;
-            for (uint8_t k = 0; k < history_count_; ++k) used = used || history_[k].slot == s;
-            if (!used) return s;
-        }
-        return 0;  // unreachable: HISTORY entries hold at most HISTORY slots
+        return added;
     }
 
     Handler &handler_;
-    uint8_t slots_[HISTORY + 1][MAX_FRAME_BYTES];
-    Entry history_[HISTORY];
+    Entry history_[HISTORY];  // a ring: history_count_ entries from head_, oldest first
+    uint8_t head_;
     uint8_t history_count_;
-    uint8_t free_slot_ = 0;
-    uint8_t reply_length_;
+    uint8_t pending_;  // the entry the command being handled replies in
 };
 
 }  // namespace alex_uno

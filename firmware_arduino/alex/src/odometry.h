@@ -70,7 +70,7 @@ static inline int32_t mul_q14(uint16_t magnitude, int32_t mdeg_of_sin) {
     return negative ? -rounded : rounded;
 }
 
-static inline int32_t wrap_mdeg(int32_t mdeg) {
+static __attribute__((noinline)) int32_t wrap_mdeg(int32_t mdeg) {
     while (mdeg >= MDEG_HALF_TURN) mdeg -= MDEG_TURN;
     while (mdeg < -MDEG_HALF_TURN) mdeg += MDEG_TURN;
     return mdeg;
@@ -114,46 +114,43 @@ public:
     // products on the 16 x 16 path where the factors fit, the trigonometry's
     // sign apart from its magnitude, and the pose steps' rounding by 14 bits
     // a high word (mul_q14).
+    static const int32_t POSITION_LIMIT_UM = ((int32_t)1 << 30) - 1;
+
+    // clamp32(value, -limit, limit): one copy (the update is not in the
+    // control tick any more, drive_brain.h catch_up, so flash comes first).
+    static __attribute__((noinline)) int32_t within(int32_t value, int32_t limit) {
+        return clamp32(value, -limit, limit);
+    }
+
     void update(int32_t left_ticks, int32_t right_ticks) {
-        const int32_t left_delta = clamp32(wrap_diff(left_ticks, last_left), -WHEEL_DELTA_LIMIT,
-                                           WHEEL_DELTA_LIMIT);
-        const int32_t right_delta = clamp32(wrap_diff(right_ticks, last_right), -WHEEL_DELTA_LIMIT,
-                                            WHEEL_DELTA_LIMIT);
+        const int32_t left_delta = within(wrap_diff(left_ticks, last_left), WHEEL_DELTA_LIMIT);
+        const int32_t right_delta = within(wrap_diff(right_ticks, last_right), WHEEL_DELTA_LIMIT);
         last_left = left_ticks;
         last_right = right_ticks;
         if (left_delta == 0 && right_delta == 0) return;
         const uint8_t shift = mdeg_per_diff_shift;
-        // |right - left| <= 2**15: 16 x 16 unless it is 2**15 exactly
-        const int32_t scaled = mul_delta(right_delta - left_delta, mdeg_per_diff_m) + heading_residual;
+        const int32_t scaled = (right_delta - left_delta) * mdeg_per_diff_m + heading_residual;
         int32_t step_mdeg = shift ? round_shift(scaled, shift) : scaled;
         heading_residual = scaled - (int32_t)shift_left_u32((uint32_t)step_mdeg, shift);
-        step_mdeg = clamp32(step_mdeg, -MDEG_HALF_TURN, MDEG_HALF_TURN);
+        step_mdeg = within(step_mdeg, MDEG_HALF_TURN);
         // heading_mdeg is the heading turned since the reset (STATUS reports two
         // turns as 720000); the trigonometry uses it wrapped.
-        heading_mdeg = clamp32(heading_mdeg + step_mdeg, -HEADING_LIMIT_MDEG, HEADING_LIMIT_MDEG);
+        heading_mdeg = within(heading_mdeg + step_mdeg, HEADING_LIMIT_MDEG);
         const int32_t old = wrapped_mdeg;
         wrapped_mdeg = wrap_mdeg(old + step_mdeg);
-        const int32_t centre_um = clamp32(
-            round_shift(mul_delta(left_delta + right_delta, um_per_tick_m),
-                        (uint8_t)(um_per_tick_shift + 1)),
-            -CENTRE_STEP_LIMIT_UM, CENTRE_STEP_LIMIT_UM);
+        const int32_t centre_um = within(
+            round_shift((left_delta + right_delta) * um_per_tick_m, (uint8_t)(um_per_tick_shift + 1)),
+            CENTRE_STEP_LIMIT_UM);
         if (centre_um == 0) return;
         const int32_t middle = wrap_mdeg(step_mdeg ? old + round_shift_by<1>(step_mdeg) : old);
         const bool backward = centre_um < 0;
         const uint16_t centre = (uint16_t)(backward ? -centre_um : centre_um);  // <= 2**15
         const int32_t dx = mul_q14(centre, cos_as_sin_mdeg(middle));
         const int32_t dy = mul_q14(centre, middle);
-        x_um = clamp32(x_um + (backward ? -dx : dx), -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
-        y_um = clamp32(y_um + (backward ? -dy : dy), -((int32_t)1 << 30) + 1, ((int32_t)1 << 30) - 1);
+        x_um = within(x_um + (backward ? -dx : dx), POSITION_LIMIT_UM);
+        y_um = within(y_um + (backward ? -dy : dy), POSITION_LIMIT_UM);
     }
 
-private:
-    // delta * mantissa for |delta| <= 2**15 and a mantissa < 2**15 (the
-    // product within +-2**30): on the 16 x 16 path unless |delta| is 2**15.
-    static int32_t mul_delta(int32_t delta, int16_t mantissa) {
-        if (delta == -INT16_LOW) return delta * mantissa;
-        return mul16(delta, mantissa);
-    }
 };
 
 }  // namespace alex_uno

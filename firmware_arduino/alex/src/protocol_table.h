@@ -62,6 +62,7 @@ static const uint8_t SIZE_GAINS = 45;
 static const uint8_t SIZE_PARAMS = 13;
 static const uint8_t SIZE_STATUS = 41;
 static const uint8_t SIZE_TELEMETRY = 33;
+static const uint8_t MAX_REPLY_PAYLOAD = 45;  // the largest REPLY payload
 
 // NACK error codes (also STATUS.last_error; 0 means none)
 static const uint8_t ERR_NONE = 0;
