@@ -207,7 +207,7 @@ public:
     // is brain.py's, integer for integer, and the control tick is spared the
     // trigonometry.
     uint8_t tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
-        catch_up();
+        if (pose_due()) pose_step();
         const bool left_moved = left_ticks != last_left;
         const bool right_moved = right_ticks != last_right;
         left_speed_tps = speed_tps(wrap_diff(left_ticks, last_left));
@@ -230,8 +230,10 @@ public:
     // The last tick's pose step, if it has not run yet (if the counts are the
     // odometry's own, its update would change nothing).
     __attribute__((noinline)) void catch_up() {
-        if (odometry.last_left != last_left || odometry.last_right != last_right) pose_step();
+        if (pose_due()) pose_step();
     }
+
+    bool pose_due() const { return odometry.last_left != last_left || odometry.last_right != last_right; }
 
     // -- the pose, for STATUS ------------------------------------------------------
     int32_t x_mm() {
@@ -254,7 +256,7 @@ private:
         const int32_t limit = 0x7FFF / TICKS_PER_S_PER_DELTA + 1;  // beyond it, saturated anyway
         if (delta >= limit) return 0x7FFF;
         if (delta <= -limit) return (int16_t)INT16_LOW;
-        return (int16_t)clamp32(mul16(delta, TICKS_PER_S_PER_DELTA), INT16_LOW, INT16_HIGH);  // |delta| < limit
+        return (int16_t)((int16_t)delta * (int16_t)TICKS_PER_S_PER_DELTA);  // |delta| < limit: fits int16
     }
 
     // Rounded half away from zero. A division, but only when the pose is read.

@@ -18,9 +18,9 @@
 //
 // RAM: the retransmit cache holds what rebuilds each reply, not its frame:
 // HISTORY entries of the command's seq, id and CRC and the reply's seq, id and
-// payload (MAX_REPLY_PAYLOAD bytes, the table's largest). Frames are streamed
-// to the sink as they are encoded (frame.h FrameWriter), so no frame buffer
-// is kept: a cached reply is encoded again when it is re-sent, to the same
+// payload (MAX_REPLY_PAYLOAD bytes, the table's largest). A frame is encoded
+// on the stack as it is sent (frame.h write_frame), so no frame buffer is
+// kept: a cached reply is encoded again when it is re-sent, to the same
 // bytes. Besides: the decoder's 61-byte buffer and counters; no heap.
 #ifndef ALEX_ENDPOINT_H
 #define ALEX_ENDPOINT_H
@@ -156,8 +156,7 @@ public:
     template <class Sink>
     bool telemetry(const uint8_t *payload, uint8_t size, Sink &sink) {
         if (size > MAX_PAYLOAD_BYTES) return false;
-        write_frame(sink, KIND_TELEMETRY, telemetry_seq, ID_TELEMETRY, payload, size,
-                    PROTOCOL_VERSION, lead_zero);
+        write_frame(sink, KIND_TELEMETRY, telemetry_seq, ID_TELEMETRY, payload, size, lead_zero);
         lead_zero = false;
         telemetry_seq = (uint8_t)(telemetry_seq + 1);
         return true;
@@ -190,7 +189,7 @@ private:
     // A REPLY frame to sink, after a 0x00 if one is due.
     template <class Sink>
     void send(Sink &sink, uint8_t seq, uint8_t msg_id, const uint8_t *payload, uint8_t size) {
-        write_frame(sink, KIND_REPLY, seq, msg_id, payload, size, PROTOCOL_VERSION, lead_zero);
+        write_frame(sink, KIND_REPLY, seq, msg_id, payload, size, lead_zero);
         lead_zero = false;
     }
 

@@ -78,80 +78,20 @@ static inline uint8_t encode_frame(uint8_t *out, uint8_t kind, uint8_t seq, uint
     return (uint8_t)(n + 4);
 }
 
-// encode_frame's bytes, streamed: the frame goes to sink.write(data, n) in
-// pieces as it is encoded (COBS block by block, the CRC as the bytes pass),
-// so no frame buffer is kept. Returns the frame's length (delimiter included),
-// or 0, and nothing written, if the payload exceeds MAX_PAYLOAD_BYTES. With
-// lead, one 0x00 comes first (not counted). The raw frame is < 254 bytes, so
-// a COBS block is the run up to the next zero, its code the run's length + 1.
+// encode_frame into a buffer on the stack, then to sink.write(data, n) in one
+// piece: the frame lives only while it is written, so nothing holds a frame
+// between two (the retransmit cache keeps what rebuilds a reply, endpoint.h).
+// Returns the frame's length as encode_frame does (0, nothing written, for a
+// payload beyond MAX_PAYLOAD_BYTES).
 template <class Sink>
-class FrameWriter {
-public:
-    explicit FrameWriter(Sink &sink) : sink_(sink), n_(0), crc_(CRC16_INIT) {}
-
-    __attribute__((noinline)) uint8_t write(uint8_t kind, uint8_t seq, uint8_t msg_id,
-                                            const uint8_t *payload, uint8_t size,
-                                            uint8_t version, bool lead) {
-        if (size > MAX_PAYLOAD_BYTES) return 0;
-        if (lead) {
-            const uint8_t zero = DELIMITER;
-            sink_.write(&zero, 1);
-        }
-        const uint8_t header[HEADER_BYTES] = {version, kind, seq, msg_id};
-        const uint8_t raw_n = (uint8_t)(HEADER_BYTES + size);
-        uint8_t i = 0;
-        for (;;) {
-            uint8_t end = i;  // the run [i, end) up to the next zero or the end
-            while (end < raw_n && raw_at(header, payload, end)) ++end;
-            put_coded((uint8_t)(end - i + 1));
-            for (; i < end; ++i) put_coded(raw_at(header, payload, i));
-            if (end == raw_n) break;
-            i = (uint8_t)(end + 1);  // the zero is the code's
-        }
-        const uint16_t crc = (uint16_t)(crc_ ^ CRC16_XOR_OUT);
-        put((uint8_t)(0x80 | (crc & 0x7F)));
-        put((uint8_t)(0x80 | ((crc >> 7) & 0x7F)));
-        put((uint8_t)(0x80 | (crc >> 14)));
-        put(DELIMITER);
-        flush();
-        // below 254 raw bytes COBS adds one byte
-        return (uint8_t)(raw_n + 1 + TRAILER_BYTES + 1);
-    }
-
-private:
-    static const uint8_t PIECE_BYTES = 16;
-
-    static uint8_t raw_at(const uint8_t *header, const uint8_t *payload, uint8_t i) {
-        return i < HEADER_BYTES ? header[i] : payload[i - HEADER_BYTES];
-    }
-
-    void put_coded(uint8_t byte) {  // a COBS byte: it counts in the CRC
-        crc_ = crc16_update_byte(crc_, byte);
-        put(byte);
-    }
-
-    void put(uint8_t byte) {
-        piece_[n_] = byte;
-        if (++n_ == PIECE_BYTES) flush();
-    }
-
-    void flush() {
-        if (n_) sink_.write(piece_, n_);
-        n_ = 0;
-    }
-
-    Sink &sink_;
-    uint8_t piece_[PIECE_BYTES];
-    uint8_t n_;
-    uint16_t crc_;
-};
-
-template <class Sink>
-static inline uint8_t write_frame(Sink &sink, uint8_t kind, uint8_t seq, uint8_t msg_id,
-                                  const uint8_t *payload, uint8_t size,
-                                  uint8_t version = PROTOCOL_VERSION, bool lead = false) {
-    FrameWriter<Sink> writer(sink);
-    return writer.write(kind, seq, msg_id, payload, size, version, lead);
+static __attribute__((noinline)) uint8_t write_frame(Sink &sink, uint8_t kind, uint8_t seq,
+                                                     uint8_t msg_id, const uint8_t *payload,
+                                                     uint8_t size, bool lead) {
+    uint8_t out[MAX_FRAME_BYTES + 1];
+    const uint8_t length = encode_frame(out, kind, seq, msg_id, payload, size, PROTOCOL_VERSION,
+                                        lead);
+    if (length) sink.write(out, length);
+    return length;
 }
 
 // The whole frame's length for a payload of payload_bytes (frame_length in frame.py).

@@ -23,7 +23,9 @@ public:
     void configure(int16_t min, int16_t boost, int16_t slew) {
         min_pwm = min;
         boost_pwm = boost;
-        slew_pwm_per_tick = slew > 0 ? slew : PWM_MAX;
+        // A slew of PWM_MAX or more never limits (a magnitude is <= PWM_MAX):
+        // kept as PWM_MAX, so that the slew test is 16-bit.
+        slew_pwm_per_tick = slew > 0 && slew < PWM_MAX ? slew : PWM_MAX;
     }
 
     void stop() { pwm = 0; }
@@ -61,8 +63,8 @@ private:
         int16_t m = magnitude > (uint16_t)PWM_MAX ? (int16_t)PWM_MAX : (int16_t)magnitude;
         int16_t last_magnitude = 0;  // reversing: the old direction's drive is released at once
         if (pwm != 0 && (pwm > 0) == forward) last_magnitude = pwm > 0 ? pwm : (int16_t)-pwm;
-        // last_magnitude <= PWM_MAX and a slew of at most 2**15 - 1: in 32 bits, as motor_output.py
-        if ((int32_t)m > (int32_t)last_magnitude + slew_pwm_per_tick)
+        // last_magnitude and the slew <= PWM_MAX: the sum fits 16 bits
+        if (m > last_magnitude + slew_pwm_per_tick)
             m = (int16_t)(last_magnitude + slew_pwm_per_tick);
         pwm = forward ? m : (int16_t)-m;
         return pwm;
