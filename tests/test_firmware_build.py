@@ -98,14 +98,23 @@ def test_the_firmware_fits_the_uno(avr_build, capsys):
     assert sizes["ram"] + STACK_RESERVE_BYTES <= build.UNO_RAM_BYTES, sizes
 
 
-@pytest.mark.xfail(strict=True, reason="issue 8's budgets (flash <= 16 KB, static RAM <= 1 KB) "
-                   "are not met yet: 31.8 KB and 1,092 B (docs/benchmarks.md, the levers)")
-def test_size_within_issue_8_budgets(avr_build):
+def test_static_ram_within_issue_8_budget(avr_build):
+    # 966 B (docs/benchmarks.md: the retransmit cache keeps what rebuilds a
+    # reply, not its frame)
+    objdir, result = avr_build
+    assert result.returncode == 0, result.stderr[-4000:]
+    sizes = build.elf_sizes(objdir / "alex.elf")
+    assert sizes["ram"] <= build.RAM_BUDGET_BYTES, sizes
+
+
+# Known miss, kept visible: strict, so the test fails as soon as the budget holds.
+@pytest.mark.xfail(strict=True, reason="issue 8's flash budget (<= 16 KB) is not met yet: "
+                   "31.8 KB (docs/benchmarks.md, the levers)")
+def test_flash_within_issue_8_budget(avr_build):
     objdir, result = avr_build
     assert result.returncode == 0, result.stderr[-4000:]
     sizes = build.elf_sizes(objdir / "alex.elf")
     assert sizes["flash"] <= build.FLASH_BUDGET_BYTES, sizes
-    assert sizes["ram"] <= build.RAM_BUDGET_BYTES, sizes
 
 
 def hex_data_bytes(path):

@@ -85,12 +85,8 @@ def test_pid_step_budget(report):
     assert figures["min"] > 100
 
 
-# Known miss, kept visible: strict, so the test fails as soon as the budget holds
-# and this mark must go. Measured 2026-12-17 (docs/benchmarks.md): 667 / 4,962 /
-# 10,591 cycles at the sketch's -Os -flto (the max: goto RB, and both wheels'
-# fuzzy-PID over hills, 10,084).
-@pytest.mark.xfail(strict=True, reason="issue 8's control-tick budget (<= 8,000 cycles) is not "
-                   "met by the firmware's Robot yet: max 10,591 (docs/benchmarks.md)")
+# docs/benchmarks.md: 522 / 2,724 / 7,788 cycles at the sketch's -Os -flto (the
+# max: both wheels' fuzzy-PID over hills).
 def test_control_tick_budget(report):
     if "control_tick" not in report["names"]:
         pytest.skip("control_tick is not in the benchmark yet: "
