@@ -37,6 +37,7 @@ from array import array
 from host.firmware.uno_sim import CYCLES_PER_MS, UnoSim, check_avr_elf
 from host.twin.firmware_layout import robot_fields
 from host.twin.firmware_pins import COMPARE_OUTPUTS, PinMapError, read_pin_map
+from shared.drive.odometry import Odometry
 
 # Edges end this long before the pass of the next ms reads the counters
 # (the interrupt's entry and the wake-up take well under 100 cycles).
@@ -169,8 +170,33 @@ class FirmwareBrain:
 
     def trace_row(self):
         f = self._field
+        x_um, y_um, heading_mdeg = self._pose()
         return (f("state"), f("last_left"), f("last_right"), f("left_pwm"), f("right_pwm"),
-                _um_to_mm(f("x_um")), _um_to_mm(f("y_um")), f("heading_mdeg"))
+                _um_to_mm(x_um), _um_to_mm(y_um), heading_mdeg)
+
+    def _pose(self):
+        """The pose as the firmware's accessors give it: a control tick leaves
+        its pose step to the next loop pass (drive_brain.h catch_up), so when
+        the odometry's counts lag the brain's, the step is taken here, with
+        odometry.py's update (the spec the firmware's is checked against) on
+        the firmware's odometry state."""
+        f = self._field
+        left, right = f("last_left"), f("last_right")
+        if (f("odometry_last_left"), f("odometry_last_right")) == (left, right):
+            return f("x_um"), f("y_um"), f("heading_mdeg")
+        odometry = Odometry()
+        odometry.um_per_tick_m = f("um_per_tick_m")
+        odometry.um_per_tick_shift = f("um_per_tick_shift")
+        odometry.mdeg_per_diff_m = f("mdeg_per_diff_m")
+        odometry.mdeg_per_diff_shift = f("mdeg_per_diff_shift")
+        odometry.last_left = f("odometry_last_left")
+        odometry.last_right = f("odometry_last_right")
+        odometry.x_um, odometry.y_um = f("x_um"), f("y_um")
+        odometry.heading_mdeg = f("heading_mdeg")
+        odometry.wrapped_mdeg = f("wrapped_mdeg")
+        odometry.heading_residual = f("heading_residual")
+        odometry.update(left, right)
+        return odometry.x_um, odometry.y_um, odometry.heading_mdeg
 
     # -- more than the slot asks ----------------------------------------------
     def field(self, name):

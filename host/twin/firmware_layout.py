@@ -37,6 +37,17 @@ FIELDS = (
     ("x_um", "brain.odometry.x_um", 4, True),
     ("y_um", "brain.odometry.y_um", 4, True),
     ("heading_mdeg", "brain.odometry.heading_mdeg", 4, True),
+    # the pose step a control tick leaves to the next loop pass (drive_brain.h
+    # catch_up): the odometry's own counts and state, so that a trace row read
+    # right after the tick can take the step as the firmware will
+    ("odometry_last_left", "brain.odometry.last_left", 4, True),
+    ("odometry_last_right", "brain.odometry.last_right", 4, True),
+    ("wrapped_mdeg", "brain.odometry.wrapped_mdeg", 4, True),
+    ("heading_residual", "brain.odometry.heading_residual", 4, True),
+    ("um_per_tick_m", "brain.odometry.um_per_tick_m", 2, True),
+    ("um_per_tick_shift", "brain.odometry.um_per_tick_shift", 1, False),
+    ("mdeg_per_diff_m", "brain.odometry.mdeg_per_diff_m", 2, True),
+    ("mdeg_per_diff_shift", "brain.odometry.mdeg_per_diff_shift", 1, False),
     # what `alex compare --firmware` measures a motion by (host/twin/compare.py)
     ("start_left", "brain.start_left", 4, True),
     ("start_right", "brain.start_right", 4, True),
