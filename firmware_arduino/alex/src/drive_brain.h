@@ -199,13 +199,13 @@ public:
 
     // -- the control tick ----------------------------------------------------------
     uint8_t tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
+        odometry.update(left_ticks, right_ticks);
         const bool left_moved = left_ticks != last_left;
         const bool right_moved = right_ticks != last_right;
         left_speed_tps = speed_tps(wrap_diff(left_ticks, last_left));
         right_speed_tps = speed_tps(wrap_diff(right_ticks, last_right));
         last_left = left_ticks;
         last_right = right_ticks;
-        odometry.update(left_ticks, right_ticks);
         if (state == STATE_MOVING || state == STATE_TURNING) {
             track(left_moved, right_moved);
         } else if (state == STATE_DRIVING) {
@@ -231,7 +231,7 @@ private:
         const int32_t limit = 0x7FFF / TICKS_PER_S_PER_DELTA + 1;  // beyond it, saturated anyway
         if (delta >= limit) return 0x7FFF;
         if (delta <= -limit) return (int16_t)INT16_LOW;
-        return (int16_t)clamp32(mul16(delta, TICKS_PER_S_PER_DELTA), INT16_LOW, INT16_HIGH);  // |delta| < limit
+        return (int16_t)((int16_t)delta * (int16_t)TICKS_PER_S_PER_DELTA);  // |delta| < limit: fits int16
     }
 
     // Rounded half away from zero. A division, but only when the pose is read.
@@ -293,12 +293,12 @@ private:
             disconnect();
             return;
         }
-        const int32_t reference = round_shift(profile.step(), PROFILE_FRACTION_BITS);
+        const int32_t reference = round_shift_by<PROFILE_FRACTION_BITS>(profile.step());
         reference_ticks = reference;
         // Speed feedforward: the PWM the reference's speed needs, so the loop
         // corrects only what the motor does not do by itself.
-        const int32_t feedforward = round_shift(
-            mul16(profile.speed_q10, settings.speed_feedforward_pwm), PROFILE_FRACTION_BITS);  // speed <= 2**15 - 1
+        const int32_t feedforward = round_shift_by<PROFILE_FRACTION_BITS>(
+            mul16(profile.speed_q10, settings.speed_feedforward_pwm));  // speed <= 2**15 - 1
         int32_t left_command = controllers.update(0, reference, left_progress) + feedforward;
         const bool single = settings.loop_structure == STRUCTURE_SINGLE;
         int32_t right_command = single ? left_command

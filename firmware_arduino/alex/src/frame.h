@@ -78,6 +78,22 @@ static inline uint8_t encode_frame(uint8_t *out, uint8_t kind, uint8_t seq, uint
     return (uint8_t)(n + 4);
 }
 
+// encode_frame into a buffer on the stack, then to sink.write(data, n) in one
+// piece: the frame lives only while it is written, so nothing holds a frame
+// between two (the retransmit cache keeps what rebuilds a reply, endpoint.h).
+// Returns the frame's length as encode_frame does (0, nothing written, for a
+// payload beyond MAX_PAYLOAD_BYTES).
+template <class Sink>
+static __attribute__((noinline)) uint8_t write_frame(Sink &sink, uint8_t kind, uint8_t seq,
+                                                     uint8_t msg_id, const uint8_t *payload,
+                                                     uint8_t size, bool lead) {
+    uint8_t out[MAX_FRAME_BYTES + 1];
+    const uint8_t length = encode_frame(out, kind, seq, msg_id, payload, size, PROTOCOL_VERSION,
+                                        lead);
+    if (length) sink.write(out, length);
+    return length;
+}
+
 // The whole frame's length for a payload of payload_bytes (frame_length in frame.py).
 static inline uint8_t frame_length(uint8_t payload_bytes) {
     return (uint8_t)(cobs_encoded_length((uint16_t)(HEADER_BYTES + payload_bytes)) + TRAILER_BYTES + 1);
