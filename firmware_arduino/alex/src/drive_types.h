@@ -4,6 +4,7 @@
 // Defaults from drive_config.h (generated from shared/).
 #ifndef ALEX_DRIVE_TYPES_H
 #define ALEX_DRIVE_TYPES_H
+#include <stddef.h>
 #include <stdint.h>
 #include "drive_config.h"
 #include "drive_fixed.h"
@@ -19,34 +20,6 @@ struct DriveParams {
     uint8_t pwm_deadband;
 };
 
-ALEX_CONFIG_CODE DriveParams default_params() {
-    DriveParams p;
-    p.wheel_diameter_um = DEFAULT_WHEEL_DIAMETER_UM;
-    p.track_um = DEFAULT_TRACK_UM;
-    p.ticks_per_rev = (uint16_t)DEFAULT_TICKS_PER_REV;
-    p.disconnect_limit_ticks = (uint16_t)DEFAULT_DISCONNECT_LIMIT_TICKS;
-    p.pwm_deadband = (uint8_t)DEFAULT_PWM_DEADBAND;
-    return p;
-}
-
-ALEX_CONFIG_CODE DriveParams params_from_wire(const uint8_t *p) {
-    DriveParams r;
-    r.wheel_diameter_um = get_le32(p);
-    r.track_um = get_le32(p + 4);
-    r.ticks_per_rev = get_le16(p + 8);
-    r.disconnect_limit_ticks = get_le16(p + 10);
-    r.pwm_deadband = p[12];
-    return r;
-}
-
-ALEX_CONFIG_CODE void params_to_wire(const DriveParams &r, uint8_t *p) {
-    put_le32(p, r.wheel_diameter_um);
-    put_le32(p + 4, r.track_um);
-    put_le16(p + 8, r.ticks_per_rev);
-    put_le16(p + 10, r.disconnect_limit_ticks);
-    p[12] = r.pwm_deadband;
-}
-
 // SET_GAINS / GAINS: per-control-tick gains in Q16.16, forward (index 0..2:
 // kp, ki, kd) and steering (3..5), the fuzzy flag, the fuzzy quantisation
 // factors and the output scales.
@@ -60,39 +33,93 @@ struct Gains {
     const int32_t *axis_q16(uint8_t axis) const { return pid_q16 + (axis == AXIS_FORWARD ? 0 : 3); }
 };
 
-ALEX_CONFIG_CODE Gains default_gains() {
-    Gains g;
-    g.pid_q16[0] = DEFAULT_KP_F_Q16;
-    g.pid_q16[1] = DEFAULT_KI_F_Q16;
-    g.pid_q16[2] = DEFAULT_KD_F_Q16;
-    g.pid_q16[3] = DEFAULT_KP_A_Q16;
-    g.pid_q16[4] = DEFAULT_KI_A_Q16;
-    g.pid_q16[5] = DEFAULT_KD_A_Q16;
-    g.fuzzy = (uint8_t)DEFAULT_FUZZY;
-    g.ke_q16 = DEFAULT_KE_Q16;
-    g.kec_q16 = DEFAULT_KEC_Q16;
-    g.scale_q16[0] = DEFAULT_KP_SCALE_Q16;
-    g.scale_q16[1] = DEFAULT_KI_SCALE_Q16;
-    g.scale_q16[2] = DEFAULT_KD_SCALE_Q16;
-    return g;
+// -- the wire codecs -----------------------------------------------------------
+// A record's fields in wire order, each as {offset in the struct, bytes}: one
+// byte loop copies a record to or from its payload, instead of a get_le32 /
+// put_le32 per field. A field on the wire is little-endian, as the integer is
+// in memory on the AVR and on the hosts that run the tests, so its bytes copy
+// unchanged (get_le32 of them is the same integer); the struct's own padding
+// (the host's alignment) is skipped by the offsets.
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the wire codecs copy little-endian bytes");
+
+static const uint8_t PARAMS_FIELDS = 5;
+static const uint8_t PARAMS_LAYOUT[PARAMS_FIELDS][2] ALEX_PROGMEM = {
+    {offsetof(DriveParams, wheel_diameter_um), 4}, {offsetof(DriveParams, track_um), 4},
+    {offsetof(DriveParams, ticks_per_rev), 2}, {offsetof(DriveParams, disconnect_limit_ticks), 2},
+    {offsetof(DriveParams, pwm_deadband), 1},
+};
+static const uint8_t GAINS_FIELDS = 5;
+static const uint8_t GAINS_LAYOUT[GAINS_FIELDS][2] ALEX_PROGMEM = {
+    {offsetof(Gains, pid_q16), 24}, {offsetof(Gains, fuzzy), 1}, {offsetof(Gains, ke_q16), 4},
+    {offsetof(Gains, kec_q16), 4}, {offsetof(Gains, scale_q16), 12},
+};
+
+// Copies the wire payload into record (to_wire false) or record into it (true).
+ALEX_CONFIG_CODE void wire_copy(void *record, uint8_t *wire, const uint8_t (*layout)[2],
+                                uint8_t fields, bool to_wire) {
+    for (uint8_t f = 0; f < fields; ++f) {
+        uint8_t *field = (uint8_t *)record + ALEX_READ_BYTE(&layout[f][0]);
+        for (uint8_t n = ALEX_READ_BYTE(&layout[f][1]); n; --n, ++field, ++wire) {
+            if (to_wire)
+                *wire = *field;
+            else
+                *field = *wire;
+        }
+    }
+}
+
+ALEX_CONFIG_CODE DriveParams params_from_wire(const uint8_t *p) {
+    DriveParams r;
+    wire_copy(&r, (uint8_t *)p, PARAMS_LAYOUT, PARAMS_FIELDS, false);  // p is only read
+    return r;
+}
+
+ALEX_CONFIG_CODE void params_to_wire(const DriveParams &r, uint8_t *p) {
+    wire_copy((void *)&r, p, PARAMS_LAYOUT, PARAMS_FIELDS, true);  // r is only read
 }
 
 ALEX_CONFIG_CODE Gains gains_from_wire(const uint8_t *p) {
     Gains g;
-    for (uint8_t i = 0; i < 6; ++i) g.pid_q16[i] = (int32_t)get_le32(p + 4 * i);
-    g.fuzzy = p[24];
-    g.ke_q16 = (int32_t)get_le32(p + 25);
-    g.kec_q16 = (int32_t)get_le32(p + 29);
-    for (uint8_t i = 0; i < 3; ++i) g.scale_q16[i] = (int32_t)get_le32(p + 33 + 4 * i);
+    wire_copy(&g, (uint8_t *)p, GAINS_LAYOUT, GAINS_FIELDS, false);  // p is only read
     return g;
 }
 
 ALEX_CONFIG_CODE void gains_to_wire(const Gains &g, uint8_t *p) {
-    for (uint8_t i = 0; i < 6; ++i) put_le32(p + 4 * i, (uint32_t)g.pid_q16[i]);
-    p[24] = g.fuzzy;
-    put_le32(p + 25, (uint32_t)g.ke_q16);
-    put_le32(p + 29, (uint32_t)g.kec_q16);
-    for (uint8_t i = 0; i < 3; ++i) put_le32(p + 33 + 4 * i, (uint32_t)g.scale_q16[i]);
+    wire_copy((void *)&g, p, GAINS_LAYOUT, GAINS_FIELDS, true);  // g is only read
+}
+
+// The defaults (drive_config.h) as their SET_PARAMS and SET_GAINS payloads in
+// flash, decoded by the codecs above.
+#define ALEX_LE16(v) (uint8_t)(uint32_t)(v), (uint8_t)((uint32_t)(v) >> 8)
+#define ALEX_LE32(v) ALEX_LE16(v), (uint8_t)((uint32_t)(v) >> 16), (uint8_t)((uint32_t)(v) >> 24)
+static const uint8_t DEFAULT_PARAMS_WIRE[SIZE_SET_PARAMS] ALEX_PROGMEM = {
+    ALEX_LE32(DEFAULT_WHEEL_DIAMETER_UM), ALEX_LE32(DEFAULT_TRACK_UM), ALEX_LE16(DEFAULT_TICKS_PER_REV),
+    ALEX_LE16(DEFAULT_DISCONNECT_LIMIT_TICKS), (uint8_t)DEFAULT_PWM_DEADBAND,
+};
+static const uint8_t DEFAULT_GAINS_WIRE[SIZE_SET_GAINS] ALEX_PROGMEM = {
+    ALEX_LE32(DEFAULT_KP_F_Q16), ALEX_LE32(DEFAULT_KI_F_Q16), ALEX_LE32(DEFAULT_KD_F_Q16),
+    ALEX_LE32(DEFAULT_KP_A_Q16), ALEX_LE32(DEFAULT_KI_A_Q16), ALEX_LE32(DEFAULT_KD_A_Q16),
+    (uint8_t)DEFAULT_FUZZY, ALEX_LE32(DEFAULT_KE_Q16), ALEX_LE32(DEFAULT_KEC_Q16),
+    ALEX_LE32(DEFAULT_KP_SCALE_Q16), ALEX_LE32(DEFAULT_KI_SCALE_Q16), ALEX_LE32(DEFAULT_KD_SCALE_Q16),
+};
+#undef ALEX_LE32
+#undef ALEX_LE16
+
+// A payload in flash, in RAM (the codecs read RAM).
+ALEX_CONFIG_CODE void wire_from_flash(uint8_t *out, const uint8_t *flash, uint8_t n) {
+    for (uint8_t i = 0; i < n; ++i) out[i] = ALEX_READ_BYTE(flash + i);
+}
+
+ALEX_CONFIG_CODE DriveParams default_params() {
+    uint8_t p[SIZE_SET_PARAMS];
+    wire_from_flash(p, DEFAULT_PARAMS_WIRE, SIZE_SET_PARAMS);
+    return params_from_wire(p);
+}
+
+ALEX_CONFIG_CODE Gains default_gains() {
+    uint8_t g[SIZE_SET_GAINS];
+    wire_from_flash(g, DEFAULT_GAINS_WIRE, SIZE_SET_GAINS);
+    return gains_from_wire(g);
 }
 
 // config.DriveSettings: fixed when the brain is built (the firmware's are the
