@@ -68,8 +68,9 @@ public:
         power_on(now_ms);  // the entries are read only once written
     }
 
-    // Everything a reset forgets.
-    void power_on(uint32_t now_ms) {
+    // Everything a reset forgets. One copy (the constructor's and the
+    // handler's reset call it): configuration time, flash before speed.
+    __attribute__((noinline)) void power_on(uint32_t now_ms) {
         decoder.reset();
         clear_counters();
         forget_history();
@@ -79,7 +80,7 @@ public:
         last_error = ERR_NONE;
     }
 
-    void clear_counters() {
+    __attribute__((noinline)) void clear_counters() {
         for (uint8_t i = 0; i < N_RESULTS; ++i) decoder.counts[i] = 0;
         nacks_sent = 0;
         duplicates = 0;
