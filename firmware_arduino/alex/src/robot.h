@@ -49,20 +49,16 @@ public:
     // parameters are the stored ones if the EEPROM holds a valid image, else
     // the boot ones (the compiled-in defaults).
     void power_on(uint32_t now_ms) {
+        // The robot's own state, every field from session_id to the object's
+        // end (declared last, in this order, for it), is 0 after a reset but
+        // for the times below: one byte loop, not a store per field.
+        for (uint8_t *b = (uint8_t *)&session_id; b != (uint8_t *)(this + 1); ++b) *b = 0;
         boot_ms = now_ms;
         endpoint.power_on(now_ms);
         brain.power_on();
         settings = load_settings();
-        session_id = 0;
-        watchdog_ms = 0;
-        watchdog_stops = 0;
-        telemetry_rate_hz = 0;
-        telemetry_skipped = 0;
         restart_telemetry(now_ms);
         next_control_ms = now_ms;
-        ticked_ = false;
-        encoders_zeroed = false;
-        left_offset = right_offset = 0;
     }
 
     // Bytes from the UART; replies go to sink.write(const uint8_t *data, uint8_t n).
@@ -128,6 +124,7 @@ public:
     DriveBrain brain;
     Endpoint<Robot> endpoint;
     uint32_t boot_ms;
+    // From here to the end, what power_on() zeroes (with a byte loop).
     uint16_t session_id;
     uint16_t watchdog_ms;
     uint32_t watchdog_stops;
