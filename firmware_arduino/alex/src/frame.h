@@ -145,10 +145,10 @@ public:
     bool header_valid;
     uint16_t crc;  // the last frame's CRC: with seq and id, what identifies a retransmit
 
-    FrameDecoder() : count(0), overflow(false), bytes_in(0), version(0), kind(0), seq(0),
-                     msg_id(0), payload_length(0), header_valid(false), crc(0) {
-        for (uint8_t i = 0; i < N_RESULTS; ++i) counts[i] = 0;
-        for (uint8_t i = 0; i < MAX_ENCODED_BYTES; ++i) buffer[i] = 0;
+    // Every field 0 (false), the buffer too: one byte loop over the object
+    // (it holds integers and bytes only), not a store per field.
+    FrameDecoder() {
+        for (uint8_t *b = (uint8_t *)this; b != (uint8_t *)(this + 1); ++b) *b = 0;
     }
 
     const uint8_t *payload() const { return buffer + HEADER_BYTES; }
