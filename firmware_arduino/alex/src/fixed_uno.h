@@ -44,6 +44,26 @@ ALEX_INLINE uint32_t lsr_const(uint32_t t, uint8_t shift) {
             t >>= 8;
             return t;
         }
+        if (shift == 4) {
+            // t < 2**24 now: its 3 bytes down by a nibble with swaps (12
+            // cycles; the retune's >> 12), not a loop of 4 over 4 bytes (~30)
+            uint8_t spill;
+            __asm__(
+                "swap %A[t]"         "\n\t"
+                "andi %A[t], 0x0F"   "\n\t"
+                "swap %B[t]"         "\n\t"
+                "mov %[s], %B[t]"    "\n\t"
+                "andi %[s], 0xF0"    "\n\t"
+                "or %A[t], %[s]"     "\n\t"
+                "andi %B[t], 0x0F"   "\n\t"
+                "swap %C[t]"         "\n\t"
+                "mov %[s], %C[t]"    "\n\t"
+                "andi %[s], 0xF0"    "\n\t"
+                "or %B[t], %[s]"     "\n\t"
+                "andi %C[t], 0x0F"
+                : [t] "+d"(t), [s] "=&d"(spill));
+            return t;
+        }
     }
     return t >> shift;
 #else
