@@ -13,6 +13,7 @@
 #include <stdint.h>
 #include "drive_config.h"
 #include "drive_fixed.h"
+#include "fixed_uno.h"
 
 namespace alex_uno {
 
@@ -48,15 +49,25 @@ public:
         done = true;
     }
 
+    // 2 * accel * remaining for 0 < remaining, with the product < 2**32.
+    static inline uint32_t braking_q10(int32_t remaining, uint16_t twice_accel) {
+        const uint16_t high = (uint16_t)((uint16_t)((uint32_t)remaining >> 16) * twice_accel);
+        return mul16u((uint16_t)remaining, twice_accel) + ((uint32_t)high << 16);
+    }
+
     // Advances one control tick; returns the reference position in _q10 ticks.
     int32_t step() {
         if (done) return position_q10;
         const int32_t remaining = target_q10 - position_q10;
         int32_t speed = speed_q10;
         const int32_t accel = accel_q10;
-        // 0 <= speed <= SPEED_LIMIT_Q10: its square on the 16 x 16 path.
+        // 0 <= speed <= SPEED_LIMIT_Q10: its square on the 16 x 16 path. Within
+        // the window, 0 < remaining and 2 * accel * remaining < 2**30 with
+        // 2 * accel < 2**16: that product as 16 x 16 parts (its high part's
+        // low word is all of it), not libgcc's 32 x 32 multiply.
         if (remaining <= brake_window_q10
-                && (int32_t)((uint32_t)(uint16_t)speed * (uint16_t)speed) >= 2 * accel * remaining) {
+                && (int32_t)mul16u((uint16_t)speed, (uint16_t)speed)
+                       >= (int32_t)braking_q10(remaining, (uint16_t)(2 * accel))) {
             speed = speed - accel;
             if (speed < accel) speed = accel;  // crawl the last fraction rather than stop short
         } else if (speed < cruise_q10) {
