@@ -85,11 +85,8 @@ def test_pid_step_budget(report):
     assert figures["min"] > 100
 
 
-# Known miss, kept visible: strict, so the test fails as soon as the budget holds
-# and this mark must go. docs/benchmarks.md: 627 / 3,875 / 8,376 cycles at the
-# sketch's flags (the max: both wheels' fuzzy-PID over hills, odometry in the tick).
-@pytest.mark.xfail(strict=True, reason="issue 8's control-tick budget (<= 8,000 cycles) is not "
-                   "met by the firmware's Robot yet: max 8,376 (docs/benchmarks.md)")
+# issue 8's must: docs/benchmarks.md: 596 / 3,516 / 7,941 cycles at the sketch's
+# flags (the max: both wheels' fuzzy-PID over hills, odometry in the tick).
 def test_control_tick_budget(report):
     if "control_tick" not in report["names"]:
         pytest.skip("control_tick is not in the benchmark yet: "
