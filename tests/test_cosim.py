@@ -371,8 +371,9 @@ def test_a_reset_mid_session_is_noticed_and_the_session_comes_back(rigs, elf, mo
 
     def on_twin_time(rig):
         # The Session tells a reboot from another host's HELLO by the robot's
-        # uptime against the time since its own HELLO, on time.monotonic; here
-        # time is the twin's (the co-simulation runs ~15x faster than the wall).
+        # uptime: against one it saw since its HELLO (none here before the
+        # reset), else against the time since that HELLO on time.monotonic;
+        # here time is the twin's (the co-simulation runs ~15x faster than the wall).
         monkeypatch.setattr(handshake, "time", types.SimpleNamespace(
             monotonic=rig.clock.monotonic, sleep=rig.clock.sleep))
     rig = rigs(elf, auto_reconnect=True, before_open=on_twin_time)

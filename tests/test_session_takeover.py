@@ -67,3 +67,20 @@ def test_a_real_reset_is_still_a_reset(port):
         assert robot.stats.sessions_taken == 0
         assert robot.ping().name == "ACK" and robot.move(100, 100).name == "ACK"
     assert any("the robot reset" in e for e in events)
+
+
+def test_a_reset_while_the_hosts_clock_stood_still_is_still_a_reset(port):
+    """A laptop suspended: its monotonic clock stops while the robot runs on
+    (here: our HELLO looks a long way off in the host's time). The robot's own
+    clock, below what its STATUS said since our HELLO, tells it restarted."""
+    events = []
+    with Session(port=port, timeout_s=0.2, heartbeat_s=0.1, on_event=events.append) as robot:
+        time.sleep(0.3)
+        assert robot.status()["uptime_ms"] >= 300
+        robot._hello_time = time.monotonic() + 3600.0
+        port.alex_peer.reset_board()
+        assert wait_for(lambda: robot.stats.resets_detected == 1)
+        assert robot.stats.sessions_taken == 0
+        assert robot.move(100, 100).name == "ACK"
+    assert any("the robot reset" in e for e in events)
+    assert not any("another host said HELLO" in e for e in events)

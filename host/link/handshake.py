@@ -47,6 +47,7 @@ class Handshake:
                     robot_version, m.PROTOCOL_VERSION))
         self.version = version.fields
         self.telemetry_stream.restart()
+        self._robot_uptime_seen_ms = None
         self._hello_time = hello_sent
         self.taken_by_another = None
         self._connected = True
@@ -84,18 +85,28 @@ class Handshake:
     def _robot_rebooted(self):
         """After a NACK "no session": did the robot reboot since our HELLO, or
         has it been up all along, so that another host's HELLO replaced our
-        session? Its uptime tells: a board that rebooted after our HELLO has
-        been up for less time than has passed since we sent it (1 ms is
-        allowed for the robot's whole-ms clock). When STATUS cannot be had, it
-        is taken for a reboot (the recovery then says HELLO)."""
+        session? Its uptime tells, by two clocks:
+          - the robot's own: an uptime below one it reported since our HELLO
+            (STATUS, telemetry) went back, so the board restarted. This holds
+            whatever the host's clock did (a laptop suspended, a simulation
+            running faster than the wall);
+          - the host's: a board that rebooted after our HELLO has been up for
+            less time than has passed since we sent it (1 ms is allowed for
+            the robot's whole-ms clock).
+        When STATUS cannot be had, it is taken for a reboot (the recovery then
+        says HELLO)."""
         if self._hello_time is None:
             return True
         try:
             status = self._send("GET_STATUS", retries=1)
         except LinkError:
             return True
+        uptime_ms = status["uptime_ms"]
+        for seen_ms in (self._robot_uptime_seen_ms, self.telemetry_stream.robot_time_ms):
+            if seen_ms is not None and uptime_ms < seen_ms:
+                return True
         since_hello_ms = (time.monotonic() - self._hello_time) * 1000.0
-        return status["uptime_ms"] <= since_hello_ms + 1
+        return uptime_ms <= since_hello_ms + 1
 
     def _taken(self, name):
         """Another host's HELLO replaced ours. Saying HELLO back would take the

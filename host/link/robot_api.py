@@ -40,6 +40,7 @@ class RobotApi:
 
     def status(self):
         fields = dict(self.request("GET_STATUS").fields)
+        self._robot_uptime_seen_ms = fields["uptime_ms"]
         fields["state_name"] = m.STATE_NAMES.get(fields["state"], str(fields["state"]))
         fields["last_error_name"] = m.ERROR_NAMES.get(fields["last_error"], str(fields["last_error"]))
         fields["settings_name"] = m.SETTINGS_NAMES.get(fields["settings"],

@@ -94,6 +94,7 @@ class Session(Handshake, Reconnect, RobotApi):
         self._closing = False
         self._lost_at = None      # when the link went down (None while up)
         self._hello_time = None   # when our last accepted HELLO was sent (monotonic)
+        self._robot_uptime_seen_ms = None  # the latest STATUS uptime since that HELLO
 
     # -- the parts, as the session's old attributes ------------------------
     @property

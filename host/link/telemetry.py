@@ -19,10 +19,12 @@ class TelemetryStream:
         self._callback_queue = queue.Queue(maxsize=maxlen)
         self._dispatcher = None
         self._last_seq = None
+        self.robot_time_ms = None  # the robot's clock in the latest sample since the HELLO
 
     def restart(self):
         """A new HELLO: the robot numbers telemetry afresh."""
         self._last_seq = None
+        self.robot_time_ms = None
 
     def on_frame(self, frame):
         """Called by the reader thread for every telemetry frame."""
@@ -40,6 +42,7 @@ class TelemetryStream:
         sample = dict(zip(spec.field_names, spec.unpack(frame.payload)))
         sample["seq"] = frame.seq
         sample["host_time_s"] = time.time()
+        self.robot_time_ms = sample["time_ms"]
         if self.on_sample is not None:
             try:
                 self._callback_queue.put_nowait(sample)
