@@ -53,6 +53,7 @@ public:
     DriveFactors factors;
     Gains gains;  // as last set (applied_gains() reports the controllers' own)
 
+    // From here to reference_ticks, what power_on() resets (with a byte loop).
     uint8_t state;
     int16_t left_pwm, right_pwm;
     int16_t left_speed_tps, right_speed_tps;  // saturated to int16, as TELEMETRY carries them
@@ -68,7 +69,7 @@ public:
     uint32_t open_loop_end_ms;
     bool open_loop_timed;
     uint16_t disconnects;  // saturating
-    int32_t reference_ticks;
+    int32_t reference_ticks;  // the last of what power_on() zeroes (from state on)
 
     explicit DriveBrain(const DriveSettings &s = default_settings())
         : settings(s), gains(default_gains()), state(STATE_IDLE), axis(AXIS_FORWARD) {
@@ -120,23 +121,15 @@ public:
     int32_t left_gain_q16(uint8_t g) const { return controllers.left_gain_q16(g); }
 
     // -- lifecycle -------------------------------------------------------------
+    // The motion state, every field from state to reference_ticks (declared in
+    // this order for it), is 0 after a reset but for the few set below: one
+    // byte loop, not a store per field.
     void power_on() {
+        for (uint8_t *b = (uint8_t *)&state; b != (uint8_t *)(&reference_ticks + 1); ++b) *b = 0;
         state = STATE_IDLE;
-        left_pwm = right_pwm = 0;
-        left_speed_tps = right_speed_tps = 0;
-        last_left = last_right = 0;
-        start_left = start_right = 0;
         left_sign = right_sign = 1;
-        target_ticks = 0;
         axis = AXIS_FORWARD;
-        settled_ms = waited_ms = 0;
         next_leg_mm = NO_LEG;
-        next_leg_speed_mm_s = 0;
-        open_loop_left = open_loop_right = 0;
-        open_loop_end_ms = 0;
-        open_loop_timed = false;
-        disconnects = 0;
-        reference_ticks = 0;
         odometry.reset(0, 0);
         profile.stop();
         left_output.stop();

@@ -129,11 +129,8 @@ public:
     void reset(int32_t left_ticks, int32_t right_ticks) {
         last_left = left_ticks;
         last_right = right_ticks;
-        x_um = 0;
-        y_um = 0;
-        heading_mdeg = 0;
-        wrapped_mdeg = 0;
-        heading_residual = 0;
+        // the pose, x_um to heading_residual (declared in this order for it): one byte loop
+        for (uint8_t *b = (uint8_t *)&x_um; b != (uint8_t *)(&heading_residual + 1); ++b) *b = 0;
     }
 
     // Per tick, so shaped for the AVR (the same integers as odometry.py):
