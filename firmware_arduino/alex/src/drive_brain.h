@@ -71,11 +71,22 @@ public:
     uint16_t disconnects;  // saturating
     int32_t reference_ticks;  // the last of what power_on() zeroes (from state on)
 
-    explicit DriveBrain(const DriveSettings &s = default_settings())
-        : settings(s), gains(default_gains()), state(STATE_IDLE), axis(AXIS_FORWARD) {
+    // A brain configured with the defaults (drive_config.h).
+    explicit DriveBrain(const DriveSettings &s = default_settings()) : DriveBrain(s, BLANK) {
         configure(default_params());
         set_gains(default_gains());
         power_on();
+    }
+
+    // Robot's: not configured, not powered on; its power_on does both
+    // (brain.power_on, then configure and set_gains from the stored image or
+    // the defaults: building the brain with the defaults first, as shared/
+    // does, would only be undone). Until then only configure and set_gains
+    // may be called.
+    DriveBrain(const DriveSettings &s, Blank)
+        : settings(s), profile(BLANK), odometry(BLANK), left_output(BLANK), right_output(BLANK),
+          controllers(BLANK) {
+        blank();
     }
 
     // -- configuration ---------------------------------------------------------
@@ -121,6 +132,18 @@ public:
     int32_t left_gain_q16(uint8_t g) const { return controllers.left_gain_q16(g); }
 
     // -- lifecycle -------------------------------------------------------------
+    // Every field after settings as the parts' default constructors leave them
+    // (the state IDLE, the axis forward: both 0), or as configure() and
+    // power_on() set them before they are read (the outputs' limits, the
+    // odometry's factors, the profile's done): the object zeroed in one byte
+    // loop, then what is not 0.
+    void blank() {
+        static_assert(STATE_IDLE == 0 && AXIS_FORWARD == 0, "a zeroed brain is IDLE on the forward axis");
+        for (uint8_t *b = (uint8_t *)&profile; b != (uint8_t *)(this + 1); ++b) *b = 0;
+        profile.accel_q10 = 1;
+        controllers.blank();
+    }
+
     // The motion state, every field from state to reference_ticks (declared in
     // this order for it), is 0 after a reset but for the few set below: one
     // byte loop, not a store per field.

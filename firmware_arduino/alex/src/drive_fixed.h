@@ -17,6 +17,11 @@
 
 namespace alex_uno {
 
+// The tag of a constructor that leaves the object's fields as they are: for a
+// part whose owner zeroes its memory in one byte loop and sets what is not 0
+// (DriveBrain's blank constructor), instead of a store per field.
+enum Blank { BLANK };
+
 // Keeps avr-gcc from merging the byte moves and bit shifts back into one loop.
 #ifdef __AVR__
 #define ALEX_KEEP(t) __asm__("" : "+r"(t))

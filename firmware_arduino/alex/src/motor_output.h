@@ -8,6 +8,7 @@
 #define ALEX_MOTOR_OUTPUT_H
 #include <stdint.h>
 #include "drive_config.h"
+#include "drive_fixed.h"
 
 namespace alex_uno {
 
@@ -19,6 +20,7 @@ public:
     int16_t pwm;
 
     MotorOutput() : pwm(0) { configure(0, 0, PWM_MAX); }
+    explicit MotorOutput(Blank) {}  // the owner sets the fields (DriveBrain::blank)
 
     void configure(int16_t min, int16_t boost, int16_t slew) {
         min_pwm = min;

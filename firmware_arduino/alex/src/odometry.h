@@ -112,6 +112,7 @@ public:
           heading_half(0), heading_mask(0), centre_half(1) {
         reset(0, 0);
     }
+    explicit Odometry(Blank) {}  // the owner sets the fields (DriveBrain::blank)
 
     // The factors as drive_geometry.h computed them (it refuses what cannot be held).
     void configure(int16_t um_m, uint8_t um_shift, int16_t mdeg_m, uint8_t mdeg_shift) {

@@ -30,6 +30,7 @@ public:
     TrapezoidProfile()
         : target_q10(0), position_q10(0), speed_q10(0), cruise_q10(0), accel_q10(1),
           brake_window_q10(0), done(true) {}
+    explicit TrapezoidProfile(Blank) {}  // the owner sets the fields (DriveBrain::blank)
 
     // distance_ticks >= 0 (saturated); cruise and accel in _q10 ticks per tick (per tick**2).
     void start(int32_t distance_ticks, int32_t cruise, int32_t accel) {

@@ -40,7 +40,7 @@ static inline uint16_t saturate_u16(uint32_t value) { return value < 0xFFFF ? (u
 class Robot {
 public:
     explicit Robot(uint32_t boot_ms = 0, const DriveSettings &settings = default_settings())
-        : build_id((uint32_t)ALEX_BUILD_ID), capabilities(DEFAULT_CAPABILITIES), brain(settings),
+        : build_id((uint32_t)ALEX_BUILD_ID), capabilities(DEFAULT_CAPABILITIES), brain(settings, BLANK),
           endpoint(*this, boot_ms) {
         power_on(boot_ms);
     }

@@ -30,6 +30,18 @@ public:
                            g.scale_q16, g.fuzzy != 0);
     }
 
+    // The controllers before their first configuration (fuzzy_pid_init
+    // without its configuration, which set_gains does): the configuration and
+    // reset that follow leave the same bytes as that of a default-built pair
+    // (fuzzy_pid_configure_q16 writes every field fuzzy_pid_init's
+    // configuration wrote, and reads none of them but the offsets, 0 in both).
+    explicit WheelControllers(Blank) {}
+    void blank() {
+        fuzzy_pid_blank(wheel[0], PWM_MAX);
+        fuzzy_pid_reset(wheel[0], 0);
+        wheel[1] = wheel[0];
+    }
+
     // Whether both axes' controllers can hold these gains (set_gains' trial:
     // nothing is changed when they cannot).
     bool fits(const Gains &g) const {
