@@ -26,6 +26,7 @@
 #define ALEX_ENDPOINT_H
 #include <stdint.h>
 #include "frame.h"
+#include "drive_fixed.h"  // Blank
 
 namespace alex_uno {
 
@@ -67,6 +68,9 @@ public:
         : handler_(handler), head_(0), pending_(0) {
         power_on(now_ms);  // the entries are read only once written
     }
+
+    // Robot's: its power_on() calls power_on() (once, not twice).
+    Endpoint(Handler &handler, Blank) : handler_(handler), head_(0), pending_(0) {}
 
     // Everything a reset forgets. One copy (the constructor's and the
     // handler's reset call it): configuration time, flash before speed.

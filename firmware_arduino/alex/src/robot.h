@@ -41,7 +41,7 @@ class Robot {
 public:
     explicit Robot(uint32_t boot_ms = 0, const DriveSettings &settings = default_settings())
         : build_id((uint32_t)ALEX_BUILD_ID), capabilities(DEFAULT_CAPABILITIES), brain(settings, BLANK),
-          endpoint(*this, boot_ms) {
+          endpoint(*this, BLANK) {
         power_on(boot_ms);
     }
 
