@@ -40,6 +40,29 @@ static inline uint16_t cobs_encode_into(uint8_t *out, const uint8_t *data, uint1
     return write;
 }
 
+// cobs_encode_into for n < 254 (a frame's header and payload), smaller: the
+// same bytes. Below 254 bytes no block fills up (a code counts at most n + 1
+// < 255), so a block ends at a zero byte only, and the indices fit 8 bits
+// (here pointers). In place (data == out + 1) as above.
+static inline uint8_t cobs_encode_short(uint8_t *out, const uint8_t *data, uint8_t n) {
+    uint8_t *code_at = out;
+    uint8_t *write = out + 1;
+    uint8_t code = 1;
+    for (const uint8_t *const end = data + n; data != end; ++data) {
+        const uint8_t byte = *data;
+        if (byte) {
+            *write++ = byte;
+            ++code;
+        } else {
+            *code_at = code;
+            code = 1;
+            code_at = write++;
+        }
+    }
+    *code_at = code;
+    return (uint8_t)(write - out);
+}
+
 // Decodes data[0:n] into out (room for n bytes); returns the decoded length,
 // or -1 if data is not valid COBS (a zero byte, or a block running past the
 // end). In place (out == data) is allowed: the write position never passes

@@ -69,12 +69,13 @@ static inline uint8_t encode_frame(uint8_t *out, uint8_t kind, uint8_t seq, uint
     raw[2] = seq;
     raw[3] = msg_id;
     for (uint8_t i = 0; i < size; ++i) raw[HEADER_BYTES + i] = payload[i];
-    const uint8_t n = (uint8_t)(start + cobs_encode_into(out + start, raw, (uint16_t)(HEADER_BYTES + size)));
+    const uint8_t n = (uint8_t)(start + cobs_encode_short(out + start, raw, (uint8_t)(HEADER_BYTES + size)));
     const uint16_t crc = crc16(out + start, (uint16_t)(n - start));
-    out[n] = (uint8_t)(0x80 | (crc & 0x7F));
-    out[n + 1] = (uint8_t)(0x80 | ((crc >> 7) & 0x7F));
-    out[n + 2] = (uint8_t)(0x80 | (crc >> 14));
-    out[n + 3] = DELIMITER;
+    uint8_t *const trailer = out + n;
+    trailer[0] = (uint8_t)(0x80 | (crc & 0x7F));
+    trailer[1] = (uint8_t)(0x80 | ((crc >> 7) & 0x7F));
+    trailer[2] = (uint8_t)(0x80 | (crc >> 14));
+    trailer[3] = DELIMITER;
     return (uint8_t)(n + 4);
 }
 
