@@ -250,9 +250,14 @@ private:
         return (int16_t)((int16_t)delta * (int16_t)TICKS_PER_S_PER_DELTA);  // |delta| < limit: fits int16
     }
 
-    // Rounded half away from zero. A division, but only when the pose is read.
-    static int32_t um_to_mm(int32_t um) {
-        return um >= 0 ? (um + 500) / 1000 : -((-um + 500) / 1000);
+    // Rounded half away from zero. A division, but only when the pose is read:
+    // one copy (x and y), one unsigned division of the magnitude (even for
+    // INT32_MIN, 2**31 + 500 fits 32 bits): the same integer as brain.py's two
+    // signed forms, and no signed division in the sketch (libgcc's __divmodsi4).
+    static __attribute__((noinline)) int32_t um_to_mm(int32_t um) {
+        const bool negative = um < 0;
+        const uint32_t mm = ((negative ? 0u - (uint32_t)um : (uint32_t)um) + 500u) / 1000u;
+        return negative ? -(int32_t)mm : (int32_t)mm;
     }
 
     __attribute__((noinline)) void halt(uint8_t new_state) {
