@@ -78,11 +78,11 @@ public:
         power_on();
     }
 
-    // Robot's: not configured, not powered on; its power_on does both
-    // (brain.power_on, then configure and set_gains from the stored image or
-    // the defaults: building the brain with the defaults first, as shared/
-    // does, would only be undone). Until then only configure and set_gains
-    // may be called.
+    // Robot's: powered on (blank() leaves what power_on() would) but not
+    // configured; Robot's start() configures it (configure and set_gains from
+    // the stored image or the defaults: building the brain with the defaults
+    // first, as shared/ does, would only be undone). Until then only configure
+    // and set_gains may be called.
     DriveBrain(const DriveSettings &s, Blank)
         : settings(s), profile(BLANK), odometry(BLANK), left_output(BLANK), right_output(BLANK),
           controllers(BLANK) {
@@ -137,11 +137,21 @@ public:
     // power_on() set them before they are read (the outputs' limits, the
     // odometry's factors, the profile's done): the object zeroed in one byte
     // loop, then what is not 0.
+    // A blank brain is also a powered-on one: what power_on() sets is 0 but
+    // for power_on_rest()'s fields, set here too (Robot's constructor relies
+    // on it and does not call power_on()).
     void blank() {
-        static_assert(STATE_IDLE == 0 && AXIS_FORWARD == 0, "a zeroed brain is IDLE on the forward axis");
         for (uint8_t *b = (uint8_t *)&profile; b != (uint8_t *)(this + 1); ++b) *b = 0;
         profile.accel_q10 = 1;
         controllers.blank();
+        power_on_rest();
+    }
+
+    // What power_on() sets that is not 0.
+    void power_on_rest() {
+        left_sign = right_sign = 1;
+        next_leg_mm = NO_LEG;
+        profile.done = true;  // profile.stop() (its speed: 0)
     }
 
     // The motion state, every field from state to reference_ticks (declared in
@@ -149,14 +159,12 @@ public:
     // byte loop, not a store per field.
     void power_on() {
         for (uint8_t *b = (uint8_t *)&state; b != (uint8_t *)(&reference_ticks + 1); ++b) *b = 0;
-        state = STATE_IDLE;
-        left_sign = right_sign = 1;
-        axis = AXIS_FORWARD;
-        next_leg_mm = NO_LEG;
+        static_assert(STATE_IDLE == 0 && AXIS_FORWARD == 0, "the zeroed state is IDLE, the axis forward");
         odometry.reset(0, 0);
         profile.stop();
         left_output.stop();
         right_output.stop();
+        power_on_rest();
     }
 
     // Leaves DISCONNECTED/STOPPED for IDLE and restarts the odometry here.

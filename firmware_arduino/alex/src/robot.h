@@ -42,23 +42,15 @@ public:
     explicit Robot(uint32_t boot_ms = 0, const DriveSettings &settings = default_settings())
         : build_id((uint32_t)ALEX_BUILD_ID), capabilities(DEFAULT_CAPABILITIES), brain(settings, BLANK),
           endpoint(*this, BLANK) {
-        power_on(boot_ms);
+        start(boot_ms);  // the brain built blank is powered on already
     }
 
     // Everything a reset forgets: the encoder counters restart at 0; gains and
     // parameters are the stored ones if the EEPROM holds a valid image, else
     // the boot ones (the compiled-in defaults).
     void power_on(uint32_t now_ms) {
-        // The robot's own state, every field from session_id to the object's
-        // end (declared last, in this order, for it), is 0 after a reset but
-        // for the times below: one byte loop, not a store per field.
-        for (uint8_t *b = (uint8_t *)&session_id; b != (uint8_t *)(this + 1); ++b) *b = 0;
-        boot_ms = now_ms;
-        endpoint.power_on(now_ms);
         brain.power_on();
-        settings = load_settings();
-        restart_telemetry(now_ms);
-        next_control_ms = now_ms;
+        start(now_ms);
     }
 
     // Bytes from the UART; replies go to sink.write(const uint8_t *data, uint8_t n).
@@ -133,6 +125,20 @@ public:
     uint8_t settings;  // STATUS.settings: SETTINGS_* of this boot
 
 private:
+    // power_on() but the brain's (robot.py's power_on, whose brain.power_on()
+    // touches nothing of the rest, so it may come first).
+    void start(uint32_t now_ms) {
+        // The robot's own state, every field from session_id to the object's
+        // end (declared last, in this order, for it), is 0 after a reset but
+        // for the times below: one byte loop, not a store per field.
+        for (uint8_t *b = (uint8_t *)&session_id; b != (uint8_t *)(this + 1); ++b) *b = 0;
+        boot_ms = now_ms;
+        endpoint.power_on(now_ms);
+        settings = load_settings();
+        telemetry_base_ms = now_ms;  // restart_telemetry(): its count and next time are 0 (above)
+        next_control_ms = now_ms;
+    }
+
     // robot.py _load_settings: the brain from the stored image, as SET_PARAMS
     // and SET_GAINS would take it, or from the defaults (an image in range on
     // the wire that this build's integer path refuses counts as rejected).
