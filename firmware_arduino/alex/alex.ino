@@ -34,9 +34,9 @@ void setup() {
     clock_init();
     uart_init();
     sei();
-    // No robot.power_on() here: the robot's constructor already did it for
-    // boot_ms = 0, where the clock starts, and it costs tens of ms (the
-    // brain's configuration).
+    // No robot.power_on() here: the robot's constructor already did the
+    // same for boot_ms = 0, where the clock starts, and it costs ~9 ms (the
+    // brain's configuration, once).
     watchdog_start();
 }
 
