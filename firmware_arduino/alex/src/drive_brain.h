@@ -53,6 +53,7 @@ public:
     DriveFactors factors;
     Gains gains;  // as last set (applied_gains() reports the controllers' own)
 
+    // From here to reference_ticks, what power_on() resets (with a byte loop).
     uint8_t state;
     int16_t left_pwm, right_pwm;
     int16_t left_speed_tps, right_speed_tps;  // saturated to int16, as TELEMETRY carries them
@@ -68,13 +69,24 @@ public:
     uint32_t open_loop_end_ms;
     bool open_loop_timed;
     uint16_t disconnects;  // saturating
-    int32_t reference_ticks;
+    int32_t reference_ticks;  // the last of what power_on() zeroes (from state on)
 
-    explicit DriveBrain(const DriveSettings &s = default_settings())
-        : settings(s), gains(default_gains()), state(STATE_IDLE), axis(AXIS_FORWARD) {
+    // A brain configured with the defaults (drive_config.h).
+    explicit DriveBrain(const DriveSettings &s = default_settings()) : DriveBrain(s, BLANK) {
         configure(default_params());
         set_gains(default_gains());
         power_on();
+    }
+
+    // Robot's: powered on (blank() leaves what power_on() would) but not
+    // configured; Robot's start() configures it (configure and set_gains from
+    // the stored image or the defaults: building the brain with the defaults
+    // first, as shared/ does, would only be undone). Until then only configure
+    // and set_gains may be called.
+    DriveBrain(const DriveSettings &s, Blank)
+        : settings(s), profile(BLANK), odometry(BLANK), left_output(BLANK), right_output(BLANK),
+          controllers(BLANK) {
+        blank();
     }
 
     // -- configuration ---------------------------------------------------------
@@ -120,27 +132,39 @@ public:
     int32_t left_gain_q16(uint8_t g) const { return controllers.left_gain_q16(g); }
 
     // -- lifecycle -------------------------------------------------------------
-    void power_on() {
-        state = STATE_IDLE;
-        left_pwm = right_pwm = 0;
-        left_speed_tps = right_speed_tps = 0;
-        last_left = last_right = 0;
-        start_left = start_right = 0;
+    // Every field after settings as the parts' default constructors leave them
+    // (the state IDLE, the axis forward: both 0), or as configure() and
+    // power_on() set them before they are read (the outputs' limits, the
+    // odometry's factors, the profile's done): the object zeroed in one byte
+    // loop, then what is not 0.
+    // A blank brain is also a powered-on one: what power_on() sets is 0 but
+    // for power_on_rest()'s fields, set here too (Robot's constructor relies
+    // on it and does not call power_on()).
+    void blank() {
+        for (uint8_t *b = (uint8_t *)&profile; b != (uint8_t *)(this + 1); ++b) *b = 0;
+        profile.accel_q10 = 1;
+        controllers.blank();
+        power_on_rest();
+    }
+
+    // What power_on() sets that is not 0.
+    void power_on_rest() {
         left_sign = right_sign = 1;
-        target_ticks = 0;
-        axis = AXIS_FORWARD;
-        settled_ms = waited_ms = 0;
         next_leg_mm = NO_LEG;
-        next_leg_speed_mm_s = 0;
-        open_loop_left = open_loop_right = 0;
-        open_loop_end_ms = 0;
-        open_loop_timed = false;
-        disconnects = 0;
-        reference_ticks = 0;
+        profile.done = true;  // profile.stop() (its speed: 0)
+    }
+
+    // The motion state, every field from state to reference_ticks (declared in
+    // this order for it), is 0 after a reset but for the few set below: one
+    // byte loop, not a store per field.
+    void power_on() {
+        for (uint8_t *b = (uint8_t *)&state; b != (uint8_t *)(&reference_ticks + 1); ++b) *b = 0;
+        static_assert(STATE_IDLE == 0 && AXIS_FORWARD == 0, "the zeroed state is IDLE, the axis forward");
         odometry.reset(0, 0);
         profile.stop();
         left_output.stop();
         right_output.stop();
+        power_on_rest();
     }
 
     // Leaves DISCONNECTED/STOPPED for IDLE and restarts the odometry here.
@@ -234,9 +258,14 @@ private:
         return (int16_t)((int16_t)delta * (int16_t)TICKS_PER_S_PER_DELTA);  // |delta| < limit: fits int16
     }
 
-    // Rounded half away from zero. A division, but only when the pose is read.
-    static int32_t um_to_mm(int32_t um) {
-        return um >= 0 ? (um + 500) / 1000 : -((-um + 500) / 1000);
+    // Rounded half away from zero. A division, but only when the pose is read:
+    // one copy (x and y), one unsigned division of the magnitude (even for
+    // INT32_MIN, 2**31 + 500 fits 32 bits): the same integer as brain.py's two
+    // signed forms, and no signed division in the sketch (libgcc's __divmodsi4).
+    static __attribute__((noinline)) int32_t um_to_mm(int32_t um) {
+        const bool negative = um < 0;
+        const uint32_t mm = ((negative ? 0u - (uint32_t)um : (uint32_t)um) + 500u) / 1000u;
+        return negative ? -(int32_t)mm : (int32_t)mm;
     }
 
     __attribute__((noinline)) void halt(uint8_t new_state) {

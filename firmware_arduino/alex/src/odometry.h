@@ -112,6 +112,7 @@ public:
           heading_half(0), heading_mask(0), centre_half(1) {
         reset(0, 0);
     }
+    explicit Odometry(Blank) {}  // the owner sets the fields (DriveBrain::blank)
 
     // The factors as drive_geometry.h computed them (it refuses what cannot be held).
     void configure(int16_t um_m, uint8_t um_shift, int16_t mdeg_m, uint8_t mdeg_shift) {
@@ -129,11 +130,8 @@ public:
     void reset(int32_t left_ticks, int32_t right_ticks) {
         last_left = left_ticks;
         last_right = right_ticks;
-        x_um = 0;
-        y_um = 0;
-        heading_mdeg = 0;
-        wrapped_mdeg = 0;
-        heading_residual = 0;
+        // the pose, x_um to heading_residual (declared in this order for it): one byte loop
+        for (uint8_t *b = (uint8_t *)&x_um; b != (uint8_t *)(&heading_residual + 1); ++b) *b = 0;
     }
 
     // Per tick, so shaped for the AVR (the same integers as odometry.py):
