@@ -103,7 +103,10 @@ def python_factors(d_um, track_um, tpr, accel, turn_accel):
 
 def test_configuration_factors_and_refusals_match_drive_brain(parts):
     rng = random.Random(13)
-    cases = [(65000, 140000, 192, 600, 720)]
+    # pi D / N exactly 4 um per tick with pi as 355/113 (D = 452 k, N = 355 k),
+    # accepted, and one tick per revolution more, refused
+    cases = [(65000, 140000, 192, 600, 720), (13560, 140000, 10650, 600, 720),
+             (13560, 140000, 10651, 600, 720)]
     # the whole SET_PARAMS range, its corners, and the usual robots
     for _ in range(1500):
         roll = rng.random()

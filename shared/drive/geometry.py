@@ -117,7 +117,7 @@ def acceleration_q10(numerator, denominator):
 def _within_um_per_tick_range(numerator, denominator):
     low, high = UM_PER_TICK_RANGE
     if not low * denominator <= numerator <= high * denominator:
-        raise ConfigError("wheel_diameter_um / ticks_per_rev gives %.1f um per tick; the "
+        raise ConfigError("wheel_diameter_um / ticks_per_rev gives %.5g um per tick; the "
                           "odometry needs %d..%d" % (numerator / denominator, low, high))
 
 

@@ -184,12 +184,14 @@ ALEX_CONFIG_CODE int32_t acceleration_q10(const Wide &numerator, const Wide &den
     return v < 1 ? 1 : (int32_t)v;
 }
 
-// geometry.py's UM_PER_TICK_RANGE check: low * den <= numerator <= high * den.
+// geometry.py's UM_PER_TICK_RANGE check, low <= numerator / den <= high, on
+// the quotient and its remainder (high < 2**14).
 ALEX_CONFIG_CODE bool within_um_per_tick_range(const Wide &numerator, const Wide &den) {
-    Wide low = den, high = den;
-    wide_multiply(low, (uint32_t)UM_PER_TICK_LOW);
-    wide_multiply(high, (uint32_t)UM_PER_TICK_HIGH);
-    return wide_at_least(numerator, low) && wide_at_least(high, numerator);
+    static_assert(UM_PER_TICK_HIGH < (1 << 14), "the quotient is developed to 14 bits");
+    LongDivision d;
+    if (!long_divide(numerator, den, 14, d)) return false;
+    return d.q >= (uint32_t)UM_PER_TICK_LOW
+        && (d.q < (uint32_t)UM_PER_TICK_HIGH || (d.q == (uint32_t)UM_PER_TICK_HIGH && wide_is_zero(d.r)));
 }
 
 // Constant times the parameters a mask selects (geometry._product).
