@@ -81,9 +81,13 @@ public:
     void applied(Gains &out) const {
         FuzzyPidUno trial = wheel[0];
         for (uint8_t axis = 0; axis < 2; ++axis) {
+            ALEX_OPAQUE(axis);  // one copy of the body, not one per axis
             configure(trial, out, axis, false);
             int32_t *q16 = out.pid_q16 + (axis == AXIS_FORWARD ? 0 : 3);
-            for (uint8_t g = 0; g < 3; ++g) q16[g] = gain_q16(trial.base[g], g);
+            for (uint8_t g = 0; g < 3; ++g) {
+                ALEX_OPAQUE(g);
+                q16[g] = gain_q16(trial.base[g], g);
+            }
         }
     }
 
