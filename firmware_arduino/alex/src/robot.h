@@ -37,6 +37,12 @@ namespace alex_uno {
 
 static inline uint16_t saturate_u16(uint32_t value) { return value < 0xFFFF ? (uint16_t)value : 0xFFFF; }
 
+// STATUS's counters: saturate_u16(value), little-endian. One called copy
+// (command time): six inline saturations were a compare and select each.
+static __attribute__((noinline)) void put_le16_saturated(uint8_t *p, uint32_t value) {
+    put_le16(p, saturate_u16(value));
+}
+
 class Robot {
 public:
     explicit Robot(uint32_t boot_ms = 0, const DriveSettings &settings = default_settings())
@@ -279,13 +285,13 @@ private:
         put_le32(p + 14, (uint32_t)brain.y_mm());
         put_le32(p + 18, (uint32_t)brain.heading_mdeg());
         put_le32(p + 22, now_ms - boot_ms);
-        put_le16(p + 26, saturate_u16(d.counts[RESULT_FRAME]));
-        put_le16(p + 28, saturate_u16(crc_errors));
-        put_le16(p + 30, saturate_u16(d.rejects() - crc_errors));
-        put_le16(p + 32, saturate_u16(ep.nacks_sent));
-        put_le16(p + 34, saturate_u16(ep.duplicates));
+        put_le16_saturated(p + 26, d.counts[RESULT_FRAME]);
+        put_le16_saturated(p + 28, crc_errors);
+        put_le16_saturated(p + 30, d.rejects() - crc_errors);
+        put_le16_saturated(p + 32, ep.nacks_sent);
+        put_le16_saturated(p + 34, ep.duplicates);
         put_le16(p + 36, telemetry_rate_hz);
-        put_le16(p + 38, saturate_u16(watchdog_stops));
+        put_le16_saturated(p + 38, watchdog_stops);
         p[40] = settings;
         ep.reply(seq, ID_STATUS, p, SIZE_STATUS);
     }
