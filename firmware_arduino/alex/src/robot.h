@@ -121,9 +121,9 @@ public:
     uint16_t capabilities;
     DriveBrain brain;
     Endpoint<Robot> endpoint;
-    uint32_t boot_ms;
     // From here to the end, what power_on() zeroes (with a byte loop).
     uint16_t session_id;
+    uint32_t boot_ms;
     uint16_t watchdog_ms;
     uint32_t watchdog_stops;
     uint16_t telemetry_rate_hz;
@@ -138,11 +138,16 @@ private:
         // end (declared last, in this order, for it), is 0 after a reset but
         // for the times below: one byte loop, not a store per field.
         for (uint8_t *b = (uint8_t *)&session_id; b != (uint8_t *)(this + 1); ++b) *b = 0;
-        boot_ms = now_ms;
         endpoint.power_on(now_ms);
         settings = load_settings();
-        telemetry_base_ms = now_ms;  // restart_telemetry(): its count and next time are 0 (above)
-        next_control_ms = now_ms;
+        // The three times are now_ms; zeroed above, so only a later time
+        // stores them (the sketch's robot boots at 0: its constructor has no
+        // stores left here, where it had 12 four-byte ones of 0).
+        if (now_ms != 0) {
+            boot_ms = now_ms;
+            telemetry_base_ms = now_ms;  // restart_telemetry(): its count and next time are 0 (above)
+            next_control_ms = now_ms;
+        }
     }
 
     // robot.py _load_settings: the brain from the stored image, as SET_PARAMS
