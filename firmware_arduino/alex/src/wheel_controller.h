@@ -13,11 +13,25 @@
 #ifndef ALEX_WHEEL_CONTROLLER_H
 #define ALEX_WHEEL_CONTROLLER_H
 #include <stdint.h>
+#ifndef __AVR__
+#include <stdlib.h>
+#include <string.h>
+#endif
 #include "drive_config.h"
 #include "drive_types.h"
 #include "fuzzy_pid_uno.h"
 
 namespace alex_uno {
+
+// A controller blank and reset (fuzzy_pid_blank(s, PWM_MAX), then
+// fuzzy_pid_reset(s, 0)), field by field: out on +-PWM_MAX and the
+// integral's limits the same, positions unscaled, input limits ERROR_LIMIT,
+// the fuzzy layer on, in auto mode; every gain, range, offset and term 0.
+static const FuzzyPidUno BLANK_CONTROLLER ALEX_PROGMEM = {
+    {{0, 0, 0}, (int16_t)-PWM_MAX, PWM_MAX, -(int32_t)PWM_MAX * TERM_ONE, (int32_t)PWM_MAX * TERM_ONE,
+     -(int32_t)PWM_MAX * TERM_ONE, (int32_t)PWM_MAX * TERM_ONE, 0, 0, 0, 0, 0, 0, 0, 1},
+    {0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {1, 1}, {ERROR_LIMIT, ERROR_LIMIT}, {0, 0, 0}, 0, 0, 1,
+};
 
 class WheelControllers {
 public:
@@ -35,11 +49,24 @@ public:
     // reset that follow leave the same bytes as that of a default-built pair
     // (fuzzy_pid_configure_q16 writes every field fuzzy_pid_init's
     // configuration wrote, and reads none of them but the offsets, 0 in both).
+    // Both are copied from BLANK_CONTROLLER, that state's bytes in flash
+    // (one copy loop: smaller than fuzzy_pid_blank's stores); the host build
+    // checks the image against fuzzy_pid_blank and fuzzy_pid_reset each time.
     explicit WheelControllers(Blank) {}
     void blank() {
-        fuzzy_pid_blank(wheel[0], PWM_MAX);
-        fuzzy_pid_reset(wheel[0], 0);
-        wheel[1] = wheel[0];
+        const uint8_t *image = (const uint8_t *)&BLANK_CONTROLLER;
+        uint8_t *bytes = (uint8_t *)wheel;
+        static_assert(sizeof wheel < 256, "a byte counts the controllers' bytes");
+        for (uint8_t i = 0; i < sizeof wheel; ++i) {
+            const uint8_t at = (uint8_t)(i < sizeof wheel[0] ? i : i - sizeof wheel[0]);
+            bytes[i] = ALEX_READ_BYTE(image + at);
+        }
+#ifndef __AVR__
+        FuzzyPidUno expected;
+        fuzzy_pid_blank(expected, PWM_MAX);
+        fuzzy_pid_reset(expected, 0);
+        if (memcmp(&expected, &wheel[0], sizeof expected) != 0) abort();
+#endif
     }
 
     // Whether both axes' controllers can hold these gains (set_gains' trial:
