@@ -154,10 +154,11 @@ private:
     // and SET_GAINS would take it, or from the defaults (an image in range on
     // the wire that this build's integer path refuses counts as rejected).
     uint8_t load_settings() {
-        uint8_t g[SIZE_SET_GAINS], p[SIZE_SET_PARAMS];
-        const uint8_t check = settings_load(g, p);
-        const bool applied = check == IMAGE_OK && brain.configure(params_from_wire(p))
-                             && brain.set_gains(gains_from_wire(g));
+        uint8_t image[IMAGE_BYTES];
+        const uint8_t check = settings_load_image(image);
+        const bool applied = check == IMAGE_OK
+                             && brain.configure(params_from_wire(image + IMAGE_PARAMS_OFFSET))
+                             && brain.set_gains(gains_from_wire(image + IMAGE_GAINS_OFFSET));
         if (!applied) {
             brain.configure(default_params());
             brain.set_gains(default_gains());
@@ -262,10 +263,10 @@ private:
         case ID_SAVE: {
             // The values as set (what SET_GAINS carried), not as applied:
             // loading them at power-on rebuilds exactly these controllers.
-            uint8_t g[SIZE_SET_GAINS], p[SIZE_SET_PARAMS];
-            gains_to_wire(brain.gains, g);
-            params_to_wire(brain.params, p);
-            if (settings_save(g, p) != IMAGE_OK) {  // only compiled-in values can be out of range
+            uint8_t image[IMAGE_BYTES];  // the payloads written in place
+            gains_to_wire(brain.gains, image + IMAGE_GAINS_OFFSET);
+            params_to_wire(brain.params, image + IMAGE_PARAMS_OFFSET);
+            if (settings_save_image(image) != IMAGE_OK) {  // only compiled-in values can be out of range
                 ep.nack(c.seq, c.msg_id, ERR_OUT_OF_RANGE);
                 return;
             }

@@ -27,8 +27,11 @@
 //       SETTINGS_LOADED for IMAGE_OK that the robot applied, else
 //       SETTINGS_REJECTED.
 //   uint8_t settings_encode(gains, params, image) / settings_decode(image, gains, params)
-//       the same on an image in RAM (IMAGE_BYTES): what the two above use, and
-//       what the host tests compare with Python byte for byte.
+//       the same on an image in RAM (IMAGE_BYTES): what the host tests
+//       compare with Python byte for byte.
+//   uint8_t settings_save_image(image) / settings_load_image(image)
+//       save and load on the caller's image with the payloads in place (the
+//       robot's: no copies of them).
 //
 // RAM: a transient IMAGE_BYTES (64 B) on the stack during save and load; no
 // static RAM. The checks and their order are settings_image.decode()'s:
@@ -50,19 +53,26 @@ static inline bool settings_in_range(const uint8_t *gains, const uint8_t *params
            && first_out_of_range(ID_SET_PARAMS, params) < 0;
 }
 
-static inline uint8_t settings_encode(const uint8_t *gains, const uint8_t *params,
-                                      uint8_t *image) {
-    if (!settings_in_range(gains, params)) return IMAGE_OUT_OF_RANGE;
+// The header and CRC of an image whose payloads are in place.
+static inline void settings_seal(uint8_t *image) {
     image[0] = IMAGE_MAGIC_0;
     image[1] = IMAGE_MAGIC_1;
     put_le16(image + 2, IMAGE_LAYOUT_VERSION);
+    put_le16(image + IMAGE_CRC_OFFSET, crc16(image, IMAGE_CRC_OFFSET));
+}
+
+static inline uint8_t settings_encode(const uint8_t *gains, const uint8_t *params,
+                                      uint8_t *image) {
+    if (!settings_in_range(gains, params)) return IMAGE_OUT_OF_RANGE;
     memcpy(image + IMAGE_GAINS_OFFSET, gains, SIZE_SET_GAINS);
     memcpy(image + IMAGE_PARAMS_OFFSET, params, SIZE_SET_PARAMS);
-    put_le16(image + IMAGE_CRC_OFFSET, crc16(image, IMAGE_CRC_OFFSET));
+    settings_seal(image);
     return IMAGE_OK;
 }
 
-static inline uint8_t settings_decode(const uint8_t *image, uint8_t *gains, uint8_t *params) {
+// settings_decode's checks, in its order, on an image in RAM: IMAGE_OK when
+// its payloads (at IMAGE_GAINS_OFFSET, IMAGE_PARAMS_OFFSET) may be applied.
+static inline uint8_t settings_check(const uint8_t *image) {
     uint8_t all = EEPROM_ERASED;
     for (uint8_t i = 0; i < IMAGE_BYTES; ++i) all &= image[i];
     if (all == EEPROM_ERASED) return IMAGE_BLANK;
@@ -72,16 +82,41 @@ static inline uint8_t settings_decode(const uint8_t *image, uint8_t *gains, uint
     if (!settings_in_range(image + IMAGE_GAINS_OFFSET, image + IMAGE_PARAMS_OFFSET)) {
         return IMAGE_OUT_OF_RANGE;
     }
+    return IMAGE_OK;
+}
+
+static inline uint8_t settings_decode(const uint8_t *image, uint8_t *gains, uint8_t *params) {
+    const uint8_t check = settings_check(image);
+    if (check != IMAGE_OK) return check;
     memcpy(gains, image + IMAGE_GAINS_OFFSET, SIZE_SET_GAINS);
     memcpy(params, image + IMAGE_PARAMS_OFFSET, SIZE_SET_PARAMS);
     return IMAGE_OK;
 }
 
+// The robot's forms, on its own image (IMAGE_BYTES on its stack) with the
+// payloads in place, no copies: SAVE writes the two payloads at
+// IMAGE_GAINS_OFFSET and IMAGE_PARAMS_OFFSET, then settings_save_image;
+// power-on reads them there after settings_load_image returns IMAGE_OK.
+// The same checks, writes and results as settings_save and settings_load.
+static inline uint8_t settings_save_image(uint8_t *image) {
+    if (!settings_in_range(image + IMAGE_GAINS_OFFSET, image + IMAGE_PARAMS_OFFSET)) {
+        return IMAGE_OUT_OF_RANGE;
+    }
+    settings_seal(image);
+    storage_write(IMAGE_ADDRESS, image, IMAGE_BYTES);
+    return IMAGE_OK;
+}
+
+static inline uint8_t settings_load_image(uint8_t *image) {
+    storage_read(IMAGE_ADDRESS, image, IMAGE_BYTES);
+    return settings_check(image);
+}
+
 static inline uint8_t settings_save(const uint8_t *gains, const uint8_t *params) {
     uint8_t image[IMAGE_BYTES];
-    const uint8_t check = settings_encode(gains, params, image);
-    if (check == IMAGE_OK) storage_write(IMAGE_ADDRESS, image, IMAGE_BYTES);
-    return check;
+    memcpy(image + IMAGE_GAINS_OFFSET, gains, SIZE_SET_GAINS);
+    memcpy(image + IMAGE_PARAMS_OFFSET, params, SIZE_SET_PARAMS);
+    return settings_save_image(image);
 }
 
 static inline uint8_t settings_load(uint8_t *gains, uint8_t *params) {
