@@ -227,7 +227,7 @@ static uint16_t get16() {
     return (uint16_t)(lo | ((uint16_t)get() << 8));
 }
 
-static uint32_t bench_tick() {
+static inline __attribute__((always_inline)) uint32_t bench_tick() {
     UCSR0A = _BV(U2X0);
     UBRR0H = 0;
     UBRR0L = 1;
