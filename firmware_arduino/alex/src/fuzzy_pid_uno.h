@@ -298,10 +298,13 @@ ALEX_INLINE bool within(int32_t value, int32_t lowest, int32_t highest) {
 // The wire's values (SET_GAINS: Q16.16 per control tick). Returns false, and
 // changes nothing, for a value outside what the formats hold (SET_GAINS's
 // field ranges already refuse those on the wire).
-ALEX_CONFIG_TIME bool fuzzy_pid_configure_q16(FuzzyPidUno &s, const int32_t *gains_q16,
-                                           int32_t ke_q16, int32_t kec_q16,
-                                           const int32_t *scales_q16, bool fuzzy,
-                                           bool bumpless) {
+// The body, inlined into its one caller in the sketch (WheelControllers'
+// configure: its arguments are not passed twice); fuzzy_pid_configure_q16
+// below is the called form for everyone else.
+ALEX_INLINE bool fuzzy_pid_configure_q16_body(FuzzyPidUno &s, const int32_t *gains_q16,
+                                              int32_t ke_q16, int32_t kec_q16,
+                                              const int32_t *scales_q16, bool fuzzy,
+                                              bool bumpless) {
     for (uint8_t g = 0; g < 3; ++g) {
         ALEX_OPAQUE(g);
         const int32_t top = gain_max_q16(g);
@@ -339,6 +342,13 @@ ALEX_CONFIG_TIME bool fuzzy_pid_configure_q16(FuzzyPidUno &s, const int32_t *gai
     s.fuzzy = fuzzy ? 1 : 0;
     fuzzy_pid_set_gain_array(s, base, bumpless);
     return true;
+}
+
+ALEX_CONFIG_TIME bool fuzzy_pid_configure_q16(FuzzyPidUno &s, const int32_t *gains_q16,
+                                           int32_t ke_q16, int32_t kec_q16,
+                                           const int32_t *scales_q16, bool fuzzy,
+                                           bool bumpless) {
+    return fuzzy_pid_configure_q16_body(s, gains_q16, ke_q16, kec_q16, scales_q16, fuzzy, bumpless);
 }
 
 // The controller before its first configuration: out on +-pwm_limit, every

@@ -120,8 +120,8 @@ public:
 
 private:
     __attribute__((noinline)) static bool configure(FuzzyPidUno &s, const Gains &g, uint8_t axis, bool bumpless) {
-        return fuzzy_pid_configure_q16(s, g.axis_q16(axis), g.ke_q16, g.kec_q16, g.scale_q16,
-                                       g.fuzzy != 0, bumpless);
+        return fuzzy_pid_configure_q16_body(s, g.axis_q16(axis), g.ke_q16, g.kec_q16, g.scale_q16,
+                                            g.fuzzy != 0, bumpless);
     }
 
     // q16_from_mantissa: a mantissa at gain g's binary point, in Q16.16 (exact).
