@@ -182,9 +182,7 @@ private:
         uint8_t payload[MAX_REPLY_PAYLOAD];
     };
 
-    // One called copy: a handler's NACK and the advisory one both build it.
-    __attribute__((noinline)) void nack_payload(uint8_t *payload, uint8_t command_id,
-                                                uint8_t error, uint8_t detail) {
+    void nack_payload(uint8_t *payload, uint8_t command_id, uint8_t error, uint8_t detail) {
         ++nacks_sent;
         last_error = error;
         payload[0] = command_id;
