@@ -37,6 +37,12 @@ namespace alex_uno {
 
 static inline uint16_t saturate_u16(uint32_t value) { return value < 0xFFFF ? (uint16_t)value : 0xFFFF; }
 
+// STATUS's counters: saturate_u16(value), little-endian. One called copy
+// (command time): six inline saturations were a compare and select each.
+static __attribute__((noinline)) void put_le16_saturated(uint8_t *p, uint32_t value) {
+    put_le16(p, saturate_u16(value));
+}
+
 class Robot {
 public:
     explicit Robot(uint32_t boot_ms = 0, const DriveSettings &settings = default_settings())
@@ -115,9 +121,9 @@ public:
     uint16_t capabilities;
     DriveBrain brain;
     Endpoint<Robot> endpoint;
-    uint32_t boot_ms;
     // From here to the end, what power_on() zeroes (with a byte loop).
     uint16_t session_id;
+    uint32_t boot_ms;
     uint16_t watchdog_ms;
     uint32_t watchdog_stops;
     uint16_t telemetry_rate_hz;
@@ -132,21 +138,27 @@ private:
         // end (declared last, in this order, for it), is 0 after a reset but
         // for the times below: one byte loop, not a store per field.
         for (uint8_t *b = (uint8_t *)&session_id; b != (uint8_t *)(this + 1); ++b) *b = 0;
-        boot_ms = now_ms;
         endpoint.power_on(now_ms);
         settings = load_settings();
-        telemetry_base_ms = now_ms;  // restart_telemetry(): its count and next time are 0 (above)
-        next_control_ms = now_ms;
+        // The three times are now_ms; zeroed above, so only a later time
+        // stores them (the sketch's robot boots at 0: its constructor has no
+        // stores left here, where it had 12 four-byte ones of 0).
+        if (now_ms != 0) {
+            boot_ms = now_ms;
+            telemetry_base_ms = now_ms;  // restart_telemetry(): its count and next time are 0 (above)
+            next_control_ms = now_ms;
+        }
     }
 
     // robot.py _load_settings: the brain from the stored image, as SET_PARAMS
     // and SET_GAINS would take it, or from the defaults (an image in range on
     // the wire that this build's integer path refuses counts as rejected).
     uint8_t load_settings() {
-        uint8_t g[SIZE_SET_GAINS], p[SIZE_SET_PARAMS];
-        const uint8_t check = settings_load(g, p);
-        const bool applied = check == IMAGE_OK && brain.configure(params_from_wire(p))
-                             && brain.set_gains(gains_from_wire(g));
+        uint8_t image[IMAGE_BYTES];
+        const uint8_t check = settings_load_image(image);
+        const bool applied = check == IMAGE_OK
+                             && brain.configure(params_from_wire(image + IMAGE_PARAMS_OFFSET))
+                             && brain.set_gains(gains_from_wire(image + IMAGE_GAINS_OFFSET));
         if (!applied) {
             brain.configure(default_params());
             brain.set_gains(default_gains());
@@ -251,10 +263,10 @@ private:
         case ID_SAVE: {
             // The values as set (what SET_GAINS carried), not as applied:
             // loading them at power-on rebuilds exactly these controllers.
-            uint8_t g[SIZE_SET_GAINS], p[SIZE_SET_PARAMS];
-            gains_to_wire(brain.gains, g);
-            params_to_wire(brain.params, p);
-            if (settings_save(g, p) != IMAGE_OK) {  // only compiled-in values can be out of range
+            uint8_t image[IMAGE_BYTES];  // the payloads written in place
+            gains_to_wire(brain.gains, image + IMAGE_GAINS_OFFSET);
+            params_to_wire(brain.params, image + IMAGE_PARAMS_OFFSET);
+            if (settings_save_image(image) != IMAGE_OK) {  // only compiled-in values can be out of range
                 ep.nack(c.seq, c.msg_id, ERR_OUT_OF_RANGE);
                 return;
             }
@@ -279,13 +291,13 @@ private:
         put_le32(p + 14, (uint32_t)brain.y_mm());
         put_le32(p + 18, (uint32_t)brain.heading_mdeg());
         put_le32(p + 22, now_ms - boot_ms);
-        put_le16(p + 26, saturate_u16(d.counts[RESULT_FRAME]));
-        put_le16(p + 28, saturate_u16(crc_errors));
-        put_le16(p + 30, saturate_u16(d.rejects() - crc_errors));
-        put_le16(p + 32, saturate_u16(ep.nacks_sent));
-        put_le16(p + 34, saturate_u16(ep.duplicates));
+        put_le16_saturated(p + 26, d.counts[RESULT_FRAME]);
+        put_le16_saturated(p + 28, crc_errors);
+        put_le16_saturated(p + 30, d.rejects() - crc_errors);
+        put_le16_saturated(p + 32, ep.nacks_sent);
+        put_le16_saturated(p + 34, ep.duplicates);
         put_le16(p + 36, telemetry_rate_hz);
-        put_le16(p + 38, saturate_u16(watchdog_stops));
+        put_le16_saturated(p + 38, watchdog_stops);
         p[40] = settings;
         ep.reply(seq, ID_STATUS, p, SIZE_STATUS);
     }
