@@ -25,6 +25,7 @@ Numerators and denominators stay below 2**62 over SET_PARAMS's range (and
 accelerations up to 32767), which the firmware's 8-byte integers hold.
 """
 from shared.drive.config import CONTROL_PERIOD_MS
+from shared.drive.odometry import MDEG_HALF_TURN
 from shared.drive.profile import FRACTION_BITS
 from shared.errors import ConfigError
 from shared.fixed import mul_shift
@@ -40,7 +41,6 @@ MIN_KINEMATICS_MANTISSA = 64
 INT_INPUT_LIMIT = (1 << 15) - 1      # |mm| and |deg| a conversion takes: products < 2**30
 ACCEL_LIMIT_Q10 = (1 << 31) - 1
 UM_PER_TICK_RANGE = (4, 8192)
-MDEG_HALF_TURN = 180000
 
 
 def _gcd(a, b):
