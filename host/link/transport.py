@@ -111,10 +111,10 @@ class Transport:
                 waiting = port.in_waiting
                 data = port.read(waiting if waiting > 0 else 1)
             except Exception as error:
-                # A port that reported data and then gave none once (pyserial's
-                # "readiness to read but returned no data") is not yet a lost
-                # link: on a loaded machine a pseudo-terminal does that. A
-                # pulled cable keeps failing, so a few failures in a row are.
+                # One failed read is not yet a lost link: a pulled cable keeps
+                # failing, so a few failures in a row are. (pyserial raises,
+                # for one, on a port that reported data and then gave none; a
+                # loaded CI machine once lost a pty link to a single failure.)
                 failures += 1
                 if failures < READ_FAILURES_TO_LOSE and generation == self._generation:
                     time.sleep(READ_RETRY_PAUSE_S)
