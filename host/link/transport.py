@@ -114,7 +114,8 @@ class Transport:
                 # One failed read is not yet a lost link: a pulled cable keeps
                 # failing, so a few failures in a row are. (pyserial raises,
                 # for one, on a port that reported data and then gave none; a
-                # loaded CI machine once lost a pty link to a single failure.)
+                # CI run once lost a pty link to a read failure we could not
+                # reproduce.)
                 failures += 1
                 if failures < READ_FAILURES_TO_LOSE and generation == self._generation:
                     time.sleep(READ_RETRY_PAUSE_S)
