@@ -137,6 +137,30 @@ ALEX_INLINE uint32_t mul16u(uint16_t a, uint16_t b) {
 #endif
 }
 
+// (a * b + 2**15) >> 16 for a < 2**7, so that the result is < 2**8: two MULs.
+// The product's low byte cannot carry, and the rounding's carry out of the
+// second byte is that byte's bit 7.
+ALEX_INLINE uint8_t mul7x16u_high_round(uint8_t a, uint16_t b) {
+#ifdef __AVR__
+    uint8_t result, middle;
+    __asm__(
+        "mul %[a], %A[b]"     "\n\t"
+        "mov %[m], r1"        "\n\t"
+        "mul %[a], %B[b]"     "\n\t"
+        "mov %[r], r1"        "\n\t"
+        "add %[m], r0"        "\n\t"
+        "clr __zero_reg__"    "\n\t"
+        "adc %[r], __zero_reg__" "\n\t"
+        "lsl %[m]"            "\n\t"
+        "adc %[r], __zero_reg__"
+        : [r] "=&r"(result), [m] "=&r"(middle)
+        : [a] "r"(a), [b] "r"(b));
+    return result;
+#else
+    return (uint8_t)(((uint32_t)a * b + 32768u) >> 16);
+#endif
+}
+
 ALEX_INLINE int32_t sat32(int32_t v, int32_t lo, int32_t hi) {
     return v < lo ? lo : (v > hi ? hi : v);
 }

@@ -43,8 +43,7 @@ static inline uint16_t sin_q14_magnitude(uint32_t mdeg) {
     const uint16_t low = ALEX_READ_WORD(&SIN_Q14[index]);
     const uint16_t high = ALEX_READ_WORD(&SIN_Q14[index + 1]);
     // The difference is >= 0 (sin rises on the quarter wave) and < 2**7.
-    const uint32_t step = mul16u((uint16_t)(high - low), fraction16) + 32768u;
-    return (uint16_t)(low + (uint16_t)(step >> 16));
+    return (uint16_t)(low + mul7x16u_high_round((uint8_t)(high - low), fraction16));
 }
 
 // sin of an angle in mdeg within [-180000, 180000], as Q14.
