@@ -23,8 +23,36 @@ ALEX_INLINE uint16_t mul_q12(uint16_t x, uint16_t y) {
     return (uint16_t)((mul16u((uint16_t)(x << 2), (uint16_t)(y << 2)) + 32768u) >> 16);
 }
 
+// mul_q12(w, w) for w <= 4096: x = 4w <= 2**14, and (x^2 + 2**15) >> 16 from
+// three MULs (the cross product once, doubled: 2 xh xl < 2**16). The square's
+// low byte cannot carry; the rounding's carry out of its second byte is that
+// byte's bit 7.
 ALEX_INLINE uint16_t square_q12(uint16_t w) {
+#ifdef __AVR__
+    const uint16_t x = (uint16_t)(w << 2);
+    uint16_t result;
+    uint8_t middle;
+    __asm__(
+        "mul %A[x], %A[x]"        "\n\t"
+        "mov %[m], r1"            "\n\t"
+        "mul %B[x], %B[x]"        "\n\t"
+        "movw %A[r], r0"          "\n\t"
+        "mul %B[x], %A[x]"        "\n\t"
+        "lsl r0"                  "\n\t"
+        "rol r1"                  "\n\t"
+        "add %[m], r0"            "\n\t"
+        "adc %A[r], r1"           "\n\t"
+        "clr __zero_reg__"        "\n\t"
+        "adc %B[r], __zero_reg__" "\n\t"
+        "lsl %[m]"                "\n\t"
+        "adc %A[r], __zero_reg__" "\n\t"
+        "adc %B[r], __zero_reg__"
+        : [r] "=&r"(result), [m] "=&r"(middle)
+        : [x] "r"(x));
+    return result;
+#else
     return mul_q12(w, w);
+#endif
 }
 
 // 2048 * moment / area by the reciprocal table (area in [3072, 26624]): the
