@@ -79,7 +79,35 @@ ALEX_INLINE int16_t divide(int32_t moment, uint16_t area) {
     const uint16_t upper = ALEX_READ_WORD(&RECIP_Q28[index]);
     const uint8_t step = (uint8_t)(upper - ALEX_READ_WORD(&RECIP_Q28[index + 1]));  // <= 252
     const uint16_t reciprocal = upper - (uint16_t)(((uint16_t)step * fraction + 128u) >> 8);
-    return (int16_t)shr_round(mul16s(m3, (int16_t)reciprocal), 14);
+    // shr_round(product, 14), |product| <= 2**29: (product + 2**13 - (product < 0))
+    // >> 14 is half away from zero, taken as the high word of that sum times 4
+    // (an arithmetic shift without a loop, and no negation).
+    int32_t t = mul16s(m3, (int16_t)reciprocal);
+#ifdef __AVR__
+    uint8_t sign;
+    __asm__(
+        "mov %[s], %D[t]"        "\n\t"
+        "lsl %[s]"               "\n\t"   // C = product < 0
+        "sbc %A[t], __zero_reg__" "\n\t"
+        "sbc %B[t], __zero_reg__" "\n\t"
+        "sbc %C[t], __zero_reg__" "\n\t"
+        "sbc %D[t], __zero_reg__" "\n\t"
+        "subi %B[t], 0xE0"       "\n\t"   // + 2**13
+        "sbci %C[t], 0xFF"       "\n\t"
+        "sbci %D[t], 0xFF"       "\n\t"
+        "lsl %A[t]"              "\n\t"
+        "rol %B[t]"              "\n\t"
+        "rol %C[t]"              "\n\t"
+        "rol %D[t]"              "\n\t"
+        "lsl %A[t]"              "\n\t"
+        "rol %B[t]"              "\n\t"
+        "rol %C[t]"              "\n\t"
+        "rol %D[t]"
+        : [t] "+d"(t), [s] "=&r"(sign));
+    return (int16_t)((uint32_t)t >> 16);
+#else
+    return (int16_t)shr_round(t, 14);
+#endif
 }
 
 // The 3 values the cell's 4 rule strengths take (X, lo_a, lo_b) and the terms
