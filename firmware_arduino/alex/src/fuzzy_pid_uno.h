@@ -55,6 +55,35 @@ ALEX_INLINE uint16_t square_q12(uint16_t w) {
 #endif
 }
 
+// shr_round(moment, shift) for a shift of 1 to 3 and |moment| < 2**18, the
+// quotient within int16: (moment + 2**(shift-1) - (moment < 0)) >> shift is
+// half away from zero; on the AVR on the low 3 bytes, an arithmetic shift
+// unrolled, no negation.
+ALEX_INLINE int16_t moment_shift(int32_t moment, const uint8_t shift) {
+#ifdef __AVR__
+    uint8_t sign;
+    __asm__(
+        "mov %[s], %D[t]"          "\n\t"
+        "lsl %[s]"                 "\n\t"   // C = moment < 0
+        "sbc %A[t], __zero_reg__"  "\n\t"
+        "sbc %B[t], __zero_reg__"  "\n\t"
+        "sbc %C[t], __zero_reg__"  "\n\t"
+        "subi %A[t], %[minus_half]" "\n\t"  // + 2**(shift-1)
+        "sbci %B[t], 0xFF"         "\n\t"
+        "sbci %C[t], 0xFF"         "\n\t"
+        ".rept %[n]"               "\n\t"
+        "asr %C[t]"                "\n\t"
+        "ror %B[t]"                "\n\t"
+        "ror %A[t]"                "\n\t"
+        ".endr"
+        : [t] "+d"(moment), [s] "=&r"(sign)
+        : [minus_half] "i"((uint8_t)(256 - (1 << (shift - 1)))), [n] "i"(shift));
+    return (int16_t)(uint16_t)moment;
+#else
+    return (int16_t)shr_round(moment, shift);
+#endif
+}
+
 // 2048 * moment / area by the reciprocal table (area in [3072, 26624]): the
 // area is scaled by f in {1, 2, 4, 8} into [2**14, 2**15), and m3 =
 // round(f * moment / 8), as shared/ computes it, is taken in one step.
@@ -66,13 +95,13 @@ ALEX_INLINE int16_t divide(int32_t moment, uint16_t area) {
             area <<= 1;
             m3 = (int16_t)moment;                     // |moment| < 6 * 4096 here
         } else {
-            m3 = (int16_t)shr_round(moment, 1);
+            m3 = moment_shift(moment, 1);
         }
     } else if (area < 16384u) {
         area <<= 1;
-        m3 = (int16_t)shr_round(moment, 2);
+        m3 = moment_shift(moment, 2);
     } else {
-        m3 = (int16_t)shr_round(moment, 3);
+        m3 = moment_shift(moment, 3);
     }
     const uint8_t index = (uint8_t)((uint8_t)(area >> 8) - 64u);
     const uint8_t fraction = (uint8_t)area;
