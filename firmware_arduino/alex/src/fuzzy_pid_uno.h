@@ -159,7 +159,10 @@ ALEX_INLINE const RuleTerms &rule_at(const CellTerms &t, uint8_t byte_offset) {
 
 ALEX_INLINE uint8_t set_of(uint8_t entry) {
 #ifdef __AVR__
-    return (uint8_t)((uint8_t)(__builtin_avr_swap(entry) >> 1) & 7u);   // entry >> 5
+    // entry >> 5 as swap, shift, mask: 3 cycles (from C, avr-gcc widens the
+    // shift to 16 bits)
+    __asm__("swap %0" "\n\t" "lsr %0" "\n\t" "andi %0, 7" : "+d"(entry));
+    return entry;
 #else
     return (uint8_t)(entry >> 5);
 #endif
