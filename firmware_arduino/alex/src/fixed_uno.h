@@ -78,6 +78,28 @@ ALEX_INLINE int32_t shr_round(int32_t value, uint8_t shift) {
     return (int32_t)lsr_const((uint32_t)value + half, shift);
 }
 
+// shr_round(value, 16) for |value| < 2**31 - 2**15: (value + 2**15 - (value < 0))
+// >> 16 is half away from zero; on the AVR the sum's high word, no negation.
+ALEX_INLINE int16_t round_high_word(int32_t value) {
+#ifdef __AVR__
+    uint8_t sign;
+    __asm__(
+        "mov %[s], %D[v]"         "\n\t"
+        "lsl %[s]"                "\n\t"   // C = value < 0
+        "sbc %A[v], __zero_reg__" "\n\t"
+        "sbc %B[v], __zero_reg__" "\n\t"
+        "sbc %C[v], __zero_reg__" "\n\t"
+        "sbc %D[v], __zero_reg__" "\n\t"
+        "subi %B[v], 0x80"        "\n\t"   // + 2**15
+        "sbci %C[v], 0xFF"        "\n\t"
+        "sbci %D[v], 0xFF"
+        : [v] "+d"(value), [s] "=&r"(sign));
+    return (int16_t)((uint32_t)value >> 16);
+#else
+    return (int16_t)shr_round(value, 16);
+#endif
+}
+
 // 16 x 16 -> 32-bit products. On the AVR these are inline MUL sequences
 // (Atmel's AVR201 method) rather than calls to libgcc's __mulhisi3 and
 // __umulhisi3, which cost a call, a return and register moves each time.

@@ -132,8 +132,10 @@ ALEX_INLINE int16_t pid_uno_step(PidUno &s) {
     s.integral_q16 = integral_q16;
     s.p_q16 = p_q16;
     s.d_q16 = d_q16;
-    s.output = sat16(shr_round(p_q16 + integral_q16 + d_q16, TERM_FRACTION_BITS),
-                     s.out_min, s.out_max);
+    // |p + i + d| < 2**30 (each term within TERM_LIMIT_Q16 < 2**28, the integral
+    // within the output's limits), so the rounded quotient is an int16
+    static_assert(TERM_FRACTION_BITS == 16, "the output is the rounded high word");
+    s.output = sat16(round_high_word(p_q16 + integral_q16 + d_q16), s.out_min, s.out_max);
     return s.output;
 }
 
