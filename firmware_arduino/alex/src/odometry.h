@@ -31,9 +31,11 @@ static inline uint16_t sin_q14_magnitude(uint32_t mdeg) {
     // product = mdeg * M * 8 (< 2**32 for mdeg <= 90000), so that the table
     // position (mdeg * M >> 9) is its bits 12..31: the index (position >> 12)
     // its top byte, the fraction (position & 4095) its bits 12..23. mdeg does
-    // not fit 16 bits, its half does: the product on the inline 16 x 16 path.
+    // not fit 16 bits (< 2**17): its low word on the inline 16 x 16 path, and
+    // its bit 16 as m8 added to the product's high word.
     const uint16_t m8 = (uint16_t)(TABLE_POS_PER_MDEG_M * 8);
-    const uint32_t product = (mul16u((uint16_t)(mdeg >> 1), m8) << 1) + ((mdeg & 1) ? (uint32_t)m8 : 0u);
+    uint32_t product = mul16u((uint16_t)mdeg, m8);
+    if ((uint8_t)(mdeg >> 16) & 1u) product += (uint32_t)m8 << 16;
     // index <= 255 for mdeg <= 90000 (position <= 1048535): odometry.py's
     // index >= SIN_TABLE_STEPS case cannot occur here.
     const uint8_t index = (uint8_t)(product >> 24);
