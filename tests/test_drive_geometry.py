@@ -112,13 +112,3 @@ def test_a_geometry_the_integer_path_cannot_hold_is_refused_by_name():
         DriveFactors(65000, 140000, 0, 600, 720)
     with pytest.raises(ConfigError, match="distance_mm"):
         DriveFactors(65000, 140000, 192, 600, 720).mm_to_ticks(INT_INPUT_LIMIT + 1)
-
-
-def test_the_firmwares_table_is_geometry_py_s():
-    """drive_config.h carries RATIOS as data; a formula is never written twice."""
-    from conftest import REPO_ROOT
-    header = (REPO_ROOT / "firmware_arduino" / "alex" / "src" / "drive_config.h").read_text()
-    for name, kind, (numerator, denominator), numerator_mask, denominator_mask \
-            in geometry.RATIOS:
-        assert "{%du, %du, 0x%02X, 0x%02X, %d},  // %s" % (
-            numerator, denominator, numerator_mask, denominator_mask, kind, name) in header

@@ -31,18 +31,34 @@ def id_mask(names):
     return sum(1 << i for i in ids)
 
 
-def ratio_rows():
-    """geometry.RATIOS as C initialisers; the factors come first, as the
-    firmware's DriveFactors (factor[], then accel_q10[]) is laid out."""
+def first_accel_index():
+    """The factors come first in geometry.RATIOS, the accelerations last, as
+    the firmware's DriveFactors (factor[], then accel_q10[]) is laid out."""
     kinds = [kind for _, kind, _, _, _ in geometry.RATIOS]
-    first_accel = kinds.index(geometry.KIND_ACCEL)
-    assert all(k == geometry.KIND_ACCEL for k in kinds[first_accel:]) and first_accel == 6
+    first = kinds.index(geometry.KIND_ACCEL)
+    assert all(k == geometry.KIND_ACCEL for k in kinds[first:])
+    return first
+
+
+def ratio_rows():
+    """geometry.RATIOS as C initialisers."""
     rows = []
     for name, kind, (numerator, denominator), numerator_mask, denominator_mask \
             in geometry.RATIOS:
         rows.append("    {%du, %du, 0x%02X, 0x%02X, %d},  // %s" % (
             numerator, denominator, numerator_mask, denominator_mask, kind, name))
     return rows
+
+
+def ratio_indices():
+    """The index of each of geometry.RATIOS in DriveFactors: F_<NAME> in
+    factor[], A_<MOVE|TURN> in accel_q10[]."""
+    first = first_accel_index()
+    names = [name for name, _, _, _, _ in geometry.RATIOS]
+    factors = ["F_" + name.upper() for name in names[:first]]
+    accels = ["A_" + name[:-len("_accel_q10")].upper() for name in names[first:]]
+    return (["enum {"] + ["    %s," % name for name in factors] + ["    N_FACTORS", "};"]
+            + ["enum { %s, N_ACCELS };" % ", ".join(accels)])
 
 
 def settings_fields():
@@ -148,6 +164,8 @@ def render():
         "static const GeometryRatio GEOMETRY_RATIOS[N_RATIOS] ALEX_PROGMEM = {",
     ] + ratio_rows() + [
         "};",
+        "// where each ratio's value goes in drive_geometry.h's DriveFactors",
+    ] + ratio_indices() + [
         "",
         "// shared/drive/robot.py: bit id of a command id's set, bit s of a state's",
         "static const uint32_t MOTION_COMMAND_MASK = 0x%08Xu;  // %s"

@@ -154,7 +154,9 @@ def odometry_factors(wheel_diameter_um, track_um, ticks_per_rev):
     _check_positive(wheel_diameter_um=wheel_diameter_um, track_um=track_um,
                     ticks_per_rev=ticks_per_rev)
     parameters = (wheel_diameter_um, track_um, ticks_per_rev, 0, 0)
-    return evaluate(RATIOS[4], parameters), evaluate(RATIOS[5], parameters)
+    by_name = {ratio[0]: ratio for ratio in RATIOS}
+    return (evaluate(by_name["um_per_tick"], parameters),
+            evaluate(by_name["mdeg_per_diff"], parameters))
 
 
 class DriveFactors:

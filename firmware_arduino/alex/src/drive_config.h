@@ -131,6 +131,17 @@ static const GeometryRatio GEOMETRY_RATIOS[N_RATIOS] ALEX_PROGMEM = {
     {57856u, 1775u, 0x0C, 0x01, 3},  // move_accel_q10
     {8u, 28125u, 0x16, 0x01, 3},  // turn_accel_q10
 };
+// where each ratio's value goes in drive_geometry.h's DriveFactors
+enum {
+    F_TICKS_PER_MM,
+    F_TICKS_PER_DEG,
+    F_MOVE_SPEED,
+    F_TURN_SPEED,
+    F_UM_PER_TICK,
+    F_MDEG_PER_DIFF,
+    N_FACTORS
+};
+enum { A_MOVE, A_TURN, N_ACCELS };
 
 // shared/drive/robot.py: bit id of a command id's set, bit s of a state's
 static const uint32_t MOTION_COMMAND_MASK = 0x000000F0u;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT

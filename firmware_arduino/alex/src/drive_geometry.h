@@ -21,21 +21,11 @@ struct Factor {
     uint8_t shift;
 };
 
-// Everything DriveBrain.configure derives from the parameters, by index.
-enum {
-    F_TICKS_PER_MM,   // geometry.DriveFactors.ticks_per_mm (MOVE's distance)
-    F_TICKS_PER_DEG,  // .ticks_per_deg (TURN's angle)
-    F_MOVE_SPEED,     // mm/s -> Q10 ticks per control tick
-    F_TURN_SPEED,     // deg/s -> Q10 ticks per control tick
-    F_UM_PER_TICK,    // odometry
-    F_MDEG_PER_DIFF,  // odometry
-    N_FACTORS
-};
-enum { A_MOVE, A_TURN };  // the accelerations, Q10 ticks per control tick squared
-
+// Everything DriveBrain.configure derives from the parameters, indexed by
+// drive_config.h's F_* and A_* (geometry.RATIOS' names).
 struct DriveFactors {
     Factor factor[N_FACTORS];
-    int32_t accel_q10[2];
+    int32_t accel_q10[N_ACCELS];
 };
 
 // An unsigned 64-bit integer as 8 bytes, little-endian, worked on in byte
