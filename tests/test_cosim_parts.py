@@ -1,11 +1,13 @@
 """The co-simulation's parts that need no AVR toolchain: the command grid of
-`alex twin --script`, the pin map read from hal/pins.h, and the named errors
-of --firmware before anything is simulated."""
+`alex twin --script`, the pin map read from hal/pins.h, the motor bridges
+decoded from the AVR's registers, and the named errors of --firmware before
+anything is simulated."""
 import pytest
 
 from conftest import run_alex
 from host.twin.build import make_twin
-from host.twin.firmware_pins import PinMapError, read_pin_map
+from host.twin.firmware_motors import MotorBridges
+from host.twin.firmware_pins import FirmwareBrainError, PinMapError, read_pin_map
 from host.twin.sim_port import GRID_PHASE_MS, SimTimePort
 from shared.drive.config import CONTROL_PERIOD_MS
 from shared.protocol import frame as framing
@@ -59,6 +61,67 @@ class Recorder:
             self.times.append(twin.now_ms)
             original(data)
         twin.write = write
+
+
+class Registers:
+    """The ATmega328P's data space as far as the bridges read it."""
+    PORTB, PORTD, TCCR0A, OCR0A, OCR0B, TCCR1A, OCR1A, OCR1B = \
+        0x25, 0x2B, 0x44, 0x47, 0x48, 0x80, 0x88, 0x8A
+
+    def __init__(self):
+        self.memory = bytearray(0x100)
+
+    def read(self, address, n):
+        return bytes(self.memory[address:address + n])
+
+    def awake_braking(self):
+        """As hal/motors.cpp leaves set-up: every input a plain high pin,
+        every compare register 255, the drivers awake (nSLEEP, PB0)."""
+        self.memory[self.PORTD] = 0x60                  # D5, D6
+        self.memory[self.PORTB] = 0x07                  # D9, D10, nSLEEP D8
+        for ocr in (self.OCR0A, self.OCR0B, self.OCR1A, self.OCR1B):
+            self.memory[ocr] = 0xFF
+        self.memory[self.TCCR0A] = 0x03                 # fast PWM, compare outputs off
+        self.memory[self.TCCR1A] = 0x01
+        return self
+
+
+def bridges(tmp_path):
+    header = tmp_path / "pins.h"
+    header.write_text(PINS)                             # the right motor reversed
+    return MotorBridges(read_pin_map(header))
+
+
+def test_bridges_in_slow_decay_give_the_signed_pwm(tmp_path):
+    decoder = bridges(tmp_path)
+    r = Registers()
+    r.memory[r.TCCR0A] = 0x80                           # drivers asleep: 0 whatever else
+    assert decoder.decode(r) == (0, 0)
+    r = Registers().awake_braking()
+    assert decoder.decode(r) == (0, 0)                  # both inputs high: brake
+    # left forward 150: IN1 (D5) high, IN2 (OC0A) high for 255 - 150
+    r.memory[r.TCCR0A] |= 0x80
+    r.memory[r.OCR0A] = 105
+    # right (reversed) wheel forward 200: its bridge backward, IN1 (OC1A) PWM'd
+    r.memory[r.TCCR1A] |= 0x80
+    r.memory[r.OCR1A] = 55
+    assert decoder.decode(r) == (150, 200)
+    r.memory[r.OCR0A] = 0                               # full drive: IN2 high 0 of 255
+    r.memory[r.TCCR1A] &= 0x0F                          # the right bridge back to a brake
+    assert decoder.decode(r) == (255, 0)
+
+
+@pytest.mark.parametrize("writes, state", [
+    ({"PORTD": 0x00}, "IN1 low, IN2 low"),                                   # coast
+    ({"PORTD": 0x00, "TCCR0A": 0x23, "OCR0B": 90}, "IN1 PWM 90 of 255, IN2 low"),  # fast decay
+    ({"TCCR0A": 0xA3, "OCR0B": 90, "OCR0A": 20}, "IN1 PWM 90 of 255, IN2 PWM 20 of 255"),
+])
+def test_a_bridge_the_plant_cannot_model_is_refused(tmp_path, writes, state):
+    r = Registers().awake_braking()
+    for name, value in writes.items():
+        r.memory[getattr(Registers, name)] = value
+    with pytest.raises(FirmwareBrainError, match=state):
+        bridges(tmp_path).decode(r)
 
 
 def test_script_commands_go_out_on_the_control_grid():

@@ -99,7 +99,7 @@ def test_the_firmware_fits_the_uno(avr_build, capsys):
 
 
 def test_static_ram_within_issue_8_budget(avr_build):
-    # 966 B (docs/benchmarks.md: the retransmit cache keeps what rebuilds a
+    # 969 B (docs/benchmarks.md: the retransmit cache keeps what rebuilds a
     # reply, not its frame)
     objdir, result = avr_build
     assert result.returncode == 0, result.stderr[-4000:]
@@ -109,7 +109,7 @@ def test_static_ram_within_issue_8_budget(avr_build):
 
 # Known miss, kept visible: strict, so the test fails as soon as the budget holds.
 @pytest.mark.xfail(strict=True, reason="issue 8's flash budget (<= 16 KB) is not met yet: "
-                   "22.3 KB (docs/benchmarks.md, the levers)")
+                   "22.4 KB (docs/benchmarks.md, the levers)")
 def test_flash_within_issue_8_budget(avr_build):
     objdir, result = avr_build
     assert result.returncode == 0, result.stderr[-4000:]

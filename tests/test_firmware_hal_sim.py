@@ -8,10 +8,14 @@ registers as a board would be:
   * from reset the motor inputs D5, D6, D9, D10 are low outputs with the
     timers' compare outputs off, and the drivers' nSLEEP (D8) is low until
     set-up; a reset in the middle of driving brings them back at once;
-  * a wheel's PWM is on the right pin of the right timer (IN1 forward, IN2
-    reverse, docs/firmware.md) and equals the robot's PWM in TELEMETRY (read
-    from the compare registers and COM bits: simavr 1.6 does not move a port
-    pin for a timer's compare output, so the pin levels cannot show it);
+  * after set-up the drivers are awake with both inputs of each bridge high
+    (PWM 0 brakes, as the twin's plant does at 0);
+  * a wheel's PWM is on the right pin of the right timer in slow decay (IN1
+    high and the inverted PWM on IN2 forward, the mirror reverse,
+    docs/firmware.md) and equals the robot's PWM in TELEMETRY (read from the
+    compare registers and COM bits: simavr 1.6 does not move a port pin for a
+    timer's compare output, so the pin levels cannot show it); back at 0
+    both inputs are high again;
   * encoder edges on D2/D4 and D3/D7 give the counts of the 2x decoding
     (A leads B: +1 per edge of A), as TELEMETRY reports them;
   * the millisecond clock is exact (Timer2): TELEMETRY's time_ms follows the
@@ -121,11 +125,24 @@ def motor_state(sim):
             "D9": (bool(t["TCCR1A"] & 0x80), t["OCR1A"]), "D10": (bool(t["TCCR1A"] & 0x20), t["OCR1B"])}
 
 
-def wheel_pwm(state, in1, in2):
+def wheel_pwm(sim, state, in1, in2):
+    """The signed PWM of a bridge in slow decay: the input not carrying the
+    PWM must be a plain high pin; the PWM'd one is high for OCR + 1 of 256
+    counts, so the bridge drives for 255 - OCR (IN2's forward, IN1's back)."""
     on1, ocr1 = state[in1]
     on2, ocr2 = state[in2]
     assert not (on1 and on2), state
-    return ocr1 if on1 else (-ocr2 if on2 else 0)
+    for pin, on in ((in1, on1), (in2, on2)):
+        assert on or sim.pin(pin) == 1, (pin, state)
+    return 255 - ocr2 if on2 else (-(255 - ocr1) if on1 else 0)
+
+
+def assert_braking(sim):
+    """Drivers awake, every input a plain high pin: both bridges brake."""
+    assert sim.pin("D8") == 1
+    assert all(not on for on, _ in motor_state(sim).values()), motor_state(sim)
+    for pin in ("D5", "D6", "D9", "D10"):
+        assert sim.pin(pin) == 1, pin
 
 
 def assert_motors_safe(sim):
@@ -142,12 +159,11 @@ def test_motor_inputs_low_from_reset_and_after_a_reset_while_driving(elf, UnoSim
         sim.run(200)                      # past .init3, before the constructors end
         assert_motors_safe(sim)
         link = session(sim)
-        assert sim.pin("D8") == 1         # drivers woken once the PWM is set up at 0
-        assert all(not on for on, _ in motor_state(sim).values())
+        assert_braking(sim)               # drivers woken once the PWM is set up at 0
         link.send("DRIVE_OPEN_LOOP", 150, -120, 5000)
         link.pump(300)
         state = motor_state(sim)
-        assert wheel_pwm(state, "D5", "D6") > 0 and wheel_pwm(state, "D9", "D10") < 0, state
+        assert wheel_pwm(sim, state, "D5", "D6") > 0 and wheel_pwm(sim, state, "D9", "D10") < 0, state
         sim.reset()
         sim.run(200)
         assert_motors_safe(sim)
@@ -156,14 +172,18 @@ def test_motor_inputs_low_from_reset_and_after_a_reset_while_driving(elf, UnoSim
 def test_pwm_registers_carry_the_robots_pwm(elf, UnoSim):
     with UnoSim(elf) as sim:
         link = session(sim)
-        for left, right in ((150, -120), (-90, 200), (0, 60)):
+        for left, right in ((150, -120), (-90, 200), (0, 60), (255, -255)):
             link.send("DRIVE_OPEN_LOOP", left, right, 5000)
             link.pump(400)                # past the brain's slew limit
             last = link.telemetry()[-1][1]
             state = motor_state(sim)
-            assert (wheel_pwm(state, "D5", "D6"), wheel_pwm(state, "D9", "D10")) == \
+            assert (wheel_pwm(sim, state, "D5", "D6"), wheel_pwm(sim, state, "D9", "D10")) == \
                 (last["left_pwm"], last["right_pwm"]), (state, last)
             assert last["left_pwm"] != 0 or left == 0
+        link.send("STOP")
+        link.pump(50)
+        assert link.telemetry()[-1][1]["left_pwm"] == link.telemetry()[-1][1]["right_pwm"] == 0
+        assert_braking(sim)
 
 def quadrature(sim, a_pin, b_pin, steps, forward, start_cycle, step_cycles=800):
     """Full quadrature cycles (4 edges each, 2 of them on A), A leading B when forward."""

@@ -15,7 +15,8 @@ runs robot.tick() and writes the motors. Step k:
      host wrote bytes in): the pass of ms k (the control tick every 10 ms)
      has written the motors;
   3. decode each motor's signed PWM from the timer compare registers and
-     the DRV8833 input pins as hal/motors.cpp drives them;
+     the DRV8833 input pins as hal/motors.cpp drives them
+     (host/twin/firmware_motors.py);
   4. the UART bytes the firmware finished sending by B(k) go to the host;
      bytes the host writes go into the AVR's receiver at once (at B(k-1),
      where the AVR stands between steps), at the firmware's baud rate.
@@ -36,7 +37,8 @@ from array import array
 
 from host.firmware.uno_sim import CYCLES_PER_MS, UnoSim, check_avr_elf
 from host.twin.firmware_layout import robot_fields
-from host.twin.firmware_pins import COMPARE_OUTPUTS, PinMapError, read_pin_map
+from host.twin.firmware_motors import MotorBridges
+from host.twin.firmware_pins import FirmwareBrainError, read_pin_map
 
 # Edges end this long before the pass of the next ms reads the counters
 # (the interrupt's entry and the wake-up take well under 100 cycles).
@@ -58,14 +60,7 @@ MIN_EDGE_SLOT_CYCLES = 200     # B, then A half a slot later: the ISR reads B se
 BOOT_LIMIT_MS = 3000            # the firmware must reach its loop within this
 UART_BITS_PER_BYTE = 10         # 8N1
 UCSR0A, UBRR0L = 0xC0, 0xC4
-PORT_REGISTERS = 0x23           # PINB; DDRB, PORTB, PINC ... PORTD follow (data space)
-TIMER_BLOCK_BYTES = 12          # TCCRnA up to the last OCRn (Timer1's OCR1BH at +11)
 U2X0 = 1
-PWM_MAX = 255
-
-
-class FirmwareBrainError(PinMapError):
-    """The firmware does something the co-simulation cannot map onto the plant."""
 
 
 def _um_to_mm(um):
@@ -86,10 +81,7 @@ class FirmwareBrain:
         pins = self.pins
         self.tick_marker = self.sim.add_marker(pins["MARKER_TICK"])
         self.control_marker = self.sim.add_marker(pins["MARKER_CONTROL"])
-        self._blocks = []               # the timers' register blocks the motor inputs use
-        self._wheels = (self._wheel_decoder("LEFT"), self._wheel_decoder("RIGHT"))
-        self._sleep_port, self._sleep_bit = "BCD".index(pins["MOTOR_SLEEP"][1]), \
-            int(pins["MOTOR_SLEEP"][2])
+        self.bridges = MotorBridges(pins)
         # encoder pins: [A pin, B pin, A level, B level, reversed] per wheel
         self._encoders = [[pins["%s_A" % w], pins["%s_B" % w], 1, 1,
                            pins["%s_ENCODER_REVERSED" % w]] for w in ("LEFT", "RIGHT")]
@@ -164,7 +156,7 @@ class FirmwareBrain:
             self._run_to(self._next_b + extra)
             self._next_b += CYCLES_PER_MS
         self.control_ticked = self._control_now
-        self.left_pwm, self.right_pwm = self._decode_pwm()
+        self.left_pwm, self.right_pwm = self.bridges.decode(self.sim)
         self._move_tx(sim.target_cycle)
 
     def trace_row(self):
@@ -269,58 +261,6 @@ class FirmwareBrain:
         events.sort()
         for at, pin, level in events:
             self.sim.drive(pin, level, at_cycle=at)
-
-    def _wheel_decoder(self, wheel):
-        """Per input: (port, bit, timer block index, COM offset and shift, OCR
-        offset and size) into the register blocks _decode_pwm reads."""
-        pins = self.pins
-        out = []
-        for side in ("IN1", "IN2"):
-            pin = pins["%s_%s" % (wheel, side)]
-            _, control, com_shift, ocr, ocr_size = COMPARE_OUTPUTS[pin]
-            if control not in self._blocks:
-                self._blocks.append(control)
-            out.append(("BCD".index(pin[1]), int(pin[2]), self._blocks.index(control),
-                        com_shift, ocr - control, ocr_size))
-        return out, pins["%s_MOTOR_REVERSED" % wheel]
-
-    def _decode_pwm(self):
-        """Each wheel's signed PWM as the DRV8833 sees its inputs: IN1 PWM and
-        IN2 low forward, the reverse backward, both low (or the drivers
-        asleep) 0. Fast PWM at TOP 0xFF: the duty is OCR (of 255)."""
-        sim = self.sim
-        io = sim.read(PORT_REGISTERS, 9)            # PINB DDRB PORTB PINC ... PORTD
-        ports = (io[2], io[5], io[8])               # the output latches: what an output drives
-        if not (ports[self._sleep_port] >> self._sleep_bit) & 1:
-            return 0, 0
-        blocks = [sim.read(control, TIMER_BLOCK_BYTES) for control in self._blocks]
-        out = []
-        for inputs, reversed_ in self._wheels:
-            levels = []
-            for port, bit, block, com_shift, ocr, ocr_size in inputs:
-                registers = blocks[block]
-                com = (registers[0] >> com_shift) & 3
-                if com == 2:                         # non-inverting PWM on this input
-                    duty = registers[ocr] | (registers[ocr + 1] << 8 if ocr_size == 2 else 0)
-                    levels.append(min(PWM_MAX, duty))
-                elif com == 0:                       # a plain output pin
-                    levels.append(PWM_MAX if (ports[port] >> bit) & 1 else 0)
-                else:
-                    raise FirmwareBrainError("a motor input's compare output is in mode COM=%d "
-                                             "(only 0, off, and 2, non-inverting PWM, are "
-                                             "decoded)" % com)
-            in1, in2 = levels
-            if in1 and in2:
-                if in1 == PWM_MAX and in2 == PWM_MAX:
-                    pwm = 0                          # both high: the driver brakes
-                else:
-                    raise FirmwareBrainError("both inputs of a DRV8833 bridge are driven (IN1 "
-                                             "%d, IN2 %d of 255): not a state the sketch uses"
-                                             % (in1, in2))
-            else:
-                pwm = in1 - in2
-            out.append(-pwm if reversed_ else pwm)
-        return out[0], out[1]
 
     def _move_tx(self, now_cycle):
         sim = self.sim

@@ -30,6 +30,10 @@ class PinMapError(AlexError):
     """The sketch's pin map cannot be read, or wires something the decoder has not."""
 
 
+class FirmwareBrainError(PinMapError):
+    """The firmware does something the co-simulation cannot map onto the plant."""
+
+
 def read_pin_map(path=PINS_HEADER):
     """{'LEFT_IN1': 'PD5', ..., 'LEFT_MOTOR_REVERSED': False, ...}."""
     try:

@@ -17,10 +17,11 @@
 namespace alex_hal {
 
 // -- Motors: one DRV8833 per wheel (inputs IN1/IN2 of one H-bridge) -----------
-// Forward: PWM on IN1, IN2 low; reverse: PWM on IN2, IN1 low; 0: both low
-// (coast). DRV8833 "fast decay" drive, chosen because one timer output per
-// input does it with no extra pin; the PWM's compare output is disconnected
-// on the idle input so it stays a plain low pin.
+// Slow decay (drive and brake), as the twin's plant models it: forward is
+// IN1 high and the PWM on IN2 (inverted: the bridge drives while IN2 is low);
+// reverse is IN2 high and the PWM on IN1; 0 is both high (brake). One timer
+// output per input does it with no extra pin: the idle input's compare
+// output is disconnected, so it is a plain high pin (hal/motors.cpp).
 static const uint8_t LEFT_IN1_BIT = PD5;    // D5, OC0B
 static const uint8_t LEFT_IN2_BIT = PD6;    // D6, OC0A
 static const uint8_t RIGHT_IN1_BIT = PB1;   // D9, OC1A

@@ -17,12 +17,15 @@ void alex_reset_safe(void) {
     using namespace alex_hal;
     // A jump to the reset vector (not a hardware reset) keeps the timers'
     // settings, so the compare outputs are disconnected explicitly too.
+    // The drivers asleep first: until then each input is at its port latch,
+    // which set-up left high (both high: the bridge brakes), never low while
+    // awake (coast, which the twin's plant does not model at PWM 0).
     TCCR0A = 0;
     TCCR1A = 0;
-    PORTD &= (uint8_t)~(_BV(LEFT_IN1_BIT) | _BV(LEFT_IN2_BIT));
-    DDRD |= _BV(LEFT_IN1_BIT) | _BV(LEFT_IN2_BIT);
     PORTB &= (uint8_t)~(_BV(RIGHT_IN1_BIT) | _BV(RIGHT_IN2_BIT) | _BV(MOTOR_SLEEP_BIT));
     DDRB |= _BV(RIGHT_IN1_BIT) | _BV(RIGHT_IN2_BIT) | _BV(MOTOR_SLEEP_BIT);
+    PORTD &= (uint8_t)~(_BV(LEFT_IN1_BIT) | _BV(LEFT_IN2_BIT));
+    DDRD |= _BV(LEFT_IN1_BIT) | _BV(LEFT_IN2_BIT);
     MCUSR = 0;
     wdt_disable();
 }
