@@ -27,6 +27,9 @@ LOCAL_PDE_SRCS =
 ALEX_BUILD_ID ?= 0x$(or $(shell git rev-parse --short=8 HEAD 2>/dev/null),0)
 # gcc-avr 5.4's float.h lacks DECIMAL_DIG, which the core's WString.cpp needs.
 CPPFLAGS += -DDECIMAL_DIG=17 -DALEX_BUILD_ID=$(ALEX_BUILD_ID)UL
+# Extra preprocessor flags for a measurement build, e.g. the size floor of
+# docs/benchmarks.md: make OBJDIR=/tmp/floor ALEX_FLAGS=-DALEX_HOT_AT_BUILD_LEVEL
+CPPFLAGS += $(ALEX_FLAGS)
 # A phony target per header in the dependency files, so that a header deleted
 # or renamed does not stop the next build ("No rule to make target").
 CPPFLAGS += -MP

@@ -6,10 +6,18 @@ right_pwm, x_mm, y_mm, heading_mdeg) must agree row for row, exactly: the
 tolerance is 0 (docs/twin.md, "The co-simulation", says why no tick can
 shift), and the console prints the same replies.
 
-20 scripts: all 8 setpoints, MOVE and TURN both ways, gain changes mid-run,
+21 scripts: all 8 setpoints, MOVE and TURN both ways, gain changes mid-run,
 fuzzy-PID on and off, hills and a ramp, STOP mid-motion (on the flat and on
-the ramp) and open-loop drives: the commands that set the motors at once,
-outside a control tick. About 1 s of wall time each here."""
+the ramp), open-loop drives (the commands that set the motors at once,
+outside a control tick), and SET_PARAMS and SAVE refused mid-motion then a
+SAVE at rest (the EEPROM written byte by byte between watchdog feeds). About
+1 s of wall time each here.
+
+Not here: a SET_PARAMS that is applied. Its reconfiguration takes the
+firmware ~7 ms in one loop pass (docs/benchmarks.md), so its reply can cross
+a command slot of the lockstep and what follows starts a control period
+later than on the Python brain, which answers at once: the every-command
+test (test_cosim.py) covers its reply and its effect."""
 import argparse
 import contextlib
 import io
@@ -40,8 +48,12 @@ SCRIPTS = [("goto_%s" % s, "flat", "goto %s\nwait\nstatus\n" % s) for s in m.SET
     ("maze_route", "maze", "goto LF\nwait\ngoto R 200\nwait\ngoto B\nwait\n"),
     ("open_loop_stop_turn", "flat", "drive 150 150 0\nsleep 0.8\nstop\nsleep 0.2\nclear\n"
      "drive 100 -100 400\nsleep 0.6\nl 45\nwait\n"),
+    # the two refusals make the script's exit code 1, on both brains
+    ("settings_busy_then_save", "flat", "gains set kp_f=14\nf 600\nsleep 0.5\n"
+     "params set track_um=150000\nsave\nwait\nsave\nl 90\nwait\nstatus\n"),
 ]
-assert len(SCRIPTS) == 20
+assert len(SCRIPTS) == 21
+REFUSED = {"settings_busy_then_save": 2}     # a script's commands the robot refuses
 
 
 @pytest.fixture(scope="module")
@@ -56,18 +68,20 @@ def run(tmp_path, name, course, text, firmware):
     args = argparse.Namespace(script=str(script), trace=str(trace), course=course, seed=3,
                               params=None, structure=None, hold=None, baud=115200,
                               firmware=firmware)
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = run_script(args)
     rows = [line.split(",")[:NINE] for line in trace.read_text().splitlines()]
-    return code, rows, out.getvalue()
+    # the console's notes and errors, the trace's own file name aside
+    return code, rows, out.getvalue(), err.getvalue().replace(str(trace), "TRACE")
 
 
 @pytest.mark.parametrize("name,course,text", SCRIPTS, ids=[s[0] for s in SCRIPTS])
 def test_the_firmware_and_the_python_brain_trace_alike(tmp_path, elf, name, course, text):
-    code_py, python, out_py = run(tmp_path, name, course, text, None)
-    code_fw, firmware, out_fw = run(tmp_path, name, course, text, str(elf))
-    assert code_py == 0, out_py
+    code_py, python, out_py, err_py = run(tmp_path, name, course, text, None)
+    code_fw, firmware, out_fw, err_fw = run(tmp_path, name, course, text, str(elf))
+    assert code_py == (1 if name in REFUSED else 0), out_py + err_py
+    assert err_py.count("not allowed") == REFUSED.get(name, 0), err_py
     assert python[0] == firmware[0]
     assert len(python) > 100
     moving = [r for r in python[1:] if int(r[1]) in m.MOTION_STATES and (r[4], r[5]) != ("0", "0")]
@@ -75,4 +89,4 @@ def test_the_firmware_and_the_python_brain_trace_alike(tmp_path, elf, name, cour
     for i, (want, got) in enumerate(zip(python, firmware)):
         assert got == want, "row %d differs: python %s firmware %s" % (i, want, got)
     assert len(firmware) == len(python)
-    assert (code_fw, out_fw) == (code_py, out_py)
+    assert (code_fw, out_fw, err_fw) == (code_py, out_py, err_py)

@@ -13,8 +13,15 @@
 // build's flags (the sketch is built -Os, where the fuzzy-PID update misses
 // issue 8's cycle budget); the ALEX_INLINE helpers they call are compiled with
 // them. Measured: docs/benchmarks.md, "The Uno's fuzzy-PID path".
+// ALEX_HOT_AT_BUILD_LEVEL (make ALEX_FLAGS=-DALEX_HOT_AT_BUILD_LEVEL) leaves
+// them at the build's level: only to measure the sketch's size floor
+// (docs/benchmarks.md), where the cycle musts fail.
+#ifdef ALEX_HOT_AT_BUILD_LEVEL
+#define ALEX_HOT static __attribute__((noinline))
+#else
 #define ALEX_HOT \
     static __attribute__((noinline, optimize("O3", "no-tree-pre", "no-reorder-blocks")))
+#endif
 // Configuration-time functions: small rather than fast, one copy.
 #define ALEX_CONFIG_TIME static __attribute__((noinline, unused, optimize("Os")))
 // Hides a loop's counter from the optimiser, which at -Os still lays a short
