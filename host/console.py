@@ -2,8 +2,8 @@
 
 Short commands (type `help` for the list): f 200, b 100, l 90, r 90, goto LF,
 stop, status, gains, gains set kp_f=8 ..., params, params set track_um=140000,
-save, telemetry on 20 / off, clear, wait, ping, drive L R [MS], stats, color [N],
-quit.
+save, telemetry on 20 / off, clear, wait, ping, drive L R [MS], check (the
+wheels' wiring, on blocks), stats, color [N], quit.
 A bad line gets one line saying what is wrong and the console goes on; a
 NACK prints its error name. --script FILE (or commands piped on stdin) runs
 them without a prompt; the exit code is 1 if any line failed. Ctrl-C,
@@ -23,6 +23,7 @@ import time
 from shared.errors import AlexError, OutputError
 from shared.protocol import messages as m
 
+from host import wheel_check
 from host.link.gains import GAIN_NAMES, parse_switch
 from host.link.session import LinkError, LinkTimeout, NackError, OutOfRange, Session
 
@@ -327,6 +328,25 @@ class Console(cmd.Cmd):
         duration = _int(words[2], "the duration in ms", "drive 120 120 500") if len(words) > 2 else 0
         self.session.drive(left, right, duration)
         self.say("ok")
+
+    def do_check(self, line):
+        """check [left|right] [PWM]: bring-up, the robot on blocks: drive each wheel alone for 1 s and say what its encoders counted."""
+        usage = "check [left|right] [PWM]   e.g. 'check' or 'check left 180'"
+        words = _args(line, 0, 2, usage)
+        wheels = ("left", "right")
+        pwm = wheel_check.CHECK_PWM
+        for word in words:
+            if word.lower() in ("left", "right"):
+                wheels = (word.lower(),)
+            else:
+                pwm = _int(word, "the PWM", "check left 180")
+                if not 1 <= pwm <= 255:
+                    raise UsageError("the PWM must be within 1..255 (a forward drive), got %d"
+                                     % pwm)
+        for wheel in wheels:
+            count = wheel_check.count_wheel(self.session, wheel, self.clock, pwm)
+            for text in wheel_check.verdict(count):
+                self.say(text)
 
     def do_stop(self, line):
         """stop: emergency stop, in any state."""

@@ -6,11 +6,12 @@ right_pwm, x_mm, y_mm, heading_mdeg) must agree row for row, exactly: the
 tolerance is 0 (docs/twin.md, "The co-simulation", says why no tick can
 shift), and the console prints the same replies.
 
-21 scripts: all 8 setpoints, MOVE and TURN both ways, gain changes mid-run,
+22 scripts: all 8 setpoints, MOVE and TURN both ways, gain changes mid-run,
 fuzzy-PID on and off, hills and a ramp, STOP mid-motion (on the flat and on
 the ramp), open-loop drives (the commands that set the motors at once,
-outside a control tick), and SET_PARAMS and SAVE refused mid-motion then a
-SAVE at rest (the EEPROM written byte by byte between watchdog feeds). About
+outside a control tick), the console's bring-up check (each wheel alone),
+and SET_PARAMS and SAVE refused mid-motion then a SAVE at rest (the EEPROM
+written byte by byte between watchdog feeds). About
 1 s of wall time each here.
 
 Not here: a SET_PARAMS that is applied. Its reconfiguration takes the
@@ -48,11 +49,12 @@ SCRIPTS = [("goto_%s" % s, "flat", "goto %s\nwait\nstatus\n" % s) for s in m.SET
     ("maze_route", "maze", "goto LF\nwait\ngoto R 200\nwait\ngoto B\nwait\n"),
     ("open_loop_stop_turn", "flat", "drive 150 150 0\nsleep 0.8\nstop\nsleep 0.2\nclear\n"
      "drive 100 -100 400\nsleep 0.6\nl 45\nwait\n"),
+    ("bring_up_check", "flat", "check\ncheck right 200\nstatus\n"),
     # the two refusals make the script's exit code 1, on both brains
     ("settings_busy_then_save", "flat", "gains set kp_f=14\nf 600\nsleep 0.5\n"
      "params set track_um=150000\nsave\nwait\nsave\nl 90\nwait\nstatus\n"),
 ]
-assert len(SCRIPTS) == 21
+assert len(SCRIPTS) == 22
 REFUSED = {"settings_busy_then_save": 2}     # a script's commands the robot refuses
 
 

@@ -91,6 +91,24 @@ class EncoderParams:
 
 
 @dataclass(frozen=True)
+class WiringParams:
+    """How the motors and encoders are wired to the Uno, against docs/firmware.md's
+    table: all false is a robot wired as documented. A student without a robot
+    can set one to practise the bring-up check (the console's `check`)."""
+    left_motor_reversed: bool = _bool()      # a positive PWM turns the left wheel backward
+    right_motor_reversed: bool = _bool()
+    left_encoder_reversed: bool = _bool()    # the left encoder counts down going forward
+    right_encoder_reversed: bool = _bool()
+    encoders_swapped: bool = _bool()         # the left encoder on the right's pins and back
+
+    @property
+    def as_documented(self):
+        return not (self.left_motor_reversed or self.right_motor_reversed
+                    or self.left_encoder_reversed or self.right_encoder_reversed
+                    or self.encoders_swapped)
+
+
+@dataclass(frozen=True)
 class SimParams:
     # The issue asks for >= 1 kHz; below 10 us a step would only cost time.
     dt_s: float = _num(1e-5, 0.001)
@@ -103,11 +121,13 @@ class TwinParams:
     battery: BatteryParams
     body: BodyParams
     encoder: EncoderParams
+    wiring: WiringParams
     sim: SimParams
 
 
 _GROUP_CLASSES = {"motor": MotorParams, "driver": DriverParams, "battery": BatteryParams,
-                  "body": BodyParams, "encoder": EncoderParams, "sim": SimParams}
+                  "body": BodyParams, "encoder": EncoderParams, "wiring": WiringParams,
+                  "sim": SimParams}
 GROUPS = tuple(_GROUP_CLASSES)
 
 

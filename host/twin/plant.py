@@ -118,7 +118,8 @@ class Plant:
 
     State (plain attributes, read them freely; place() puts the robot at a
     pose and a point along the course):
-      time_s, left_ticks, right_ticks (cumulative ints, positive = forward),
+      time_s, left_ticks, right_ticks (cumulative ints, positive = forward;
+      as the Uno's encoder pins count them if [wiring] is not as documented),
       x_mm, y_mm, heading_rad (truth; heading 0 = +x, CCW positive, not wrapped,
       left wheel on the +y side), path_mm (signed distance of the body centre
       along the course), left_speed_rad_s, right_speed_rad_s, v_mm_s,
@@ -161,6 +162,8 @@ class Plant:
         self._terrain = None
         self._set_terrain(0.0)
         self.step = self._build_step()
+        if not self.params.wiring.as_documented:
+            self.step = self._miswired(self.step)
 
     def step(self, left_pwm, right_pwm):
         """Advance dt_s with these signed PWMs (-255..255, positive drives that
@@ -244,6 +247,25 @@ class Plant:
         self.right_slope_rad = t[3]
 
     # ---- the step --------------------------------------------------------
+
+    def _miswired(self, step):
+        """step as the Uno sees a robot wired otherwise than documented ([wiring]):
+        its PWMs reach the motors, and the encoders' counts its pins, through
+        the wiring. left_ticks and right_ticks are then what the Uno's encoder
+        pins count, not the wheels' own counts."""
+        wiring = self.params.wiring
+        left_motor = -1 if wiring.left_motor_reversed else 1
+        right_motor = -1 if wiring.right_motor_reversed else 1
+        left_encoder = -1 if wiring.left_encoder_reversed else 1
+        right_encoder = -1 if wiring.right_encoder_reversed else 1
+        swapped = wiring.encoders_swapped
+        plant = self
+
+        def wired_step(left_pwm, right_pwm):
+            step(left_motor * left_pwm, right_motor * right_pwm)
+            left, right = left_encoder * plant.left_ticks, right_encoder * plant.right_ticks
+            plant.left_ticks, plant.right_ticks = (right, left) if swapped else (left, right)
+        return wired_step
 
     def _build_step(self):
         p = self.params
