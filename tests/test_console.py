@@ -33,7 +33,7 @@ def assert_peer_stopped_after_moving(peer):
     log = peer.stderr.read().splitlines()
     moves = [i for i, line in enumerate(log) if line.startswith("peer: MOVE")]
     stops = [i for i, line in enumerate(log) if line.startswith("peer: STOP")]
-    assert moves and stops and stops[0] > moves[0]
+    assert moves and stops and stops[0] > moves[0], "the peer's log:\n" + "\n".join(log)
 
 def script(tmp_path, text):
     path = tmp_path / "mission.txt"
@@ -235,12 +235,18 @@ def test_sigterm_and_sighup_stop_the_robot_and_keep_the_record(tmp_path, signame
         import time
         time.sleep(1.0)
         rows_while_running = len(record.read_text().splitlines()) - 1
-        assert rows_while_running >= 20  # rows reach the disk while the console runs
+        # rows reach the disk while the console runs
+        assert rows_while_running >= 20, "%d rows after 1 s at 50 Hz" % rows_while_running
         console.send_signal(getattr(signal, signame))
-        assert console.wait(timeout=10) == code
+        try:
+            exit_code = console.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            console.kill()
+            exit_code = "none: killed after 10 s"
         err = console.stderr.read()
-        assert "%s: STOP sent and acknowledged" % signame in err
-        assert "Traceback" not in err
+        # the whole of what the console said, if it did not stop as it should
+        assert exit_code == code and "%s: STOP sent and acknowledged" % signame in err \
+            and "Traceback" not in err, "exit code %s; the console's stderr:\n%s" % (exit_code, err)
     finally:
         stop_peer(peer)
     assert_peer_stopped_after_moving(peer)
