@@ -6,7 +6,8 @@ should turn that wheel forward and make its own encoder count up, the other
 not at all. The count alone cannot tell a reversed motor from a reversed
 encoder (both count down), so the verdict says what each possibility means
 and the student, watching the wheel, picks one. The fixes are the flags of
-firmware_arduino/alex/src/hal/pins.h (no rewiring needed) or the wires.
+firmware_arduino/alex/src/hal/pins.h, flipped (true to false or false to
+true: the check cannot read what the firmware was built with), or the wires.
 """
 from shared.errors import AlexError
 from shared.protocol import messages as m
@@ -113,14 +114,14 @@ def verdict(count):
         lines += [
             "  if the %s wheel turned forward (the robot would roll forward): its motor and "
             "encoder are right." % wheel,
-            "  if it turned backward: both are reversed: set %s_MOTOR_REVERSED and "
-            "%s_ENCODER_REVERSED to true in %s (or swap the motor's leads and the encoder's "
+            "  if it turned backward: both are reversed: flip %s_MOTOR_REVERSED and "
+            "%s_ENCODER_REVERSED in %s (or swap the motor's leads and the encoder's "
             "%s and %s wires)." % (flag, flag, PINS_H, pins["a"], pins["b"])]
     else:
         lines += [
             "  its encoder counted down for a forward PWM: the motor or the encoder is reversed.",
-            "  if the %s wheel turned forward: the encoder is: set %s_ENCODER_REVERSED = true in "
+            "  if the %s wheel turned forward: the encoder is: flip %s_ENCODER_REVERSED in "
             "%s (or swap its %s and %s wires)." % (wheel, flag, PINS_H, pins["a"], pins["b"]),
-            "  if it turned backward: the motor is: set %s_MOTOR_REVERSED = true in %s (or "
+            "  if it turned backward: the motor is: flip %s_MOTOR_REVERSED in %s (or "
             "swap its leads on the DRV8833's AOUT1 and AOUT2)." % (flag, PINS_H)]
     return lines

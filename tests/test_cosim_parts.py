@@ -102,10 +102,11 @@ def test_bridges_in_slow_decay_give_the_signed_pwm(tmp_path):
     # left forward 150: IN1 (D5) high, IN2 (OC0A) high for 255 - 150
     r.memory[r.TCCR0A] |= 0x80
     r.memory[r.OCR0A] = 105
-    # right (reversed) wheel forward 200: its bridge backward, IN1 (OC1A) PWM'd
+    # the right bridge backward 200, IN1 (OC1A) PWM'd: the drive the leads get,
+    # whatever pins.h says of that motor (the firmware applies its flag)
     r.memory[r.TCCR1A] |= 0x80
     r.memory[r.OCR1A] = 55
-    assert decoder.decode(r) == (150, 200)
+    assert decoder.decode(r) == (150, -200)
     r.memory[r.OCR0A] = 0                               # full drive: IN2 high 0 of 255
     r.memory[r.TCCR1A] &= 0x0F                          # the right bridge back to a brake
     assert decoder.decode(r) == (255, 0)

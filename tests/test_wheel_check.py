@@ -3,14 +3,20 @@ and what the encoders counted read against the wiring table.
 
 On the twin (in process, on simulated time) with the robot wired as
 documented and with each kind of wiring mistake the twin's [wiring] table
-can make; the verdict's branches one by one; and the check's own errors."""
+can make; on the firmware in simavr, where flipping the flag the check names
+in hal/pins.h and rebuilding makes the same miswired robot check right; the
+verdict's branches one by one; and the check's own errors."""
 import argparse
 import contextlib
 import io
 import re
+import shutil
+import subprocess
 
 import pytest
 
+from conftest import REPO_ROOT
+from test_cosim import build_sketch
 from host import wheel_check
 from host.twin.firmware_pins import read_pin_map
 from host.twin.params import load_params, with_overrides
@@ -35,7 +41,7 @@ def test_the_wiring_table_is_hal_pins_h():
                          "b": arduino_pin(pins[side + "_B"])}
 
 
-def run_check(tmp_path, script="check\n", wiring=None):
+def run_check(tmp_path, script="check\n", wiring=None, firmware=None):
     path = tmp_path / "check.txt"
     path.write_text(script)
     params = None
@@ -44,7 +50,8 @@ def run_check(tmp_path, script="check\n", wiring=None):
         params.write_text("[wiring]\n" + "".join("%s = true\n" % key for key in wiring))
     args = argparse.Namespace(script=str(path), trace=None, course="flat", seed=1,
                               params=str(params) if params else None, structure=None,
-                              hold=None, baud=115200, firmware=None)
+                              hold=None, baud=115200,
+                              firmware=str(firmware) if firmware else None)
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = run_script(args)
@@ -72,8 +79,8 @@ def test_a_robot_wired_as_documented_checks_right(tmp_path):
 
 
 @pytest.mark.parametrize("mistake, wheel, says", [
-    ("left_encoder_reversed", "left", "set LEFT_ENCODER_REVERSED = true"),
-    ("right_motor_reversed", "right", "set RIGHT_MOTOR_REVERSED = true"),
+    ("left_encoder_reversed", "left", "flip LEFT_ENCODER_REVERSED in"),
+    ("right_motor_reversed", "right", "flip RIGHT_MOTOR_REVERSED in"),
     ("encoders_swapped", "left", "swapped left for right"),
 ])
 def test_each_wiring_mistake_is_named(tmp_path, mistake, wheel, says):
@@ -90,7 +97,7 @@ def test_both_reversed_counts_up_and_says_so(tmp_path):
     code, out, _ = run_check(tmp_path, "check left\n",
                              wiring=["left_motor_reversed", "left_encoder_reversed"])
     text = wheel_lines(out, "left")
-    assert code == 0 and "set LEFT_MOTOR_REVERSED and LEFT_ENCODER_REVERSED to true" in text
+    assert code == 0 and "flip LEFT_MOTOR_REVERSED and LEFT_ENCODER_REVERSED in" in text
     assert "right wheel:" not in out            # `check left` drives the left wheel only
 
 
@@ -122,7 +129,7 @@ def test_the_verdicts_branches():
         and "channel A on D2, B on D4" in nothing
     assert "swapped left for right" in verdict_text(3, 180)
     assert "counted too" in verdict_text(190, 40) and "counted too" not in verdict_text(190, 12)
-    assert "RIGHT_ENCODER_REVERSED = true" in verdict_text(-200, 0, wheel="right")
+    assert "flip RIGHT_ENCODER_REVERSED in" in verdict_text(-200, 0, wheel="right")
     assert "the drive ended STOPPED" in verdict_text(200, 0, "STOPPED")
 
 
@@ -139,3 +146,50 @@ def test_the_plants_wiring_flags():
     assert run(encoders_swapped=True) == (right, left, speed)
     back = run(left_motor_reversed=True)
     assert back[0] < -50 and back[2] < 0
+
+
+FLIPPED = {"LEFT_ENCODER_REVERSED": "left_encoder_reversed",
+           "RIGHT_MOTOR_REVERSED": "right_motor_reversed"}
+
+
+@pytest.fixture(scope="module")
+def firmwares(tmp_path_factory):
+    """The ELF as shipped, and one built with FLIPPED's flags true in pins.h."""
+    shipped = build_sketch()
+    copy = tmp_path_factory.mktemp("flipped") / "firmware_arduino"
+    shutil.copytree(REPO_ROOT / "firmware_arduino", copy, ignore=shutil.ignore_patterns("build"))
+    pins = copy / "alex" / "src" / "hal" / "pins.h"
+    text = pins.read_text()
+    for flag in FLIPPED:
+        assert "%s = false;" % flag in text
+        text = text.replace("%s = false;" % flag, "%s = true;" % flag)
+    pins.write_text(text)
+    built = subprocess.run(["make", "-C", str(copy)], capture_output=True, text=True,
+                           timeout=600)
+    assert built.returncode == 0, (built.stdout + built.stderr)[-3000:]
+    return shipped, copy / "build" / "alex.elf", pins
+
+
+def test_on_the_firmware_the_flag_the_check_names_undoes_the_mistake(tmp_path, firmwares,
+                                                                     monkeypatch):
+    shipped, flipped, flipped_pins = firmwares
+    mistakes = list(FLIPPED.values())
+    code, out, err = run_check(tmp_path, wiring=mistakes, firmware=shipped)
+    assert code == 0, err
+    assert "flip LEFT_ENCODER_REVERSED in" in wheel_lines(out, "left")
+    assert "flip RIGHT_MOTOR_REVERSED in" in wheel_lines(out, "right")
+    code, out, err = run_check(tmp_path, wiring=mistakes, firmware=flipped)
+    assert code == 0, err
+    for wheel in ("left", "right"):
+        assert "its motor and encoder are right" in wheel_lines(out, wheel), out
+    # the flags on a robot wired as documented: now they are the mistake
+    code, out, err = run_check(tmp_path, firmware=flipped)
+    assert "flip LEFT_ENCODER_REVERSED in" in wheel_lines(out, "left")
+    assert "flip RIGHT_MOTOR_REVERSED in" in wheel_lines(out, "right")
+    # The co-simulation takes only the pins' names from pins.h: its flags are
+    # in the ELF. A pins.h flipped after the build changes nothing.
+    import host.twin.firmware_brain as firmware_brain
+    monkeypatch.setattr(firmware_brain, "read_pin_map", lambda: read_pin_map(flipped_pins))
+    code, out, err = run_check(tmp_path, firmware=shipped)
+    for wheel in ("left", "right"):
+        assert "its motor and encoder are right" in wheel_lines(out, wheel), out

@@ -82,9 +82,10 @@ class FirmwareBrain:
         self.tick_marker = self.sim.add_marker(pins["MARKER_TICK"])
         self.control_marker = self.sim.add_marker(pins["MARKER_CONTROL"])
         self.bridges = MotorBridges(pins)
-        # encoder pins: [A pin, B pin, A level, B level, reversed] per wheel
-        self._encoders = [[pins["%s_A" % w], pins["%s_B" % w], 1, 1,
-                           pins["%s_ENCODER_REVERSED" % w]] for w in ("LEFT", "RIGHT")]
+        # encoder pins: [A pin, B pin, A level, B level] per wheel. The edges
+        # follow the plant's counts as they reach these pins (its [wiring]);
+        # pins.h's *_ENCODER_REVERSED flags are the firmware's to apply.
+        self._encoders = [[pins["%s_A" % w], pins["%s_B" % w], 1, 1] for w in ("LEFT", "RIGHT")]
         self._encoders_idle_high()
         self.left_pwm = 0
         self.right_pwm = 0
@@ -249,7 +250,7 @@ class FirmwareBrain:
             if not count:
                 continue
             slot = max(MIN_EDGE_SLOT_CYCLES, (end - start) // count)
-            forward = (delta > 0) != encoder[4]
+            forward = delta > 0
             for i in range(count):
                 at = start + i * slot
                 # +1 when A differs from B after A's edge: so B must equal A before it

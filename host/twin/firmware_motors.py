@@ -8,7 +8,9 @@ is the mirror; PWM 0 is both inputs high, a brake. An input is either a plain
 pin (its port latch) or a timer's compare output in non-inverting fast PWM at
 TOP 0xFF, high for OCR of 255 here (OCR + 1 of 256 on the chip: at most 0.4 %
 of full scale, not modelled). The bridge's drive is then IN1's high share
-minus IN2's.
+minus IN2's: what reaches the motor's leads. pins.h's *_MOTOR_REVERSED flags
+are the firmware's business (hal/motors.cpp applies them); whether the leads
+are swapped is the plant's ([wiring] in host/twin/params.py).
 
 A bridge with no input high while the drivers are awake (both low: coast; or
 a PWM against a low pin: fast decay) is refused by name: the plant would run
@@ -33,8 +35,7 @@ class MotorBridges:
 
     def _wheel(self, pins, wheel):
         """Per input: (port, bit, timer block index, COM shift, OCR offset and
-        size) into the register blocks decode() reads; and whether the wheel
-        is reversed."""
+        size) into the register blocks decode() reads."""
         inputs = []
         for side in ("IN1", "IN2"):
             pin = pins["%s_%s" % (wheel, side)]
@@ -43,19 +44,19 @@ class MotorBridges:
                 self._blocks.append(control)
             inputs.append(("BCD".index(pin[1]), int(pin[2]), self._blocks.index(control),
                            com_shift, ocr - control, ocr_size))
-        return inputs, pins["%s_MOTOR_REVERSED" % wheel]
+        return inputs
 
     def decode(self, memory):
-        """(left_pwm, right_pwm), signed, -255..255, from memory.read(address,
-        n) (host/firmware/uno_sim.UnoSim's data space); 0, 0 while the
-        drivers sleep."""
+        """(left_pwm, right_pwm), signed, -255..255: each bridge's drive, from
+        memory.read(address, n) (host/firmware/uno_sim.UnoSim's data space);
+        0, 0 while the drivers sleep."""
         io = memory.read(PORT_REGISTERS, 9)         # PINB DDRB PORTB PINC ... PORTD
         ports = (io[2], io[5], io[8])               # the output latches: what an output drives
         if not (ports[self._sleep_port] >> self._sleep_bit) & 1:
             return 0, 0
         blocks = [memory.read(control, TIMER_BLOCK_BYTES) for control in self._blocks]
         out = []
-        for inputs, reversed_ in self._wheels:
+        for inputs in self._wheels:
             levels = []
             described = []
             for port, bit, block, com_shift, ocr, ocr_size in inputs:
@@ -78,6 +79,5 @@ class MotorBridges:
                                          "drives (one input high, the other high or its PWM)"
                                          % tuple(described))
             in1, in2 = levels
-            pwm = in1 - in2
-            out.append(-pwm if reversed_ else pwm)
+            out.append(in1 - in2)
         return out[0], out[1]
