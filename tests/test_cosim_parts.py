@@ -38,7 +38,7 @@ def test_the_pin_map_is_read_from_the_header(tmp_path):
     pins = read_pin_map(header)
     assert pins["LEFT_IN1"] == "PD5" and pins["RIGHT_IN2"] == "PB2"
     assert pins["LEFT_A"] == "PD2" and pins["MARKER_CONTROL"] == "PC1"
-    assert pins["RIGHT_MOTOR_REVERSED"] is True and pins["LEFT_MOTOR_REVERSED"] is False
+    assert not any(name.endswith("REVERSED") for name in pins)   # the ELF's, not the cosim's
     header.write_text(PINS.replace("LEFT_B_BIT = PD4", "LEFT_B = PD4"))
     with pytest.raises(PinMapError, match="LEFT_B_BIT"):
         read_pin_map(header)

@@ -14,8 +14,6 @@ PINS_HEADER = REPO_ROOT / "firmware_arduino" / "alex" / "src" / "hal" / "pins.h"
 
 BIT_NAMES = ("LEFT_IN1", "LEFT_IN2", "RIGHT_IN1", "RIGHT_IN2", "MOTOR_SLEEP", "LEFT_A",
              "LEFT_B", "RIGHT_A", "RIGHT_B", "MARKER_TICK", "MARKER_CONTROL")
-FLAG_NAMES = ("LEFT_MOTOR_REVERSED", "RIGHT_MOTOR_REVERSED", "LEFT_ENCODER_REVERSED",
-              "RIGHT_ENCODER_REVERSED")
 
 # ATmega328P datasheet: each compare output's pin, its timer control register
 # (data space), the COMx1:COMx0 bits' position, its OCR (data space, bytes).
@@ -35,7 +33,9 @@ class FirmwareBrainError(PinMapError):
 
 
 def read_pin_map(path=PINS_HEADER):
-    """{'LEFT_IN1': 'PD5', ..., 'LEFT_MOTOR_REVERSED': False, ...}."""
+    """{'LEFT_IN1': 'PD5', ...}: the pins' names only. The *_REVERSED flags are
+    the firmware's, compiled into the ELF; the robot's own wiring is the
+    plant's ([wiring], host/twin/params.py)."""
     try:
         text = Path(path).read_text()
     except OSError as error:
@@ -47,11 +47,6 @@ def read_pin_map(path=PINS_HEADER):
         if not found:
             raise PinMapError("%s has no `%s_BIT = P<port><bit>;`" % (path, name))
         pins[name] = "P%s%s" % found.groups()
-    for name in FLAG_NAMES:
-        found = re.search(r"\b%s\s*=\s*(true|false)\s*;" % name, text)
-        if not found:
-            raise PinMapError("%s has no `%s = true|false;`" % (path, name))
-        pins[name] = found.group(1) == "true"
     for name in ("LEFT_IN1", "LEFT_IN2", "RIGHT_IN1", "RIGHT_IN2"):
         if pins[name] not in COMPARE_OUTPUTS:
             raise PinMapError("%s puts %s on %s, which is no timer compare output: the "
