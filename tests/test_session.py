@@ -223,6 +223,7 @@ def test_a_reset_is_caught_at_the_next_motion_command_and_everything_restored(po
         assert len(events) == 1 and events[0].startswith(
             "the robot reset (it NACKed MOVE: no session); said HELLO again, restored "
             "the heartbeat watchdog (900 ms), the parameters, the gains, telemetry at 20 Hz")
+    assert "If nobody reset it: the supply dipped" in events[0]   # what to look at
 
 
 def test_a_reset_is_caught_by_the_periodic_heartbeat_while_commands_flow(port):

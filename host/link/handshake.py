@@ -10,6 +10,13 @@ from host.link.errors import LinkError, LinkLost, LinkTimeout, ProtocolVersionEr
 
 RESTORED_BY_NAME = (("SET_PARAMS", "the parameters"), ("SET_GAINS", "the gains"))
 
+# What resets an Uno that nobody reset, most likely first (docs/firmware.md,
+# "Safety"): for the operator who sees the reset in the console.
+UNEXPECTED_RESET_CAUSES = ("the supply dipped (the motors starting on a battery the Uno shares: "
+                           "give the Uno its own supply), or another program opened its "
+                           "serial port (DTR resets the board), or a loop pass outlasted the "
+                           "64 ms watchdog (docs/firmware.md, Safety)")
+
 
 class Handshake:
     """Mixed into Session, which provides _send(), transport, the settings and
@@ -79,8 +86,9 @@ class Handshake:
         if self.telemetry_rate_hz:
             restored.append("telemetry at %d Hz" % self.telemetry_rate_hz)
         self._event("the robot reset (it NACKed %s: no session); said HELLO again%s; "
-                    "odometry restarted at 0" % (
-                        name, ", restored " + ", ".join(restored) if restored else ""))
+                    "odometry restarted at 0. If nobody reset it: %s" % (
+                        name, ", restored " + ", ".join(restored) if restored else "",
+                        UNEXPECTED_RESET_CAUSES))
 
     def _robot_rebooted(self):
         """After a NACK "no session": did the robot reboot since our HELLO, or
