@@ -6,6 +6,7 @@ import select
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -19,13 +20,41 @@ from test_peer import start_peer, stop_peer
 
 def next_line(console, timeout_s=10):
     """The console's next line of stdout; a failure after timeout_s shows
-    what the console said on stderr (a test never hangs on a pipe)."""
-    ready, _, _ = select.select([console.stdout], [], [], timeout_s)
-    if not ready:
-        console.kill()
-        pytest.fail("no output from the console within %.0f s; its stderr:\n%s"
-                    % (timeout_s, console.stderr.read()))
-    return console.stdout.readline().strip()
+    what the console said on stderr (a test never hangs on a pipe).
+
+    It reads the pipe's file descriptor itself, keeping what follows the line
+    for the next call: select() on console.stdout and then its readline()
+    would lose a line to the file object's buffer whenever two lines ("> f
+    3000 100" and "ok") arrived together, and the next select() would wait
+    for data that has already been read."""
+    fd = console.stdout.fileno()
+    pending = getattr(console, "pending_stdout", b"")
+    deadline = time.monotonic() + timeout_s
+    while b"\n" not in pending:
+        ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+        chunk = os.read(fd, 4096) if ready else b""
+        if not chunk:
+            console.kill()
+            pytest.fail("%s within %.0f s; its stdout so far %r; its stderr:\n%s"
+                        % ("no line from the console" if not ready else "the console closed "
+                           "its stdout", timeout_s, pending, console.stderr.read()))
+        pending += chunk
+    line, _, console.pending_stdout = pending.partition(b"\n")
+    return line.decode().strip()
+
+
+def test_next_line_keeps_lines_that_arrive_together():
+    """The helper's own check: two lines in one write, then silence."""
+    writer = subprocess.Popen([sys.executable, "-c", "import sys, time; "
+                               "sys.stdout.write('> f 3000 100\\nok\\n'); sys.stdout.flush(); "
+                               "time.sleep(30)"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert next_line(writer, timeout_s=5) == "> f 3000 100"
+        assert next_line(writer, timeout_s=1) == "ok"
+    finally:
+        writer.kill()
+        writer.wait()
 
 
 def assert_peer_stopped_after_moving(peer):
@@ -232,7 +261,6 @@ def test_sigterm_and_sighup_stop_the_robot_and_keep_the_record(tmp_path, signame
         console.stdin.flush()
         assert next_line(console) == "> f 3000 100"
         assert next_line(console) == "ok"
-        import time
         time.sleep(1.0)
         rows_while_running = len(record.read_text().splitlines()) - 1
         # rows reach the disk while the console runs
@@ -325,7 +353,6 @@ def test_peer_refuses_a_bad_baud_rate():
 @pytest.mark.parametrize("signame, code", [("SIGINT", 130), ("SIGTERM", 143)])
 def test_a_burst_of_signals_still_stops_the_robot_and_exits_by_its_code(tmp_path, signame, code):
     """The operator hammers Ctrl-C (or a supervisor repeats SIGTERM)."""
-    import time
     path = script(tmp_path, "f 3000 100\nsleep 5\nstatus\n")
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO_ROOT)
