@@ -192,10 +192,17 @@ def run_course(configuration, kind, cseed, speed_mm_s=RUN_SPEED_MM_S, settings=N
     run_lockstep(twin, on_tick, lambda: brain.state != STATE_MOVING, timeout)
     state = brain.state
     run_lockstep(twin, lambda tw: None, lambda: False, REST_MS)   # the robot comes to rest
+    return run_metrics(twin, kind, cseed, distance, state, brain.target_ticks,
+                       brain.last_left - brain.start_left, brain.last_right - brain.start_right,
+                       rec)
+
+
+def run_metrics(twin, kind, cseed, distance, state, target, left, right, rec):
+    """A run's metrics (the module docstring's), the robot at rest: the
+    plant's truth, the brain's end state, target and wheels' progress in
+    ticks, and what the run's on_tick recorded (rec: peak, max_mean,
+    ref_done_ms)."""
     plant = twin.plant
-    target = brain.target_ticks
-    left = brain.last_left - brain.start_left
-    right = brain.last_right - brain.start_right
     disconnected = state == STATE_DISCONNECTED
     out = {"course": kind, "course_seed": cseed, "disconnected": disconnected,
            "final_error_mm": math.hypot(plant.path_mm - distance, plant.y_mm),

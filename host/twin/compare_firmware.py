@@ -14,7 +14,6 @@ MOVE a few ticks later. The firmware's loop structure is compiled in
 are the 4-step method's on the Python brain. A run is about 15x real time
 against the Python brain's ~100x: choose --courses accordingly.
 """
-import math
 
 from host.link import Session
 from host.twin import compare
@@ -22,7 +21,7 @@ from host.twin.firmware_brain import FirmwareBrain
 from host.twin.sim_port import SimTimePort
 from host.twin.twin import Twin
 from shared.drive.config import CONTROL_PERIOD_MS
-from shared.protocol.messages import STATE_DISCONNECTED, STATE_MOVING
+from shared.protocol.messages import STATE_MOVING
 
 SESSION_ID = 1
 
@@ -69,21 +68,10 @@ def run_course(configuration, kind, cseed, speed_mm_s, elf):
         # at rest REST_MS after that tick, as compare.run_lockstep counts it
         end_ms = twin.now_ms if rec["end_ms"] is None else rec["end_ms"]
         twin.run_ms(end_ms + compare.REST_MS - twin.now_ms)
-        plant = twin.plant
-        target = f("target_ticks")
-        left = f("last_left") - f("start_left")
-        right = f("last_right") - f("start_right")
-        disconnected = state == STATE_DISCONNECTED
-        out = {"course": kind, "course_seed": cseed, "disconnected": disconnected,
-               "final_error_mm": math.hypot(plant.path_mm - distance, plant.y_mm),
-               "final_error_ticks": max(abs(target - left), abs(target - right)),
-               "heading_error_deg": abs(math.degrees(plant.heading_rad)),
-               "overshoot_pct": None, "settle_ms": None, "peak_pwm": rec["peak"],
-               "timed_out": state == STATE_MOVING, "sim_ms": twin.now_ms,
-               "late_ticks": brain.late_ticks}
-        if not disconnected and rec["ref_done_ms"] is not None:
-            out["overshoot_pct"] = max(0.0, rec["max_mean"] - target) * 100.0 / target
-            out["settle_ms"] = twin.now_ms - rec["ref_done_ms"]
+        out = compare.run_metrics(twin, kind, cseed, distance, state, f("target_ticks"),
+                                  f("last_left") - f("start_left"),
+                                  f("last_right") - f("start_right"), rec)
+        out["late_ticks"] = brain.late_ticks
         session.close()             # after the measurement: closing talks to the robot
         return out
     finally:
