@@ -3,7 +3,8 @@
 - run_alex(args, stdin): runs the real CLI in a subprocess (python -m host).
 - the `micropython` fixture: the real unix-port binary. It skips on a laptop
   that lacks it, and fails under CI=true, where a missing tool is a defect.
-- require_tool(name): the same rule for any system tool.
+- require_tool(name): the same rule for any system tool (missing(reason)
+  for any other absent package; require_simavr() for libsimavr-dev).
 - transcript(stdout): a script run's output as (command, reply lines) pairs.
 - host_driver(tmp_path_factory, source): a firmware host driver
   (firmware_arduino/test/*.cpp) built with g++ under ASan and UBSan.
@@ -33,14 +34,26 @@ def find_tool(name):
     return str(beside) if beside.exists() else None
 
 
+def missing(reason):
+    """A system tool or package the test needs is absent: a skip on a laptop,
+    a failure under CI=true."""
+    if in_ci():
+        pytest.fail(f"{reason} (CI=true: a missing tool is a failure, not a skip)")
+    pytest.skip(reason)
+
+
 def require_tool(name, why=""):
     path = find_tool(name)
     if path:
         return path
-    reason = f"{name} not found{': ' + why if why else ''}"
-    if in_ci():
-        pytest.fail(f"{reason} (CI=true: a missing tool is a failure, not a skip)")
-    pytest.skip(reason)
+    missing(f"{name} not found{': ' + why if why else ''}")
+
+
+def require_simavr():
+    """Debian's libsimavr-dev, which the tools/uno_sim harness builds on."""
+    from host.firmware import uno_sim
+    if not uno_sim.SIMAVR_HEADER.exists():
+        missing("libsimavr-dev not installed (%s)" % uno_sim.INSTALL_HINT)
 
 
 HOST_DRIVER_FLAGS = ["-std=c++11", "-O1", "-g", "-Wall", "-Wextra", "-Werror",

@@ -15,7 +15,7 @@ import subprocess
 
 import pytest
 
-from conftest import REPO_ROOT, in_ci, require_tool, run_alex
+from conftest import REPO_ROOT, missing, require_simavr, require_tool, run_alex
 from host.link import Session
 from host.link.errors import NackError
 from host.twin.build import make_twin
@@ -26,27 +26,19 @@ from shared.protocol import messages as m
 
 SKETCH_DIR = REPO_ROOT / "firmware_arduino"
 ARDUINO_MK = "/usr/share/arduino/Arduino.mk"
-SIMAVR_HEADER = "/usr/include/simavr/sim_avr.h"
 SESSION_ID = 1
-
-
-def _missing(reason):
-    if in_ci():
-        pytest.fail(reason + " (CI=true: a missing tool is a failure, not a skip)")
-    pytest.skip(reason)
 
 
 def build_sketch():
     """The sketch's ELF, made (incrementally) with make; skips without the tools."""
     if not (SKETCH_DIR / "Makefile").exists() or not (SKETCH_DIR / "alex" / "alex.ino").exists():
         pytest.skip("the sketch (firmware_arduino/Makefile, alex/alex.ino) is not in this tree")
-    if not os.path.exists(SIMAVR_HEADER):
-        _missing("libsimavr-dev not installed (apt-get install simavr libsimavr-dev)")
+    require_simavr()
     make = require_tool("make", "apt-get install make")
     require_tool("avr-gcc", "apt-get install gcc-avr avr-libc")
     require_tool("avr-g++", "apt-get install gcc-avr avr-libc")
     if not os.path.exists(ARDUINO_MK):
-        _missing("arduino-mk not installed (apt-get install arduino-core-avr arduino-mk)")
+        missing("arduino-mk not installed (apt-get install arduino-core-avr arduino-mk)")
     built = subprocess.run([make, "-C", str(SKETCH_DIR)], capture_output=True, text=True,
                            timeout=600)
     assert built.returncode == 0, (built.stdout + built.stderr)[-3000:]

@@ -4,25 +4,17 @@ golden integers, and meets issue 8's cycle budgets (simavr is deterministic,
 so the counts are the same on every run and may be asserted)."""
 import argparse
 import json
-import os
 import subprocess
 
 import pytest
 
-from conftest import REPO_ROOT, in_ci, require_tool
-from host.firmware import cycles, uno_sim
+from conftest import REPO_ROOT, require_simavr, require_tool
+from test_cosim import build_sketch
+from host.firmware import cycles
 from host.firmware.uno_sim import ElfError
 from shared.errors import AlexError
 
 FUZZY_VECTORS = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
-
-
-def require_simavr():
-    if not uno_sim.SIMAVR_HEADER.exists():
-        reason = "libsimavr-dev not installed (%s)" % uno_sim.INSTALL_HINT
-        if in_ci():
-            pytest.fail(reason + " (CI=true: a missing tool is a failure, not a skip)")
-        pytest.skip(reason)
 
 
 @pytest.fixture(scope="module")
@@ -176,26 +168,9 @@ def test_an_elf_is_read_through_the_sketch_markers(ticker, tmp_path, capsys):
     assert "control_tick" in capsys.readouterr().out
 
 
-SKETCH_DIR = REPO_ROOT / "firmware_arduino"
-ARDUINO_MK = "/usr/share/arduino/Arduino.mk"
-
-
 @pytest.fixture(scope="module")
 def sketch_elf():
-    if not (SKETCH_DIR / "Makefile").exists() or not (SKETCH_DIR / "alex" / "alex.ino").exists():
-        pytest.skip("the sketch (firmware_arduino/Makefile, alex/alex.ino) is not in this tree")
-    require_simavr()
-    make = require_tool("make", "apt-get install make")
-    require_tool("avr-gcc", "apt-get install gcc-avr avr-libc")
-    if not os.path.exists(ARDUINO_MK):
-        reason = "arduino-mk not installed (apt-get install arduino-core-avr arduino-mk)"
-        if in_ci():
-            pytest.fail(reason + " (CI=true: a missing tool is a failure, not a skip)")
-        pytest.skip(reason)
-    built = subprocess.run([make, "-C", str(SKETCH_DIR)], capture_output=True, text=True,
-                           timeout=600)
-    assert built.returncode == 0, (built.stdout + built.stderr)[-3000:]
-    return SKETCH_DIR / "build" / "alex.elf"
+    return build_sketch()
 
 
 def check_sketch_report(report):

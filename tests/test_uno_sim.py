@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from conftest import REPO_ROOT, in_ci, require_tool
+from conftest import REPO_ROOT, require_simavr, require_tool
 from host.firmware import uno_sim
 from host.firmware.uno_sim import (CYCLES_PER_MS, ElfError, SimavrUnavailable, UnoSim,
                                    UnoSimError, marker_intervals, marker_rises, parse_pin)
@@ -20,14 +20,6 @@ PROGRAMS = HARNESS / "build" / "test"
 # 115200 baud with U2X at 16 MHz: UBRR 16, 8 bits a bit-time of 17 cycles,
 # 10 bits (start, 8 data, stop) a byte.
 CYCLES_PER_BYTE = 10 * 8 * 17
-
-
-def require_simavr():
-    if not uno_sim.SIMAVR_HEADER.exists():
-        reason = "libsimavr-dev not installed (%s)" % uno_sim.INSTALL_HINT
-        if in_ci():
-            pytest.fail(reason + " (CI=true: a missing tool is a failure, not a skip)")
-        pytest.skip(reason)
 
 
 @pytest.fixture(scope="module")
