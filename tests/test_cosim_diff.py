@@ -11,11 +11,10 @@ fuzzy-PID on and off, hills and a ramp, STOP mid-motion (on the flat and on
 the ramp), open-loop drives (the commands that set the motors at once,
 outside a control tick), the console's bring-up check (each wheel alone),
 and SET_PARAMS and SAVE refused mid-motion then a SAVE at rest (the EEPROM
-written byte by byte between watchdog feeds). About
-1 s of wall time each here.
+written byte by byte between watchdog feeds). About 1 s of wall time each.
 
 Not here: a SET_PARAMS that is applied. Its reconfiguration takes the
-firmware ~7 ms in one loop pass (docs/benchmarks.md), so its reply can cross
+firmware 7.3 ms in one loop pass (docs/benchmarks.md), so its reply can cross
 a command slot of the lockstep and what follows starts a control period
 later than on the Python brain, which answers at once: the every-command
 test (test_cosim.py) covers its reply and its effect."""
