@@ -88,7 +88,7 @@ class Registers:
 
 def bridges(tmp_path):
     header = tmp_path / "pins.h"
-    header.write_text(PINS)                             # the right motor reversed
+    header.write_text(PINS)     # RIGHT_MOTOR_REVERSED true: the decoder must not apply it
     return MotorBridges(read_pin_map(header))
 
 
