@@ -58,9 +58,9 @@ class Rig:
                  before_open=None):
         self.twin = make_twin(course, seed, hold=hold, firmware=firmware)
         self.port = SimTimePort(self.twin, grid_ms=CONTROL_PERIOD_MS)
-        self.clock = SimClock(self.port)
         self.session = Session(port=self.port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                                retries=1, auto_reconnect=auto_reconnect, session_id=SESSION_ID)
+        self.clock = SimClock(self.port, self.session)
         if before_open:
             before_open(self)
         self.session.open()
@@ -371,7 +371,7 @@ def test_a_reset_mid_session_is_noticed_and_the_session_comes_back(rigs, elf, mo
     rig = rigs(elf, auto_reconnect=True, before_open=on_twin_time)
     rig.session.move(1000, 200)
     twin = rig.twin
-    twin.run_ms(300)
+    twin.run_ms(200)                          # within the watchdog's 250 ms
     assert twin.brain.left_pwm > 0
     twin.brain.power_on(twin.now_ms)
     pwms = []

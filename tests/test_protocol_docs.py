@@ -57,35 +57,61 @@ def test_size_limits_stated_are_the_real_ones():
 
 
 def examples():
-    blocks = re.findall(r"```text\n(example:.*?)```", DOC, re.S)
+    blocks = re.findall(r"```text\n(?:# [^\n]*\n)?(example:.*?)```", DOC, re.S)
     assert len(blocks) >= 8
     for block in blocks:
         lines = dict(line.split(":", 1) for line in block.strip().splitlines())
         words = lines["example"].split()
         name, seq = words[0], int(words[1].split("=")[1])
         values = dict(w.split("=") for w in words[2:])
-        yield name, seq, values, {k: v.strip() for k, v in lines.items()}
+        yield name, seq, values, {k: v.strip() for k, v in lines.items() if k[0] != "#"}
 
 
 def test_every_worked_example_matches_the_encoder_byte_for_byte():
     seen = set()
     for name, seq, values, lines in examples():
         spec = m.BY_NAME[name]
+        version = int(values.pop("version", m.PROTOCOL_VERSION))  # a frame of another version
         assert sorted(values) == sorted(spec.field_names), name
         payload = spec.pack(tuple(int(values[f]) for f in spec.field_names))
-        raw = bytes([m.PROTOCOL_VERSION, spec.kind, seq, spec.msg_id]) + payload
+        raw = bytes([version, spec.kind, seq, spec.msg_id]) + payload
         body = cobs_encode(raw)
         crc = crc16(body)
-        wire = fr.encode_frame(spec.kind, seq, spec.msg_id, payload)
+        wire = fr.encode_frame(spec.kind, seq, spec.msg_id, payload, version)
         assert lines["raw"] == raw.hex(" "), name
         assert lines["cobs"] == body.hex(" "), name
         assert lines["crc"] == "0x%04X" % crc, name
         assert lines["trailer"] == bytes(fr.trailer_bytes(crc)).hex(" "), name
         assert lines["wire"] == wire.hex(" "), name
-        decoded = fr.FrameDecoder().feed(bytes.fromhex(lines["wire"]))
-        assert len(decoded) == 1 and decoded[0].payload == payload
+        if version == m.PROTOCOL_VERSION:
+            decoded = fr.FrameDecoder().feed(bytes.fromhex(lines["wire"]))
+            assert len(decoded) == 1 and decoded[0].payload == payload
         seen.add(name)
-    assert {"PING", "MOVE", "ACK", "NACK", "TELEMETRY", "HELLO", "VERSION"} <= seen
+    assert {"PING", "MOVE", "ACK", "NACK", "TELEMETRY", "HELLO", "VERSION", "GAINS"} <= seen
+
+
+def test_the_worked_examples_are_the_robots_own_replies():
+    """Section 10 is tools/doc_protocol_examples.py's output: an exchange run
+    on shared/drive/robot.py, so each reply shown is the one the robot sends."""
+    from tools.doc_protocol_examples import BEGIN, END, text
+    section = DOC[DOC.index(BEGIN) + len(BEGIN):DOC.index(END)]
+    assert section.strip() == text().strip(), "run python tools/doc_protocol_examples.py"
+
+
+def test_the_version_and_gains_examples_say_what_a_robot_answers():
+    """The two the issue found wrong: VERSION's capabilities are the robot's
+    (31: every CAP_ bit), and GAINS is the applied read-back, which differs
+    from what SET_GAINS sent where a gain is off its format's steps."""
+    found = {name: (values, seq) for name, seq, values, _ in examples()}
+    from shared.drive.robot import DEFAULT_CAPABILITIES
+    assert int(found["VERSION"][0]["capabilities"]) == DEFAULT_CAPABILITIES == 31
+    assert int(found["VERSION"][0]["protocol_version"]) == m.PROTOCOL_VERSION
+    sent, read = found["SET_GAINS"][0], found["GAINS"][0]
+    assert sent != read and set(sent) == set(read)
+    version_nack = [values for name, seq, values, _ in examples()
+                    if name == "NACK" and values.get("version")]
+    assert version_nack and int(version_nack[0]["error"]) == m.ERR_VERSION
+    assert int(version_nack[0]["detail"]) == m.PROTOCOL_VERSION
 
 
 def test_cobs_examples_in_the_text():

@@ -47,7 +47,8 @@ def test_the_dead_decoded_length_check_is_gone_from_the_reject_table():
 
 def run(commands):
     """Feeds (name, values, control ticks after) to a fresh robot on the unit
-    plant; returns the replies."""
+    plant; returns the replies. Between commands a present host's PING
+    every 100 ms feeds the link watchdog (its replies are not returned)."""
     from shared.protocol import frame as framing
     responder = Robot(boot_ms=0)
     plant = UnitPlant()
@@ -63,6 +64,9 @@ def run(commands):
             replies.append((reply_spec.name, dict(zip(reply_spec.field_names,
                                                       reply_spec.unpack(f.payload)))))
         for _ in range(ticks * 10):
+            if now[0] % 100 == 99:
+                responder.receive(framing.encode_frame(m.COMMAND, 0, m.BY_NAME["PING"].msg_id),
+                                  now[0])
             now[0] += 1
             plant.step(responder.left_pwm, responder.right_pwm, 1)
             for f in decoder.feed(bytes(responder.tick(now[0], plant.left_ticks,

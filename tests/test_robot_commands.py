@@ -23,6 +23,7 @@ class Robot:
         self.decoder = fr.FrameDecoder()
         self.seq = 0
         self.telemetry = []
+        self.hello_done = hello
         if hello:
             assert self.send("HELLO", (1,))[0] == "VERSION"
 
@@ -42,8 +43,12 @@ class Robot:
         assert len(replies) == 1
         return replies[0]
 
-    def run(self, ms, step=1):
+    def run(self, ms, step=1, heartbeat_ms=100):
+        """ms of robot time; a present host's HEARTBEAT every heartbeat_ms
+        (None: the host is silent), else the watchdog stops every motion."""
         for _ in range(ms // step):
+            if heartbeat_ms and self.now_ms % heartbeat_ms < step and self.hello_done:
+                self.send_raw(self.wire("HEARTBEAT", (1, 0)))
             self.now_ms += step
             r = self.responder
             self.plant.step(r.left_pwm, r.right_pwm, step)
@@ -264,11 +269,11 @@ def test_watchdog_stops_the_motors_when_the_host_goes_quiet():
     robot.send("HELLO", (5,))
     robot.send("HEARTBEAT", (5, 300))
     robot.send("MOVE", (2000, 100))
-    robot.run(200)
+    robot.run(200, heartbeat_ms=None)
     robot.send("HEARTBEAT", (5, 300))  # fed in time: still moving
-    robot.run(250)
+    robot.run(250, heartbeat_ms=None)
     assert robot.responder.state == m.STATE_MOVING
-    robot.run(100)
+    robot.run(100, heartbeat_ms=None)
     assert robot.responder.state == m.STATE_STOPPED
     assert robot.send("GET_STATUS")[2][14] == 1  # watchdog_stops
 
@@ -307,10 +312,11 @@ def test_unknown_id_and_bad_length_with_good_crc_are_nacked():
         body = cobs_encode(raw)
         return body + bytes(fr.trailer_bytes(crc16(body))) + b"\x00"
     robot = Robot()
-    replies = robot.send_raw(reframe(bytes([1, m.COMMAND, 50, 0x30])))
+    version = m.PROTOCOL_VERSION
+    replies = robot.send_raw(reframe(bytes([version, m.COMMAND, 50, 0x30])))
     assert replies[0][1] == 50 and replies[0][2][:2] == (0x30, m.ERR_UNKNOWN_ID)
     move_id = m.BY_NAME["MOVE"].msg_id
-    replies = robot.send_raw(reframe(bytes([1, m.COMMAND, 51, move_id, 1, 2])))
+    replies = robot.send_raw(reframe(bytes([version, m.COMMAND, 51, move_id, 1, 2])))
     assert replies[0][2][:2] == (move_id, m.ERR_BAD_LENGTH)
     status = robot.send("GET_STATUS")[2]
     assert status[1] == m.ERR_BAD_LENGTH and status[11] == 2  # last_error, nacks_sent
@@ -345,7 +351,7 @@ def test_set_and_get_gains_and_params_round_trip():
     assert robot.send("GET_PARAMS")[2] == params
 
 
-def test_clear_resets_odometry_and_counters():
+def test_clear_zeroes_the_encoder_counts_odometry_and_counters():
     robot = Robot()
     robot.send_raw(b"\x05\x05\x05\x05\x05\x05\x05\x05\x05\x00")
     robot.send("MOVE", (100, 200))
@@ -354,8 +360,14 @@ def test_clear_resets_odometry_and_counters():
     assert status[2] > 0 and status[4] > 0 and status[9] + status[10] > 0
     robot.send("CLEAR")
     status = robot.send("GET_STATUS")[2]
-    assert status[4:7] == (0, 0, 0) and status[9] == status[10] == 0
-    assert status[2] > 0  # the encoder counts are the wheels', not the pose's
+    assert status[2:7] == (0, 0, 0, 0, 0) and status[9] == status[10] == 0
+    # ...and count on from that zero: a move after CLEAR reads the same
+    # counts it would from a fresh boot's zero.
+    robot.send("MOVE", (100, 200))
+    robot.run(1500)
+    status = robot.send("GET_STATUS")[2]
+    assert status[0] == m.STATE_IDLE and 0 < status[2] == robot.responder.brain.last_left
+    assert abs(status[4] - 100) <= 5 and abs(status[5]) <= 5  # x_mm, y_mm from the new origin
 
 
 TYPE_RANGES = {"B": (0, 255), "b": (-128, 127), "H": (0, 65535), "h": (-32768, 32767),
@@ -421,7 +433,7 @@ def measure(t, steps):
         t += 1
     return gc.mem_alloc() - before
 cmd(1, "HELLO", (5,), 0)
-cmd(2, "HEARTBEAT", (5, 60000), 0)
+cmd(2, "HEARTBEAT", (5, m.WATCHDOG_MAX_MS), 0)
 print("idle", measure(0, 400), m.STATE_NAMES[r.state])
 cmd(3, "MOVE", (3000, 150), 500)
 print("moving", measure(500, 400), m.STATE_NAMES[r.state])

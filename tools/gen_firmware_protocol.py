@@ -141,6 +141,8 @@ def render():
                  % (len(m.SETPOINTS), ", ".join(m.SETPOINTS)))
     lines += ["", "// STATUS.settings: where this boot's gains and parameters came from"]
     lines += constants("SETTINGS_", "uint8_t", "%d")
+    lines += ["", "// the link watchdog (docs/protocol.md 6.4): HEARTBEAT.timeout_ms 0 is the default"]
+    lines += constants("WATCHDOG_", "uint16_t", "%d")
     lines += ["", "// capability bits (VERSION.capabilities)"]
     lines += constants("CAP_", "uint16_t", "0x%04X")
     lines += [""]

@@ -18,6 +18,19 @@ UNEXPECTED_RESET_CAUSES = ("the supply dipped (the motors starting on a battery 
                            "64 ms watchdog (docs/firmware.md, Safety)")
 
 
+def version_mismatch(robot_version):
+    """What to tell the operator when the robot speaks another protocol
+    version (its VERSION, or a NACK *protocol version* whose detail is it):
+    which side is older, so which to update."""
+    if robot_version < m.PROTOCOL_VERSION:
+        update = ("the robot's firmware is older: flash this host's firmware "
+                  "(alex firmware flash)")
+    else:
+        update = "this host is older: update the host software to the robot's release"
+    return "the robot speaks protocol version %d, this host version %d; %s" % (
+        robot_version, m.PROTOCOL_VERSION, update)
+
+
 class Handshake:
     """Mixed into Session, which provides _send(), transport, the settings and
     the link state these methods read and set."""
@@ -48,10 +61,7 @@ class Handshake:
         version, hello_sent = self._hello(timeout_s)
         robot_version = version["protocol_version"]
         if robot_version != m.PROTOCOL_VERSION:
-            raise ProtocolVersionError(
-                "the robot speaks protocol version %d, this host speaks version %d: "
-                "flash the matching firmware or update the host software" % (
-                    robot_version, m.PROTOCOL_VERSION))
+            raise ProtocolVersionError(version_mismatch(robot_version))
         self.version = version.fields
         self.telemetry_stream.restart()
         self._robot_uptime_seen_ms = None

@@ -29,7 +29,10 @@ class Heartbeat:
     def _loop(self):
         session = self.session
         while not session._closing:
-            time.sleep(min(session.heartbeat_s, 0.05))
+            # Until the next beat is due, and no longer: a fixed poll would
+            # add up to its own period to every gap the robot sees.
+            due_s = self.last_time + session.heartbeat_s - time.monotonic()
+            time.sleep(min(max(due_s, 0.001), 0.05))
             if session._closing:
                 return
             if time.monotonic() - self.last_time < session.heartbeat_s:
@@ -55,6 +58,12 @@ class Heartbeat:
         if session._closing or not session.connected or session.taken_by_another is not None:
             return
         self.last_time = time.monotonic()
+        self.beat_now()
+
+    def beat_now(self):
+        """One HEARTBEAT, now (the thread's, or a simulated clock's: the twin's
+        scripts beat on simulated time, host/twin/sim_port.py)."""
+        session = self.session
         try:
             session.request("HEARTBEAT", (session.session_id, session.watchdog_ms))
         except NackError:

@@ -55,12 +55,21 @@ from host.link.telemetry import TelemetryStream
 from host.link.transport import Transport, default_boot_wait_s  # noqa: F401
 
 STOP_ID = m.BY_NAME["STOP"].msg_id
+# The host's side of the link watchdog (docs/protocol.md 6.4): the robot stops
+# a motion WATCHDOG_MS after the last valid command frame, so a host that
+# vanishes has its robot stopped within 250 ms. A HEARTBEAT goes out every
+# HEARTBEAT_PERIOD_S, so one can arrive up to 170 ms late, or one be lost
+# outright and the next 90 ms late, before the robot stops falsely; on a Pi,
+# a Python thread's wake-up and USB CDC's 1 ms frames are a few ms (the
+# margin is for a loaded host: docs/firmware.md, Safety). 2.5 % of the line.
+WATCHDOG_MS = m.WATCHDOG_DEFAULT_MS
+HEARTBEAT_PERIOD_S = 0.08
 
 
 class Session(Handshake, Reconnect, RobotApi):
     def __init__(self, url=None, *, port=None, baudrate=115200, timeout_s=0.25, retries=3,
-                 connect_timeout_s=5.0, boot_wait_s=None, heartbeat_s=0.5,
-                 watchdog_ms=1500, on_telemetry=None, auto_reconnect=True,
+                 connect_timeout_s=5.0, boot_wait_s=None,
+                 heartbeat_s=HEARTBEAT_PERIOD_S, watchdog_ms=WATCHDOG_MS, on_telemetry=None, auto_reconnect=True,
                  reconnect_timeout_s=10.0, telemetry_queue=2000, session_id=None,
                  on_event=None):
         if url is None and port is None:
@@ -139,6 +148,12 @@ class Session(Handshake, Reconnect, RobotApi):
             self.telemetry_stream.start_dispatcher(lambda: self._closing)
             self._heartbeat.start()
         return self
+
+    def beat(self):
+        """One HEARTBEAT now, as the heartbeat thread sends them: for a host
+        on simulated time, which has no thread (host/twin/sim_port.py)."""
+        if self._connected and not self._closing and self.taken_by_another is None:
+            self._heartbeat.beat_now()
 
     def close(self):
         """Stops the motors (best effort), then the threads and the port.

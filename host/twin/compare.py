@@ -224,7 +224,7 @@ def run_lockstep(twin, on_tick, done, timeout_ms):
     therefore sees the same encoder counts at the same times as in
     Twin.run_ms (test_compare checks the two agree)."""
     robot = twin.brain.robot
-    if robot.watchdog_ms or robot.telemetry_rate_hz or twin.brain.rx_pending:
+    if robot.watchdog_armed or robot.telemetry_rate_hz or twin.brain.rx_pending:
         raise ValueError("run_lockstep needs a robot with no link traffic")
     plant = twin.plant
     brain = robot.brain

@@ -16,6 +16,7 @@ against the Python brain's ~100x: choose --courses accordingly.
 """
 
 from host.link import Session
+from host.link.session import HEARTBEAT_PERIOD_S
 from host.twin import compare
 from host.twin.firmware_brain import FirmwareBrain
 from host.twin.sim_port import SimTimePort
@@ -28,6 +29,21 @@ SESSION_ID = 1
 
 def firmware_configurations(tuned):
     return [c for c in compare.matrix_configurations(tuned) if c.structure == "per_wheel"]
+
+
+def run_with_heartbeat(twin, session, done, timeout_ms):
+    """twin.run_until(done, timeout_ms), done checked every ms, with the
+    session's HEARTBEAT every heartbeat period of simulated time: the link
+    watchdog guards every motion, so a motion runs only while a host is
+    there (compare.py's Python runs start the motion on the brain itself,
+    with no link to watch)."""
+    beat_ms = int(round(HEARTBEAT_PERIOD_S * 1000))
+    end_ms = twin.now_ms + timeout_ms
+    while twin.now_ms < end_ms:
+        if twin.run_until(done, min(beat_ms, end_ms - twin.now_ms), chunk_ms=1):
+            return True
+        session.beat()
+    return done(twin)
 
 
 def run_course(configuration, kind, cseed, speed_mm_s, elf):
@@ -62,7 +78,7 @@ def run_course(configuration, kind, cseed, speed_mm_s, elf):
         session.move(distance, speed_mm_s)
         twin.on_tick = on_tick
         timeout = int(1000 * distance / speed_mm_s) + 20000
-        twin.run_until(lambda tw: rec["end_ms"] is not None, timeout, chunk_ms=1)
+        run_with_heartbeat(twin, session, lambda tw: rec["end_ms"] is not None, timeout)
         state = f("state")
         twin.on_tick = None
         # at rest REST_MS after that tick, as compare.run_lockstep counts it

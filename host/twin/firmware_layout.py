@@ -44,6 +44,9 @@ FIELDS = (
     ("right_sign", "brain.right_sign", 1, True),
     ("target_ticks", "brain.target_ticks", 4, True),
     ("profile_done", "brain.profile.done", 1, False),
+    # the link watchdog's (tests/test_link_watchdog.py)
+    ("last_rx_ms", "endpoint.last_rx_ms", 4, False),
+    ("watchdog_stops", "watchdog_stops", 4, False),
 )
 
 _PROBE = """\

@@ -89,9 +89,9 @@ def run_mission(seed=0, course="maze", progress=None, record=None, structure=Non
     stops = make_scene(seed)
     twin = make_twin(course, seed, structure=structure, on_tick=record, firmware=firmware)
     port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS)  # commands on the control grid
-    clock = SimClock(port)
     session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0, retries=1,
                       auto_reconnect=False, session_id=1)
+    clock = SimClock(port, session)
     reader = CardReader(seed)
     legs = []
     disconnects = 0

@@ -79,7 +79,7 @@ def run_script(args, stdout=None):
         session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                           retries=1, auto_reconnect=False, session_id=SCRIPT_SESSION_ID)
         session.open()
-        console = ScriptConsole(session, lines, SimClock(port), stdout)
+        console = ScriptConsole(session, lines, SimClock(port, session), stdout)
         try:
             console.cmdloop(intro="")
         finally:

@@ -17,6 +17,7 @@ host at the same simulated times (docs/twin.md, "The co-simulation").
 """
 import threading
 
+from host.link.session import HEARTBEAT_PERIOD_S
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
 
@@ -107,13 +108,36 @@ class SimTimePort:
 
 
 class SimClock:
-    """time.monotonic and time.sleep, on the twin's simulated time."""
+    """time.monotonic and time.sleep, on the twin's simulated time.
 
-    def __init__(self, port):
+    With a session, a sleep is a present host's: it sends HEARTBEAT every
+    heartbeat_ms of simulated time, as the session's thread does on the wall
+    clock, so the robot's link watchdog (which guards every motion) sees the
+    host that a real console would be."""
+
+    def __init__(self, port, session=None, heartbeat_ms=None):
         self.port = port
+        self.session = session
+        if heartbeat_ms is None and session is not None:
+            # A simulated-time session has no heartbeat thread (heartbeat_s 0):
+            # the clock beats at the real host's period.
+            heartbeat_ms = int(round((session.heartbeat_s or HEARTBEAT_PERIOD_S) * 1000))
+        self.heartbeat_ms = heartbeat_ms
+        self._last_beat_ms = port.twin.now_ms
 
     def monotonic(self):
         return self.port.twin.now_ms / 1000.0
 
     def sleep(self, seconds):
-        self.port.advance_ms(max(0, int(round(seconds * 1000))))
+        twin = self.port.twin
+        end_ms = twin.now_ms + max(0, int(round(seconds * 1000)))
+        if self.session is None or not self.heartbeat_ms:
+            self.port.advance_ms(end_ms - twin.now_ms)
+            return
+        while twin.now_ms < end_ms:
+            due_ms = self._last_beat_ms + self.heartbeat_ms
+            if twin.now_ms >= due_ms:
+                self._last_beat_ms = twin.now_ms
+                self.session.beat()
+                continue
+            self.port.advance_ms(min(due_ms, end_ms) - twin.now_ms)

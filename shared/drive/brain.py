@@ -135,6 +135,15 @@ class DriveBrain:
         self.next_leg_mm = NO_LEG
         self.odometry.reset(self.last_left, self.last_right)
 
+    def zero_counts(self):
+        """The encoder counts restart at 0 (CLEAR, at rest): the caller feeds
+        tick() counts from this zero on, and the odometry's origin is here."""
+        self.last_left = 0
+        self.last_right = 0
+        self.start_left = 0
+        self.start_right = 0
+        self.odometry.reset(0, 0)
+
     def stop(self):
         """STOP (or the link watchdog): motors off; a motion ends as STOPPED."""
         self.next_leg_mm = NO_LEG

@@ -13,8 +13,13 @@ Rules (docs/protocol.md, "Semantics"):
   * motion commands and SET_* are refused (NACK "no session") until a HELLO
     since boot: a board that reset never moves for a host that does not
     know it reset, and the host learns of the reset at its next command;
-  * if a heartbeat timeout is armed and no valid frame arrives for that
-    long, the motors stop (state STOPPED);
+  * the link watchdog: once armed (by the first motion command or HEARTBEAT
+    since boot; nothing disarms it), a motion with no valid command frame
+    for the timeout (HEARTBEAT's, or WATCHDOG_DEFAULT_MS) is stopped
+    (STOPPED), so a robot whose host vanishes stops by itself;
+  * CLEAR also zeroes the encoder counts (and so the odometry's origin);
+  * a HELLO of another protocol version gets VERSION, so that host learns
+    ours, but does not take the session;
   * SAVE writes the gains and parameters in use to the storage (the EEPROM,
     a bytearray here) and is refused while a motion runs; power_on() loads a
     valid stored image instead of the boot defaults (settings_image.py).
@@ -72,7 +77,8 @@ class Robot:
         brain.power_on()
         self.settings_status = self._load_settings()
         self.session_id = 0
-        self.watchdog_ms = 0
+        self.watchdog_ms = 0          # HEARTBEAT's timeout; 0: WATCHDOG_DEFAULT_MS
+        self.watchdog_armed = False
         self.watchdog_stops = 0
         self.telemetry_rate_hz = 0
         self.telemetry_skipped = 0
@@ -142,8 +148,8 @@ class Robot:
             if now_ms - self.next_control_ms >= 0:  # fell behind: resynchronise, never burst
                 self.next_control_ms = now_ms + config.CONTROL_PERIOD_MS
             brain.tick(now_ms, left_ticks - self.left_offset, right_ticks - self.right_offset)
-        if (self.watchdog_ms and brain.state in m.MOTION_STATES
-                and now_ms - self.endpoint.last_rx_ms > self.watchdog_ms):
+        if (self.watchdog_armed and brain.state in m.MOTION_STATES
+                and now_ms - self.endpoint.last_rx_ms >= self.watchdog_timeout_ms()):
             brain.stop()
             self.watchdog_stops += 1
         return self._telemetry(now_ms, tx_room)
@@ -187,6 +193,10 @@ class Robot:
             return m.ERR_NO_SESSION
         return m.ERR_NONE
 
+    def watchdog_timeout_ms(self):
+        """How long a motion runs without a valid command frame."""
+        return self.watchdog_ms or m.WATCHDOG_DEFAULT_MS
+
     def status_values(self, now_ms):
         brain = self.brain
         counts = self.endpoint.decoder.counts
@@ -226,8 +236,12 @@ class Robot:
 
 # -- the command table: one function per command ------------------------------
 def _hello(robot, seq, values, now_ms):
-    robot.session_id = values[0]
-    robot.endpoint.forget_history()
+    # A host of another version learns ours from VERSION, and that is all:
+    # it cannot command this robot, so it takes no session from the host
+    # that can (VERSION then names the session in place).
+    if robot.endpoint.decoder.version == m.PROTOCOL_VERSION:
+        robot.session_id = values[0]
+        robot.endpoint.forget_history()
     return robot.endpoint.reply(seq, "VERSION", (
         m.PROTOCOL_VERSION, robot.build_id, robot.capabilities, m.MAX_FRAME_BYTES,
         robot.session_id))
@@ -243,21 +257,25 @@ def _stop(robot, seq, values, now_ms):
 
 
 def _drive_open_loop(robot, seq, values, now_ms):
+    robot.watchdog_armed = True
     robot.brain.start_open_loop(values[0], values[1], values[2], now_ms)
     return robot.endpoint.ack(seq, _ID["DRIVE_OPEN_LOOP"])
 
 
 def _move(robot, seq, values, now_ms):
+    robot.watchdog_armed = True
     robot.brain.start_move(values[0], values[1])
     return robot.endpoint.ack(seq, _ID["MOVE"])
 
 
 def _turn(robot, seq, values, now_ms):
+    robot.watchdog_armed = True
     robot.brain.start_turn(values[0], values[1])
     return robot.endpoint.ack(seq, _ID["TURN"])
 
 
 def _goto_setpoint(robot, seq, values, now_ms):
+    robot.watchdog_armed = True
     robot.brain.start_setpoint(values[0], values[1])
     return robot.endpoint.ack(seq, _ID["GOTO_SETPOINT"])
 
@@ -307,7 +325,13 @@ def _get_status(robot, seq, values, now_ms):
 
 
 def _clear(robot, seq, values, now_ms):
-    robot.brain.clear()
+    # The counts restart at 0 here: the encoders' zero moves to where the
+    # wheels are now, and the brain counts from 0 with the odometry.
+    brain = robot.brain
+    robot.left_offset += brain.last_left
+    robot.right_offset += brain.last_right
+    brain.clear()
+    brain.zero_counts()
     robot.endpoint.clear_counters()
     robot.endpoint.last_error = m.ERR_NONE
     robot.watchdog_stops = 0
@@ -316,6 +340,7 @@ def _clear(robot, seq, values, now_ms):
 
 def _heartbeat(robot, seq, values, now_ms):
     robot.watchdog_ms = values[1]
+    robot.watchdog_armed = True
     return robot.endpoint.ack(seq, _ID["HEARTBEAT"])
 
 

@@ -7,6 +7,9 @@ It owns what makes a command exchange reliable (docs/protocol.md, §6):
     handed on again;
   * advisory NACKs for a damaged command whose header survived (bad CRC,
     bad length, unknown id), so the host retransmits at once;
+  * a command of another protocol version is NACKed *protocol version* in
+    that version (version_nack), and only commands of ours feed the link
+    watchdog (last_rx_ms);
   * the leading 0x00: the first frame after boot, and the first after a
     rejected chunk, come after one 0x00, so a frame of ours cut short ends
     there instead of swallowing the next one.
@@ -82,14 +85,22 @@ class Endpoint:
                 continue
             reply = b""
             if result == framing.FRAME:
-                self.last_rx_ms = now_ms
                 if decoder.kind == m.COMMAND:
+                    # Only a host's command feeds the link watchdog: the
+                    # robot's own frames echoed back by a looped line, or
+                    # frames of another protocol version, do not.
+                    if decoder.version == m.PROTOCOL_VERSION:
+                        self.last_rx_ms = now_ms
                     reply = self._command(now_ms)
             else:
                 self.lead_zero = True  # the line is noisy: end any partial frame first
-                if (decoder.header_valid and decoder.version == m.PROTOCOL_VERSION
-                        and decoder.kind == m.COMMAND and result in _REJECT_ERROR):
-                    reply = self.nack(decoder.seq, decoder.msg_id, _REJECT_ERROR[result])
+                if decoder.header_valid and decoder.kind == m.COMMAND:
+                    if decoder.version != m.PROTOCOL_VERSION:
+                        if result == framing.REJECT_VERSION:
+                            reply = self.version_nack(decoder.seq, decoder.msg_id,
+                                                      decoder.version)
+                    elif result in _REJECT_ERROR:
+                        reply = self.nack(decoder.seq, decoder.msg_id, _REJECT_ERROR[result])
             if reply:
                 if self.lead_zero:
                     reply = LEAD_ZERO + reply
@@ -115,9 +126,9 @@ class Endpoint:
         return reply
 
     # -- frames out -----------------------------------------------------------
-    def reply(self, seq, name, values):
+    def reply(self, seq, name, values, version=m.PROTOCOL_VERSION):
         spec = m.BY_NAME[name]
-        return bytes(self.encoder.encode(m.REPLY, seq, spec.msg_id, spec.pack(values)))
+        return bytes(self.encoder.encode(m.REPLY, seq, spec.msg_id, spec.pack(values), version))
 
     def ack(self, seq, command_id):
         return self.reply(seq, "ACK", (command_id,))
@@ -126,6 +137,16 @@ class Endpoint:
         self.nacks_sent += 1
         self.last_error = error
         return self.reply(seq, "NACK", (command_id, error, detail, self.handler.state))
+
+    def version_nack(self, seq, command_id, host_version):
+        """A command of another protocol version: NACK *protocol version*,
+        detail = this robot's version, in the host's own version (NACK's id
+        and layout are frozen), so an older or newer host can read it and
+        say which side to update."""
+        self.nacks_sent += 1
+        self.last_error = m.ERR_VERSION
+        return self.reply(seq, "NACK", (command_id, m.ERR_VERSION, m.PROTOCOL_VERSION,
+                                        self.handler.state), host_version)
 
     def telemetry(self, payload):
         """A TELEMETRY frame of payload (a memoryview valid until the next

@@ -10,7 +10,13 @@ the _q16 format of shared/fixed.py.
 """
 import struct
 
-PROTOCOL_VERSION = 1
+# The version rule (docs/protocol.md, "Versions"): any change to an existing
+# message (its layout, a field's range or meaning) or to a rule of the
+# semantics bumps this; only a new message id, error code or capability bit
+# does not. A robot speaks exactly one version. Version 2: STATUS.settings,
+# SAVE, the narrower SET_GAINS ranges, CLEAR zeroes the encoder counts, the
+# watchdog guards every motion, and ERR_VERSION.
+PROTOCOL_VERSION = 2
 MAX_FRAME_BYTES = 62  # whole frame on the wire, delimiter included: the Uno RX ring holds 63
 
 # Message kinds: the header's type byte.
@@ -29,6 +35,7 @@ ERR_BUSY = 5
 ERR_NOT_ALLOWED = 6
 ERR_DISCONNECTED = 7
 ERR_NO_SESSION = 8  # no HELLO since boot (the board reset), or another host's HELLO since
+ERR_VERSION = 9     # the command's frame is of another protocol version (detail: the robot's)
 ERROR_NAMES = {
     ERR_NONE: "none",
     ERR_BAD_CRC: "bad CRC",
@@ -39,6 +46,7 @@ ERROR_NAMES = {
     ERR_NOT_ALLOWED: "not allowed in this state",
     ERR_DISCONNECTED: "disconnected",
     ERR_NO_SESSION: "no session",
+    ERR_VERSION: "protocol version",
 }
 NO_DETAIL = 0xFF  # NACK.detail when no field is at fault
 
@@ -71,6 +79,15 @@ SETTINGS_NAMES = {
 # tuple. The same order as shared.kinematics.SETPOINT_NAMES (a test checks):
 # the protocol imports nothing of the robot.
 SETPOINTS = ("LF", "L", "LB", "F", "B", "RF", "R", "RB")
+
+# The link watchdog (docs/protocol.md 6.4): a motion runs only while valid
+# command frames keep arriving. The first motion command or HEARTBEAT after
+# boot arms it, and nothing disarms it but a reset; HEARTBEAT.timeout_ms sets
+# the time without a valid command frame after which a motion is stopped,
+# 0 meaning the default. So a host that never sends HEARTBEAT still has its
+# robot stop within WATCHDOG_DEFAULT_MS of going silent.
+WATCHDOG_DEFAULT_MS = 250
+WATCHDOG_MAX_MS = 1000
 
 # Capability bits (VERSION.capabilities).
 CAP_FUZZY_PID = 0x0001
@@ -129,8 +146,9 @@ FIELD_FORMAT = 1
 FIELD_MIN = 2
 FIELD_MAX = 3
 MESSAGES = (
-    # id 0x01 and 0x41 are frozen for every protocol version, so that any
-    # host and any robot can at least learn each other's version.
+    # ids 0x01 HELLO, 0x41 VERSION and 0x43 NACK are frozen for every
+    # protocol version, so that any host and any robot can at least learn
+    # each other's version, and a host of another version is told so.
     ("HELLO", 0x01, COMMAND, (("session_id", "H", 1, 0xFFFF),), "VERSION"),
     ("PING", 0x02, COMMAND, (), "ACK"),
     ("STOP", 0x03, COMMAND, (), "ACK"),
@@ -159,7 +177,7 @@ MESSAGES = (
     ("CLEAR", 0x0D, COMMAND, (), "ACK"),
     ("HEARTBEAT", 0x0E, COMMAND, (
         ("session_id", "H", 1, 0xFFFF),  # 0 is what a robot holds before any HELLO
-        ("timeout_ms", "H", 0, 60000),
+        ("timeout_ms", "H", 0, WATCHDOG_MAX_MS),  # 0: WATCHDOG_DEFAULT_MS
     ), "ACK"),
     ("SET_TELEMETRY", 0x0F, COMMAND, (("rate_hz", "H", 0, 500),), "ACK"),
     ("SAVE", 0x10, COMMAND, (), "ACK"),  # the gains and parameters in use, to EEPROM

@@ -174,6 +174,16 @@ public:
         odometry.reset(last_left, last_right);
     }
 
+    // The encoder counts restart at 0 (CLEAR, at rest): the caller feeds
+    // tick() counts from this zero on, and the odometry's origin is here.
+    void zero_counts() {
+        last_left = 0;
+        last_right = 0;
+        start_left = 0;
+        start_right = 0;
+        odometry.reset(0, 0);
+    }
+
     // STOP (or the link watchdog): motors off; a motion ends as STOPPED.
     void stop() {
         next_leg_mm = NO_LEG;

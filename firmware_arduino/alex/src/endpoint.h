@@ -106,8 +106,11 @@ public:
         const uint8_t result = decoder.feed_byte(byte);
         if (result == RESULT_EMPTY) return;
         if (result == RESULT_FRAME) {
-            last_rx_ms = now_ms;
             if (decoder.kind == KIND_COMMAND) {
+                // Only a host's command feeds the link watchdog: the robot's
+                // own frames echoed back by a looped line, or frames of another
+                // protocol version, do not.
+                if (decoder.version == PROTOCOL_VERSION) last_rx_ms = now_ms;
                 const Entry &entry = command(now_ms);
                 if (entry.reply_id != NO_REPLY)
                     send(sink, entry.reply_seq, entry.reply_id, entry.payload, entry.reply_size);
@@ -115,10 +118,18 @@ public:
             return;
         }
         lead_zero = true;  // the line is noisy: end any partial frame first
+        if (!decoder.header_valid || decoder.kind != KIND_COMMAND) return;
+        uint8_t payload[SIZE_NACK];
+        if (decoder.version != PROTOCOL_VERSION) {
+            // Another version's command: NACK *protocol version*, detail our
+            // version, in the host's version (NACK's id and layout are frozen).
+            if (result != REJECT_VERSION) return;
+            nack_payload(payload, decoder.msg_id, ERR_VERSION, PROTOCOL_VERSION);
+            send(sink, decoder.seq, ID_NACK, payload, SIZE_NACK, decoder.version);
+            return;
+        }
         const uint8_t error = reject_error(result);
-        if (decoder.header_valid && decoder.version == PROTOCOL_VERSION
-                && decoder.kind == KIND_COMMAND && error != ERR_NONE) {
-            uint8_t payload[SIZE_NACK];
+        if (error != ERR_NONE) {
             nack_payload(payload, decoder.msg_id, error, NO_DETAIL);
             send(sink, decoder.seq, ID_NACK, payload, SIZE_NACK);
         }
@@ -193,8 +204,9 @@ private:
 
     // A REPLY frame to sink, after a 0x00 if one is due.
     template <class Sink>
-    void send(Sink &sink, uint8_t seq, uint8_t msg_id, const uint8_t *payload, uint8_t size) {
-        write_frame(sink, KIND_REPLY, seq, msg_id, payload, size, lead_zero);
+    void send(Sink &sink, uint8_t seq, uint8_t msg_id, const uint8_t *payload, uint8_t size,
+              uint8_t version = PROTOCOL_VERSION) {
+        write_frame(sink, KIND_REPLY, seq, msg_id, payload, size, lead_zero, version);
         lead_zero = false;
     }
 

@@ -87,10 +87,10 @@ static inline uint8_t encode_frame(uint8_t *out, uint8_t kind, uint8_t seq, uint
 template <class Sink>
 static __attribute__((noinline)) uint8_t write_frame(Sink &sink, uint8_t kind, uint8_t seq,
                                                      uint8_t msg_id, const uint8_t *payload,
-                                                     uint8_t size, bool lead) {
+                                                     uint8_t size, bool lead,
+                                                     uint8_t version = PROTOCOL_VERSION) {
     uint8_t out[MAX_FRAME_BYTES + 1];
-    const uint8_t length = encode_frame(out, kind, seq, msg_id, payload, size, PROTOCOL_VERSION,
-                                        lead);
+    const uint8_t length = encode_frame(out, kind, seq, msg_id, payload, size, version, lead);
     if (length) sink.write(out, length);
     return length;
 }

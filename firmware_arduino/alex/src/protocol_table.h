@@ -7,7 +7,7 @@
 
 namespace alex_uno {
 
-static const uint8_t PROTOCOL_VERSION = 1;
+static const uint8_t PROTOCOL_VERSION = 2;
 static const uint8_t MAX_FRAME_BYTES = 62;  // a whole frame, delimiter included
 
 // kinds (the header's second byte)
@@ -74,6 +74,7 @@ static const uint8_t ERR_BUSY = 5;
 static const uint8_t ERR_NOT_ALLOWED = 6;
 static const uint8_t ERR_DISCONNECTED = 7;
 static const uint8_t ERR_NO_SESSION = 8;
+static const uint8_t ERR_VERSION = 9;
 static const uint8_t NO_DETAIL = 0xFF;  // NACK.detail when no field is at fault
 
 // autopilot states (STATUS.state, TELEMETRY.state, NACK.state)
@@ -89,6 +90,10 @@ static const uint8_t N_SETPOINTS = 8;  // GOTO_SETPOINT: LF, L, LB, F, B, RF, R,
 static const uint8_t SETTINGS_DEFAULTS = 0;
 static const uint8_t SETTINGS_LOADED = 1;
 static const uint8_t SETTINGS_REJECTED = 2;
+
+// the link watchdog (docs/protocol.md 6.4): HEARTBEAT.timeout_ms 0 is the default
+static const uint16_t WATCHDOG_DEFAULT_MS = 250;
+static const uint16_t WATCHDOG_MAX_MS = 1000;
 
 // capability bits (VERSION.capabilities)
 static const uint16_t CAP_FUZZY_PID = 0x0001;
@@ -137,7 +142,7 @@ static const int32_t FIELD_RANGES[18][2] ALEX_PROGMEM = {
     {20000, 1000000},
     {1, 20000},
     {0, 254},
-    {0, 60000},
+    {0, 1000},
     {0, 500},
 };
 static const uint8_t MAX_COMMAND_ID = 0x10;
@@ -171,7 +176,7 @@ static const uint8_t COMMAND_FIELDS[30] ALEX_PROGMEM = {
     0x39,  // SET_PARAMS.disconnect_limit_ticks 1..20000
     0x3c,  // SET_PARAMS.pwm_deadband 0..254
     0x01,  // HEARTBEAT.session_id 1..65535
-    0x41,  // HEARTBEAT.timeout_ms 0..60000
+    0x41,  // HEARTBEAT.timeout_ms 0..1000
     0x45,  // SET_TELEMETRY.rate_hz 0..500
 };
 // FIRST_FIELD[id]..FIRST_FIELD[id + 1]: command id's fields in COMMAND_FIELDS

@@ -10,8 +10,12 @@
 // Rules (docs/protocol.md §6-7): an out-of-range field is NACKed with its
 // index; gains or parameters the integer path cannot hold with detail 255;
 // motion commands are refused while DISCONNECTED; motion and SET_* commands
-// are refused with *no session* until a HELLO since boot; with a heartbeat
-// timeout armed, no valid frame for that long stops a motion (STOPPED);
+// are refused with *no session* until a HELLO since boot; the link watchdog,
+// armed by the first motion command or HEARTBEAT since boot and never
+// disarmed, stops a motion (STOPPED) after HEARTBEAT's timeout, or
+// WATCHDOG_DEFAULT_MS, without a valid command frame; CLEAR zeroes the
+// encoder counts; a HELLO of another protocol version gets VERSION but takes
+// no session;
 // SAVE writes the gains and parameters as set to the EEPROM (settings_store.h
 // over storage.h, which the hardware layer implements), refused while a
 // motion runs, and power_on loads a valid stored image instead of the defaults.
@@ -84,8 +88,8 @@ public:
                 next_control_ms = now_ms + CONTROL_PERIOD_MS;
             brain.tick(now_ms, wrap_diff(left_ticks, left_offset), wrap_diff(right_ticks, right_offset));
         }
-        if (watchdog_ms && is_motion_state(brain.state)
-                && now_ms - endpoint.last_rx_ms > (uint32_t)watchdog_ms) {
+        if (watchdog_armed && is_motion_state(brain.state)
+                && now_ms - endpoint.last_rx_ms >= (uint32_t)watchdog_timeout_ms()) {
             brain.stop();
             ++watchdog_stops;
         }
@@ -96,6 +100,8 @@ public:
     int16_t right_pwm() const { return brain.right_pwm; }
     uint8_t state() const { return brain.state; }          // STATE_* of protocol_table.h
     bool ticked() const { return ticked_; }                // whether the last tick() ran the brain
+    // How long a motion runs without a valid command frame.
+    uint16_t watchdog_timeout_ms() const { return watchdog_ms ? watchdog_ms : WATCHDOG_DEFAULT_MS; }
 
     // -- the endpoint's handler --------------------------------------------------
     // The checks every command passes, then its case of the command switch.
@@ -124,7 +130,8 @@ public:
     // From here to the end, what power_on() zeroes (with a byte loop).
     uint16_t session_id;
     uint32_t boot_ms;
-    uint16_t watchdog_ms;
+    uint16_t watchdog_ms;       // HEARTBEAT's timeout; 0: WATCHDOG_DEFAULT_MS
+    bool watchdog_armed;
     uint32_t watchdog_stops;
     uint16_t telemetry_rate_hz;
     uint32_t telemetry_skipped;
@@ -186,13 +193,18 @@ private:
     }
 
     // The command table: one case per command, a call on the brain and a reply.
+    // Not inlined: LTO inlines it into loop() once it grows, +1 KB of flash.
     template <class E>
-    void run_command(E &ep, const Command &c, uint32_t now_ms) {
+    __attribute__((noinline)) void run_command(E &ep, const Command &c, uint32_t now_ms) {
         const uint8_t *v = c.payload;
         switch (c.msg_id) {
         case ID_HELLO: {
-            session_id = get_le16(v);
-            ep.forget_history();
+            // A host of another version learns ours from VERSION, and that
+            // is all: it takes no session from the host that can command us.
+            if (ep.decoder.version == PROTOCOL_VERSION) {
+                session_id = get_le16(v);
+                ep.forget_history();
+            }
             uint8_t p[SIZE_VERSION];
             p[0] = PROTOCOL_VERSION;
             put_le32(p + 1, build_id);
@@ -208,16 +220,20 @@ private:
             brain.stop();
             break;
         case ID_DRIVE_OPEN_LOOP:
+            watchdog_armed = true;
             brain.start_open_loop((int16_t)get_le16(v), (int16_t)get_le16(v + 2), get_le16(v + 4),
                                   now_ms);
             break;
         case ID_MOVE:
+            watchdog_armed = true;
             brain.start_move((int16_t)get_le16(v), get_le16(v + 2));
             break;
         case ID_TURN:
+            watchdog_armed = true;
             brain.start_turn((int16_t)get_le16(v), get_le16(v + 2));
             break;
         case ID_GOTO_SETPOINT:
+            watchdog_armed = true;
             brain.start_setpoint(v[0], get_le16(v + 1));
             break;
         case ID_SET_GAINS:
@@ -248,13 +264,19 @@ private:
             status(ep, c.seq, now_ms);
             return;
         case ID_CLEAR:
+            // The counts restart at 0 here: the encoders' zero moves to where
+            // the wheels are now, and the brain counts from 0 with the odometry.
+            left_offset += brain.last_left;
+            right_offset += brain.last_right;
             brain.clear();
+            brain.zero_counts();
             ep.clear_counters();
             ep.last_error = ERR_NONE;
             watchdog_stops = 0;
             break;
         case ID_HEARTBEAT:
             watchdog_ms = get_le16(v + 2);
+            watchdog_armed = true;
             break;
         case ID_SET_TELEMETRY:
             telemetry_rate_hz = get_le16(v);
