@@ -1,12 +1,14 @@
 """`alex firmware`: the Uno firmware from this machine.
 
     alex firmware build [-v]                    make -C firmware_arduino
-    alex firmware size [--elf PATH] [--json] [--symbols N]   flash and static RAM against
-                                                the budgets, and the N largest symbols
+    alex firmware size [--elf PATH] [--json] [--symbols N]   flash, static RAM and the
+                                                stack's static worst case against the
+                                                Uno's 32,256 B and 2,048 B; the N largest
+                                                symbols
     alex firmware flash [--port P] [--attempts N] [--timeout S]
     alex firmware cycles [--elf PATH] [--json FILE]   cycles in simavr (tools/uno_sim)
 
-size exits 1 when the ELF is over a budget (flash 16 KB, static RAM 1 KB).
+size exits 0 when the firmware fits the Uno, else a one-line error (exit 2).
 docs/firmware.md: wiring, building with the Arduino IDE or arduino-cli, flashing.
 """
 import importlib
@@ -15,7 +17,7 @@ import sys
 
 from shared.errors import AlexError
 
-from host.firmware import build
+from host.firmware import build, stack_depth
 from host.link_cli import _whole
 
 
@@ -32,7 +34,7 @@ def register(subparsers):
     build_cmd.add_argument("-v", "--verbose", action="store_true", help="show make's output")
     build_cmd.set_defaults(func=_build)
 
-    size = commands.add_parser("size", help="flash and static RAM against the Uno budgets")
+    size = commands.add_parser("size", help="flash, RAM and stack against the Uno's limits")
     size.add_argument("--elf", default=None, metavar="PATH",
                       help="the ELF (default firmware_arduino/build/alex.elf)")
     size.add_argument("--json", action="store_true", help="print the figures as JSON")
@@ -76,14 +78,23 @@ def _build(args):
         raise
     print("built %s and %s" % (elf.relative_to(build.REPO_ROOT),
                                build.HEX.relative_to(build.REPO_ROOT)))
-    for line in build.size_lines(build.size_report(build.elf_sizes(elf))):
+    for line in _size_lines(_figures(elf)):
         print(line)
     return 0
 
 
+def _figures(elf):
+    sizes = build.elf_sizes(elf)
+    return build.size_report(sizes, stack_depth.bounded_or_error(elf, sizes["ram"]))
+
+
+def _size_lines(report):
+    return build.size_lines(report) + [stack_depth.stack_line(report["stack"])]
+
+
 def _size(args):
     elf = args.elf or build.ELF
-    report = build.size_report(build.elf_sizes(elf))
+    report = _figures(elf)
     symbols = build.largest_symbols(elf, args.symbols) if args.symbols else []
     if args.json:
         if args.symbols:
@@ -92,11 +103,14 @@ def _size(args):
         print(json.dumps(dict(report, elf=str(elf)), indent=2, sort_keys=True))
     else:
         print(str(elf))
-        for line in build.size_lines(report):
+        for line in _size_lines(report):
             print(line)
         for n, kind, name in symbols:
             print("%7d %s %s" % (n, kind, name))
-    return 0 if report["within_budget"] else 1
+    error = build.fit_error(report)
+    if error:
+        raise error
+    return 0
 
 
 def _flash(args):

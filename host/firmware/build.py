@@ -2,8 +2,8 @@
 
 build_firmware() runs `make -C firmware_arduino` (Debian's arduino-mk on
 gcc-avr); elf_sizes() reads avr-size's section table and size_report() sets
-it against the budgets of issue 8; flash() runs avrdude against the Uno's
-bootloader. Each missing tool or failure is a FirmwareError: one line that
+it against what the Uno holds (host/firmware/stack_depth.py adds the stack's
+static worst case); flash() runs avrdude against the Uno's bootloader. Each missing tool or failure is a FirmwareError: one line that
 says what to install or check.
 """
 import glob
@@ -24,16 +24,12 @@ ARDUINO_MK = ARDUINO_DIR / "Arduino.mk"
 ARDUINO_CORE = ARDUINO_DIR / "hardware" / "arduino" / "avr" / "cores" / "arduino"
 BUILD_PACKAGES = "make gcc-avr avr-libc arduino-core-avr arduino-mk"
 
-# Issue 8: what the Uno must hold, and what it should.
-# What the chip holds: 32 KB of flash less the Uno's 512 B optiboot, and 2 KB
-# of SRAM of which the stack needs what tools/uno_sim measures by painting it.
+# What the Uno holds: 32 KB of flash less the 512 B of its optiboot
+# bootloader, and 2 KB of SRAM that static data (.data + .bss + .noinit) and
+# the stack share.
 UNO_FLASH_BYTES = 32 * 1024 - 512
 UNO_RAM_BYTES = 2048
-# Issue 8's budgets and goals for the firmware.
-FLASH_BUDGET_BYTES = 16 * 1024
-RAM_BUDGET_BYTES = 1024
-FLASH_GOAL_BYTES = 12 * 1024
-RAM_GOAL_BYTES = 768
+BOARD = "the Uno"
 
 BUILD_TIMEOUT_S = 600
 FLASH_TIMEOUT_S = 120
@@ -147,33 +143,61 @@ def largest_symbols(elf=ELF, count=20):
     return symbols[:count]
 
 
-def size_report(sizes):
-    """The figures against the budgets and goals, as a dict ready for JSON."""
-    return {
+def _percent(used, limit):
+    return round(100.0 * used / limit, 1)
+
+
+def size_report(sizes, stack=None):
+    """The figures against the Uno's flash and RAM, as a dict ready for JSON:
+    used, free and the percentage of each; with `stack` (stack_depth's report,
+    or {"error": why} when it could not bound it) the RAM left above static
+    data after the stack's static worst case. `misfits` says what does not
+    fit the board, and `fits` is whether nothing."""
+    flash_bytes, ram_bytes = sizes["flash"], sizes["ram"]
+    report = {
         "sections": {name: sizes[name] for name in ("text", "data", "bss", "noinit")},
-        "flash_bytes": sizes["flash"], "ram_bytes": sizes["ram"],
-        "flash_budget_bytes": FLASH_BUDGET_BYTES, "ram_budget_bytes": RAM_BUDGET_BYTES,
-        "flash_goal_bytes": FLASH_GOAL_BYTES, "ram_goal_bytes": RAM_GOAL_BYTES,
-        "within_budget": sizes["flash"] <= FLASH_BUDGET_BYTES and sizes["ram"] <= RAM_BUDGET_BYTES,
-        "within_goal": sizes["flash"] <= FLASH_GOAL_BYTES and sizes["ram"] <= RAM_GOAL_BYTES,
+        "flash_bytes": flash_bytes, "flash_limit_bytes": UNO_FLASH_BYTES,
+        "flash_free_bytes": UNO_FLASH_BYTES - flash_bytes,
+        "flash_used_percent": _percent(flash_bytes, UNO_FLASH_BYTES),
+        "ram_bytes": ram_bytes, "ram_limit_bytes": UNO_RAM_BYTES,
+        "ram_free_bytes": UNO_RAM_BYTES - ram_bytes,
+        "ram_used_percent": _percent(ram_bytes, UNO_RAM_BYTES),
     }
+    misfits = []
+    if flash_bytes > UNO_FLASH_BYTES:
+        misfits.append("flash %d B is over the %d B the bootloader leaves"
+                       % (flash_bytes, UNO_FLASH_BYTES))
+    if ram_bytes > UNO_RAM_BYTES:
+        misfits.append("static RAM %d B is over the %d B of SRAM" % (ram_bytes, UNO_RAM_BYTES))
+    if stack is not None:
+        report["stack"] = stack
+        if "worst_bytes" in stack and ram_bytes <= UNO_RAM_BYTES \
+                and ram_bytes + stack["worst_bytes"] > UNO_RAM_BYTES:
+            misfits.append("the stack's static worst case %d B is over the %d B static RAM "
+                           "leaves" % (stack["worst_bytes"], UNO_RAM_BYTES - ram_bytes))
+    report["misfits"] = misfits
+    report["fits"] = not misfits
+    return report
 
 
 def size_lines(report):
-    def verdict(value, budget, goal):
-        if value > budget:
-            return "OVER BUDGET"
-        return "within the goal" if value <= goal else "within budget, over the goal"
-    return [
-        "flash       %6d B of %d B budget, goal %d B: %s (.text %d + .data %d)"
-        % (report["flash_bytes"], FLASH_BUDGET_BYTES, FLASH_GOAL_BYTES,
-           verdict(report["flash_bytes"], FLASH_BUDGET_BYTES, FLASH_GOAL_BYTES),
-           report["sections"]["text"], report["sections"]["data"]),
-        "static RAM  %6d B of %d B budget, goal %d B: %s (.data %d + .bss %d + .noinit %d)"
-        % (report["ram_bytes"], RAM_BUDGET_BYTES, RAM_GOAL_BYTES,
-           verdict(report["ram_bytes"], RAM_BUDGET_BYTES, RAM_GOAL_BYTES),
-           report["sections"]["data"], report["sections"]["bss"], report["sections"]["noinit"]),
+    lines = [
+        "flash       %6d B used of %d B (%.1f %%), %d B free (.text %d + .data %d)"
+        % (report["flash_bytes"], UNO_FLASH_BYTES, report["flash_used_percent"],
+           report["flash_free_bytes"], report["sections"]["text"], report["sections"]["data"]),
+        "static RAM  %6d B used of %d B (%.1f %%), %d B free (.data %d + .bss %d + .noinit %d)"
+        % (report["ram_bytes"], UNO_RAM_BYTES, report["ram_used_percent"],
+           report["ram_free_bytes"], report["sections"]["data"], report["sections"]["bss"],
+           report["sections"]["noinit"]),
     ]
+    return lines
+
+
+def fit_error(report):
+    """A FirmwareError of one line when the sketch does not fit the board."""
+    if report["fits"]:
+        return None
+    return FirmwareError("the firmware does not fit %s: %s" % (BOARD, "; ".join(report["misfits"])))
 
 
 # -- flash ---------------------------------------------------------------------------

@@ -338,11 +338,24 @@ def stack_report(elf=build.ELF, static_ram_bytes=None):
 
 
 def stack_line(report):
-    line = "stack: worst %d B (reset path %d B + interrupt %d B)" % (
-        report["worst_bytes"], report["reset_path_bytes"], report["interrupt_bytes"])
+    """The line of `alex firmware size`: the worst case, and the headroom when
+    the report has it; or why the stack is not bounded."""
+    if "error" in report:
+        return "stack: not bounded: %s" % report["error"]
+    line = "stack: worst %d B" % report["worst_bytes"]
     if "headroom_bytes" in report:
         line += ", headroom %d B" % report["headroom_bytes"]
-    return line
+    return line + " (reset path %d B + interrupt %d B)" % (report["reset_path_bytes"],
+                                                         report["interrupt_bytes"])
+
+
+def bounded_or_error(elf, static_ram_bytes):
+    """stack_report, or {"error": why} when the analysis refuses: what
+    `alex firmware size` shows either way."""
+    try:
+        return stack_report(elf, static_ram_bytes)
+    except StackDepthError as error:
+        return {"error": str(error)}
 
 
 def main(argv=None):
