@@ -213,8 +213,8 @@ def _analyse(function, by_name, ctor_addresses):
         if mnemonic == "rcall" and target == address + 2:
             rcall_slots += 1                  # rcall .+0: a 2-byte frame slot
             continue
-        if function.start <= target < function.end:
-            continue
+        if function.start <= target < function.end and mnemonic not in ("call", "rcall"):
+            continue                          # a jump or branch inside the function
         name = _name_at(by_name, target)
         if name == PROLOGUE_SAVES:
             skipped = (target - by_name[PROLOGUE_SAVES].start) // 2
