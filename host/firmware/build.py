@@ -3,8 +3,9 @@
 build_firmware() runs `make -C firmware_arduino` (Debian's arduino-mk on
 gcc-avr); elf_sizes() reads avr-size's section table and size_report() sets
 it against what the Uno holds (host/firmware/stack_depth.py adds the stack's
-static worst case); flash() runs avrdude against the Uno's bootloader. Each missing tool or failure is a FirmwareError: one line that
-says what to install or check.
+static worst case); flash() runs avrdude against the Uno's bootloader.
+Each missing tool or failure is a FirmwareError: one line that says what to
+install or check.
 """
 import glob
 import os
