@@ -140,6 +140,12 @@ def test_stack_headroom_at_the_static_worst_case(avr_build, capsys):
     assert report["reset_path"][0] == "__ctors_end" and "main" in report["reset_path"]
     assert report["interrupt_path"][0].startswith("__vector_")
     assert report["worst_bytes"] == report["reset_path_bytes"] + report["interrupt_bytes"]
+    # a path's bytes are its frames and at most 2 B of return address per step
+    # (and the interrupt's own 2 B)
+    for frames, total_bytes, extra in ((report["reset_frames_bytes"], report["reset_path_bytes"], 0),
+                                       (report["interrupt_frames_bytes"],
+                                        report["interrupt_bytes"], 2)):
+        assert sum(frames) + extra <= total_bytes <= sum(frames) + extra + 2 * len(frames)
     assert headroom_bytes >= STACK_HEADROOM_BUDGET_BYTES, report
 
 

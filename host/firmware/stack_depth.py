@@ -325,8 +325,11 @@ class Analysis:
             below, path = self.depth(address)
             if RETURN_ADDRESS_BYTES + below > isr_bytes:
                 isr_bytes, isr_path = RETURN_ADDRESS_BYTES + below, path
+        frames = {f.name: f.frame_bytes for f in self.functions.values()}
         out = {"elf": str(self.elf), "reset_path_bytes": main_bytes, "reset_path": list(main_path),
+               "reset_frames_bytes": [frames[name] for name in main_path],
                "interrupt_bytes": isr_bytes, "interrupt_path": list(isr_path),
+               "interrupt_frames_bytes": [frames[name] for name in isr_path],
                "worst_bytes": main_bytes + isr_bytes}
         if static_ram_bytes is not None:
             out["headroom_bytes"] = ram_bytes - static_ram_bytes - out["worst_bytes"]
@@ -367,8 +370,10 @@ def main(argv=None):
         print("stack_depth: error: %s" % error, file=sys.stderr)
         return 2
     print(stack_line(report))
-    print("  reset path:     " + " -> ".join(report["reset_path"]))
-    print("  interrupt path: " + " -> ".join(report["interrupt_path"]))
+    for kind in ("reset", "interrupt"):
+        print("%s path (each function's frame; 2 B of return address per call):" % kind)
+        for name, frame_bytes in zip(report[kind + "_path"], report[kind + "_frames_bytes"]):
+            print("  %4d B  %s" % (frame_bytes, name))
     return 0
 
 
