@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Colour-recognition benchmark (issues 4 and 10): accuracy of the seed's
+"""Colour-recognition benchmark: accuracy of the seed's
 classifiers and the default one, on Tab 4.1 and on every distance law of the
 sensor model, each beside its Bayes limit; the built-in table against one
 learnt from each law's own cards; fusion of several readings; and the

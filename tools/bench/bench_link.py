@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Serial-link benchmark (issue 3): frame overhead, round trip over a real
+"""Serial-link benchmark: frame overhead, round trip over a real
 pty, decoder throughput on CPython and MicroPython, sustained telemetry as a
 fraction of a 115200-baud line.
 
