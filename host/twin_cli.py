@@ -23,6 +23,8 @@ from host.link_cli import BAUD, _number, _whole
 from host.twin.courses import COURSE_NAMES
 
 
+MAX_PTY_SPEED = 2.0
+
 def register(subparsers):
     twin = subparsers.add_parser(
         "twin", help="the simulated robot: a virtual Uno on a pty, or a script on sim time",
@@ -37,8 +39,13 @@ def register(subparsers):
     add_twin_options(twin)
     twin.add_argument("--trace", metavar="FILE.csv",
                       help="with --script: one CSV row per control tick (docs/twin.md)")
-    twin.add_argument("--speed", type=_number(0.0, 1000.0, "--speed", low_open=True),
-                      default=1.0, help="with --pty: run X times faster than real time")
+    # A console's heartbeat runs on the wall clock (every 80 ms): at speed X the
+    # robot sees 80 X ms between beats, and its link watchdog stops a motion
+    # after 250 ms of robot time. Up to 2x leaves 90 ms of robot time spare.
+    twin.add_argument("--speed", type=_number(0.0, MAX_PTY_SPEED, "--speed", low_open=True),
+                      default=1.0, help="with --pty: run X times faster than real time "
+                      "(at most %g: the robot's 250 ms link watchdog must see a console's "
+                      "heartbeat)" % MAX_PTY_SPEED)
     twin.add_argument("--link", metavar="PATH",
                       help="with --pty: also make PATH a symlink to the pty")
     twin.add_argument("--eeprom", metavar="FILE",

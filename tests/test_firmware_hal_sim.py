@@ -100,8 +100,8 @@ BOOT_LIMIT_MS = 1000
 
 
 def session(sim, telemetry_hz=50):
-    """Waits for the end of set-up (nSLEEP, D8, goes high), then HELLO and
-    SET_TELEMETRY as a host does."""
+    """Waits for the end of set-up (nSLEEP, D8, goes high), then HELLO,
+    HEARTBEAT and SET_TELEMETRY as a host does."""
     link = Link(sim)
     for _ in range(BOOT_LIMIT_MS):
         if sim.pin("D8"):
@@ -112,6 +112,10 @@ def session(sim, telemetry_hz=50):
     link.send("HELLO", 1)
     link.pump(10)
     assert link.replies("VERSION"), link.frames
+    # the link watchdog at its longest (1 s), for the pumps of a few hundred
+    # ms below with no frame in them (tests/test_link_watchdog.py tests it)
+    link.send("HEARTBEAT", 1, m.WATCHDOG_MAX_MS)
+    link.pump(5)
     link.send("SET_TELEMETRY", telemetry_hz)
     link.pump(3 * 1000 / telemetry_hz)
     assert link.telemetry(), link.frames

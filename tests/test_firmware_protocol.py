@@ -344,8 +344,9 @@ def test_endpoint_rules_with_a_stub_handler(host):
              "X 15 " + hx(command("STOP", 6)),             # 7 no reply (the stub's STOP): nothing
              "X 16 " + hx(b"\x01\x02\x00"),                # 8 a short chunk: no answer, lead due
              "X 17 " + hx(command("GET_STATUS", 7)),       # 9 STATUS after a 0x00
-             "X 18 " + hx(command("PING", 9, (), version=2)),  # 10 another version: no answer
-             "X 19 " + hx(command("HELLO", 8, (7,))),      # 11 VERSION after a 0x00
+             "X 18 " + hx(command("PING", 9, (), version=m.PROTOCOL_VERSION + 1)),
+             # 10 another version: NACK *protocol version* in its version, after a 0x00
+             "X 19 " + hx(command("HELLO", 8, (7,))),      # 11 VERSION
              "X 20 " + hx(move),                           # 12 HELLO forgot it: run again (8th)
              "X 21 " + hx(command("MOVE", 5, (9000, 150))),  # 13 same seq, new content: range NACK
              "Q"]
@@ -358,17 +359,25 @@ def test_endpoint_rules_with_a_stub_handler(host):
     (nack,), lead = wire_frames(out[6])
     assert lead and (nack.seq, nack.msg_id) == (5, m.BY_NAME["NACK"].msg_id) and nack.payload[:3] == bytes(
         [5, m.ERR_BAD_CRC, m.NO_DETAIL])
-    assert out[7] == "O -" and out[8] == "O -" and out[10] == "O -"
+    assert out[7] == "O -" and out[8] == "O -"
+    from tools.doc_protocol_examples import raw_frames
+    assert out[10].startswith("O 00")
+    (version_nack,) = raw_frames(bytes.fromhex(out[10][2:]))
+    assert (version_nack.version, version_nack.seq, version_nack.msg_id) == (
+        m.PROTOCOL_VERSION + 1, 9, m.BY_NAME["NACK"].msg_id)
+    assert bytes(version_nack.payload[:3]) == bytes(
+        [m.BY_NAME["PING"].msg_id, m.ERR_VERSION, m.PROTOCOL_VERSION])
     (status,), lead = wire_frames(out[9])
     assert lead and status.msg_id == m.BY_NAME["STATUS"].msg_id
     (version,), lead = wire_frames(out[11])
-    assert lead and version.payload == m.pack("VERSION", (1, 0x12345678, 0x1F, 62, 7))
+    assert not lead and version.payload == m.pack("VERSION", (m.PROTOCOL_VERSION, 0x12345678,
+                                                              0x1F, 62, 7))
     assert out[12] == "O " + ack_move.hex()
     (nack,), lead = wire_frames(out[13])
     assert not lead and nack.payload[:3] == bytes([5, m.ERR_OUT_OF_RANGE, 0])
     q = [int(v) for v in out[14].split()[1:]]
     assert q[fr.REJECT_CRC] == 1 and q[fr.REJECT_SHORT] == 1 and q[fr.REJECT_VERSION] == 1
-    assert q[10:12] == [2, 1]  # NACKs sent (bad CRC, range), duplicates re-answered
+    assert q[10:12] == [3, 1]  # NACKs sent (bad CRC, version, range), duplicates re-answered
     assert q[14] == 3          # history after HELLO: HELLO, MOVE, MOVE
 
 
@@ -432,7 +441,8 @@ def test_endpoint_matches_endpoint_py_on_random_streams(host):
         ids.add(f.msg_id)
         if f.msg_id == m.BY_NAME["NACK"].msg_id:
             errors.add(f.payload[1])
-    assert decoder.rejects == 0
+    # all decodes but the NACKs *protocol version*, sent in the other version
+    assert decoder.rejects == decoder.counts[fr.REJECT_VERSION]
     # every reply, each advisory NACK and the stub's own NACKs were exercised
     assert ids == {s.msg_id for s in m.SPECS if s.kind != m.COMMAND} - {m.BY_NAME["PARAMS"].msg_id}
     assert errors == {m.ERR_BAD_CRC, m.ERR_BAD_LENGTH, m.ERR_UNKNOWN_ID, m.ERR_OUT_OF_RANGE,

@@ -112,6 +112,7 @@ def reframe(raw):
 
 
 GOOD = fr.encode_frame(m.COMMAND, 1, MOVE.msg_id, MOVE.pack((200, 150)))
+V = m.PROTOCOL_VERSION
 BAD_CASES = {
     "two delimiters in a row": (b"\x00", fr.EMPTY),
     "truncated frame": (GOOD[:5] + b"\x00", fr.REJECT_SHORT),
@@ -119,12 +120,12 @@ BAD_CASES = {
     "oversized frame": (b"\x11" * 200 + b"\x00", fr.REJECT_OVERSIZE),
     "bad CRC": (GOOD[:3] + bytes([GOOD[3] ^ 0x04]) + GOOD[4:], fr.REJECT_CRC),
     "malformed trailer": (GOOD[:-2] + b"\x7f\x00", fr.REJECT_CRC),
-    "bad length": (reframe(bytes([1, m.COMMAND, 1, MOVE.msg_id, 1, 2, 3])), fr.REJECT_LENGTH),
+    "bad length": (reframe(bytes([V, m.COMMAND, 1, MOVE.msg_id, 1, 2, 3])), fr.REJECT_LENGTH),
     "header shorter than 4 bytes": (reframe(b"\x01\x01\x01"), fr.REJECT_SHORT),
-    "unknown id": (reframe(bytes([1, m.COMMAND, 1, 0x3F])), fr.REJECT_UNKNOWN_ID),
-    "kind wrong for the id": (reframe(bytes([1, m.REPLY, 1, PING.msg_id])), fr.REJECT_KIND),
-    "unknown kind": (reframe(bytes([1, 9, 1, PING.msg_id])), fr.REJECT_KIND),
-    "other protocol version": (reframe(bytes([2, m.COMMAND, 1, PING.msg_id])), fr.REJECT_VERSION),
+    "unknown id": (reframe(bytes([V, m.COMMAND, 1, 0x3F])), fr.REJECT_UNKNOWN_ID),
+    "kind wrong for the id": (reframe(bytes([V, m.REPLY, 1, PING.msg_id])), fr.REJECT_KIND),
+    "unknown kind": (reframe(bytes([V, 9, 1, PING.msg_id])), fr.REJECT_KIND),
+    "other protocol version": (reframe(bytes([V + 1, m.COMMAND, 1, PING.msg_id])), fr.REJECT_VERSION),
     "CRC right but not COBS": (b"\x09\x01\x02\x03\x04" + bytes(
         fr.trailer_bytes(crc16(b"\x09\x01\x02\x03\x04"))) + b"\x00", fr.REJECT_COBS),
 }

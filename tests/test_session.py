@@ -49,11 +49,13 @@ def test_version_mismatch_is_refused_with_a_clear_message(port):
 
     def newer_robot(robot, seq, values, now_ms):
         robot.session_id = values[0]
-        return robot.endpoint.reply(seq, "VERSION", (2, 1, 0, 62, values[0]))
+        return robot.endpoint.reply(seq, "VERSION", (m.PROTOCOL_VERSION + 1, 1, 0, 62,
+                                                     values[0]))
     robot_side.COMMANDS[m.ID_HELLO] = newer_robot
     try:
         with pytest.raises(ProtocolVersionError,
-                           match="robot speaks protocol version 2.*version 1"):
+                           match="robot speaks protocol version %d.*version %d.*this host is "
+                                 "older" % (m.PROTOCOL_VERSION + 1, m.PROTOCOL_VERSION)):
             session_on(port).open()
     finally:
         robot_side.COMMANDS[m.ID_HELLO] = original

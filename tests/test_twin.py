@@ -104,7 +104,7 @@ def test_the_alextwin_url_serves_a_session_on_the_wall_clock():
 def test_alex_console_drives_the_twin_over_a_real_pty(tmp_path):
     env = dict(os.environ)
     env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    twin = subprocess.Popen([sys.executable, "-m", "host", "twin", "--pty", "--speed", "5"],
+    twin = subprocess.Popen([sys.executable, "-m", "host", "twin", "--pty", "--speed", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=str(REPO_ROOT), env=env)
     try:
@@ -156,3 +156,13 @@ def test_the_seeds_single_loop_disconnects_on_the_same_mission(tmp_path):
     summary = json.loads(out.read_text())
     assert summary["structure"] == "single" and summary["disconnects"] > 0
     assert "DISCONNECTED" in result.stdout
+
+
+def test_the_pty_twin_refuses_a_speed_its_watchdog_cannot_follow():
+    """At --speed 3 a console's 80 ms heartbeat is 240 ms of robot time and
+    its status polls more: the 250 ms link watchdog would stop motions the
+    host is still running (`f 1000` ended STOPPED at 215 mm). So the bound
+    is enforced, with the reason."""
+    result = run_alex(["twin", "--pty", "--speed", "3"], timeout=30)
+    assert result.returncode == 2 and "at most 2" in result.stderr
+    assert "Traceback" not in result.stderr

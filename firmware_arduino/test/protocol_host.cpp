@@ -181,8 +181,12 @@ static void fuzz(uint32_t seed, uint32_t chunks) {
     }
     uint32_t shadow_sum = 0;
     for (uint8_t i = 0; i < N_RESULTS; ++i) shadow_sum += shadow.counts[i];
+    // Every frame written decodes but the NACKs *protocol version*, which go
+    // out in the other host's version (and so are version rejects here).
+    const uint32_t version_nacks = sink.out.counts[REJECT_VERSION];
     const bool ok = shadow_sum == zeros && ep.decoder.bytes_in == total
-                    && sink.out.rejects() == 0 && sink.out.frames() == sink.writes
+                    && sink.out.rejects() == version_nacks
+                    && sink.out.frames() + version_nacks == sink.writes
                     && sink.bad_kind == 0 && sink.telemetry == telemetry;
     printf("Z %s chunks %u bytes %u zeros %u mutated %u telemetry %u frames %u rejects %u "
            "frames_out %u nacks_out %u executed %u\n",
