@@ -63,7 +63,7 @@ STOP_ID = m.BY_NAME["STOP"].msg_id
 # a Python thread's wake-up and USB CDC's 1 ms frames are a few ms (the
 # margin is for a loaded host: docs/firmware.md, Safety). 2.5 % of the line.
 WATCHDOG_MS = m.WATCHDOG_DEFAULT_MS
-HEARTBEAT_PERIOD_S = 0.08
+HEARTBEAT_PERIOD_S = m.HEARTBEAT_PERIOD_MS / 1000.0
 
 
 class Session(Handshake, Reconnect, RobotApi):

@@ -16,13 +16,12 @@ against the Python brain's ~100x: choose --courses accordingly.
 """
 
 from host.link import Session
-from host.link.session import HEARTBEAT_PERIOD_S
 from host.twin import compare
 from host.twin.firmware_brain import FirmwareBrain
 from host.twin.sim_port import SimTimePort
 from host.twin.twin import Twin
 from shared.drive.config import CONTROL_PERIOD_MS
-from shared.protocol.messages import STATE_MOVING
+from shared.protocol.messages import HEARTBEAT_PERIOD_MS, STATE_MOVING
 
 SESSION_ID = 1
 
@@ -37,7 +36,7 @@ def run_with_heartbeat(twin, session, done, timeout_ms):
     watchdog guards every motion, so a motion runs only while a host is
     there (compare.py's Python runs start the motion on the brain itself,
     with no link to watch)."""
-    beat_ms = int(round(HEARTBEAT_PERIOD_S * 1000))
+    beat_ms = HEARTBEAT_PERIOD_MS
     end_ms = twin.now_ms + timeout_ms
     while twin.now_ms < end_ms:
         if twin.run_until(done, min(beat_ms, end_ms - twin.now_ms), chunk_ms=1):

@@ -17,7 +17,6 @@ host at the same simulated times (docs/twin.md, "The co-simulation").
 """
 import threading
 
-from host.link.session import HEARTBEAT_PERIOD_S
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
 
@@ -121,7 +120,8 @@ class SimClock:
         if heartbeat_ms is None and session is not None:
             # A simulated-time session has no heartbeat thread (heartbeat_s 0):
             # the clock beats at the real host's period.
-            heartbeat_ms = int(round((session.heartbeat_s or HEARTBEAT_PERIOD_S) * 1000))
+            heartbeat_ms = (int(round(session.heartbeat_s * 1000))
+                            or m.HEARTBEAT_PERIOD_MS)
         self.heartbeat_ms = heartbeat_ms
         self._last_beat_ms = port.twin.now_ms
 

@@ -88,6 +88,9 @@ SETPOINTS = ("LF", "L", "LB", "F", "B", "RF", "R", "RB")
 # robot stop within WATCHDOG_DEFAULT_MS of going silent.
 WATCHDOG_DEFAULT_MS = 250
 WATCHDOG_MAX_MS = 1000
+# The reference host's HEARTBEAT period (docs/protocol.md 6.4): a beat may be
+# 170 ms late, or one lost and the next 90 ms late, before a false stop.
+HEARTBEAT_PERIOD_MS = 80
 
 # Capability bits (VERSION.capabilities).
 CAP_FUZZY_PID = 0x0001
