@@ -2,9 +2,12 @@
 // (src/robot.h, the C++ port of shared/drive/robot.py and its drive brain).
 //
 // Each loop pass: feed the watchdog, hand the received bytes to the robot,
-// run robot.tick() with the encoder counts (the brain runs when its 10 ms
-// period is due), put its PWMs on the motors, then sleep until the next
-// interrupt (at most 1 ms: the clock's). No delay(), String, float or printf.
+// run its control() with the encoder counts (the brain runs when its 10 ms
+// period is due), put its PWMs on the motors, then its telemetry() (a frame
+// when one is due), then sleep until the next interrupt (at most 1 ms: the
+// clock's) unless one came during the pass. The TICK marker spans the pass
+// to the motors' write (hal/markers.h): the control tick, which telemetry's
+// framing stays out of. No delay(), String, float or printf.
 //
 // What runs at reset, in order: hal/reset.cpp (.init3: motor inputs low,
 // drivers asleep, watchdog off), the C++ constructors (the robot), main().
@@ -41,6 +44,7 @@ void setup() {
 }
 
 void loop() {
+    marker_tick_begin();
     watchdog_feed();
     const uint32_t now_ms = clock_ms();
     // A full ring is at most two runs of bytes (before and after its wrap);
@@ -55,11 +59,12 @@ void loop() {
     int32_t left_ticks;
     int32_t right_ticks;
     encoders_read(left_ticks, right_ticks);
-    marker_tick_begin();
-    robot.tick(now_ms, left_ticks, right_ticks, uart_tx_room(), uart_sink);
-    marker_tick_end(robot.ticked());
+    robot.control(now_ms, left_ticks, right_ticks);
     motors_write(robot.left_pwm(), robot.right_pwm());
-    idle_until_interrupt();
+    marker_tick_end(robot.ticked());
+    robot.telemetry(now_ms, uart_tx_room(), uart_sink);
+    // Sleep only if no millisecond and no byte came during the pass.
+    idle_until_interrupt([now_ms]() { return clock_ms_interrupts_off() != now_ms || uart_rx_pending(); });
 }
 
 int main() {

@@ -125,12 +125,16 @@ class Robot:
         return self.endpoint.receive(data, now_ms)
 
     def tick(self, now_ms, left_ticks=0, right_ticks=0, tx_room=None):
-        """Runs the brain when its period is due and the link watchdog; returns
-        telemetry bytes, if due (a memoryview valid until the next call into
-        this Robot: copy it before calling again). tx_room: free bytes in the
-        transmit buffer; a telemetry frame that does not fit is skipped (and
-        counted) without using a sequence number, as the firmware does when
-        Serial.availableForWrite() is too small."""
+        """control() then telemetry(): the brain when its period is due, the
+        link watchdog, and the telemetry bytes, if due (a memoryview valid
+        until the next call into this Robot: copy it before calling again).
+        The firmware's loop makes the same two calls with its motors' write
+        between them (the timed control tick ends there)."""
+        self.control(now_ms, left_ticks, right_ticks)
+        return self.telemetry(now_ms, tx_room)
+
+    def control(self, now_ms, left_ticks=0, right_ticks=0):
+        """Runs the brain when its period is due, and the link watchdog."""
         if not self.encoders_zeroed:
             self.left_offset = left_ticks
             self.right_offset = right_ticks
@@ -146,7 +150,6 @@ class Robot:
                 and now_ms - self.endpoint.last_rx_ms > self.watchdog_ms):
             brain.stop()
             self.watchdog_stops += 1
-        return self._telemetry(now_ms, tx_room)
 
     # -- commands -------------------------------------------------------------
     def handle_command(self, spec, values, seq, now_ms):
@@ -200,7 +203,11 @@ class Robot:
                 self.telemetry_rate_hz, _u16(self.watchdog_stops), self.settings_status)
 
     # -- telemetry ----------------------------------------------------------
-    def _telemetry(self, now_ms, tx_room):
+    def telemetry(self, now_ms, tx_room=None):
+        """The telemetry bytes, if a frame is due (b"" if not). tx_room: free
+        bytes in the transmit buffer; a frame that does not fit is skipped
+        (and counted) without using a sequence number, as the firmware does
+        when its TX ring is too full."""
         rate = self.telemetry_rate_hz
         if not rate:
             return b""

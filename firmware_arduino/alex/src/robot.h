@@ -65,13 +65,19 @@ public:
         endpoint.receive(data, n, now_ms, sink);
     }
 
-    // Every loop pass: the brain when its period is due, the link watchdog,
-    // telemetry when due. left/right_ticks are the raw encoder counts (their
-    // zero is taken at the first call); tx_room the free bytes in the TX
-    // buffer: a telemetry frame that does not fit is skipped (and counted)
-    // without using a sequence number.
+    // Every loop pass: control() then telemetry() (robot.py's tick). The
+    // sketch makes the two calls itself, with the motors' write between them:
+    // the timed control tick ends there, and telemetry's framing and UART
+    // queuing run after it (alex.ino).
     template <class Sink>
     void tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks, uint8_t tx_room, Sink &sink) {
+        control(now_ms, left_ticks, right_ticks);
+        telemetry(now_ms, tx_room, sink);
+    }
+
+    // The brain when its period is due, the link watchdog. left/right_ticks
+    // are the raw encoder counts (their zero is taken at the first call).
+    void control(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
         if (!encoders_zeroed) {
             left_offset = left_ticks;
             right_offset = right_ticks;
@@ -89,7 +95,6 @@ public:
             brain.stop();
             ++watchdog_stops;
         }
-        telemetry(now_ms, tx_room, sink);
     }
 
     int16_t left_pwm() const { return brain.left_pwm; }    // signed, -255..255: sign = direction
@@ -326,6 +331,10 @@ private:
         return whole * 1000 + (part * 1000 + rate - 1) / rate;
     }
 
+public:
+    // A frame when one is due (robot.py's telemetry). tx_room is the free
+    // bytes in the TX buffer: a frame that does not fit is skipped (and
+    // counted) without using a sequence number.
     template <class Sink>
     void telemetry(uint32_t now_ms, uint8_t tx_room, Sink &sink) {
         const uint16_t rate = telemetry_rate_hz;
@@ -353,6 +362,8 @@ private:
             put_le32(p + 21 + 4 * g, (uint32_t)brain.left_gain_q16(g));
         endpoint.telemetry(p, SIZE_TELEMETRY, sink);
     }
+
+private:
 
     uint32_t telemetry_base_ms;
     uint32_t telemetry_count;

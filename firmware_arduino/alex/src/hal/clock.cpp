@@ -30,6 +30,8 @@ uint32_t clock_ms() {
     return copy;
 }
 
+uint32_t clock_ms_interrupts_off() { return elapsed_ms; }
+
 }  // namespace alex_hal
 
 ISR(TIMER2_COMPA_vect) {

@@ -10,6 +10,8 @@ namespace alex_hal {
 
 void clock_init();
 uint32_t clock_ms();  // read atomically
+// The same with interrupts already off (hal/sleep.h's check before sleeping).
+uint32_t clock_ms_interrupts_off();
 
 }  // namespace alex_hal
 #endif

@@ -1,6 +1,9 @@
-// The marker pins (hal/pins.h): TICK high during robot.tick(), CONTROL telling
-// whether that tick ran the brain. Two single-cycle port writes each, so they
-// add ~8 cycles to a pass.
+// The marker pins (hal/pins.h): TICK high from the start of a loop pass (its
+// wake-up) to the end of its motors' write, CONTROL telling whether that pass
+// ran the brain: a TICK pulse with CONTROL is a control tick, what must end
+// within 8,000 cycles (5 % of the period) of the clock's interrupt. The
+// telemetry frame a pass may send comes after TICK falls. Two single-cycle
+// port writes each, so they add ~8 cycles to a pass.
 #ifndef ALEX_HAL_MARKERS_H
 #define ALEX_HAL_MARKERS_H
 #include <avr/io.h>

@@ -35,6 +35,8 @@ uint8_t uart_peek(const uint8_t *&data) {
     return (uint8_t)(head >= tail ? head - tail : UART_RING_BYTES - tail);
 }
 
+bool uart_rx_pending() { return rx_head != rx_tail; }
+
 void uart_consume(uint8_t n) { rx_tail = (uint8_t)((rx_tail + n) & MASK); }
 
 uint8_t uart_tx_room() {

@@ -23,6 +23,9 @@ void uart_init();
 // reads them where they are, without a copy on the stack.
 uint8_t uart_peek(const uint8_t *&data);
 void uart_consume(uint8_t n);
+// Whether received bytes wait in the ring (one byte compare: safe with
+// interrupts off or on).
+bool uart_rx_pending();
 // Free bytes in the TX ring: what can be written without waiting.
 uint8_t uart_tx_room();
 // Queues n bytes; waits for room while the ring is full. The wait is bounded
