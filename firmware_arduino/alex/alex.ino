@@ -62,6 +62,7 @@ void loop() {
     robot.control(now_ms, left_ticks, right_ticks);
     motors_write(robot.left_pwm(), robot.right_pwm());
     marker_tick_end(robot.ticked());
+    robot.after_control();
     robot.telemetry(now_ms, uart_tx_room(), uart_sink);
     // Sleep only if no millisecond and no byte came during the pass.
     idle_until_interrupt([now_ms]() { return clock_ms_interrupts_off() != now_ms || uart_rx_pending(); });

@@ -123,6 +123,7 @@ class DriveBrain:
         self.open_loop_end_ms = 0
         self.open_loop_timed = False
         self.disconnects = 0
+        self.leg_pending = False
         self.reference_ticks = 0
         self.odometry.reset(0, 0)
         self.profile.stop()
@@ -137,6 +138,7 @@ class DriveBrain:
 
     def stop(self):
         """STOP (or the link watchdog): motors off; a motion ends as STOPPED."""
+        self.start_next_leg()  # as tick() leaves it
         self.next_leg_mm = NO_LEG
         self._halt(STATE_STOPPED if self.state in MOTION_STATES else self.state)
 
@@ -208,6 +210,18 @@ class DriveBrain:
 
     # -- the control tick ---------------------------------------------------
     def tick(self, now_ms, left_ticks, right_ticks):
+        """control() then start_next_leg(); the state."""
+        self.control(now_ms, left_ticks, right_ticks)
+        self.start_next_leg()
+        return self.state
+
+    def control(self, now_ms, left_ticks, right_ticks):
+        """The tick up to its PWMs. When a GOTO_SETPOINT's turn ends in it, the
+        state is MOVING at once and the PWMs 0, but the straight leg's set-up
+        (its controllers and profile) waits for start_next_leg(): the firmware
+        runs that after its motors' write, outside the timed control tick.
+        Nothing in between reads what the set-up changes, but stop(), which
+        runs it first."""
         left_moved = left_ticks != self.last_left
         right_moved = right_ticks != self.last_right
         self.left_speed_tps = (left_ticks - self.last_left) * TICKS_PER_S_PER_DELTA
@@ -225,6 +239,15 @@ class DriveBrain:
                 self.left_pwm = self.left_output.pass_through(self.open_loop_left)
                 self.right_pwm = self.right_output.pass_through(self.open_loop_right)
         return self.state
+
+    def start_next_leg(self):
+        """The rest of a tick whose turn ended in a GOTO_SETPOINT (control())."""
+        if not self.leg_pending:
+            return
+        self.leg_pending = False
+        distance_mm = self.next_leg_mm
+        self.next_leg_mm = NO_LEG
+        self.start_move(distance_mm, self.next_leg_speed_mm_s)
 
     def _track(self, left_moved, right_moved):
         if self.target_ticks == 0:  # MOVE 0 or TURN 0: done at the first tick
@@ -284,11 +307,11 @@ class DriveBrain:
             self._finish()
 
     def _finish(self):
+        """The motion ends; a GOTO_SETPOINT's straight leg starts in start_next_leg()."""
         self._halt(STATE_IDLE)
         if self.next_leg_mm != NO_LEG:
-            distance_mm = self.next_leg_mm
-            self.next_leg_mm = NO_LEG
-            self.start_move(distance_mm, self.next_leg_speed_mm_s)
+            self.state = STATE_MOVING
+            self.leg_pending = True
 
     # -- the pose, for STATUS and the trace ---------------------------------
     def x_mm(self):

@@ -131,7 +131,13 @@ class Robot:
         The firmware's loop makes the same two calls with its motors' write
         between them (the timed control tick ends there)."""
         self.control(now_ms, left_ticks, right_ticks)
+        self.after_control()
         return self.telemetry(now_ms, tx_room)
+
+    def after_control(self):
+        """What tick() also does before its telemetry, deferred by the brain's
+        control() (a GOTO_SETPOINT's straight leg's set-up: brain.py)."""
+        self.brain.start_next_leg()
 
     def control(self, now_ms, left_ticks=0, right_ticks=0):
         """Runs the brain when its period is due, and the link watchdog."""
@@ -145,7 +151,7 @@ class Robot:
             self.next_control_ms += config.CONTROL_PERIOD_MS
             if now_ms - self.next_control_ms >= 0:  # fell behind: resynchronise, never burst
                 self.next_control_ms = now_ms + config.CONTROL_PERIOD_MS
-            brain.tick(now_ms, left_ticks - self.left_offset, right_ticks - self.right_offset)
+            brain.control(now_ms, left_ticks - self.left_offset, right_ticks - self.right_offset)
         if (self.watchdog_ms and brain.state in m.MOTION_STATES
                 and now_ms - self.endpoint.last_rx_ms > self.watchdog_ms):
             brain.stop()

@@ -69,6 +69,7 @@ public:
     uint32_t open_loop_end_ms;
     bool open_loop_timed;
     uint16_t disconnects;  // saturating
+    bool leg_pending;      // start_next_leg() has a GOTO_SETPOINT's straight leg to start
     int32_t reference_ticks;  // the last of what power_on() zeroes (from state on)
 
     // A brain configured with the defaults (drive_config.h).
@@ -176,6 +177,7 @@ public:
 
     // STOP (or the link watchdog): motors off; a motion ends as STOPPED.
     void stop() {
+        start_next_leg();  // as brain.py's tick left it
         next_leg_mm = NO_LEG;
         halt(is_motion_state(state) ? STATE_STOPPED : state);
     }
@@ -222,7 +224,21 @@ public:
     }
 
     // -- the control tick ----------------------------------------------------------
+    // brain.py's tick: control() then start_next_leg().
     uint8_t tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
+        control(now_ms, left_ticks, right_ticks);
+        start_next_leg();
+        return state;
+    }
+
+    // The tick up to its PWMs. When a GOTO_SETPOINT's turn ends in it, the
+    // state is MOVING at once and the PWMs 0 (as brain.py leaves them), but
+    // the straight leg's set-up (its controllers configured and reset, its
+    // profile: ~5,500 cycles) waits for start_next_leg(), which the sketch
+    // calls after the motors' write, outside the timed control tick. Nothing
+    // in between reads what that set-up changes, but stop() (the link
+    // watchdog's), which runs it first.
+    uint8_t control(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
         odometry.update(left_ticks, right_ticks);
         const bool left_moved = left_ticks != last_left;
         const bool right_moved = right_ticks != last_right;
@@ -241,6 +257,15 @@ public:
             }
         }
         return state;
+    }
+
+    // The rest of a tick whose turn ended in a GOTO_SETPOINT (control()).
+    void start_next_leg() {
+        if (!leg_pending) return;
+        leg_pending = false;
+        const int16_t distance_mm = next_leg_mm;
+        next_leg_mm = NO_LEG;
+        start_move(distance_mm, next_leg_speed_mm_s);
     }
 
     // -- the pose, for STATUS ------------------------------------------------------
@@ -360,12 +385,12 @@ private:
         if (settled_ms >= settings.settle_ms || waited_ms >= settings.settle_timeout_ms) finish();
     }
 
+    // brain.py's _finish, its straight leg's start deferred to start_next_leg().
     void finish() {
         halt(STATE_IDLE);
         if (next_leg_mm != NO_LEG) {
-            const int16_t distance_mm = next_leg_mm;
-            next_leg_mm = NO_LEG;
-            start_move(distance_mm, next_leg_speed_mm_s);
+            state = STATE_MOVING;
+            leg_pending = true;
         }
     }
 };

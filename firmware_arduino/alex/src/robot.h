@@ -72,8 +72,13 @@ public:
     template <class Sink>
     void tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks, uint8_t tx_room, Sink &sink) {
         control(now_ms, left_ticks, right_ticks);
+        after_control();
         telemetry(now_ms, tx_room, sink);
     }
+
+    // What robot.py's tick also does before its telemetry, deferred by the
+    // brain's control() (a GOTO_SETPOINT's straight leg's set-up: drive_brain.h).
+    void after_control() { brain.start_next_leg(); }
 
     // The brain when its period is due, the link watchdog. left/right_ticks
     // are the raw encoder counts (their zero is taken at the first call).
@@ -88,7 +93,7 @@ public:
             next_control_ms += CONTROL_PERIOD_MS;
             if (wrap_diff(now_ms, next_control_ms) >= 0)  // fell behind: resynchronise, never burst
                 next_control_ms = now_ms + CONTROL_PERIOD_MS;
-            brain.tick(now_ms, wrap_diff(left_ticks, left_offset), wrap_diff(right_ticks, right_offset));
+            brain.control(now_ms, wrap_diff(left_ticks, left_offset), wrap_diff(right_ticks, right_offset));
         }
         if (watchdog_ms && is_motion_state(brain.state)
                 && now_ms - endpoint.last_rx_ms > (uint32_t)watchdog_ms) {
