@@ -4,7 +4,8 @@
     alex firmware size [--elf PATH] [--json] [--symbols N]   flash and static RAM against
                                                 the budgets, and the N largest symbols
     alex firmware flash [--port P] [--attempts N] [--timeout S]
-    alex firmware cycles [--elf PATH] [--json FILE]   cycles in simavr (tools/uno_sim)
+    alex firmware cycles [--elf PATH] [--json FILE] [--scripts N] [--seed N]
+                                                     cycles in simavr (tools/uno_sim)
 
 size exits 1 when the ELF is over a budget (flash 16 KB, static RAM 1 KB).
 docs/firmware.md: wiring, building with the Arduino IDE or arduino-cli, flashing.
@@ -58,6 +59,12 @@ def register(subparsers):
     cycles.add_argument("--elf", default=None, metavar="PATH", help="the ELF to measure")
     cycles.add_argument("--json", default=None, metavar="FILE",
                         help="also write min/median/max per measurement to FILE")
+    cycles.add_argument("--scripts", type=_whole(1, 100000, "--scripts"), default=200, metavar="N",
+                        help="seeded random command scripts run on the sketch (default 200)")
+    cycles.add_argument("--first-seed", type=_whole(0, 2**31, "--first-seed"), default=0,
+                        metavar="N", help="the scripts' first seed (default 0)")
+    cycles.add_argument("--seed", type=_whole(0, 2**31, "--seed"), default=None, metavar="N",
+                        help="replay one script: the seed printed as the worst")
     cycles.set_defaults(func=_cycles)
 
 

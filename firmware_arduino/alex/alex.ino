@@ -4,7 +4,8 @@
 // Each loop pass: feed the watchdog, hand the received bytes to the robot,
 // run its control() with the encoder counts (the brain runs when its 10 ms
 // period is due), put its PWMs on the motors, then its telemetry() (a frame
-// when one is due), then sleep until the next interrupt (at most 1 ms: the
+// when one is due); in a pass that runs the brain the received bytes wait
+// until after the motors' write, then sleep until the next interrupt (at most 1 ms: the
 // clock's) unless one came during the pass. The TICK marker spans the pass
 // to the motors' write (hal/markers.h): the control tick, which telemetry's
 // framing stays out of. No delay(), String, float or printf.
@@ -43,12 +44,9 @@ void setup() {
     watchdog_start();
 }
 
-void loop() {
-    marker_tick_begin();
-    watchdog_feed();
-    const uint32_t now_ms = clock_ms();
-    // A full ring is at most two runs of bytes (before and after its wrap);
-    // what arrives meanwhile waits for the next pass.
+// The received bytes to the robot. A full ring is at most two runs of bytes
+// (before and after its wrap); what arrives meanwhile waits for the next pass.
+static void receive(uint32_t now_ms) {
     for (uint8_t run = 0; run < 2; ++run) {
         const uint8_t *received;
         const uint8_t n = uart_peek(received);
@@ -56,6 +54,17 @@ void loop() {
         robot.receive(received, n, now_ms, uart_sink);
         uart_consume(n);
     }
+}
+
+void loop() {
+    marker_tick_begin();
+    watchdog_feed();
+    const uint32_t now_ms = clock_ms();
+    // In a pass that runs the brain, commands wait until after the motors'
+    // write: none makes the control tick late (a pass wakes on each byte, so
+    // only bytes that came in the last cycles before it are there then).
+    const bool control_due = robot.control_due(now_ms);
+    if (!control_due) receive(now_ms);
     int32_t left_ticks;
     int32_t right_ticks;
     encoders_read(left_ticks, right_ticks);
@@ -63,6 +72,7 @@ void loop() {
     motors_write(robot.left_pwm(), robot.right_pwm());
     marker_tick_end(robot.ticked());
     robot.after_control();
+    if (control_due) receive(now_ms);
     robot.telemetry(now_ms, uart_tx_room(), uart_sink);
     // Sleep only if no millisecond and no byte came during the pass.
     idle_until_interrupt([now_ms]() { return clock_ms_interrupts_off() != now_ms || uart_rx_pending(); });

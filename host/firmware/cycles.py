@@ -25,7 +25,13 @@ during each robot.tick() call, and CONTROL (PC1, A1) rises before TICK falls
 when that call ran the brain; those calls are the control ticks (their cycles
 include the two marker writes inside the pulse). It also gives the control
 ticks' period and the stack's headroom. Exit 0, or 1 when an output differs from the golden one or a
-budget of issue 8 is missed.
+budget is missed.
+
+The control tick's figure comes from the shipped sketch: --scripts N (at
+least 200 by default) seeded random command scripts (host/firmware/tick_scripts.py)
+run on it, each control tick timed by the sketch's TICK and CONTROL markers
+from its pass's start to the end of motors_write(); the worst script's seed
+is printed, and --seed N replays that one script.
 """
 import json
 import os
@@ -64,7 +70,7 @@ SKETCH_RUN_MS = 1000
 SKETCH_HELLO_MS = 100
 SKETCH_MOVE_MS = 200
 CONTROL_PERIOD_CYCLES = 160_000          # 10 ms at 16 MHz
-# Issue 8's budgets, in cycles.
+# The budgets, in cycles.
 BUDGETS = {
     "fuzzy_pid_update": {"median": 2500, "max": 3000},
     "pid_step": {"median": 500},
@@ -370,7 +376,7 @@ def run_sketch(elf, run_ms=SKETCH_RUN_MS):
 
 
 def check_budgets(report):
-    """Each name's budget of issue 8 and whether it holds."""
+    """Each name's budget and whether it holds."""
     verdicts = {}
     for name, budget in BUDGETS.items():
         figures = report["names"].get(name)
@@ -398,7 +404,7 @@ def as_json(report):
     out["outputs_match_golden"] = report["outputs_match"]
     out["mismatches"] = report["mismatches"]
     out["source"] = report["source"]
-    for key in ("control_tick_by_scenario", "control_tick_by_telemetry", "control_tick_by_phase",
+    for key in ("scripts", "bench_control_tick", "control_tick_by_scenario", "control_tick_by_telemetry", "control_tick_by_phase",
                 "first_control_tick_ms", "session", "control_tick_period", "tick_call", "run_ms",
                 "markers", "resets"):
         if key in report:
@@ -417,7 +423,7 @@ def _why_missing(name, report):
 def print_table(report, out=None):
     out = out or sys.stdout
     budgets = check_budgets(report)
-    print("%-18s %6s %7s %8s %7s  %s" % ("cycles", "n", "min", "median", "max", "issue 8 budget"),
+    print("%-18s %6s %7s %8s %7s  %s" % ("cycles", "n", "min", "median", "max", "budget"),
           file=out)
     for name in NAMES:
         figures = report["names"].get(name)
@@ -463,6 +469,39 @@ def print_table(report, out=None):
                                                         "NO: %s" % report["mismatches"]), file=out)
 
 
+DEFAULT_SCRIPTS = 200
+SKETCH_DIR = HARNESS_DIR.parent.parent / "firmware_arduino"
+
+
+def build_sketch():
+    """The shipped sketch's ELF (make -C firmware_arduino)."""
+    make = shutil.which("make")
+    if not make:
+        raise BenchError("make not found: apt-get install make")
+    done = subprocess.run([make, "-C", str(SKETCH_DIR)], capture_output=True, text=True,
+                          timeout=BUILD_TIMEOUT_S)
+    if done.returncode != 0:
+        tail = " | ".join((done.stderr or done.stdout).strip().splitlines()[-4:])
+        raise BenchError("`make -C firmware_arduino` failed: %s" % tail)
+    return SKETCH_DIR / "build" / "alex.elf"
+
+
+def _is_sketch(elf):
+    """Whether the ELF is ALEX's sketch (it has the Robot object)."""
+    with UnoSim(elf) as sim:
+        try:
+            sim.symbol("_ZL5robot")
+            return True
+        except Exception:
+            pass
+    from host.twin.firmware_layout import robot_fields
+    try:
+        robot_fields(elf)
+        return True
+    except AlexError:
+        return False
+
+
 def _check_writable(path):
     if os.path.isdir(path):
         raise AlexError("cannot write %s: it is a directory" % path)
@@ -480,11 +519,37 @@ def cycles_command(args):
     if json_path:
         _check_writable(json_path)
     elf = getattr(args, "elf", None)
+    scripts = getattr(args, "scripts", None) or DEFAULT_SCRIPTS
+    seed = getattr(args, "seed", None)
     if elf:
         report = run_sketch(Path(elf))
+        sketch = Path(elf)
     else:
         report = run_bench(build_bench(getattr(args, "opt", None)))
+        if "control_tick" in report["names"]:
+            report["bench_control_tick"] = report["names"].pop("control_tick")
+        sketch = build_sketch()
+    if _is_sketch(sketch):
+        seeds = [seed] if seed is not None else list(range(getattr(args, "first_seed", 0) or 0,
+                                                           (getattr(args, "first_seed", 0) or 0)
+                                                           + scripts))
+        from host.firmware import tick_scripts
+        sweep = tick_scripts.sweep(sketch, seeds)
+        report["scripts"] = sweep
+        report["names"]["control_tick"] = {"n": sweep["n"], "min": sweep["pass"]["min"],
+                                           "median": sweep["pass"]["median"],
+                                           "max": sweep["pass"]["max"]}
     print_table(report)
+    if "scripts" in report:
+        w = report["scripts"]
+        print("control ticks of %d seeded scripts (seeds %d-%d, %d ms each): from the pass's "
+              "start to motors_write's end, max %d (seed %d); from the clock's interrupt "
+              "(a pass late behind a long command counts its delay), min %d, median %g, max %d "
+              "(seed %d at %d ms, %d cycles late); control periods %d-%d cycles; replay: "
+              "alex firmware cycles --seed N"
+              % (w["scripts"], w["seeds"][0], w["seeds"][1], w["script_ms"], w["pass"]["max"],
+                 w["pass"]["worst_seed"], w["min"], w["median"], w["max"], w["worst_seed"],
+                 w["worst_ms"], w["worst_late_cycles"], w["period"]["min"], w["period"]["max"]))
     if json_path:
         try:
             Path(json_path).write_text(json.dumps(as_json(report), indent=2) + "\n")

@@ -195,8 +195,55 @@ def _analyse(edges, tick, control, start, seed, resets, sent):
     late = _late(w_rise, phase)
     before = [p for p in passes if w_rise - 2 * CYCLES_PER_MS <= p[0] < w_rise]
     return {"seed": seed, "control_tick_cycles": cycles, "periods": periods,
+            "pulse_cycles": [f - r for r, f, _ in controls],
+            "max_pulse_cycles": max(f - r for r, f, _ in controls),
             "worst_ms": (controls[worst][0] - start) // CYCLES_PER_MS, "resets": resets,
             "worst_late_cycles": late, "worst_pulse_cycles": w_fall - w_rise,
             "worst_before": [(r - w_rise, f - r, c) for r, f, c in before],
             "telemetry_frames": telemetry, "replies": replies,
             "longest_pass_cycles": max(f - r for r, f, _ in passes)}
+
+
+def _run_one(job):
+    elf, seed, script_ms = job
+    r = run_script(elf, seed, script_ms)
+    c = r["control_tick_cycles"]
+    return {"seed": seed, "n": len(c), "max": max(c), "median_of_script": sorted(c)[len(c) // 2],
+            "worst_ms": r["worst_ms"], "worst_late_cycles": r["worst_late_cycles"],
+            "worst_pulse_cycles": r["worst_pulse_cycles"],
+            "max_pulse_cycles": r["max_pulse_cycles"], "periods": (min(r["periods"]),
+                                                                   max(r["periods"])),
+            "resets": r["resets"], "telemetry_frames": r["telemetry_frames"],
+            "longest_pass_cycles": r["longest_pass_cycles"], "cycles": c,
+            "pulses": r["pulse_cycles"]}
+
+
+def sweep(elf, seeds, script_ms=SCRIPT_MS, processes=None):
+    """Runs a script per seed (in parallel processes); the control ticks'
+    figures over all of them and the worst script's seed."""
+    import multiprocessing
+    import os
+    import statistics
+    jobs = [(str(elf), seed, script_ms) for seed in seeds]
+    processes = processes or min(len(jobs), os.cpu_count() or 1)
+    if processes > 1:
+        with multiprocessing.get_context("fork").Pool(processes) as pool:
+            results = pool.map(_run_one, jobs, chunksize=max(1, len(jobs) // (4 * processes)))
+    else:
+        results = [_run_one(job) for job in jobs]
+    every = sorted(c for r in results for c in r["cycles"])
+    pulses = sorted(c for r in results for c in r["pulses"])
+    worst = max(results, key=lambda r: r["max"])
+    worst_pulse = max(results, key=lambda r: r["max_pulse_cycles"])
+    periods = [p for r in results for p in r["periods"]]
+    return {"scripts": len(results), "script_ms": script_ms, "seeds": [seeds[0], seeds[-1]],
+            "n": len(every), "min": every[0], "median": statistics.median(every),
+            "max": every[-1], "worst_seed": worst["seed"], "worst_ms": worst["worst_ms"],
+            "worst_late_cycles": worst["worst_late_cycles"],
+            "worst_pulse_cycles": worst["worst_pulse_cycles"],
+            "pass": {"min": pulses[0], "median": statistics.median(pulses), "max": pulses[-1],
+                     "worst_seed": worst_pulse["seed"]},
+            "period": {"min": min(periods), "max": max(periods)},
+            "resets": sum(r["resets"] for r in results),
+            "telemetry_frames": sum(r["telemetry_frames"] for r in results),
+            "longest_pass_cycles": max(r["longest_pass_cycles"] for r in results)}

@@ -139,6 +139,11 @@ class Robot:
         control() (a GOTO_SETPOINT's straight leg's set-up: brain.py)."""
         self.brain.start_next_leg()
 
+    def control_due(self, now_ms):
+        """Whether control() at now_ms runs the brain (the sketch then hands
+        it the received bytes after the motors' write)."""
+        return now_ms - self.next_control_ms >= 0
+
     def control(self, now_ms, left_ticks=0, right_ticks=0):
         """Runs the brain when its period is due, and the link watchdog."""
         if not self.encoders_zeroed:
@@ -146,7 +151,7 @@ class Robot:
             self.right_offset = right_ticks
             self.encoders_zeroed = True
         brain = self.brain
-        self.ticked = now_ms - self.next_control_ms >= 0
+        self.ticked = self.control_due(now_ms)
         if self.ticked:
             self.next_control_ms += config.CONTROL_PERIOD_MS
             if now_ms - self.next_control_ms >= 0:  # fell behind: resynchronise, never burst

@@ -80,6 +80,9 @@ public:
     // brain's control() (a GOTO_SETPOINT's straight leg's set-up: drive_brain.h).
     void after_control() { brain.start_next_leg(); }
 
+    // Whether control() at now_ms runs the brain.
+    bool control_due(uint32_t now_ms) const { return wrap_diff(now_ms, next_control_ms) >= 0; }
+
     // The brain when its period is due, the link watchdog. left/right_ticks
     // are the raw encoder counts (their zero is taken at the first call).
     void control(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
@@ -88,7 +91,7 @@ public:
             right_offset = right_ticks;
             encoders_zeroed = true;
         }
-        ticked_ = wrap_diff(now_ms, next_control_ms) >= 0;
+        ticked_ = control_due(now_ms);
         if (ticked_) {
             next_control_ms += CONTROL_PERIOD_MS;
             if (wrap_diff(now_ms, next_control_ms) >= 0)  // fell behind: resynchronise, never burst
