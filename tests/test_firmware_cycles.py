@@ -261,7 +261,7 @@ def test_a_seed_replays_its_script(sketch_elf, sweep):
     assert again["pass"]["max"] == sweep["pass"]["max"]
 
 
-@pytest.mark.xfail(strict=True, reason="measured 8,238-8,329 cycles in motion ticks with "
-                   "fuzzy-PID on both wheels (docs/benchmarks.md): ~330 over")
+@pytest.mark.xfail(strict=True, reason="measured up to 8,440 cycles (seeds 0-199) in motion ticks with "
+                   "fuzzy-PID on both wheels (docs/benchmarks.md)")
 def test_the_worst_control_tick_within_5_percent_of_the_period(sweep):
     assert sweep["pass"]["max"] <= 160_000 * 5 // 100, sweep
