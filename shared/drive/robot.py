@@ -131,28 +131,42 @@ class Robot:
         return self.endpoint.receive(data, now_ms)
 
     def tick(self, now_ms, left_ticks=0, right_ticks=0, tx_room=None):
-        """Runs the brain when its period is due and the link watchdog; returns
-        telemetry bytes, if due (a memoryview valid until the next call into
-        this Robot: copy it before calling again). tx_room: free bytes in the
-        transmit buffer; a telemetry frame that does not fit is skipped (and
-        counted) without using a sequence number, as the firmware does when
-        Serial.availableForWrite() is too small."""
+        """control() then telemetry(): the brain when its period is due, the
+        link watchdog, and the telemetry bytes, if due (a memoryview valid
+        until the next call into this Robot: copy it before calling again).
+        The firmware's loop makes the same two calls with its motors' write
+        between them (the timed control tick ends there)."""
+        self.control(now_ms, left_ticks, right_ticks)
+        self.after_control()
+        return self.telemetry(now_ms, tx_room)
+
+    def after_control(self):
+        """What tick() also does before its telemetry, deferred by the brain's
+        control() (a GOTO_SETPOINT's straight leg's set-up: brain.py)."""
+        self.brain.start_next_leg()
+
+    def control_due(self, now_ms):
+        """Whether control() at now_ms runs the brain (the sketch then hands
+        it the received bytes after the motors' write)."""
+        return now_ms - self.next_control_ms >= 0
+
+    def control(self, now_ms, left_ticks=0, right_ticks=0):
+        """Runs the brain when its period is due, and the link watchdog."""
         if not self.encoders_zeroed:
             self.left_offset = left_ticks
             self.right_offset = right_ticks
             self.encoders_zeroed = True
         brain = self.brain
-        self.ticked = now_ms - self.next_control_ms >= 0
+        self.ticked = self.control_due(now_ms)
         if self.ticked:
             self.next_control_ms += config.CONTROL_PERIOD_MS
             if now_ms - self.next_control_ms >= 0:  # fell behind: resynchronise, never burst
                 self.next_control_ms = now_ms + config.CONTROL_PERIOD_MS
-            brain.tick(now_ms, left_ticks - self.left_offset, right_ticks - self.right_offset)
+            brain.control(now_ms, left_ticks - self.left_offset, right_ticks - self.right_offset)
         if (self.watchdog_armed and brain.state in m.MOTION_STATES
                 and now_ms - self.endpoint.last_rx_ms >= self.watchdog_timeout_ms()):
             brain.stop()
             self.watchdog_stops += 1
-        return self._telemetry(now_ms, tx_room)
 
     # -- commands -------------------------------------------------------------
     def handle_command(self, spec, values, seq, now_ms):
@@ -210,7 +224,11 @@ class Robot:
                 self.telemetry_rate_hz, _u16(self.watchdog_stops), self.settings_status)
 
     # -- telemetry ----------------------------------------------------------
-    def _telemetry(self, now_ms, tx_room):
+    def telemetry(self, now_ms, tx_room=None):
+        """The telemetry bytes, if a frame is due (b"" if not). tx_room: free
+        bytes in the transmit buffer; a frame that does not fit is skipped
+        (and counted) without using a sequence number, as the firmware does
+        when its TX ring is too full."""
         rate = self.telemetry_rate_hz
         if not rate:
             return b""

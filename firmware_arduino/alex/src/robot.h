@@ -69,31 +69,44 @@ public:
         endpoint.receive(data, n, now_ms, sink);
     }
 
-    // Every loop pass: the brain when its period is due, the link watchdog,
-    // telemetry when due. left/right_ticks are the raw encoder counts (their
-    // zero is taken at the first call); tx_room the free bytes in the TX
-    // buffer: a telemetry frame that does not fit is skipped (and counted)
-    // without using a sequence number.
+    // Every loop pass: control() then telemetry() (robot.py's tick). The
+    // sketch makes the two calls itself, with the motors' write between them:
+    // the timed control tick ends there, and telemetry's framing and UART
+    // queuing run after it (alex.ino).
     template <class Sink>
     void tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks, uint8_t tx_room, Sink &sink) {
+        control(now_ms, left_ticks, right_ticks);
+        after_control();
+        telemetry(now_ms, tx_room, sink);
+    }
+
+    // What robot.py's tick also does before its telemetry, deferred by the
+    // brain's control() (a GOTO_SETPOINT's straight leg's set-up: drive_brain.h).
+    void after_control() { brain.start_next_leg(); }
+
+    // Whether control() at now_ms runs the brain.
+    bool control_due(uint32_t now_ms) const { return wrap_diff(now_ms, next_control_ms) >= 0; }
+
+    // The brain when its period is due, the link watchdog. left/right_ticks
+    // are the raw encoder counts (their zero is taken at the first call).
+    void control(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
         if (!encoders_zeroed) {
             left_offset = left_ticks;
             right_offset = right_ticks;
             encoders_zeroed = true;
         }
-        ticked_ = wrap_diff(now_ms, next_control_ms) >= 0;
+        ticked_ = control_due(now_ms);
         if (ticked_) {
             next_control_ms += CONTROL_PERIOD_MS;
             if (wrap_diff(now_ms, next_control_ms) >= 0)  // fell behind: resynchronise, never burst
                 next_control_ms = now_ms + CONTROL_PERIOD_MS;
-            brain.tick(now_ms, wrap_diff(left_ticks, left_offset), wrap_diff(right_ticks, right_offset));
+            brain.control(now_ms, wrap_diff(left_ticks, left_offset), wrap_diff(right_ticks, right_offset));
         }
         if (watchdog_armed && is_motion_state(brain.state)
                 && now_ms - endpoint.last_rx_ms >= (uint32_t)watchdog_timeout_ms()) {
             brain.stop();
             ++watchdog_stops;
         }
-        telemetry(now_ms, tx_room, sink);
     }
 
     int16_t left_pwm() const { return brain.left_pwm; }    // signed, -255..255: sign = direction
@@ -348,6 +361,10 @@ private:
         return whole * 1000 + (part * 1000 + rate - 1) / rate;
     }
 
+public:
+    // A frame when one is due (robot.py's telemetry). tx_room is the free
+    // bytes in the TX buffer: a frame that does not fit is skipped (and
+    // counted) without using a sequence number.
     template <class Sink>
     void telemetry(uint32_t now_ms, uint8_t tx_room, Sink &sink) {
         const uint16_t rate = telemetry_rate_hz;
@@ -375,6 +392,8 @@ private:
             put_le32(p + 21 + 4 * g, (uint32_t)brain.left_gain_q16(g));
         endpoint.telemetry(p, SIZE_TELEMETRY, sink);
     }
+
+private:
 
     uint32_t telemetry_base_ms;
     uint32_t telemetry_count;
