@@ -19,6 +19,7 @@ import tty
 from shared.errors import AlexError
 from shared.protocol import messages as m
 
+from host.twin.brain_slot import late_summary
 from host.twin.realtime import RealTimeTwin
 
 MAX_BACKLOG_BYTES = 8192  # what we keep while nobody reads the pty
@@ -139,7 +140,8 @@ def run_pty_twin(twin, args, who="twin"):
         raise AlexError("the pty %s failed: %s" % (peer.path, error.strerror or error)) from None
     finally:
         peer.close()
-    if args.verbose:
-        print("%s: stopped after %.1f s of simulated time" % (who, twin.now_ms / 1000.0),
-              file=sys.stderr, flush=True)
-    return 0
+    late = getattr(twin.brain, "late_ticks", None)     # the firmware's lockstep (--firmware)
+    if args.verbose or late is not None:
+        print("%s: stopped after %.1f s of simulated time%s" % (
+            who, twin.now_ms / 1000.0, late_summary(twin.brain)), file=sys.stderr, flush=True)
+    return 1 if late else 0

@@ -64,6 +64,10 @@ def add_twin_options(parser):
     parser.add_argument("--baud", type=BAUD, default=115200,
                         help="the virtual Uno's UART rate (default 115200)")
     add_firmware_option(parser)
+    parser.add_argument("--late-ticks", choices=("fail", "count"), default="fail",
+                        help="with --firmware: a control tick that misses its lockstep step "
+                             "ends the run naming its time and cause (fail, the default), or "
+                             "is counted in the summary (count, for a diagnosis)")
 
 
 def add_firmware_option(parser):
@@ -84,8 +88,10 @@ def _twin(args):
         if args.firmware and args.verbose:
             raise AlexError("-v logs the Python brain's commands; with --firmware the commands "
                             "run inside the ELF (use alex console -v on the host side)")
+        from host.twin.script import late_mode
         twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
-                         baud=args.baud, eeprom=args.eeprom, firmware=args.firmware)
+                         baud=args.baud, eeprom=args.eeprom, firmware=args.firmware,
+                         late=late_mode(args))
         return run_pty_twin(twin, args)
     from host.twin.script import run_script
     return run_script(args)

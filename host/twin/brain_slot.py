@@ -85,3 +85,15 @@ class PythonBrain:
         brain = self.robot.brain
         return (brain.state, brain.last_left, brain.last_right, brain.left_pwm,
                 brain.right_pwm, brain.x_mm(), brain.y_mm(), brain.heading_mdeg())
+
+
+def late_summary(brain):
+    """The summary's words on the firmware's late control ticks ("" for the
+    Python brain, which has no lockstep window to miss)."""
+    if not hasattr(brain, "late_ticks"):
+        return ""
+    text = ", firmware late ticks %d" % brain.late_ticks
+    causes = getattr(brain, "late_causes", ())
+    if causes:
+        text += " (first at %d ms: %s)" % causes[0]
+    return text

@@ -18,17 +18,18 @@ WHEELS = ("left", "right")
 
 def make_twin(course="flat", seed=0, params_path=None, structure=None, hold=None,
               build_id=TWIN_BUILD_ID, baud=DEFAULT_BAUD, trace=None, on_tick=None,
-              eeprom=None, firmware=None):
+              eeprom=None, firmware=None, late="raise"):
     """eeprom: a file that holds the virtual Uno's EEPROM across runs
     (host/twin/eeprom_file.py); None: an erased one, for this run only.
     firmware: an AVR ELF to run in simavr as the brain
-    (host/twin/firmware_brain.py) instead of the Python one."""
+    (host/twin/firmware_brain.py) instead of the Python one; late: what a
+    late control tick of it is, "raise" (LateTickError) or "count"."""
     params = load_params(params_path)
     if firmware is not None:
         if eeprom is not None:
             raise ConfigError("--eeprom is the Python brain's EEPROM file; the firmware's "
                               "EEPROM is simavr's, erased at each run")
-        brain = _firmware_brain(firmware, structure, baud)
+        brain = _firmware_brain(firmware, structure, baud, late)
     else:
         brain = _python_brain(structure, build_id, baud, eeprom)
     twin = Twin(params, course_from_arg(course, seed), seed, brain, trace, on_tick)
@@ -53,7 +54,7 @@ def _python_brain(structure, build_id, baud, eeprom):
     return PythonBrain(robot, baud=baud)
 
 
-def _firmware_brain(elf, structure, baud):
+def _firmware_brain(elf, structure, baud, late):
     if structure is not None:
         raise ConfigError("--structure sets the Python brain's loops; the firmware's are "
                           "compiled in (firmware_arduino/alex/src/drive_config.h)")
@@ -61,4 +62,4 @@ def _firmware_brain(elf, structure, baud):
         raise ConfigError("--baud %d: the firmware sets its own UART (115200, hal/uart.cpp)"
                           % baud)
     from host.twin.firmware_brain import FirmwareBrain
-    return FirmwareBrain(elf)
+    return FirmwareBrain(elf, late=late)

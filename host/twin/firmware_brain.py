@@ -23,8 +23,11 @@ runs robot.tick() and writes the motors. Step k:
 
 The twin then steps the plant 1 ms under those PWMs. A control tick that
 has not written the motors by B(k) (longer than the window, or started late
-behind a long command) is counted in late_ticks: the plant then ran a step
-on the old PWM. The result is deterministic: the same ELF, script, course
+behind a long command), or one due at ms k that did not run in ms k at all
+(the loop still inside an earlier pass), breaks the lockstep: the plant ran
+a step on the old PWM. That raises LateTickError, naming the twin time and
+the cause; FirmwareBrain(elf, late="count") counts it in late_ticks instead
+and goes on (a benchmark or a diagnostic run). The result is deterministic: the same ELF, script, course
 and seed give the same trace. The firmware boots (reset to its first loop pass, about 136 ms
 of AVR time) before the twin's time 0, with the plant at rest, as the Python
 brain is ready at 0; so twin ms k is the firmware's clock_ms k and the two
@@ -57,6 +60,7 @@ TICK_WINDOW_CYCLES = 12000
 RX_WINDOW_CYCLES = 14500
 MOTOR_WRITE_CYCLES = 400        # from the TICK marker's fall to motors_write() done
 MIN_EDGE_SLOT_CYCLES = 200     # B, then A half a slot later: the ISR reads B settled
+CONTROL_PERIOD_MS = 10          # the firmware's control ticks come every 10 ms from its boot
 BOOT_LIMIT_MS = 3000            # the firmware must reach its loop within this
 UART_BITS_PER_BYTE = 10         # 8N1
 UCSR0A, UBRR0L = 0xC0, 0xC4
@@ -68,11 +72,30 @@ def _um_to_mm(um):
     return (um + 500) // 1000 if um >= 0 else -((-um + 500) // 1000)
 
 
+LATE_MODES = ("raise", "count")
+
+
+class LateTickError(FirmwareBrainError):
+    """A control tick of the firmware missed its step of the lockstep: the
+    plant ran on the old PWM, so the run no longer says what the firmware
+    would do on the robot. time_ms is the twin's ms of the tick, cause says why."""
+
+    def __init__(self, time_ms, cause):
+        super().__init__("late control tick at twin time %d ms: %s" % (time_ms, cause))
+        self.time_ms = time_ms
+        self.cause = cause
+
+
 class FirmwareBrain:
     name = "firmware"
     robot = None        # no Python robot behind this slot: the robot is in the ELF
 
-    def __init__(self, elf):
+    def __init__(self, elf, late="raise"):
+        """late: "raise" (a late control tick is a LateTickError) or "count"
+        (it is counted in late_ticks and the run goes on)."""
+        if late not in LATE_MODES:
+            raise ValueError("late must be one of %r, got %r" % (LATE_MODES, late))
+        self.late = late
         elf = check_avr_elf(elf)
         self.pins = read_pin_map()
         self.robot_address, self.layout = robot_fields(elf)
@@ -91,6 +114,13 @@ class FirmwareBrain:
         self.right_pwm = 0
         self.control_ticked = False
         self.late_ticks = 0
+        self.late_causes = []           # (twin ms, cause) of each late tick, in count mode
+        self.failure = None             # the LateTickError raised, raised again by step()
+        self._window = None             # (twin ms, t_k, B(k)) of the step being run
+        self._rise_window = None        # that of the window the TICK pulse rose in
+        self._control_due_ms = None     # the twin ms of the next control tick
+        self._control_ran_ms = None     # the twin ms of the last one
+        self._write_ms = None           # the twin ms the host last wrote bytes in
         self.control_tick_cycles = array("I")   # TICK pulses that ran the brain, in cycles
         self.boots = 0
         self._tx_out = bytearray()
@@ -107,6 +137,7 @@ class FirmwareBrain:
     # -- the slot's interface ------------------------------------------------
     def write(self, data):
         self._rx_step = True
+        self._write_ms = None if self._window is None else self._window[0] + 1
         self._rx_waiting += bytes(data)
         self._feed_rx()
 
@@ -129,9 +160,12 @@ class FirmwareBrain:
         self._t0 = None
         self._first_step = False
         self._tick_high_since = None
+        self._window = self._rise_window = self._control_due_ms = None
         self.boots += 1
 
     def step(self, now_ms, left_ticks, right_ticks):
+        if self.failure is not None:                 # the lockstep is broken: no more steps
+            raise self.failure
         sim = self.sim
         if self._rx_waiting:                         # the harness's queue was full
             self._feed_rx()
@@ -151,11 +185,13 @@ class FirmwareBrain:
             self._control_now = False
             a = self._next_b - TICK_WINDOW_CYCLES - EDGE_GUARD_CYCLES
             self._inject(left_ticks, right_ticks, sim.target_cycle, a)
-            self._run_to(max(a, sim.target_cycle))
             extra = RX_WINDOW_CYCLES - TICK_WINDOW_CYCLES if self._rx_step else 0
             self._rx_step = False
+            self._window = (now_ms, self._next_b - TICK_WINDOW_CYCLES, self._next_b + extra)
+            self._run_to(max(a, sim.target_cycle))
             self._run_to(self._next_b + extra)
             self._next_b += CYCLES_PER_MS
+            self._check_due(now_ms)
         self.control_ticked = self._control_now
         self.left_pwm, self.right_pwm = self.bridges.decode(self.sim)
         self._move_tx(sim.target_cycle)
@@ -211,6 +247,7 @@ class FirmwareBrain:
             elif marker == tick:
                 if level:
                     self._tick_high_since = cycle_at
+                    self._rise_window = self._window
                     if self._t0 is None:            # the first pass after a reset: sync
                         self._t0 = cycle_at
                         self._next_b = cycle_at + TICK_WINDOW_CYCLES
@@ -218,11 +255,56 @@ class FirmwareBrain:
                     if self._control_level:
                         self._control_now = True
                         self.control_tick_cycles.append(cycle_at - self._tick_high_since)
-                        if self._t0 is not None and (cycle_at - self._t0) % CYCLES_PER_MS > \
-                                TICK_WINDOW_CYCLES - MOTOR_WRITE_CYCLES:
-                            # its motors were written after the step's PWM was read
-                            self.late_ticks += 1
+                        self._check_control_tick(self._tick_high_since, cycle_at)
                     self._tick_high_since = None
+
+    def _check_control_tick(self, rose, fell):
+        """A control tick ran from cycle `rose` to `fell`: its motors must be
+        written by the end of the window it started in."""
+        window = self._rise_window
+        if window is None:                           # booting: no step reads the motors yet
+            return
+        ms, start, end = window
+        self._control_ran_ms = ms
+        due = self._control_due_ms
+        self._control_due_ms = ms + CONTROL_PERIOD_MS
+        written = fell + MOTOR_WRITE_CYCLES
+        if written > end:
+            began, took = rose - start, fell - rose
+            if began > took:
+                why = ("the loop pass reached robot.tick() %d cycles into its ms, behind a "
+                       "long command or received bytes earlier in the pass" % began)
+            else:
+                why = ("the control tick ran %d cycles, from cycle %d of its ms" % (took, began))
+            self._late(ms, "%s; its motors were written at cycle %d, after the lockstep "
+                           "read them at cycle %d (the window)" % (why, written - start,
+                                                                   end - start))
+        elif due is not None and ms != due:
+            self._late(due, "the control tick due at ms %d ran at ms %d (the loop was inside "
+                            "an earlier pass)" % (due, ms))
+
+    def _check_due(self, now_ms):
+        """After step now_ms's window: its due control tick must have run in it."""
+        due = self._control_due_ms
+        if due is None or now_ms != due or self._control_ran_ms == now_ms:
+            return
+        if self._tick_high_since is not None and self._rise_window is not None \
+                and self._rise_window[0] == now_ms:
+            return          # a pass of this ms is in robot.tick(): judged when it ends
+        self._control_due_ms = None                  # reported once; the next tick re-arms it
+        host = "" if self._write_ms is None else \
+            "; the host's last bytes went in at ms %d" % self._write_ms
+        self._late(now_ms, "no control tick ran by the end of its ms's window: the loop was "
+                           "behind, inside a longer pass (a command, or the EEPROM, taking "
+                           "over a millisecond in robot.receive()%s)" % host)
+
+    def _late(self, time_ms, cause):
+        self.late_ticks += 1
+        if self.late == "count":
+            self.late_causes.append((time_ms, cause))
+            return
+        self.failure = LateTickError(time_ms, cause)
+        raise self.failure
 
     def _encoders_idle_high(self):
         """Both channels high (an idle open-collector encoder on its pull-up)

@@ -7,7 +7,10 @@ and through `wait` and `sleep`, so the run is as fast as the CPU allows and
 the same script, course and seed give the same trace, byte for byte.
 A line that is not a command stops the run: its line number, exit 2.
 A refused command (a NACK) is reported with its line number and the run
-goes on; the exit code is then 1.
+goes on; the exit code is then 1. With --firmware, a late control tick
+(host/twin/firmware_brain.py LateTickError) ends the run with its twin time
+and cause (exit 2); with --late-ticks count it is counted instead, the count
+is in the summary line and the exit code is 1.
 """
 import io
 import sys
@@ -17,6 +20,7 @@ from shared.errors import AlexError
 
 from host.console import Console
 from host.link.session import Session
+from host.twin.brain_slot import late_summary
 from host.twin.build import make_twin
 from host.twin.sim_port import SimClock, SimTimePort
 
@@ -28,18 +32,31 @@ class BadScriptLine(AlexError):
 
 
 class ScriptConsole(Console):
-    def __init__(self, session, lines, clock, stdout):
+    def __init__(self, session, lines, clock, stdout, brain=None):
         super().__init__(session, echo=True, stdin=io.StringIO("".join(lines)),
                          stdout=stdout, clock=clock)
         self.prompt = ""
         self.line_number = 0
         self.bad_line = None
+        self.brain = brain
+
+    def _brain_failure(self):
+        return getattr(self.brain, "failure", None)
+
+    def onecmd(self, line):
+        stop = super().onecmd(line)
+        failure = self._brain_failure()
+        if failure is not None:     # the co-simulation broke: the run is over, by name
+            raise failure
+        return stop
 
     def precmd(self, line):
         self.line_number += 1
         return super().precmd(line)
 
     def fail(self, text):
+        if self._brain_failure() is not None:
+            return                  # onecmd raises it, alone
         super().fail("line %d: %s" % (self.line_number, text))
 
     def usage_error(self, message):
@@ -72,25 +89,36 @@ def run_script(args, stdout=None):
             raise AlexError("cannot write the trace %s: %s" % (
                 args.trace, error.strerror or error)) from None
     try:
+        firmware = getattr(args, "firmware", None)
         twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
                          baud=args.baud, trace=trace, eeprom=getattr(args, "eeprom", None),
-                         firmware=getattr(args, "firmware", None))
+                         firmware=firmware, late=late_mode(args))
         port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS)
         session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                           retries=1, auto_reconnect=False, session_id=SCRIPT_SESSION_ID)
         session.open()
-        console = ScriptConsole(session, lines, SimClock(port), stdout)
+        console = ScriptConsole(session, lines, SimClock(port), stdout, brain=twin.brain)
         try:
             console.cmdloop(intro="")
         finally:
-            session.close()
-        print("twin: %.2f s simulated on %s (seed %d)%s" % (
+            try:
+                session.close()
+            except AlexError:
+                if console._brain_failure() is None:
+                    raise
+        print("twin: %.2f s simulated on %s (seed %d)%s%s" % (
             twin.now_ms / 1000.0, twin.course.name, twin.seed,
-            ", %d trace rows in %s" % (twin.trace_rows, args.trace) if trace else ""),
-            file=sys.stderr)
+            ", %d trace rows in %s" % (twin.trace_rows, args.trace) if trace else "",
+            late_summary(twin.brain)), file=sys.stderr)
     finally:
         if trace is not None:
             trace.close()
     if console.bad_line:
         raise BadScriptLine(console.bad_line)
-    return 1 if console.failures else 0
+    return 1 if console.failures or getattr(twin.brain, "late_ticks", 0) else 0
+
+
+def late_mode(args):
+    """--late-ticks fail|count as FirmwareBrain's late= ("raise"|"count")."""
+    return "count" if getattr(args, "late_ticks", None) == "count" else "raise"
+

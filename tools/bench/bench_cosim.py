@@ -94,7 +94,8 @@ def lockstep_run(elf, moving):
 
 
 def control_tick_cycles(elf, fuzzy):
-    twin = make_twin("flat", 0, firmware=elf)
+    # counts late ticks instead of raising: the figure is what this reports
+    twin = make_twin("flat", 0, firmware=elf, late="count")
     try:
         port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS)
         session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0, retries=1,
