@@ -8,6 +8,8 @@
 - transcript(stdout): a script run's output as (command, reply lines) pairs.
 - host_driver(tmp_path_factory, source): a firmware host driver
   (firmware_arduino/test/*.cpp) built with g++ under ASan and UBSan.
+- the --slow option: the generated tests run their long form
+  (tests/test_cosim_generated.py: 2,000 scripts instead of 200).
 """
 import os
 import shutil
@@ -19,6 +21,11 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 VECTORS_DIR = REPO_ROOT / "tests" / "vectors"
+
+
+def pytest_addoption(parser):
+    parser.addoption("--slow", action="store_true", default=False,
+                     help="run the generated tests' long form (2,000 co-simulation scripts)")
 
 
 def in_ci():

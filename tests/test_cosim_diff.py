@@ -25,7 +25,7 @@ import io
 import pytest
 
 from test_cosim import build_sketch
-from host.twin.script import run_script
+from host.twin.script import BadScriptLine, run_script
 from shared.protocol import messages as m
 
 NINE = 9
@@ -62,19 +62,28 @@ def elf():
     return build_sketch()
 
 
-def run(tmp_path, name, course, text, firmware):
+def run(tmp_path, name, course, text, firmware, seed=3):
+    """(exit code, the trace's rows cut to the nine brain columns, stdout,
+    stderr) of `alex twin --script` in process; a line that is no command
+    ends the run as the CLI does (exit 2, its message on stderr)."""
     script = tmp_path / ("%s.txt" % name)
     script.write_text(text)
     trace = tmp_path / ("%s-%s.csv" % (name, "firmware" if firmware else "python"))
-    args = argparse.Namespace(script=str(script), trace=str(trace), course=course, seed=3,
+    args = argparse.Namespace(script=str(script), trace=str(trace), course=course, seed=seed,
                               params=None, structure=None, hold=None, baud=115200,
                               firmware=firmware)
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = run_script(args)
+        try:
+            code = run_script(args)
+        except BadScriptLine as error:
+            code = 2
+            print("alex: error: %s" % error, file=err)
     rows = [line.split(",")[:NINE] for line in trace.read_text().splitlines()]
-    # the console's notes and errors, the trace's own file name aside
-    return code, rows, out.getvalue(), err.getvalue().replace(str(trace), "TRACE")
+    # the console's notes and errors, the trace's own file name aside, and the
+    # firmware's late-tick count (0 in the summary, or the run had failed)
+    err = err.getvalue().replace(str(trace), "TRACE").replace(", firmware late ticks 0\n", "\n")
+    return code, rows, out.getvalue(), err
 
 
 @pytest.mark.parametrize("name,course,text", SCRIPTS, ids=[s[0] for s in SCRIPTS])

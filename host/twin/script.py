@@ -106,6 +106,8 @@ def run_script(args, stdout=None):
             except AlexError:
                 if console._brain_failure() is None:
                     raise
+        if console._brain_failure() is not None:    # in closing the session
+            raise console._brain_failure()
         print("twin: %.2f s simulated on %s (seed %d)%s%s" % (
             twin.now_ms / 1000.0, twin.course.name, twin.seed,
             ", %d trace rows in %s" % (twin.trace_rows, args.trace) if trace else "",

@@ -1,0 +1,149 @@
+"""The co-simulation agrees on scripts nobody wrote (issue 17): hypothesis
+draws console scripts from the whole command language, with a course and a
+seed (tests/cosim_scripts.py), and each runs with `alex twin --script` on the
+Python brain and on the firmware ELF in simavr. The nine brain columns of the
+traces must agree row for row at tolerance 0, and the console must print the
+same; a late control tick of the firmware (host/twin/firmware_brain.py
+LateTickError) fails the case too.
+
+200 cases in CI (derandomized: the same 200 every run), 2,000 with --slow;
+ALEX_COSIM_EXAMPLES=N runs N, and ALEX_COSIM_SEED=S draws another
+sequence (seeded, not derandomized). A failure is shrunk, and the minimal
+case is printed with its course, seed, the first differing row and the
+commands that replay it (docs/twin.md, "The co-simulation")."""
+import os
+
+from hypothesis import HealthCheck, given, note, seed as hypothesis_seed, settings
+
+from cosim_scripts import BAD_LINES, cases
+from host.twin.firmware_brain import LateTickError
+from host.twin.twin import TRACE_COLUMNS
+from shared.protocol import messages as m
+from test_cosim import build_sketch
+from test_cosim_diff import NINE, run
+
+CI_EXAMPLES = 200
+SLOW_EXAMPLES = 2000
+
+
+def wanted_examples(config):
+    if os.environ.get("ALEX_COSIM_EXAMPLES"):
+        return int(os.environ["ALEX_COSIM_EXAMPLES"])
+    return SLOW_EXAMPLES if config.getoption("--slow") else CI_EXAMPLES
+
+
+def first_difference(python, firmware):
+    for i, (want, got) in enumerate(zip(python, firmware)):
+        if got != want:
+            return i
+    return None if len(python) == len(firmware) else min(len(python), len(firmware))
+
+
+def describe_row(rows, i):
+    if i >= len(rows):
+        return "(no row: the trace ends after %d rows)" % (len(rows) - 1)
+    return " ".join("%s=%s" % pair for pair in zip(TRACE_COLUMNS[:NINE], rows[i]))
+
+
+def moved(rows):
+    return any(int(r[1]) in m.MOTION_STATES and (r[4], r[5]) != ("0", "0") for r in rows[1:])
+
+
+def test_generated_scripts_trace_alike_on_the_python_brain_and_the_firmware(
+        tmp_path, request):
+    elf = build_sketch()
+    examples = wanted_examples(request.config)
+    tally = {"cases": 0, "moved": 0}
+
+    def check(case):
+        note(repr(case))
+        note("replay:\n" + case.replay())
+        tally["cases"] += 1
+        code_py, python, out_py, err_py = run(tmp_path, "case", case.course, case.text, None,
+                                              seed=case.seed)
+        try:
+            code_fw, firmware, out_fw, err_fw = run(tmp_path, "case", case.course, case.text,
+                                                    str(elf), seed=case.seed)
+        except LateTickError as error:
+            raise AssertionError("the firmware's %s\n%r" % (error, case)) from None
+        tally["moved"] += moved(python)
+        i = first_difference(python, firmware)
+        assert i is None, (
+            "the traces differ first at row %d of %d (python) / %d (firmware):\n"
+            "  python   %s\n  firmware %s\n%r" % (
+                i, len(python) - 1, len(firmware) - 1, describe_row(python, i),
+                describe_row(firmware, i), case))
+        assert (code_fw, out_fw, err_fw) == (code_py, out_py, err_py), (
+            "the traces agree, the consoles do not:\n--- python (exit %d)\n%s%s\n"
+            "--- firmware (exit %d)\n%s%s\n%r" % (code_py, out_py, err_py, code_fw, out_fw,
+                                                  err_fw, case))
+
+    explore = os.environ.get("ALEX_COSIM_SEED")
+    test = given(case=cases())(check)
+    test = settings(max_examples=examples, deadline=None, database=None,
+                    derandomize=explore is None, print_blob=False, report_multiple_bugs=False,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])(test)
+    if explore is not None:
+        test = hypothesis_seed(int(explore))(test)
+    test()
+    # the comparison is a real one: most cases drive the robot
+    assert tally["cases"] >= examples and tally["moved"] >= tally["cases"] // 2, tally
+
+
+# -- the generator itself (no simulation) --------------------------------------
+def draw_all(strategy, count):
+    drawn = []
+
+    @settings(max_examples=count, derandomize=True, database=None, deadline=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @given(value=strategy)
+    def collect(value):
+        drawn.append(value)
+    collect()
+    return drawn
+
+
+def test_the_generator_covers_the_command_language_and_the_scenarios():
+    """Over 150 derandomized cases: every command word, every course, and
+    the scenarios as their lines show them."""
+    from host.twin.courses import COURSE_NAMES
+    drawn = draw_all(cases(), 150)
+    lines = [line for case in drawn for line in case.lines]
+    words = {line.split()[0] for line in lines}
+    assert words >= {"f", "b", "l", "r", "goto", "drive", "stop", "clear", "gains", "params",
+                     "telemetry", "save", "wait", "sleep", "status"}, words
+    assert {case.course for case in drawn} == set(COURSE_NAMES)
+    motion = ("f", "b", "l", "r", "goto", "drive")
+    assert any(a.startswith(("l ", "r ", "goto")) and b.startswith("sleep") and c == "stop"
+               for a, b, c in zip(lines, lines[1:], lines[2:]))               # STOP mid-turn
+    assert any(a.startswith("gains set fuzzy") and b.split()[0] in motion
+               and c.startswith("sleep") and d.startswith("gains set fuzzy")
+               for a, b, c, d in zip(lines, lines[1:], lines[2:], lines[3:]))  # fuzzy mid-motion
+    assert any(b.startswith("wait") and c == "clear" and a.split()[0] in motion
+               and "disconnect_limit_ticks" in "".join(lines[max(0, i - 3):i + 1])
+               for i, (a, b, c) in enumerate(zip(lines, lines[1:], lines[2:])))
+    assert any(a == "stop" and b.startswith("params set") for a, b in zip(lines, lines[1:]))
+    assert any(a.startswith("telemetry on") and b.split()[0] in motion and
+               c.startswith("sleep") and d.startswith("telemetry")
+               for a, b, c, d in zip(lines, lines[1:], lines[2:], lines[3:]))
+    assert any(line.startswith("sleep 2") for line in lines)                  # long sleeps
+    assert any(line in BAD_LINES for line in lines)                           # a bad last line
+    assert len(drawn) >= 150
+
+
+def test_every_gain_and_parameter_is_drawn_at_its_edges_past_them_and_inside():
+    from cosim_scripts import GAIN_NAMES, PARAM_NAMES, field, gain_values, param_assignments
+    from shared.fixed import ONE_Q16
+    for name in GAIN_NAMES:
+        if name == "fuzzy":
+            continue
+        low, high = field("SET_GAINS", name + "_q16")
+        values = {round(float(text) * ONE_Q16) for text in draw_all(gain_values(name), 150)}
+        assert {low, high, low - 1, high + 1} <= values, name
+        assert any(low < v < high for v in values), name
+    for name in PARAM_NAMES:
+        low, high = field("SET_PARAMS", name)
+        lines = draw_all(param_assignments((name,)), 150)
+        values = {int(line.split("=")[1]) for line in lines}
+        assert {low, high, low - 1, high + 1} <= values, name
+        assert any(low < v < high for v in values), name
