@@ -297,7 +297,7 @@ class Case:
 def cases(draw, exclude=()):
     """exclude: SCENARIOS' names to leave out (a diagnosis; the test takes all)."""
     script = []
-    for block in draw(st.lists(blocks(exclude), min_size=1, max_size=MAX_BLOCKS)):
+    for block in draw(st.lists(blocks(exclude), min_size=2, max_size=MAX_BLOCKS)):
         script.extend(block)
     if draw(st.integers(0, 19)) == 0:
         script.append(draw(st.sampled_from(BAD_LINES)))

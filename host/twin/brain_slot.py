@@ -17,6 +17,14 @@ from shared.drive.robot import Robot
 UNO_TX_BUFFER_BYTES = 64
 DEFAULT_BAUD = 115200
 BITS_PER_BYTE = 10  # start + 8 data + stop
+# Bytes the host writes go on the wire between two steps, where the firmware's
+# lockstep stands (host/twin/firmware_brain.py: 4,000 cycles, a quarter of a
+# ms, before the next ms begins): the first step after a write has 1.25 ms of
+# the line's bytes, 14 at 115200 baud, as the firmware has received by the
+# end of that ms. So a 12- to 14-byte command (SET_TELEMETRY, MOVE, TURN,
+# GOTO_SETPOINT, HELLO, HEARTBEAT) runs at the same now_ms on both brains,
+# not one ms later on this one (issue 17: telemetry's time base moved by 1 ms).
+RX_LEAD_US = 250
 
 
 class PythonBrain:
@@ -47,6 +55,8 @@ class PythonBrain:
         self.tx_backlog.clear()
 
     def write(self, data):
+        if not self.rx_pending:         # an idle line: these bytes start it
+            self.rx_budget = self.millibytes_per_ms * RX_LEAD_US // 1000
         self.rx_pending += data
 
     def read(self):
@@ -64,8 +74,6 @@ class PythonBrain:
                 chunk = bytes(self.rx_pending[:count])
                 del self.rx_pending[:count]
                 self.tx_backlog += robot.receive(chunk, now_ms)
-        else:
-            self.rx_budget = 0
         room = max(0, UNO_TX_BUFFER_BYTES - len(self.tx_backlog))
         telemetry = robot.tick(now_ms, left_ticks, right_ticks, room)
         if telemetry:

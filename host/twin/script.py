@@ -32,13 +32,14 @@ class BadScriptLine(AlexError):
 
 
 class ScriptConsole(Console):
-    def __init__(self, session, lines, clock, stdout, brain=None):
+    def __init__(self, session, lines, clock, stdout, brain=None, port=None):
         super().__init__(session, echo=True, stdin=io.StringIO("".join(lines)),
                          stdout=stdout, clock=clock)
         self.prompt = ""
         self.line_number = 0
         self.bad_line = None
         self.brain = brain
+        self.port = port
 
     def _brain_failure(self):
         return getattr(self.brain, "failure", None)
@@ -52,6 +53,9 @@ class ScriptConsole(Console):
 
     def precmd(self, line):
         self.line_number += 1
+        # the host's side is up to date with the twin's time before each line
+        if self.port is not None:
+            self.port.settle()
         return super().precmd(line)
 
     def fail(self, text):
@@ -97,7 +101,8 @@ def run_script(args, stdout=None):
         session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                           retries=1, auto_reconnect=False, session_id=SCRIPT_SESSION_ID)
         session.open()
-        console = ScriptConsole(session, lines, SimClock(port), stdout, brain=twin.brain)
+        console = ScriptConsole(session, lines, SimClock(port), stdout, brain=twin.brain,
+                                port=port)
         try:
             console.cmdloop(intro="")
         finally:

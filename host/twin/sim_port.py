@@ -22,6 +22,7 @@ from shared.protocol import messages as m
 
 REPLY_WAIT_MS = 200
 GRID_PHASE_MS = 1   # the step after a control tick's
+SETTLE_WAIT_S = 2.0  # wall time for the reader thread to take what the twin sent
 
 
 class SimTimePort:
@@ -35,6 +36,7 @@ class SimTimePort:
         self._cond = threading.Condition()
         self._decoder = framing.FrameDecoder()
         self._lock = threading.Lock()   # one writer/advancer at a time
+        self._reader_idle = False       # the reader came back for more and found none
 
     # -- the host's side ------------------------------------------------------
     def write(self, data):
@@ -85,10 +87,24 @@ class SimTimePort:
     def read(self, size=1):
         with self._cond:
             if not self._buffer and self.is_open:
+                self._reader_idle = True    # all it took before is handled
+                self._cond.notify_all()
                 self._cond.wait(self.timeout)
             data = bytes(self._buffer[:size])
             del self._buffer[:size]
+            if data:
+                self._reader_idle = False
             return data
+
+    def settle(self, timeout_s=SETTLE_WAIT_S):
+        """Waits (wall time, at most timeout_s) until the reader thread has
+        taken and handled every byte the twin sent: simulated time does not
+        move meanwhile, so what the host shows next (the latest telemetry
+        sample) depends on the simulated time alone, not on how the threads
+        ran. True if it settled."""
+        with self._cond:
+            return self._cond.wait_for(
+                lambda: not self.is_open or (not self._buffer and self._reader_idle), timeout_s)
 
     def reset_input_buffer(self):
         with self._cond:
