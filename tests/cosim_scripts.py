@@ -28,7 +28,7 @@ from host.twin.courses import COURSE_NAMES
 from shared.fixed import ONE_Q16
 from shared.protocol import messages as m
 
-MAX_BLOCKS = 7
+MAX_BLOCKS = 10
 MAX_SLEEP_S = 2.5
 MAX_WAIT_S = 3.0
 
@@ -297,7 +297,7 @@ class Case:
 def cases(draw, exclude=()):
     """exclude: SCENARIOS' names to leave out (a diagnosis; the test takes all)."""
     script = []
-    for block in draw(st.lists(blocks(exclude), min_size=2, max_size=MAX_BLOCKS)):
+    for block in draw(st.lists(blocks(exclude), min_size=3, max_size=MAX_BLOCKS)):
         script.extend(block)
     if draw(st.integers(0, 19)) == 0:
         script.append(draw(st.sampled_from(BAD_LINES)))

@@ -12,6 +12,7 @@ sequence (seeded, not derandomized). A failure is shrunk, and the minimal
 case is printed with its course, seed, the first differing row and the
 commands that replay it (docs/twin.md, "The co-simulation")."""
 import os
+import re
 
 from hypothesis import HealthCheck, given, note, seed as hypothesis_seed, settings
 
@@ -45,6 +46,21 @@ def describe_row(rows, i):
     return " ".join("%s=%s" % pair for pair in zip(TRACE_COLUMNS[:NINE], rows[i]))
 
 
+# The line `telemetry` prints: the latest sample the host has received. Which
+# one that is depends on when its last byte left the UART, to well under a
+# ms: the Python brain's UART moves whole bytes per 1 ms step at 115200 baud,
+# the firmware's sends from its pass's cycle at 117,647 (U2X), so at one
+# simulated time one brain's host may have a sample the other's gets 85 us
+# later (docs/twin.md, "The co-simulation", what the generated test
+# compares). The samples themselves are the brains' (the trace agrees); the
+# line is compared as "a sample was shown".
+SAMPLE_LINE = re.compile(r"^seq \d+  t \d+ ms  state .*$", re.M)
+
+
+def console(text):
+    return SAMPLE_LINE.sub("seq ...  (the latest telemetry sample)", text)
+
+
 def moved(rows):
     return any(int(r[1]) in m.MOTION_STATES and (r[4], r[5]) != ("0", "0") for r in rows[1:])
 
@@ -73,7 +89,7 @@ def test_generated_scripts_trace_alike_on_the_python_brain_and_the_firmware(
             "  python   %s\n  firmware %s\n%r" % (
                 i, len(python) - 1, len(firmware) - 1, describe_row(python, i),
                 describe_row(firmware, i), case))
-        assert (code_fw, out_fw, err_fw) == (code_py, out_py, err_py), (
+        assert (code_fw, console(out_fw), err_fw) == (code_py, console(out_py), err_py), (
             "the traces agree, the consoles do not:\n--- python (exit %d)\n%s%s\n"
             "--- firmware (exit %d)\n%s%s\n%r" % (code_py, out_py, err_py, code_fw, out_fw,
                                                   err_fw, case))

@@ -25,6 +25,12 @@ from host.twin.build import make_twin
 from host.twin.sim_port import SimClock, SimTimePort
 
 SCRIPT_SESSION_ID = 1  # fixed, so the run does not depend on a random draw
+# A command's slot on the host's timeline: it goes out 1 ms after a control
+# tick and the next one no earlier than this after it (and once its reply is
+# in). Two control periods: a reply that waits behind telemetry in the
+# firmware's transmit ring takes up to ~11 ms, where the Python brain's took
+# 6 (issue 17); with one period the two hosts' timelines then parted by 10 ms.
+COMMAND_SLOT_MS = 2 * CONTROL_PERIOD_MS
 
 
 class BadScriptLine(AlexError):
@@ -97,7 +103,7 @@ def run_script(args, stdout=None):
         twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
                          baud=args.baud, trace=trace, eeprom=getattr(args, "eeprom", None),
                          firmware=firmware, late=late_mode(args))
-        port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS)
+        port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS, slot_ms=COMMAND_SLOT_MS)
         session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                           retries=1, auto_reconnect=False, session_id=SCRIPT_SESSION_ID)
         session.open()

@@ -26,10 +26,15 @@ SETTLE_WAIT_S = 2.0  # wall time for the reader thread to take what the twin sen
 
 
 class SimTimePort:
-    def __init__(self, twin, reply_wait_ms=REPLY_WAIT_MS, grid_ms=None):
+    def __init__(self, twin, reply_wait_ms=REPLY_WAIT_MS, grid_ms=None, slot_ms=None):
+        """slot_ms (with grid_ms): write() returns no earlier than slot_ms
+        after the command went out, on a grid point: a reply that takes
+        longer than one grid period on one brain (behind telemetry in its
+        transmit buffer) then moves neither brain's host timeline."""
         self.twin = twin
         self.reply_wait_ms = reply_wait_ms
         self.grid_ms = grid_ms
+        self.slot_ms = slot_ms
         self.timeout = 0.02
         self.is_open = True
         self._buffer = bytearray()
@@ -43,6 +48,7 @@ class SimTimePort:
         with self._lock:
             if self.grid_ms:
                 self._to_grid()
+            sent_ms = self.twin.now_ms
             self.twin.write(bytes(data))
             waited = 0
             while waited < self.reply_wait_ms:
@@ -52,6 +58,9 @@ class SimTimePort:
                     break
             if self.grid_ms:
                 self._to_grid()
+                if self.slot_ms and self.twin.now_ms - sent_ms < self.slot_ms:
+                    self.twin.run_ms(sent_ms + self.slot_ms - self.twin.now_ms)
+                    self._collect()
         return len(data)
 
     def _to_grid(self):
