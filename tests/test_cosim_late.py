@@ -137,3 +137,25 @@ def test_a_control_tick_that_does_not_run_in_its_ms_is_late():
 def test_late_must_be_raise_or_count(elf):
     with pytest.raises(ValueError):
         FirmwareBrain(elf, late="ignore")
+
+
+def test_the_pty_twin_says_the_late_tick_count_when_it_stops(elf):
+    import os
+    import signal
+    import subprocess
+    import sys
+    from conftest import REPO_ROOT
+    from test_peer import readline_within
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    twin = subprocess.Popen([sys.executable, "-m", "host", "twin", "--firmware", str(elf),
+                             "--pty"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, cwd=str(REPO_ROOT), env=env)
+    try:
+        assert readline_within(twin.stdout, 30).startswith("/dev/")
+    finally:
+        twin.send_signal(signal.SIGTERM)
+        code = twin.wait(timeout=20)
+    stderr = twin.stderr.read()
+    assert code == 0, stderr
+    assert "twin: stopped after " in stderr and "firmware late ticks 0" in stderr, stderr
