@@ -73,6 +73,7 @@ def _um_to_mm(um):
 
 
 LATE_MODES = ("raise", "count")
+SIMAVR_CPU_SLEEPING = 3         # sim_avr.h: cpu_Limbo, cpu_Stopped, cpu_Running, cpu_Sleeping
 
 
 class LateTickError(FirmwareBrainError):
@@ -294,9 +295,21 @@ class FirmwareBrain:
         self._control_due_ms = None                  # reported once; the next tick re-arms it
         host = "" if self._write_ms is None else \
             "; the host's last bytes went in at ms %d" % self._write_ms
-        self._late(now_ms, "no control tick ran by the end of its ms's window: the loop was "
-                           "behind, inside a longer pass (a command, or the EEPROM, taking "
-                           "over a millisecond in robot.receive()%s)" % host)
+        if self._asleep():
+            why = ("the loop was asleep: it slept through the ms's clock interrupt, which had "
+                   "come before it went to sleep (the loop's sleep race)")
+        else:
+            why = ("the loop was behind, inside a longer pass (a command, or the EEPROM, "
+                   "taking over a millisecond in robot.receive())")
+        self._late(now_ms, "no control tick ran by the end of its ms's window: %s%s"
+                           % (why, host))
+
+    def _asleep(self):
+        """Whether the AVR sleeps now (simavr's cpu_Sleeping)."""
+        try:
+            return self.sim._lib.uno_sim_state(self.sim._handle()) == SIMAVR_CPU_SLEEPING
+        except AttributeError:          # a harness without the call: say nothing of it
+            return False
 
     def _late(self, time_ms, cause):
         self.late_ticks += 1
