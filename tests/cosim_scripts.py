@@ -208,10 +208,10 @@ def mid_motion_gains():
 
 
 def fuzzy_toggle_mid_motion():
-    return st.tuples(st.sampled_from(["gains set fuzzy=on", "gains set fuzzy=off"]),
-                     motions(), short_sleeps(),
-                     st.sampled_from(["gains set fuzzy=off", "gains set fuzzy=on"]),
-                     waits()).map(list)
+    """The fuzzy switch set, a motion, then the switch flipped while it runs."""
+    return st.tuples(st.booleans(), motions(), short_sleeps(), waits()).map(
+        lambda t: ["gains set fuzzy=%s" % ("on" if t[0] else "off"), t[1], t[2],
+                   "gains set fuzzy=%s" % ("off" if t[0] else "on"), t[3]])
 
 
 def stop_mid_turn():

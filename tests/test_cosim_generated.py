@@ -16,7 +16,7 @@ import re
 
 from hypothesis import HealthCheck, given, note, seed as hypothesis_seed, settings
 
-from cosim_scripts import BAD_LINES, cases
+from cosim_scripts import BAD_LINES, SCENARIOS, cases
 from host.twin.firmware_brain import LateTickError
 from host.twin.twin import TRACE_COLUMNS
 from shared.protocol import messages as m
@@ -119,9 +119,9 @@ def draw_all(strategy, count):
     return drawn
 
 
-def test_the_generator_covers_the_command_language_and_the_scenarios():
-    """Over 150 derandomized cases: every command word, every course, and
-    the scenarios as their lines show them."""
+def test_the_generator_covers_the_command_language():
+    """Over 150 derandomized cases: every command word, every course, long
+    sleeps, a bad last line (the scenarios' shapes: the test below)."""
     from host.twin.courses import COURSE_NAMES
     drawn = draw_all(cases(), 150)
     lines = [line for case in drawn for line in case.lines]
@@ -129,22 +129,30 @@ def test_the_generator_covers_the_command_language_and_the_scenarios():
     assert words >= {"f", "b", "l", "r", "goto", "drive", "stop", "clear", "gains", "params",
                      "telemetry", "save", "wait", "sleep", "status"}, words
     assert {case.course for case in drawn} == set(COURSE_NAMES)
-    motion = ("f", "b", "l", "r", "goto", "drive")
-    assert any(a.startswith(("l ", "r ", "goto")) and b.startswith("sleep") and c == "stop"
-               for a, b, c in zip(lines, lines[1:], lines[2:]))               # STOP mid-turn
-    assert any(a.startswith("gains set fuzzy") and b.split()[0] in motion
-               and c.startswith("sleep") and d.startswith("gains set fuzzy")
-               for a, b, c, d in zip(lines, lines[1:], lines[2:], lines[3:]))  # fuzzy mid-motion
-    assert any(b.startswith("wait") and c == "clear" and a.split()[0] in motion
-               and "disconnect_limit_ticks" in "".join(lines[max(0, i - 3):i + 1])
-               for i, (a, b, c) in enumerate(zip(lines, lines[1:], lines[2:])))
-    assert any(a == "stop" and b.startswith("params set") for a, b in zip(lines, lines[1:]))
-    assert any(a.startswith("telemetry on") and b.split()[0] in motion and
-               c.startswith("sleep") and d.startswith("telemetry")
-               for a, b, c, d in zip(lines, lines[1:], lines[2:], lines[3:]))
     assert any(line.startswith("sleep 2") for line in lines)                  # long sleeps
-    assert any(line in BAD_LINES for line in lines)                           # a bad last line
-    assert len(drawn) >= 150
+    assert any(case.lines[-1] in BAD_LINES for case in drawn)                 # a bad last line
+    assert len(drawn) >= 150 and all(3 <= len(case.lines) for case in drawn)
+
+
+def test_each_scenario_is_drawn_as_the_issue_describes_it():
+    assert len(SCENARIOS) == 7           # each one of cases()'s blocks (cosim_scripts.blocks)
+    motion = ("f", "b", "l", "r", "goto", "drive")
+    for lines in draw_all(SCENARIOS["stop mid-turn"](), 30):
+        assert lines[0].split()[0] in ("l", "r", "goto") and lines[1].startswith("sleep")
+        assert lines[2] == "stop"
+    for lines in draw_all(SCENARIOS["fuzzy toggle mid-motion"](), 30):
+        assert lines[0].startswith("gains set fuzzy=") and lines[1].split()[0] in motion
+        assert lines[3].startswith("gains set fuzzy=") and lines[3] != lines[0]
+    for lines in draw_all(SCENARIOS["clear after a disconnect"](), 30):
+        assert lines[0] == "stop" and "clear" in lines
+        before = lines[:lines.index("clear")]
+        assert any("disconnect_limit_ticks=" in line or "kp_f=0 ki_f=0 kd_f=0" in line
+                   for line in before) and before[-1].startswith("wait")
+    for lines in draw_all(SCENARIOS["params at rest"](), 30):
+        assert lines[0] == "stop" and lines[1].startswith("params set ")
+    for lines in draw_all(SCENARIOS["telemetry rate changes"](), 30):
+        assert lines[0].startswith("telemetry") and lines[3].startswith("telemetry")
+        assert lines[-1] == "telemetry"
 
 
 def test_every_gain_and_parameter_is_drawn_at_its_edges_past_them_and_inside():
