@@ -6,7 +6,7 @@ traces must agree row for row at tolerance 0, and the console must print the
 same; a late control tick of the firmware (host/twin/firmware_brain.py
 LateTickError) fails the case too.
 
-200 cases in CI (derandomized: the same 200 every run), 2,000 with --slow;
+200 cases in CI (derandomized: no random seed, a rerun draws the same), 2,000 with --slow;
 ALEX_COSIM_EXAMPLES=N runs N, and ALEX_COSIM_SEED=S draws another
 sequence (seeded, not derandomized). A failure is shrunk, and the minimal
 case is printed with its course, seed, the first differing row and the
