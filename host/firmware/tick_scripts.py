@@ -121,7 +121,7 @@ def run_script(elf, seed, script_ms=SCRIPT_MS):
     the late ticks, and what came back."""
     from host.twin.firmware_brain import FirmwareBrain
     plan, plant = random_script(seed, script_ms)
-    brain = FirmwareBrain(elf)
+    brain = FirmwareBrain(elf, late="count")   # a late tick is what this measures
     edges = []
     read_edges = brain.sim.marker_edges
 

@@ -7,7 +7,10 @@ and through `wait` and `sleep`, so the run is as fast as the CPU allows and
 the same script, course and seed give the same trace, byte for byte.
 A line that is not a command stops the run: its line number, exit 2.
 A refused command (a NACK) is reported with its line number and the run
-goes on; the exit code is then 1.
+goes on; the exit code is then 1. With --firmware, a late control tick
+(host/twin/firmware_brain.py LateTickError) ends the run with its twin time
+and cause (exit 2); with --late-ticks count it is counted instead, the count
+is in the summary line and the exit code is 1.
 """
 import io
 import sys
@@ -17,10 +20,17 @@ from shared.errors import AlexError
 
 from host.console import Console
 from host.link.session import Session
+from host.twin.brain_slot import late_summary
 from host.twin.build import make_twin
 from host.twin.sim_port import SimClock, SimTimePort
 
 SCRIPT_SESSION_ID = 1  # fixed, so the run does not depend on a random draw
+# A command's slot on the host's timeline: it goes out 1 ms after a control
+# tick and the next one no earlier than this after it (and once its reply is
+# in). Two control periods: a reply that waits behind telemetry in the
+# firmware's transmit ring takes up to ~11 ms, where the Python brain's took
+# 6 (issue 17); with one period the two hosts' timelines then parted by 10 ms.
+COMMAND_SLOT_MS = 2 * CONTROL_PERIOD_MS
 
 
 class BadScriptLine(AlexError):
@@ -28,18 +38,35 @@ class BadScriptLine(AlexError):
 
 
 class ScriptConsole(Console):
-    def __init__(self, session, lines, clock, stdout):
+    def __init__(self, session, lines, clock, stdout, brain=None, port=None):
         super().__init__(session, echo=True, stdin=io.StringIO("".join(lines)),
                          stdout=stdout, clock=clock)
         self.prompt = ""
         self.line_number = 0
         self.bad_line = None
+        self.brain = brain
+        self.port = port
+
+    def _brain_failure(self):
+        return getattr(self.brain, "failure", None)
+
+    def onecmd(self, line):
+        stop = super().onecmd(line)
+        failure = self._brain_failure()
+        if failure is not None:     # the co-simulation broke: the run is over, by name
+            raise failure
+        return stop
 
     def precmd(self, line):
         self.line_number += 1
+        # the host's side is up to date with the twin's time before each line
+        if self.port is not None:
+            self.port.settle()
         return super().precmd(line)
 
     def fail(self, text):
+        if self._brain_failure() is not None:
+            return                  # onecmd raises it, alone
         super().fail("line %d: %s" % (self.line_number, text))
 
     def usage_error(self, message):
@@ -72,25 +99,39 @@ def run_script(args, stdout=None):
             raise AlexError("cannot write the trace %s: %s" % (
                 args.trace, error.strerror or error)) from None
     try:
+        firmware = getattr(args, "firmware", None)
         twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
                          baud=args.baud, trace=trace, eeprom=getattr(args, "eeprom", None),
-                         firmware=getattr(args, "firmware", None))
-        port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS)
+                         firmware=firmware, late=late_mode(args))
+        port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS, slot_ms=COMMAND_SLOT_MS)
         session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                           retries=1, auto_reconnect=False, session_id=SCRIPT_SESSION_ID)
         session.open()
-        console = ScriptConsole(session, lines, SimClock(port, session), stdout)
+        console = ScriptConsole(session, lines, SimClock(port, session), stdout,
+                                brain=twin.brain, port=port)
         try:
             console.cmdloop(intro="")
         finally:
-            session.close()
-        print("twin: %.2f s simulated on %s (seed %d)%s" % (
+            try:
+                session.close()
+            except AlexError:
+                if console._brain_failure() is None:
+                    raise
+        if console._brain_failure() is not None:    # in closing the session
+            raise console._brain_failure()
+        print("twin: %.2f s simulated on %s (seed %d)%s%s" % (
             twin.now_ms / 1000.0, twin.course.name, twin.seed,
-            ", %d trace rows in %s" % (twin.trace_rows, args.trace) if trace else ""),
-            file=sys.stderr)
+            ", %d trace rows in %s" % (twin.trace_rows, args.trace) if trace else "",
+            late_summary(twin.brain)), file=sys.stderr)
     finally:
         if trace is not None:
             trace.close()
     if console.bad_line:
         raise BadScriptLine(console.bad_line)
-    return 1 if console.failures else 0
+    return 1 if console.failures or getattr(twin.brain, "late_ticks", 0) else 0
+
+
+def late_mode(args):
+    """--late-ticks fail|count as FirmwareBrain's late= ("raise"|"count")."""
+    return "count" if getattr(args, "late_ticks", None) == "count" else "raise"
+

@@ -22,25 +22,33 @@ from shared.protocol import messages as m
 
 REPLY_WAIT_MS = 200
 GRID_PHASE_MS = 1   # the step after a control tick's
+SETTLE_WAIT_S = 2.0  # wall time for the reader thread to take what the twin sent
 
 
 class SimTimePort:
-    def __init__(self, twin, reply_wait_ms=REPLY_WAIT_MS, grid_ms=None):
+    def __init__(self, twin, reply_wait_ms=REPLY_WAIT_MS, grid_ms=None, slot_ms=None):
+        """slot_ms (with grid_ms): write() returns no earlier than slot_ms
+        after the command went out, on a grid point: a reply that takes
+        longer than one grid period on one brain (behind telemetry in its
+        transmit buffer) then moves neither brain's host timeline."""
         self.twin = twin
         self.reply_wait_ms = reply_wait_ms
         self.grid_ms = grid_ms
+        self.slot_ms = slot_ms
         self.timeout = 0.02
         self.is_open = True
         self._buffer = bytearray()
         self._cond = threading.Condition()
         self._decoder = framing.FrameDecoder()
         self._lock = threading.Lock()   # one writer/advancer at a time
+        self._reader_idle = False       # the reader came back for more and found none
 
     # -- the host's side ------------------------------------------------------
     def write(self, data):
         with self._lock:
             if self.grid_ms:
                 self._to_grid()
+            sent_ms = self.twin.now_ms
             self.twin.write(bytes(data))
             waited = 0
             while waited < self.reply_wait_ms:
@@ -50,6 +58,9 @@ class SimTimePort:
                     break
             if self.grid_ms:
                 self._to_grid()
+                if self.slot_ms and self.twin.now_ms - sent_ms < self.slot_ms:
+                    self.twin.run_ms(sent_ms + self.slot_ms - self.twin.now_ms)
+                    self._collect()
         return len(data)
 
     def _to_grid(self):
@@ -85,10 +96,24 @@ class SimTimePort:
     def read(self, size=1):
         with self._cond:
             if not self._buffer and self.is_open:
+                self._reader_idle = True    # all it took before is handled
+                self._cond.notify_all()
                 self._cond.wait(self.timeout)
             data = bytes(self._buffer[:size])
             del self._buffer[:size]
+            if data:
+                self._reader_idle = False
             return data
+
+    def settle(self, timeout_s=SETTLE_WAIT_S):
+        """Waits (wall time, at most timeout_s) until the reader thread has
+        taken and handled every byte the twin sent: simulated time does not
+        move meanwhile, so what the host shows next (the latest telemetry
+        sample) depends on the simulated time alone, not on how the threads
+        ran. True if it settled."""
+        with self._cond:
+            return self._cond.wait_for(
+                lambda: not self.is_open or (not self._buffer and self._reader_idle), timeout_s)
 
     def reset_input_buffer(self):
         with self._cond:
