@@ -22,6 +22,7 @@ from shared.errors import AlexError
 from test_cosim import build_sketch
 
 MOVE_SCRIPT = "f 300\nwait\nstatus\n"
+SHORT_WINDOW = 1800     # cycles: longer than an idle control tick, shorter than a moving one
 
 
 @pytest.fixture(scope="module")
@@ -54,20 +55,21 @@ def test_late_tick_error_is_a_named_alex_error():
 
 def test_a_window_shorter_than_the_control_tick_fails_the_run_naming_time_and_cause(
         elf, tmp_path, monkeypatch):
-    # a moving control tick takes ~5,000 cycles with PID, an idle one ~500
-    monkeypatch.setattr(firmware_brain, "TICK_WINDOW_CYCLES", 3000)
+    # a moving control tick takes ~2,700 cycles with PID to its motors' write,
+    # an idle one ~550
+    monkeypatch.setattr(firmware_brain, "TICK_WINDOW_CYCLES", SHORT_WINDOW)
     with pytest.raises(LateTickError) as caught:
         run_quiet(script_args(tmp_path, MOVE_SCRIPT, elf))
     error = caught.value
     assert error.time_ms > 0 and error.time_ms % 10 == 0      # a control tick's ms
     assert "the control tick ran" in error.cause
     took = int(error.cause.split("the control tick ran ")[1].split()[0])
-    assert took > 3000 - firmware_brain.MOTOR_WRITE_CYCLES
+    assert took > SHORT_WINDOW - firmware_brain.MOTOR_WRITE_CYCLES
     assert "late control tick at twin time %d ms" % error.time_ms in str(error)
 
 
 def test_counting_instead_goes_on_and_the_summary_says_how_many(elf, tmp_path, monkeypatch):
-    monkeypatch.setattr(firmware_brain, "TICK_WINDOW_CYCLES", 3000)
+    monkeypatch.setattr(firmware_brain, "TICK_WINDOW_CYCLES", SHORT_WINDOW)
     code, out, err = run_quiet(script_args(tmp_path, MOVE_SCRIPT, elf, late_ticks="count"))
     assert "state IDLE" in out                                # the script ran to its end
     count = int(err.split("firmware late ticks ")[1].split()[0])

@@ -261,7 +261,13 @@ def test_a_seed_replays_its_script(sketch_elf, sweep):
     assert again["pass"]["max"] == sweep["pass"]["max"]
 
 
-@pytest.mark.xfail(strict=True, reason="measured up to 8,440 cycles (seeds 0-199) in motion ticks with "
-                   "fuzzy-PID on both wheels (docs/benchmarks.md)")
 def test_the_worst_control_tick_within_5_percent_of_the_period(sweep):
-    assert sweep["pass"]["max"] <= 160_000 * 5 // 100, sweep
+    """Counted from the clock's interrupt (a pass that starts late, behind a
+    command or an earlier pass, counts its delay) to the motors' write."""
+    budget = 160_000 * 5 // 100
+    assert sweep["max"] <= budget, sweep
+    assert sweep["pass"]["max"] <= budget, sweep
+    # so every control period is 10 ms within the budget, and no tick was late
+    # for the co-simulation's lockstep
+    assert 160_000 - budget <= sweep["period"]["min"] <= sweep["period"]["max"] <= 160_000 + budget
+    assert sweep["late_ticks"] == 0, sweep

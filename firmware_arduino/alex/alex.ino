@@ -1,14 +1,16 @@
 // ALEX's Arduino Uno firmware: the hardware layer (src/hal/) around the robot
 // (src/robot.h, the C++ port of shared/drive/robot.py and its drive brain).
 //
-// Each loop pass: feed the watchdog, hand the received bytes to the robot,
-// run its control() with the encoder counts (the brain runs when its 10 ms
-// period is due), put its PWMs on the motors, then its telemetry() (a frame
-// when one is due); in a pass that runs the brain the received bytes wait
-// until after the motors' write, then sleep until the next interrupt (at most 1 ms: the
-// clock's) unless one came during the pass. The TICK marker spans the pass
-// to the motors' write (hal/markers.h): the control tick, which telemetry's
-// framing stays out of. No delay(), String, float or printf.
+// Each loop pass: feed the watchdog, run the robot's control() with the
+// encoder counts (the brain runs when its 10 ms period is due, and the link
+// watchdog), put its PWMs on the motors, then what the brain deferred to
+// after them (the pose, a GOTO's next leg), the received bytes (unless the
+// next control tick is near: they wait for its pass), and the robot's
+// telemetry() (a frame when one is due); then sleep until the next interrupt
+// (at most 1 ms: the clock's) unless one came during the pass. The TICK
+// marker spans the pass to the motors' write (hal/markers.h): the control
+// tick, which commands and telemetry's framing stay out of. No delay(),
+// String, float or printf.
 //
 // What runs at reset, in order: hal/reset.cpp (.init3: motor inputs low,
 // drivers asleep, watchdog off), the C++ constructors (the robot), main().
@@ -46,25 +48,30 @@ void setup() {
 
 // The received bytes to the robot. A full ring is at most two runs of bytes
 // (before and after its wrap); what arrives meanwhile waits for the next pass.
+// A command's PWMs (STOP's 0, an open loop's) go on the motors at once, as
+// the Python brain's plant sees them at the end of its millisecond, not at
+// the next pass.
 static void receive(uint32_t now_ms) {
+    bool received_any = false;
     for (uint8_t run = 0; run < 2; ++run) {
         const uint8_t *received;
         const uint8_t n = uart_peek(received);
         if (!n) break;
         robot.receive(received, n, now_ms, uart_sink);
         uart_consume(n);
+        received_any = true;
     }
+    if (received_any) motors_write(robot.left_pwm(), robot.right_pwm());
 }
 
-void loop() {
-    marker_tick_begin();
-    watchdog_feed();
-    const uint32_t now_ms = clock_ms();
-    // In a pass that runs the brain, commands wait until after the motors'
-    // write: none makes the control tick late (a pass wakes on each byte, so
-    // only bytes that came in the last cycles before it are there then).
-    const bool control_due = robot.control_due(now_ms);
-    if (!control_due) receive(now_ms);
+// The millisecond of the last control(): the robot's brain (when its period
+// is due) and its link watchdog run once in every millisecond.
+static uint32_t controlled_ms;
+
+// The pass's part up to the motors' write, and what the brain defers to
+// just after it: the control tick, when one is due.
+static void control(uint32_t now_ms) {
+    controlled_ms = now_ms;
     int32_t left_ticks;
     int32_t right_ticks;
     encoders_read(left_ticks, right_ticks);
@@ -72,10 +79,34 @@ void loop() {
     motors_write(robot.left_pwm(), robot.right_pwm());
     marker_tick_end(robot.ticked());
     robot.after_control();
-    if (control_due) receive(now_ms);
+}
+
+// A reply waiting for room in a full TX ring (87 us a byte: a GAINS reply
+// behind telemetry waits up to ~4.7 ms) runs the millisecond's control() in
+// the wait, so that no control tick waits behind it. The reply is whole by
+// then (frame.h builds a frame before writing it), and the command it answers
+// has taken effect, as in the Python brain, whose replies never wait.
+void alex_hal::uart_while_waiting() {
+    const uint32_t now_ms = clock_ms();
+    if (now_ms == controlled_ms) return;
+    marker_tick_begin();
+    control(now_ms);
+}
+
+void loop() {
+    marker_tick_begin();
+    watchdog_feed();
+    const uint32_t now_ms = clock_ms();
+    control(now_ms);
+    // Commands after the motors' write, and not while the next control tick
+    // is near (robot.h commands_open): none makes a control tick late.
+    const bool commands = robot.commands_open(now_ms);
+    if (commands) receive(now_ms);
     robot.telemetry(now_ms, uart_tx_room(), uart_sink);
-    // Sleep only if no millisecond and no byte came during the pass.
-    idle_until_interrupt([now_ms]() { return clock_ms_interrupts_off() != now_ms || uart_rx_pending(); });
+    // Sleep only if no millisecond and no byte to handle came during the pass.
+    idle_until_interrupt([now_ms, commands]() {
+        return clock_ms_interrupts_off() != now_ms || (commands && uart_rx_pending());
+    });
 }
 
 int main() {

@@ -35,12 +35,6 @@
 
 using namespace alex_uno;
 
-static Wide wide_of_u64(unsigned long long value) {
-    Wide w;
-    for (int i = 0; i < 8; ++i, value >>= 8) w.b[i] = (uint8_t)value;
-    return w;
-}
-
 static void read_longs(const char *text, long *out, int n) {
     char *end = 0;
     for (int i = 0; i < n; ++i) {
@@ -100,7 +94,7 @@ int main() {
         if (!strcmp(op, "RF") || !strcmp(op, "RA")) {
             unsigned long long numerator = 0, denominator = 0;
             sscanf(line + 2, "%llu %llu", &numerator, &denominator);
-            const Wide n = wide_of_u64(numerator), d = wide_of_u64(denominator);
+            const Wide n = numerator, d = denominator;
             Factor f;
             if (op[1] == 'A')
                 printf("RA %" PRId32 "\n", acceleration_q10(n, d));

@@ -536,20 +536,21 @@ def cycles_command(args):
         from host.firmware import tick_scripts
         sweep = tick_scripts.sweep(sketch, seeds)
         report["scripts"] = sweep
-        report["names"]["control_tick"] = {"n": sweep["n"], "min": sweep["pass"]["min"],
-                                           "median": sweep["pass"]["median"],
-                                           "max": sweep["pass"]["max"]}
+        # the budget's figure: from the clock's interrupt, the stricter one
+        report["names"]["control_tick"] = {"n": sweep["n"], "min": sweep["min"],
+                                           "median": sweep["median"], "max": sweep["max"]}
     print_table(report)
     if "scripts" in report:
         w = report["scripts"]
         print("control ticks of %d seeded scripts (seeds %d-%d, %d ms each): from the pass's "
               "start to motors_write's end, max %d (seed %d); from the clock's interrupt "
               "(a pass late behind a long command counts its delay), min %d, median %g, max %d "
-              "(seed %d at %d ms, %d cycles late); control periods %d-%d cycles; replay: "
-              "alex firmware cycles --seed N"
+              "(seed %d at %d ms, %d cycles late); control periods %d-%d cycles; late ticks "
+              "for the co-simulation's lockstep %d; replay: alex firmware cycles --seed N"
               % (w["scripts"], w["seeds"][0], w["seeds"][1], w["script_ms"], w["pass"]["max"],
                  w["pass"]["worst_seed"], w["min"], w["median"], w["max"], w["worst_seed"],
-                 w["worst_ms"], w["worst_late_cycles"], w["period"]["min"], w["period"]["max"]))
+                 w["worst_ms"], w["worst_late_cycles"], w["period"]["min"], w["period"]["max"],
+                 w["late_ticks"]))
     if json_path:
         try:
             Path(json_path).write_text(json.dumps(as_json(report), indent=2) + "\n")

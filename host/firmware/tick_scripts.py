@@ -5,7 +5,8 @@ A script is what a host might send over a few seconds: HELLO, then a random
 mix of MOVE, TURN, GOTO_SETPOINT, DRIVE_OPEN_LOOP, STOP, CLEAR, SET_GAINS
 (random gains, the fuzzy layer toggled, often mid-motion), SET_PARAMS,
 HEARTBEAT, GET_STATUS and SET_TELEMETRY at a random rate (1-500 Hz or off)
-and a random millisecond (its phase against the control ticks). Each script
+and a random millisecond (its phase against the control ticks), and the
+host's HEARTBEAT every HEARTBEAT_PERIOD_MS at a random phase. Each script
 is drawn from its seed alone (random.Random(seed)), so the worst one is
 replayed by its seed: `alex firmware cycles --seed N`.
 
@@ -102,9 +103,17 @@ def random_script(seed, script_ms=SCRIPT_MS):
         else:
             values = []
         plan.append((t, name, values))
-    plan.sort(key=lambda p: p[0])
     plant = {"tps_per_pwm": [rng.uniform(1.0, 2.5), rng.uniform(1.0, 2.5)],
              "deadband_pwm": rng.randint(0, 40)}
+    # The host's HEARTBEAT (its period, at a random phase), as a present host
+    # sends it: without it the link watchdog would stop every motion 250 ms
+    # after the last command.
+    from shared.protocol.messages import HEARTBEAT_PERIOD_MS
+    beat = plan[0][0] + rng.randint(1, HEARTBEAT_PERIOD_MS)
+    while beat < script_ms - SETTLE_MS:
+        plan.append((beat, "HEARTBEAT", [plan[0][2][0], 0]))
+        beat += HEARTBEAT_PERIOD_MS
+    plan.sort(key=lambda p: p[0])
     return plan, plant
 
 
@@ -148,9 +157,12 @@ def run_script(elf, seed, script_ms=SCRIPT_MS):
             sent += brain.read()
         resets = brain.resets
         start = brain._t0
+        late_ticks = brain.late_ticks
     finally:
         brain.close()
-    return _analyse(edges, brain.tick_marker, brain.control_marker, start, seed, resets, sent)
+    result = _analyse(edges, brain.tick_marker, brain.control_marker, start, seed, resets, sent)
+    result["late_ticks"] = late_ticks
+    return result
 
 
 def _late(rise, phase):
@@ -214,6 +226,7 @@ def _run_one(job):
             "max_pulse_cycles": r["max_pulse_cycles"], "periods": (min(r["periods"]),
                                                                    max(r["periods"])),
             "resets": r["resets"], "telemetry_frames": r["telemetry_frames"],
+            "late_ticks": r["late_ticks"],
             "longest_pass_cycles": r["longest_pass_cycles"], "cycles": c,
             "pulses": r["pulse_cycles"]}
 
@@ -245,5 +258,6 @@ def sweep(elf, seeds, script_ms=SCRIPT_MS, processes=None):
                      "worst_seed": worst_pulse["seed"]},
             "period": {"min": min(periods), "max": max(periods)},
             "resets": sum(r["resets"] for r in results),
+            "late_ticks": sum(r["late_ticks"] for r in results),
             "telemetry_frames": sum(r["telemetry_frames"] for r in results),
             "longest_pass_cycles": max(r["longest_pass_cycles"] for r in results)}

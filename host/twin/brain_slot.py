@@ -34,6 +34,7 @@ class PythonBrain:
         self.robot = robot or Robot(build_id=build_id)
         self.millibytes_per_ms = baud * 1000 // BITS_PER_BYTE // 1000  # 11520 at 115200
         self.rx_pending = bytearray()   # host -> robot, not yet through the UART
+        self.rx_ring = bytearray()      # through it, waiting for robot.commands_open()
         self.tx_backlog = bytearray()   # robot -> host, in the Uno's transmit buffer
         self.tx_out = bytearray()       # on the wire, for the host to read
         self.rx_budget = 0
@@ -52,6 +53,7 @@ class PythonBrain:
         """The board resets: all state lost, the UART buffers empty."""
         self.robot.power_on(now_ms)
         self.rx_pending.clear()
+        self.rx_ring.clear()
         self.tx_backlog.clear()
 
     def write(self, data):
@@ -65,20 +67,29 @@ class PythonBrain:
         return data
 
     def step(self, now_ms, left_ticks, right_ticks):
+        """One millisecond of the sketch's loop (firmware_arduino/alex/alex.ino):
+        control() and the motors, then the received bytes if the robot takes
+        commands now (they wait in the UART's ring while the next control
+        tick is near), then telemetry."""
         robot = self.robot
+        robot.control(now_ms, left_ticks, right_ticks)
+        robot.after_control()
+        self.control_ticked = robot.ticked
         if self.rx_pending:
             self.rx_budget += self.millibytes_per_ms
             count = min(len(self.rx_pending), self.rx_budget // 1000)
             if count:
                 self.rx_budget -= count * 1000
-                chunk = bytes(self.rx_pending[:count])
+                self.rx_ring += self.rx_pending[:count]
                 del self.rx_pending[:count]
-                self.tx_backlog += robot.receive(chunk, now_ms)
+        if self.rx_ring and robot.commands_open(now_ms):
+            chunk = bytes(self.rx_ring)
+            self.rx_ring.clear()
+            self.tx_backlog += robot.receive(chunk, now_ms)
         room = max(0, UNO_TX_BUFFER_BYTES - len(self.tx_backlog))
-        telemetry = robot.tick(now_ms, left_ticks, right_ticks, room)
+        telemetry = robot.telemetry(now_ms, room)
         if telemetry:
             self.tx_backlog += telemetry
-        self.control_ticked = robot.ticked
         if self.tx_backlog:
             self.tx_budget += self.millibytes_per_ms
             count = min(len(self.tx_backlog), self.tx_budget // 1000)

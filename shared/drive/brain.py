@@ -147,7 +147,7 @@ class DriveBrain:
 
     def stop(self):
         """STOP (or the link watchdog): motors off; a motion ends as STOPPED."""
-        self.start_next_leg()  # as tick() leaves it
+        self._start_pending_leg()  # as tick() leaves it
         self.next_leg_mm = NO_LEG
         self._halt(STATE_STOPPED if self.state in MOTION_STATES else self.state)
 
@@ -219,25 +219,24 @@ class DriveBrain:
 
     # -- the control tick ---------------------------------------------------
     def tick(self, now_ms, left_ticks, right_ticks):
-        """control() then start_next_leg(); the state."""
+        """control() then finish_tick(); the state."""
         self.control(now_ms, left_ticks, right_ticks)
-        self.start_next_leg()
+        self.finish_tick()
         return self.state
 
     def control(self, now_ms, left_ticks, right_ticks):
-        """The tick up to its PWMs. When a GOTO_SETPOINT's turn ends in it, the
-        state is MOVING at once and the PWMs 0, but the straight leg's set-up
-        (its controllers and profile) waits for start_next_leg(): the firmware
-        runs that after its motors' write, outside the timed control tick.
-        Nothing in between reads what the set-up changes, but stop(), which
-        runs it first."""
+        """The tick up to its PWMs; finish_tick() does the rest, which the
+        firmware runs after its motors' write, outside the timed control tick:
+        the wheels' speeds and the pose (telemetry's and STATUS's: no controller
+        reads them) and, when a
+        GOTO_SETPOINT's turn ends in this tick, the straight leg's set-up (its
+        controllers and profile; the state is MOVING at once and the PWMs 0).
+        Nothing in between reads what finish_tick() changes, but stop(), which
+        starts a pending leg first."""
         left_moved = left_ticks != self.last_left
         right_moved = right_ticks != self.last_right
-        self.left_speed_tps = (left_ticks - self.last_left) * TICKS_PER_S_PER_DELTA
-        self.right_speed_tps = (right_ticks - self.last_right) * TICKS_PER_S_PER_DELTA
         self.last_left = left_ticks
         self.last_right = right_ticks
-        self.odometry.update(left_ticks, right_ticks)
         state = self.state
         if state == STATE_MOVING or state == STATE_TURNING:
             self._track(left_moved, right_moved)
@@ -249,8 +248,18 @@ class DriveBrain:
                 self.right_pwm = self.right_output.pass_through(self.open_loop_right)
         return self.state
 
-    def start_next_leg(self):
-        """The rest of a tick whose turn ended in a GOTO_SETPOINT (control())."""
+    def finish_tick(self):
+        """The rest of the tick control() ran, once after it: the wheels'
+        speeds (for telemetry) and the pose from its counts (the odometry
+        still holds the last tick's), then a GOTO_SETPOINT's straight leg if
+        its turn ended."""
+        odometry = self.odometry
+        self.left_speed_tps = (self.last_left - odometry.last_left) * TICKS_PER_S_PER_DELTA
+        self.right_speed_tps = (self.last_right - odometry.last_right) * TICKS_PER_S_PER_DELTA
+        odometry.update(self.last_left, self.last_right)
+        self._start_pending_leg()
+
+    def _start_pending_leg(self):
         if not self.leg_pending:
             return
         self.leg_pending = False
@@ -316,7 +325,7 @@ class DriveBrain:
             self._finish()
 
     def _finish(self):
-        """The motion ends; a GOTO_SETPOINT's straight leg starts in start_next_leg()."""
+        """The motion ends; a GOTO_SETPOINT's straight leg starts in finish_tick()."""
         self._halt(STATE_IDLE)
         if self.next_leg_mm != NO_LEG:
             self.state = STATE_MOVING

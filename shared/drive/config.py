@@ -14,6 +14,13 @@ from shared.fuzzy_pid import (SEED_ERROR_MAX_TICKS, SEED_ERROR_STEP_MAX_TICKS,
 from shared.kinematics import SetpointPlans, SETPOINT_NAMES
 
 CONTROL_PERIOD_MS = 10  # 100 Hz, the seed's Arduino loop; gains are per control tick
+# Received commands wait while the next control tick is this close (ms), and
+# run in the tick's pass after the motors' write: the longest command (a
+# SET_PARAMS, ~35,000 cycles on the Uno, 2.2 ms) then ends before the tick's
+# millisecond begins, so no command makes a control tick late. Both brains
+# keep the same rule (robot.py commands_open), so a command takes effect at
+# the same millisecond on each.
+COMMAND_GUARD_MS = 3
 
 # Loop structures (docs/twin.md): the seed's single loop on one encoder with
 # both wheels driven alike, or one loop per wheel against a shared reference.

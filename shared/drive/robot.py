@@ -142,13 +142,22 @@ class Robot:
 
     def after_control(self):
         """What tick() also does before its telemetry, deferred by the brain's
-        control() (a GOTO_SETPOINT's straight leg's set-up: brain.py)."""
-        self.brain.start_next_leg()
+        control() to after the motors' write (brain.py finish_tick: the pose,
+        a GOTO_SETPOINT's straight leg's set-up), in a pass that ran it."""
+        if self.ticked:
+            self.brain.finish_tick()
 
     def control_due(self, now_ms):
-        """Whether control() at now_ms runs the brain (the sketch then hands
-        it the received bytes after the motors' write)."""
+        """Whether control() at now_ms runs the brain."""
         return now_ms - self.next_control_ms >= 0
+
+    def commands_open(self, now_ms):
+        """Whether received bytes are handled at now_ms, after control():
+        not while the next control tick is COMMAND_GUARD_MS or less away
+        (config.py says why). The sketch's loop and the twin's Python brain
+        both ask, and hold the bytes until it says yes; at the latest that is
+        the tick's own pass, after its motors' write."""
+        return self.next_control_ms - now_ms > config.COMMAND_GUARD_MS
 
     def control(self, now_ms, left_ticks=0, right_ticks=0):
         """Runs the brain when its period is due, and the link watchdog."""

@@ -7,8 +7,10 @@ For each scenario the firmware runs (those whose settings the C++ brain
 carries), builds tools/bench/avr_drive/bench.cpp with avr-g++ (gcc-avr 5.4)
 against firmware_arduino/alex/src/ and that scenario's data, runs it in simavr
 at 16 MHz and reports, timed with Timer1 at clk/1 minus an empty measurement:
-  control_tick   cycles of DriveBrain::tick (odometry, the profile, both wheels'
+  control_tick   cycles of DriveBrain::control, the tick up to its PWMs (the profile, both wheels'
                  controllers, motor output, the autopilot), every recorded tick;
+  finish_tick    cycles of DriveBrain::finish_tick, what the sketch runs after the motors'
+                 write (the odometry's pose, a GOTO_SETPOINT's straight leg's set-up);
   configure      cycles of DriveBrain::configure (SET_PARAMS: the geometry's long divisions);
   set_gains      cycles of DriveBrain::set_gains (SET_GAINS);
 and checks a hash of every tick's outputs against the vectors, so the figures
@@ -239,6 +241,7 @@ def build_and_run(workdir, opt):
         got = dict((tag, int(v)) for tag, v in re.findall(r"([CGH]) (\d+)", text))
         results.append({"name": scenario["name"],
                         "ticks": [int(v) for v in re.findall(r"T (\d+)", text)],
+                        "finishes": [int(v) for v in re.findall(r"F (\d+)", text)],
                         "configure": got.get("C"), "set_gains": got.get("G"),
                         "hash_ok": got.get("H") == expected_hash(scenario),
                         "n": len(scenario["ticks"]), "simavr": run.stderr[-300:]})
@@ -262,6 +265,7 @@ def main(argv):
         "opt": args.opt,
         "replay_bit_identical": all(r["hash_ok"] for r in results),
         "control_tick": stats(ticks),
+        "finish_tick": stats([f for r in results for f in r["finishes"]]),
         "configure": stats([r["configure"] for r in results]),
         "set_gains": stats([r["set_gains"] for r in results]),
         "scenarios": {r["name"]: dict(stats(r["ticks"]), bit_identical=r["hash_ok"])
@@ -278,7 +282,7 @@ def main(argv):
     print("replay bit-identical: %s (%d scenarios, %d ticks; not on the firmware: %s)"
           % (report["replay_bit_identical"], len(results), len(ticks),
              ", ".join(result["skipped"]) or "none"))
-    for name in ("control_tick", "configure", "set_gains"):
+    for name in ("control_tick", "finish_tick", "configure", "set_gains"):
         s = report[name]
         print("%-14s min %7d  median %9.1f  max %7d  (n %d)"
               % (name, s["min"], s["median"], s["max"], s["n"]))

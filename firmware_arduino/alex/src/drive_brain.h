@@ -69,7 +69,7 @@ public:
     uint32_t open_loop_end_ms;
     bool open_loop_timed;
     uint16_t disconnects;  // saturating
-    bool leg_pending;      // start_next_leg() has a GOTO_SETPOINT's straight leg to start
+    bool leg_pending;      // finish_tick() has a GOTO_SETPOINT's straight leg to start
     int32_t reference_ticks;  // the last of what power_on() zeroes (from state on)
 
     // A brain configured with the defaults (drive_config.h).
@@ -187,7 +187,7 @@ public:
 
     // STOP (or the link watchdog): motors off; a motion ends as STOPPED.
     void stop() {
-        start_next_leg();  // as brain.py's tick left it
+        start_pending_leg();  // as brain.py's tick left it
         next_leg_mm = NO_LEG;
         halt(is_motion_state(state) ? STATE_STOPPED : state);
     }
@@ -234,26 +234,25 @@ public:
     }
 
     // -- the control tick ----------------------------------------------------------
-    // brain.py's tick: control() then start_next_leg().
+    // brain.py's tick: control() then finish_tick().
     uint8_t tick(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
         control(now_ms, left_ticks, right_ticks);
-        start_next_leg();
+        finish_tick();
         return state;
     }
 
-    // The tick up to its PWMs. When a GOTO_SETPOINT's turn ends in it, the
-    // state is MOVING at once and the PWMs 0 (as brain.py leaves them), but
-    // the straight leg's set-up (its controllers configured and reset, its
-    // profile: ~5,500 cycles) waits for start_next_leg(), which the sketch
-    // calls after the motors' write, outside the timed control tick. Nothing
-    // in between reads what that set-up changes, but stop() (the link
-    // watchdog's), which runs it first.
+    // The tick up to its PWMs; finish_tick() does the rest, which the sketch
+    // runs after the motors' write, outside the timed control tick: the
+    // wheels' speeds and the pose (telemetry's and STATUS's: no controller
+    // reads them; ~1,200 cycles) and, when a
+    // GOTO_SETPOINT's turn ends in this tick, the straight leg's set-up (its
+    // controllers configured and reset, its profile: ~5,500 cycles; the
+    // state is MOVING at once and the PWMs 0, as brain.py leaves them).
+    // Nothing in between reads what finish_tick() changes, but stop() (the
+    // link watchdog's), which starts a pending leg first.
     uint8_t control(uint32_t now_ms, int32_t left_ticks, int32_t right_ticks) {
-        odometry.update(left_ticks, right_ticks);
         const bool left_moved = left_ticks != last_left;
         const bool right_moved = right_ticks != last_right;
-        left_speed_tps = speed_tps(wrap_diff(left_ticks, last_left));
-        right_speed_tps = speed_tps(wrap_diff(right_ticks, last_right));
         last_left = left_ticks;
         last_right = right_ticks;
         if (state == STATE_MOVING || state == STATE_TURNING) {
@@ -269,8 +268,17 @@ public:
         return state;
     }
 
-    // The rest of a tick whose turn ended in a GOTO_SETPOINT (control()).
-    void start_next_leg() {
+    // The rest of the tick control() ran, once after it: the wheels' speeds
+    // (for telemetry) and the pose from its counts (the odometry still holds
+    // the last tick's), then a GOTO_SETPOINT's straight leg if its turn ended.
+    void finish_tick() {
+        left_speed_tps = speed_tps(wrap_diff(last_left, odometry.last_left));
+        right_speed_tps = speed_tps(wrap_diff(last_right, odometry.last_right));
+        odometry.update(last_left, last_right);
+        start_pending_leg();
+    }
+
+    void start_pending_leg() {
         if (!leg_pending) return;
         leg_pending = false;
         const int16_t distance_mm = next_leg_mm;
@@ -395,7 +403,7 @@ private:
         if (settled_ms >= settings.settle_ms || waited_ms >= settings.settle_timeout_ms) finish();
     }
 
-    // brain.py's _finish, its straight leg's start deferred to start_next_leg().
+    // brain.py's _finish, its straight leg's start deferred to finish_tick().
     void finish() {
         halt(STATE_IDLE);
         if (next_leg_mm != NO_LEG) {

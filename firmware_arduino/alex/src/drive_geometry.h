@@ -3,8 +3,8 @@
 // each factor is an exact ratio of the parameters (its constant part from
 // drive_config.h's GEOMETRY_RATIOS, generated from geometry.RATIOS), made
 // mantissa / 2**shift by the same rounding, so the mantissas, shifts and
-// refusals are the very same. No floating point and no 64-bit arithmetic: a
-// long division one quotient bit at a time over byte-wide integers.
+// refusals are the very same. No floating point and no 64-bit division: a
+// long division one quotient bit at a time.
 // Configuration time only (SET_PARAMS, power_on).
 #ifndef ALEX_DRIVE_GEOMETRY_H
 #define ALEX_DRIVE_GEOMETRY_H
@@ -28,167 +28,150 @@ struct DriveFactors {
     int32_t accel_q10[N_ACCELS];
 };
 
-// An unsigned 64-bit integer as 8 bytes, little-endian, worked on in byte
-// loops: avr-gcc expands each 64-bit operation inline at great length, and
-// these run only when the robot is configured. geometry.py's bounds keep
-// every value below 2**62.
-struct Wide {
-    uint8_t b[8];
+// An unsigned 64-bit integer: geometry.py's bounds keep every value below
+// 2**62. avr-gcc calls a helper for each 64-bit addition, subtraction and
+// comparison, with the operands moved through memory (~150 cycles a quotient
+// bit), so the division works on 32-bit halves that stay in registers; a
+// SET_PARAMS pass then ends within a millisecond (docs/firmware.md, "One loop
+// pass"), where the library's 64-bit division alone takes thousands of
+// cycles a call.
+typedef uint64_t Wide;
+
+// Its halves, low first (the AVR and the host test are little-endian).
+union WideHalves {
+    Wide w;
+    uint32_t half[2];
 };
 
-ALEX_CONFIG_CODE Wide wide_of(uint32_t v) {
-    Wide w;
-    for (uint8_t i = 0; i < 8; ++i, v >>= 8) w.b[i] = (uint8_t)v;
-    return w;
+// w * v, for a product below 2**62: w's high half times v is then below
+// 2**30, so its 32-bit product is exact; the low half's is one 32 x 32 ->
+// 64-bit multiplication.
+ALEX_CONFIG_CODE Wide wide_multiply(Wide w, uint32_t v) {
+    WideHalves in, product;
+    in.w = w;
+    product.w = (Wide)in.half[0] * v;
+    product.half[1] += in.half[1] * v;
+    return product.w;
 }
 
-ALEX_CONFIG_CODE bool wide_is_zero(const Wide &w) {
-    uint8_t any = 0;
-    for (uint8_t i = 0; i < 8; ++i) any |= w.b[i];
-    return any == 0;
-}
-
-// w *= v, byte by byte.
-ALEX_CONFIG_CODE void wide_multiply(Wide &w, uint32_t v) {
-    Wide product = wide_of(0);
-    for (uint8_t i = 0; i < 4; ++i, v >>= 8) {
-        uint16_t carry = 0;
-        for (uint8_t j = 0; i + j < 8; ++j) {
-            const uint16_t t = (uint16_t)((uint16_t)w.b[j] * (uint8_t)v) + product.b[i + j] + carry;
-            product.b[i + j] = (uint8_t)t;
-            carry = t >> 8;
-        }
-    }
-    w = product;
-}
-
-ALEX_CONFIG_CODE bool wide_at_least(const Wide &a, const Wide &b) {
-    for (uint8_t i = 8; i-- > 0;)
-        if (a.b[i] != b.b[i]) return a.b[i] > b.b[i];
-    return true;
-}
-
-ALEX_CONFIG_CODE void wide_subtract(Wide &a, const Wide &b) {
-    uint8_t borrow = 0;
-    for (uint8_t i = 0; i < 8; ++i) {
-        const int16_t t = (int16_t)a.b[i] - b.b[i] - borrow;
-        a.b[i] = (uint8_t)t;
-        borrow = t < 0 ? 1 : 0;
-    }
-}
-
-ALEX_CONFIG_CODE void wide_double(Wide &w) {
-    uint8_t carry = 0;
-    for (uint8_t i = 0; i < 8; ++i) {
-        const uint8_t out = (uint8_t)(w.b[i] >> 7);
-        w.b[i] = (uint8_t)(w.b[i] << 1 | carry);
-        carry = out;
-    }
-}
-
-ALEX_CONFIG_CODE void wide_halve(Wide &w) {
-    uint8_t carry = 0;
-    for (uint8_t i = 8; i-- > 0;) {
-        const uint8_t out = (uint8_t)(w.b[i] & 1);
-        w.b[i] = (uint8_t)(w.b[i] >> 1 | carry << 7);
-        carry = out;
-    }
-}
-
-// A quotient developed one bit at a time: numerator / den = q + r / den, and
-// then, bit by bit, numerator * 2**s / den.
+// A quotient developed one bit at a time, numerator / den = q + r / den and
+// then, bit by bit, numerator * 2**s / den: a restoring division against the
+// divisor aligned once under the numerator, aligned = den * 2**k, where the
+// remainder, scaled_r = r * 2**k, doubles after each bit. So no step shifts
+// right, and the remainder is 0 exactly when scaled_r is. scaled_r < aligned
+// < 2**62: doubling it cannot overflow.
 struct LongDivision {
-    Wide den;
-    Wide r;
+    uint32_t aligned_high, aligned_low;
+    uint32_t r_high, r_low;
     uint32_t q;
 };
 
-// The integer part, if below 2**limit_bits (false otherwise): den is shifted
-// up under the numerator, then one quotient bit per halving, so the loop runs
-// once per quotient bit rather than once per numerator bit.
-ALEX_CONFIG_CODE bool long_divide(const Wide &numerator, const Wide &den, uint8_t limit_bits,
+// Develops up to max_bits more quotient bits (q becomes that of the dividend
+// times 2**bits), stopping after the bit that makes q >= stop_at; returns
+// how many it developed.
+ALEX_CONFIG_CODE uint8_t develop(LongDivision &d, uint8_t max_bits, uint32_t stop_at) {
+    const uint32_t a_high = d.aligned_high, a_low = d.aligned_low;
+    uint32_t r_high = d.r_high, r_low = d.r_low, q = d.q;
+    uint8_t bits = 0;
+    while (bits < max_bits) {
+        ++bits;
+        q <<= 1;
+        if (r_high > a_high || (r_high == a_high && r_low >= a_low)) {  // r >= aligned
+            r_high -= a_high + (r_low < a_low ? 1 : 0);
+            r_low -= a_low;
+            q |= 1;
+        }
+        r_high += r_high + ((int32_t)r_low < 0 ? 1 : 0);  // r += r
+        r_low += r_low;
+        if (q >= stop_at) break;
+    }
+    d.r_high = r_high;
+    d.r_low = r_low;
+    d.q = q;
+    return bits;
+}
+
+// The integer part, if below 2**limit_bits (false otherwise): den is aligned
+// under the numerator, then one quotient bit per step.
+ALEX_CONFIG_CODE bool long_divide(Wide numerator, Wide den, uint8_t limit_bits,
                                   LongDivision &d) {
-    d.den = den;
-    d.r = numerator;
-    d.q = 0;
-    Wide shifted = den;
+    WideHalves n, a;
+    n.w = numerator;
+    a.w = den;
+    uint32_t a_high = a.half[1], a_low = a.half[0];
+    const uint32_t n_high = n.half[1], n_low = n.half[0];
     uint8_t bits = 1;  // of the quotient
+    // aligned <= numerator < 2**62 while this runs: doubling cannot overflow
     for (;;) {
-        Wide twice = shifted;
-        wide_double(twice);
-        if (!wide_at_least(d.r, twice)) break;
+        const uint32_t twice_high = a_high + a_high + ((int32_t)a_low < 0 ? 1 : 0);
+        const uint32_t twice_low = a_low + a_low;
+        if (twice_high > n_high || (twice_high == n_high && twice_low > n_low)) break;
         if (bits == limit_bits) return false;  // the quotient has more bits
-        shifted = twice;
+        a_high = twice_high;
+        a_low = twice_low;
         ++bits;
     }
-    for (;;) {
-        d.q <<= 1;
-        if (wide_at_least(d.r, shifted)) {
-            wide_subtract(d.r, shifted);
-            d.q |= 1;
-        }
-        if (--bits == 0) return true;
-        wide_halve(shifted);
-    }
+    d.aligned_high = a_high;
+    d.aligned_low = a_low;
+    d.r_high = n_high;
+    d.r_low = n_low;
+    d.q = 0;
+    develop(d, bits, UINT32_MAX);  // q < 2**31: it never stops early
+    return true;
 }
 
-// The next quotient bit: q, r of twice the dividend.
-ALEX_CONFIG_CODE uint8_t next_quotient_bit(LongDivision &d) {
-    wide_double(d.r);  // r < den < 2**62: nothing shifts out
-    const uint8_t bit = wide_at_least(d.r, d.den) ? 1 : 0;
-    if (bit) wide_subtract(d.r, d.den);
-    d.q = d.q << 1 | bit;
-    return bit;
-}
+// q + the next quotient bit, as (2q + bit + 1) / 2 of the q with that bit
+// (the rounding half up of geometry.round_ratio), without overflow.
+static inline uint32_t rounded(uint32_t q) { return (q >> 1) + (q & 1); }
 
 // geometry.ratio_factor: the largest shift <= 15 whose rounded mantissa stays
-// below 2**15; false where it raises ConfigError. A mantissa rounded half up
-// is q plus the next quotient bit.
-ALEX_CONFIG_CODE bool ratio_factor(const Wide &numerator, const Wide &den, Factor &out) {
+// below 2**15; false where it raises ConfigError. With q that of the
+// numerator times 2**(shift + 1), the mantissa is rounded(q) < 2**15 while
+// q < 2**16 - 1: the bits are developed up to that.
+ALEX_CONFIG_CODE bool ratio_factor(Wide numerator, Wide den, Factor &out) {
     LongDivision d;
-    if (wide_is_zero(numerator) || !long_divide(numerator, den, FACTOR_BITS, d))
+    if (numerator == 0 || !long_divide(numerator, den, FACTOR_BITS, d))
         return false;
-    uint32_t floor = d.q;
-    uint32_t mantissa = floor + next_quotient_bit(d);
-    if (mantissa >> FACTOR_BITS) return false;
-    uint8_t shift = 0;
-    while (shift < FACTOR_MAX_SHIFT) {
-        floor = d.q;  // of the numerator times 2**(shift + 1)
-        const uint32_t next_mantissa = floor + next_quotient_bit(d);
-        if (next_mantissa >> FACTOR_BITS) break;
-        mantissa = next_mantissa;
-        ++shift;
+    const uint32_t too_large = (1UL << (FACTOR_BITS + 1)) - 1;
+    const uint8_t bits = develop(d, FACTOR_MAX_SHIFT + 1, too_large);
+    uint32_t q = d.q;
+    uint8_t shift = bits - 1;
+    if (q >= too_large) {  // the last bit is one too many
+        if (bits == 1) return false;  // even shift 0's mantissa is too large
+        q >>= 1;
+        --shift;
     }
-    out.m = (int16_t)mantissa;
+    out.m = (int16_t)rounded(q);
     out.shift = shift;
     return true;
 }
 
 // geometry.acceleration_q10: rounded, at least 1, at most ACCEL_LIMIT_Q10.
-ALEX_CONFIG_CODE int32_t acceleration_q10(const Wide &numerator, const Wide &den) {
+ALEX_CONFIG_CODE int32_t acceleration_q10(Wide numerator, Wide den) {
     LongDivision d;
     if (!long_divide(numerator, den, 31, d)) return ACCEL_LIMIT_Q10;
-    const uint32_t floor = d.q;
-    const uint32_t v = floor + next_quotient_bit(d);
+    develop(d, 1, UINT32_MAX);
+    const uint32_t v = rounded(d.q);
     if (v > (uint32_t)ACCEL_LIMIT_Q10) return ACCEL_LIMIT_Q10;
     return v < 1 ? 1 : (int32_t)v;
 }
 
 // geometry.py's UM_PER_TICK_RANGE check, low <= numerator / den <= high, on
 // the quotient and its remainder (high < 2**14).
-ALEX_CONFIG_CODE bool within_um_per_tick_range(const Wide &numerator, const Wide &den) {
+ALEX_CONFIG_CODE bool within_um_per_tick_range(Wide numerator, Wide den) {
     static_assert(UM_PER_TICK_HIGH < (1 << 14), "the quotient is developed to 14 bits");
     LongDivision d;
     if (!long_divide(numerator, den, 14, d)) return false;
+    const bool exact = (d.r_high | d.r_low) == 0;
     return d.q >= (uint32_t)UM_PER_TICK_LOW
-        && (d.q < (uint32_t)UM_PER_TICK_HIGH || (d.q == (uint32_t)UM_PER_TICK_HIGH && wide_is_zero(d.r)));
+        && (d.q < (uint32_t)UM_PER_TICK_HIGH || (d.q == (uint32_t)UM_PER_TICK_HIGH && exact));
 }
 
 // Constant times the parameters a mask selects (geometry._product).
 ALEX_CONFIG_CODE Wide ratio_product(uint32_t constant, uint8_t mask, const uint32_t *parameters) {
-    Wide w = wide_of(constant);
+    Wide w = constant;
     for (uint8_t bit = 0; bit < PARAMETER_BITS; ++bit, mask >>= 1)
-        if (mask & 1) wide_multiply(w, parameters[bit]);
+        if (mask & 1) w = wide_multiply(w, parameters[bit]);
     return w;
 }
 

@@ -81,11 +81,21 @@ public:
     }
 
     // What robot.py's tick also does before its telemetry, deferred by the
-    // brain's control() (a GOTO_SETPOINT's straight leg's set-up: drive_brain.h).
-    void after_control() { brain.start_next_leg(); }
+    // brain's control() to after the motors' write (drive_brain.h
+    // finish_tick: the pose, a GOTO_SETPOINT's straight leg's set-up).
+    void after_control() {
+        if (ticked_) brain.finish_tick();  // in a pass that ran it
+    }
 
     // Whether control() at now_ms runs the brain.
     bool control_due(uint32_t now_ms) const { return wrap_diff(now_ms, next_control_ms) >= 0; }
+
+    // robot.py commands_open: whether received bytes are handled at now_ms,
+    // after control(): not while the next control tick is COMMAND_GUARD_MS
+    // or less away (the longest command then ends before its millisecond).
+    bool commands_open(uint32_t now_ms) const {
+        return wrap_diff(next_control_ms, now_ms) > (int32_t)COMMAND_GUARD_MS;
+    }
 
     // The brain when its period is due, the link watchdog. left/right_ticks
     // are the raw encoder counts (their zero is taken at the first call).

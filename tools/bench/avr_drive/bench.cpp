@@ -5,7 +5,8 @@
 // function apply_events(brain, tick), and per control tick the encoder deltas.
 // Timed with Timer1 at clk/1 and its wraps (cycles.h), the empty measurement's
 // cost subtracted:
-//   "T cycles"   one DriveBrain::tick
+//   "T cycles"   one DriveBrain::control (the tick up to its PWMs: what the sketch times)
+//   "F cycles"   the DriveBrain::finish_tick after it (the pose, a GOTO's next leg)
 //   "C cycles"   one DriveBrain::configure (the SET_PARAMS path, the geometry's long divisions)
 //   "G cycles"   one DriveBrain::set_gains
 // and "H hash" of every tick's outputs (state, PWMs, x_mm, y_mm, heading_mdeg).
@@ -24,9 +25,10 @@ static void line(char tag, uint32_t a) { put(tag); put(' '); put_u32(a); put('\n
 static uint32_t mix(uint32_t h, uint32_t v) { return h * 31u + v; }
 
 static DriveBrain *brain_ptr;
-__attribute__((noinline)) void tick(uint32_t now, int32_t left, int32_t right) {
-    brain_ptr->tick(now, left, right);
+__attribute__((noinline)) void control(uint32_t now, int32_t left, int32_t right) {
+    brain_ptr->control(now, left, right);
 }
+__attribute__((noinline)) void finish_tick() { brain_ptr->finish_tick(); }
 
 int main() {
     uart_init();
@@ -53,9 +55,13 @@ int main() {
         right += (int8_t)pgm_read_byte(&RIGHT_DELTA[k]);
         const uint32_t now = FIRST_MS + (uint32_t)k * CONTROL_PERIOD_MS;
         t0 = cycles_now();
-        tick(now, left, right);
+        control(now, left, right);
         t1 = cycles_now();
         line('T', t1 - t0 - empty);
+        t0 = cycles_now();
+        finish_tick();
+        t1 = cycles_now();
+        line('F', t1 - t0 - empty);
         hash = mix(hash, brain.state);
         hash = mix(hash, (uint32_t)(int32_t)brain.left_pwm);
         hash = mix(hash, (uint32_t)(int32_t)brain.right_pwm);

@@ -16,18 +16,22 @@
 
 namespace alex_hal {
 
-// Sleeps until the next interrupt unless work_pending(), called with
-// interrupts off, says an event has come since the pass looked; returns with
-// interrupts on.
+// Sleeps until work_pending(), called with interrupts off, says an event has
+// come since the pass looked; returns with interrupts on. An interrupt that
+// leaves no work (a byte sent, one received while commands wait) sends the
+// CPU back to sleep at once instead of running a pass: a pass begun just
+// before the clock's millisecond would make that millisecond's control tick
+// start late.
 template <class Pending>
 static inline void idle_until_interrupt(Pending work_pending) {
     set_sleep_mode(SLEEP_MODE_IDLE);
     cli();
-    if (!work_pending()) {
+    while (!work_pending()) {
         sleep_enable();
         sei();
         sleep_cpu();
         sleep_disable();
+        cli();
     }
     sei();
 }

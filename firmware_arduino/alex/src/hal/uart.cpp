@@ -44,7 +44,10 @@ uint8_t uart_tx_room() {
 }
 
 // One byte from the TX ring into the data register (the UDRE ISR's work).
-static inline void send_next() {
+// Inlined into the ISR: called, it made the ISR save every call-clobbered
+// register, ~110 cycles a byte sent where ~50 do, and the ISR runs every
+// 87 us while telemetry streams, inside control ticks too.
+static inline __attribute__((always_inline)) void send_next() {
     const uint8_t tail = tx_tail;
     if (tail == tx_head) {
         UCSR0B &= (uint8_t)~_BV(UDRIE0);              // ring empty: stop the interrupt
@@ -54,6 +57,8 @@ static inline void send_next() {
     tx_tail = (uint8_t)((tail + 1) & MASK);
 }
 
+__attribute__((weak)) void uart_while_waiting() {}
+
 void uart_write(const uint8_t *data, uint8_t n) {
     for (uint8_t i = 0; i < n; ++i) {
         const uint8_t head = tx_head;
@@ -61,7 +66,11 @@ void uart_write(const uint8_t *data, uint8_t n) {
         while (next == tx_tail) {
             // Full. With interrupts on, the UDRE ISR frees a byte within 87 us.
             // With them off nothing would, so send one by polling.
-            if (!(SREG & _BV(SREG_I)) && (UCSR0A & _BV(UDRE0))) send_next();
+            if (!(SREG & _BV(SREG_I))) {
+                if (UCSR0A & _BV(UDRE0)) send_next();
+            } else {
+                uart_while_waiting();
+            }
         }
         tx_ring[head] = data[i];
         tx_head = next;

@@ -30,7 +30,11 @@ bool uart_rx_pending();
 uint8_t uart_tx_room();
 // Queues n bytes; waits for room while the ring is full. The wait is bounded
 // by the line (87 us a byte); with interrupts off it sends by polling instead.
+// With interrupts on it calls uart_while_waiting() as it waits.
 void uart_write(const uint8_t *data, uint8_t n);
+// What the program does while a write waits for room (the sketch: a control
+// tick that comes due, alex.ino). A weak default does nothing.
+void uart_while_waiting();
 
 // The robot's sink: write(data, n).
 struct UartSink {
