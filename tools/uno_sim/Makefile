@@ -2,6 +2,7 @@
 # (apt-get install simavr libsimavr-dev), loaded by host/firmware/uno_sim.py.
 #   make -C tools/uno_sim                 the library
 #   make -C tools/uno_sim test-programs   the AVR programs of tests/test_uno_sim.py
+#                                         and tests/test_firmware_sleep_race.py
 #                                         (needs gcc-avr avr-libc)
 #   make -C tools/uno_sim bench           build/bench/*.elf, the cycles benchmark of
 #                                         `alex firmware cycles` (gcc-avr avr-libc),
@@ -37,6 +38,16 @@ endif
 BENCH_CXXFLAGS = -mmcu=atmega328p -DF_CPU=16000000UL $(BENCH_OPT_$*) -std=gnu++11 -Wall -Wextra \
 	-Werror -fno-threadsafe-statics -I$(FIRMWARE_SRC) -I$(BUILD)/bench
 TEST_PROGRAMS := $(patsubst test/%.c,$(BUILD)/test/%.elf,$(wildcard test/*.c))
+# test/sleep_race.cpp over the sketch's own hal/sleep.h and hal/clock.cpp:
+# sleep_race.elf the fixed loop; sleep_race_racy.elf (-DSLEEP_RACE_RACY) and
+# sleep_race_unguarded.elf (-DSLEEP_RACE_UNGUARDED) the negative controls.
+SLEEP_RACE_CXXFLAGS := -mmcu=atmega328p -DF_CPU=16000000UL -Os -std=gnu++11 -Wall -Wextra \
+	-Werror -I$(FIRMWARE_SRC)
+SLEEP_RACE_SRC := test/sleep_race.cpp $(FIRMWARE_SRC)/hal/clock.cpp
+SLEEP_RACE_DEPS := $(SLEEP_RACE_SRC) $(FIRMWARE_SRC)/hal/sleep.h $(FIRMWARE_SRC)/hal/clock.h \
+	Makefile
+TEST_PROGRAMS += $(addprefix $(BUILD)/test/,sleep_race.elf sleep_race_racy.elf \
+	sleep_race_unguarded.elf)
 
 all: $(BUILD)/libuno_sim.so
 
@@ -48,6 +59,13 @@ test-programs: $(TEST_PROGRAMS)
 
 $(BUILD)/test/%.elf: test/%.c Makefile | $(BUILD)/test
 	$(AVR_CC) $(AVR_CFLAGS) -o $@ $<
+
+$(BUILD)/test/sleep_race.elf: $(SLEEP_RACE_DEPS) | $(BUILD)/test
+	$(AVR_CXX) $(SLEEP_RACE_CXXFLAGS) -o $@ $(SLEEP_RACE_SRC)
+
+$(BUILD)/test/sleep_race_%.elf: $(SLEEP_RACE_DEPS) | $(BUILD)/test
+	$(AVR_CXX) $(SLEEP_RACE_CXXFLAGS) -DSLEEP_RACE_$(shell echo $* | tr a-z A-Z) -o $@ \
+		$(SLEEP_RACE_SRC)
 
 # control_tick needs the brain's port, robot.h: built once it is in the tree.
 BENCH_GROUPS := fuzzy frame $(if $(wildcard $(FIRMWARE_SRC)/robot.h),tick)
