@@ -271,3 +271,80 @@ def test_the_worst_control_tick_within_5_percent_of_the_period(sweep):
     # for the co-simulation's lockstep
     assert 160_000 - budget <= sweep["period"]["min"] <= sweep["period"]["max"] <= 160_000 + budget
     assert sweep["late_ticks"] == 0, sweep
+
+
+# A reply that waits for room in a full TX ring runs the millisecond's control
+# tick in its wait (alex.ino's uart_while_waiting): GET_GAINS and GET_STATUS
+# sent together (one write: a host that does not wait for the first reply)
+# 4-5 ms before control ticks, while telemetry at 500 Hz keeps the ring full,
+# so their ~100 bytes of replies wait past the tick's millisecond.
+def test_a_reply_waiting_behind_telemetry_does_not_delay_the_control_tick(sketch_elf):
+    from host.firmware.uno_sim import CYCLES_PER_MS
+    from host.firmware.tick_scripts import _analyse, _frame
+    from host.twin.firmware_brain import FirmwareBrain
+    from shared.protocol import frame as fr
+    from shared.protocol import messages as m
+
+    brain = FirmwareBrain(sketch_elf)          # a late tick raises LateTickError
+    stamped, edges, written = [], [], {}
+    read_stamped, read_edges = brain.sim.uart_receive_stamped, brain.sim.marker_edges
+
+    def log_stamped():
+        got = read_stamped()
+        stamped.extend(got)
+        return got
+
+    def log_edges():
+        got = read_edges()
+        edges.extend(got)
+        return got
+    brain.sim.uart_receive_stamped, brain.sim.marker_edges = log_stamped, log_edges
+    plan = {20: ("HELLO", [7]), 40: ("SET_TELEMETRY", [500]), 60: ("MOVE", [3000, 300])}
+    for ms in range(100, 3000, 80):
+        plan.setdefault(ms, ("HEARTBEAT", [7, 0]))
+    for ms in range(205, 3000, 50):           # lands in ms 6 of the control period
+        plan[ms] = ("GET_GAINS", [])
+    seq, ticks, position = 0, [0, 0], [0.0, 0.0]
+    try:
+        brain.step(0, 0, 0)
+        for ms in range(1, 3000):
+            if ms in plan:
+                seq = (seq + 1) & 0xFF
+                data = b"\x00" + _frame(seq, *plan[ms])
+                if plan[ms][0] == "GET_GAINS":
+                    written[seq] = brain.sim.cycle
+                    seq = (seq + 1) & 0xFF
+                    data += _frame(seq, "GET_STATUS", [])
+                brain.write(data)
+            for w, pwm in enumerate((brain.left_pwm, brain.right_pwm)):
+                position[w] += pwm * 1.5 / 1000.0
+                ticks[w] = int(position[w])
+            brain.step(ms, ticks[0], ticks[1])
+            brain.read()
+        late, start = brain.late_ticks, brain._t0
+    finally:
+        brain.close()
+    assert late == 0
+    timed = _analyse(edges, brain.tick_marker, brain.control_marker, start, 0, 0,
+                     bytes(b for _, b in stamped))
+    assert timed["telemetry_frames"] > 500     # the ring full: many of the 1,500 due skipped
+    assert max(timed["control_tick_cycles"]) <= 160_000 * 5 // 100, timed["worst_ms"]
+    rises = [c for c, marker, level in edges if marker == brain.tick_marker and level]
+    # Each STATUS reply after a GAINS one: its last byte can enter the 63-byte
+    # ring only once the byte 63 places before it has left it, so that pass
+    # waited at least until then. A control tick pass that began after the
+    # commands went in and before then ran inside the wait.
+    decoder = fr.FrameDecoder()
+    replies = inside = 0
+    for i, (cycle, byte) in enumerate(stamped):
+        if decoder.feed_byte(byte) != fr.FRAME or decoder.kind != m.REPLY or \
+                decoder.msg_id != m.BY_NAME["STATUS"].msg_id or \
+                (decoder.seq - 1) & 0xFF not in written:
+            continue
+        replies += 1
+        queued_by = stamped[i - 63][0] if i >= 63 else 0
+        began = written[(decoder.seq - 1) & 0xFF]
+        if any(began + 3 * CYCLES_PER_MS < r < queued_by for r in rises):
+            inside += 1
+    assert replies == len(written)
+    assert inside >= len(written) // 2, (inside, len(written))
