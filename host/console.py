@@ -408,6 +408,13 @@ class Console(cmd.Cmd):
         self.session.save()
         self.say("saved: the robot boots on these gains and parameters")
 
+    def do_push(self, line):
+        """push: send this console's gains and parameters to the robot (after a reconnect met another robot, nothing was pushed)."""
+        _args(line, 0, 0, "push")
+        pushed = self.session.push_settings()
+        self.say("pushed %s" % (" and ".join(pushed) if pushed else
+                                "nothing: this console has set no gains or parameters"))
+
     def do_stats(self, line):
         """stats: the host side's link statistics."""
         _args(line, 0, 0, "stats")

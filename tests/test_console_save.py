@@ -5,6 +5,7 @@ import struct
 
 from conftest import run_alex, transcript
 from shared.drive import config
+from shared.drive import identity
 from shared.drive import settings_image as si
 from shared.protocol import messages as m
 
@@ -82,7 +83,11 @@ def test_eeprom_file_keeps_saved_settings_across_runs_and_reports_a_bad_image(tm
     reply = replies(third.stdout)
     assert reply["status"][2] == "settings at boot: defaults (the saved image was rejected)"
     assert "track_um %d" % config.DEFAULT_PARAMS.track_um in reply["params"][0]
-    assert eeprom.read_bytes() == bytes(damaged)   # booting never writes the EEPROM
+    # booting never writes the settings image; it counts the boot in the
+    # identity record (shared/drive/identity.py), drawn at the first run's HELLO
+    after = eeprom.read_bytes()
+    assert si.read_image(after) == si.read_image(damaged)
+    assert identity.read(after)[1] == identity.read(damaged)[1] + 1
 
 
 def test_a_bad_eeprom_file_is_one_named_line_and_is_left_alone(tmp_path):
@@ -114,7 +119,11 @@ def test_the_eeprom_file_is_the_whole_eeprom_with_the_image_at_its_address(tmp_p
     data = eeprom.read_bytes()
     image = si.encode(config.DEFAULT_GAINS, config.DEFAULT_PARAMS)
     assert data[si.IMAGE_ADDRESS:si.IMAGE_ADDRESS + si.IMAGE_BYTES] == image
-    assert set(data[:si.IMAGE_ADDRESS] + data[si.IMAGE_ADDRESS + si.IMAGE_BYTES:]) == {0xFF}
+    assert identity.read(data)[1] == 0               # the id drawn at this run's HELLO
+    rest = bytearray(data)
+    rest[identity.IDENTITY_ADDRESS:identity.IDENTITY_ADDRESS + identity.IDENTITY_BYTES] = \
+        b"\xff" * identity.IDENTITY_BYTES
+    assert set(rest[:si.IMAGE_ADDRESS] + rest[si.IMAGE_ADDRESS + si.IMAGE_BYTES:]) == {0xFF}
     assert struct.unpack_from("<H", data, si.IMAGE_ADDRESS + 2)[0] == si.LAYOUT_VERSION
 
 

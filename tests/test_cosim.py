@@ -133,6 +133,7 @@ def every_command_sequence():
         ("CLEAR", ()),
         ("HELLO", (SESSION_ID,)),
         ("GET_STATUS", ()),
+        ("GET_IDENTITY", ()),
     ], gains_fields
 
 
@@ -153,6 +154,11 @@ def run_sequence(rig):
         last[reply] = fields
         if reply == "VERSION":
             fields = tuple(kv for kv in fields if kv[0] != "build_id")
+        elif reply == "IDENTITY":
+            # the robot ids come from each robot's own seed (the Uno's timers,
+            # the twin's random number per robot); that each has one is checked
+            assert dict(fields)["robot_id"] != 0
+            fields = tuple(kv for kv in fields if kv[0] not in ("robot_id", "build_id"))
         out.append((name, reply, fields))
         rig.clock.sleep(0.03)
     return out
@@ -169,18 +175,10 @@ def test_every_command_round_trips_to_the_firmware_as_to_the_python_brain(rigs, 
     assert {name for name, _ in sequence} == commands
     python = run_sequence(rigs())
     firmware = run_sequence(rigs(elf))
-    # SET_PARAMS re-runs the brain's configuration, 7.3 ms on the AVR, time the
-    # Python brain's model does not spend: when it crosses a grid point the
-    # reply comes 10 ms later, and every uptime after it is that much more.
-    saved = [i for i, entry in enumerate(firmware) if entry[0] == "SET_PARAMS"][0]
-    late = []
-    for i in range(saved + 1, len(firmware)):
-        (name, reply, got), (_, _, want) = firmware[i], python[i]
-        if reply == "STATUS":
-            late.append(dict(got)["uptime_ms"] - dict(want)["uptime_ms"])
-            firmware[i] = (name, reply, tuple(kv for kv in got if kv[0] != "uptime_ms"))
-            python[i] = (name, reply, tuple(kv for kv in want if kv[0] != "uptime_ms"))
-    assert late and set(late) <= {0, CONTROL_PERIOD_MS}, late
+    # SET_PARAMS re-runs the brain's configuration, 2.1-2.3 ms on the AVR, time
+    # the Python brain's model does not spend; it waits while a control tick
+    # is near, as every command does (robot.py commands_open), so it crosses
+    # no grid point: every uptime after it is the Python brain's.
     python[0] = tuple(kv for kv in python[0][1] if kv[0] != "build_id")
     firmware[0] = tuple(kv for kv in firmware[0][1] if kv[0] != "build_id")
     assert firmware == python

@@ -444,7 +444,8 @@ def test_endpoint_matches_endpoint_py_on_random_streams(host):
     # all decodes but the NACKs *protocol version*, sent in the other version
     assert decoder.rejects == decoder.counts[fr.REJECT_VERSION]
     # every reply, each advisory NACK and the stub's own NACKs were exercised
-    assert ids == {s.msg_id for s in m.SPECS if s.kind != m.COMMAND} - {m.BY_NAME["PARAMS"].msg_id}
+    assert ids == {s.msg_id for s in m.SPECS if s.kind != m.COMMAND} - {
+        m.BY_NAME["PARAMS"].msg_id, m.BY_NAME["IDENTITY"].msg_id}
     assert errors == {m.ERR_BAD_CRC, m.ERR_BAD_LENGTH, m.ERR_UNKNOWN_ID, m.ERR_OUT_OF_RANGE,
                       m.ERR_BUSY}
     assert sum(int(line.split()[12]) for line in out if line.startswith("Q ")) > 50  # re-answered

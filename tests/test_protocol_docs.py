@@ -100,11 +100,11 @@ def test_the_worked_examples_are_the_robots_own_replies():
 
 def test_the_version_and_gains_examples_say_what_a_robot_answers():
     """The two the issue found wrong: VERSION's capabilities are the robot's
-    (31: every CAP_ bit), and GAINS is the applied read-back, which differs
+    (63: every CAP_ bit), and GAINS is the applied read-back, which differs
     from what SET_GAINS sent where a gain is off its format's steps."""
     found = {name: (values, seq) for name, seq, values, _ in examples()}
     from shared.drive.robot import DEFAULT_CAPABILITIES
-    assert int(found["VERSION"][0]["capabilities"]) == DEFAULT_CAPABILITIES == 31
+    assert int(found["VERSION"][0]["capabilities"]) == DEFAULT_CAPABILITIES == 63
     assert int(found["VERSION"][0]["protocol_version"]) == m.PROTOCOL_VERSION
     sent, read = found["SET_GAINS"][0], found["GAINS"][0]
     assert sent != read and set(sent) == set(read)

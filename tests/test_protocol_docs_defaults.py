@@ -97,6 +97,6 @@ def test_what_the_doc_now_says_about_the_responder_holds():
     assert replies[8][1]["detail"] == 0
     assert replies[9][0] == "NACK" and replies[9][1]["detail"] == 0
     assert replies[12][0] == "VERSION" and responder.watchdog_ms == 1000
-    assert replies[13][1]["error"] == m.ERR_NO_SESSION
+    assert replies[13][1]["error"] == m.ERR_SESSION_TAKEN
     assert replies[13][1]["state"] == m.STATE_MOVING      # the HELLO did not stop the move
     assert replies[17][1]["error"] == m.ERR_NOT_ALLOWED              # code 6 while DRIVING

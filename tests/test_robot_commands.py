@@ -233,7 +233,8 @@ def test_heartbeat_needs_the_session_of_the_last_hello():
     assert nack(robot.send("HEARTBEAT", (5, 1000))) == m.ERR_NO_SESSION  # no HELLO since boot
     robot.send("HELLO", (5,))
     assert robot.send("HEARTBEAT", (5, 1000))[0] == "ACK"
-    assert nack(robot.send("HEARTBEAT", (6, 1000))) == m.ERR_NO_SESSION  # another session
+    # another session: the host whose HELLO it was has lost the robot
+    assert nack(robot.send("HEARTBEAT", (6, 1000))) == m.ERR_SESSION_TAKEN
     robot.responder.power_on(robot.now_ms)  # the board resets
     assert nack(robot.send("HEARTBEAT", (5, 1000))) == m.ERR_NO_SESSION
 
@@ -558,7 +559,7 @@ def test_gains_beyond_the_uno_and_geometry_it_cannot_hold_are_nacked():
 
 
 # -- SAVE and the settings image (shared/drive/settings_image.py) ------------------
-from shared.drive import settings_image  # noqa: E402
+from shared.drive import identity, settings_image  # noqa: E402
 
 CUSTOM_GAINS = (9 << 16, 1 << 14, 3 << 16, 10 << 16, 0, 2 << 16, 1, 2000, 9000, 1 << 16,
                 5000, 40000)
@@ -605,7 +606,12 @@ def test_save_writes_only_the_image_and_what_it_writes_is_settings_image_encode(
     image = settings_image.encode(config.Gains.from_wire(CUSTOM_GAINS), config.DEFAULT_PARAMS)
     assert settings_image.read_image(storage) == image
     start = settings_image.IMAGE_ADDRESS
-    assert set(storage[:start] + storage[start + len(image):]) == {0xFF}
+    # and the identity, drawn at the HELLO: nothing else
+    assert identity.read(storage) == (robot.responder.robot_id, 0)
+    record = slice(identity.IDENTITY_ADDRESS, identity.IDENTITY_ADDRESS + identity.IDENTITY_BYTES)
+    rest = bytearray(storage)
+    rest[record] = b"\xff" * identity.IDENTITY_BYTES
+    assert set(rest[:start] + rest[start + len(image):]) == {0xFF}
     assert len(storage) == 1024
 
 
@@ -619,10 +625,10 @@ def test_save_is_refused_while_a_motion_runs_and_before_a_hello():
         assert robot.state() in m.MOTION_STATES
         assert nack(robot.send("SAVE")) == m.ERR_NOT_ALLOWED, command
         robot.send("STOP")
-    assert set(robot.responder.storage) == {0xFF}          # nothing written
+    assert set(settings_image.read_image(robot.responder.storage)) == {0xFF}  # nothing saved
     assert "SAVE" not in robot.responder.executed
     assert robot.send("SAVE")[0] == "ACK"                   # STOPPED: allowed
-    assert set(robot.responder.storage) != {0xFF}
+    assert set(settings_image.read_image(robot.responder.storage)) != {0xFF}
 
 
 def corrupt(image, how):
@@ -692,7 +698,7 @@ def test_save_of_boot_values_outside_the_wire_is_nacked_and_writes_nothing():
     robot.send("HELLO", (1,))
     reply = robot.send("SAVE")
     assert reply[0] == "NACK" and reply[2][1:3] == (m.ERR_OUT_OF_RANGE, m.NO_DETAIL)
-    assert set(responder.storage) == {0xFF}
+    assert set(settings_image.read_image(responder.storage)) == {0xFF}
 
 
 @given(st.tuples(*[st.integers(f[2], f[3]) for f in m.BY_NAME["SET_GAINS"].fields]))

@@ -18,7 +18,7 @@ if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
 from shared import kinematics  # noqa: E402
-from shared.drive import config, geometry, motor_output, odometry, profile, robot  # noqa: E402
+from shared.drive import config, geometry, identity, motor_output, odometry, profile, robot  # noqa: E402
 from shared.drive.brain import NO_LEG, TICKS_PER_S_PER_DELTA  # noqa: E402
 from shared.protocol import messages as m  # noqa: E402
 from tools.firmware_header import write_or_check  # noqa: E402
@@ -177,6 +177,12 @@ def render():
         % (sum(1 << s for s in m.MOTION_STATES),
            ", ".join(m.STATE_NAMES[s] for s in m.MOTION_STATES)),
         "static const uint16_t DEFAULT_CAPABILITIES = 0x%04X;" % robot.DEFAULT_CAPABILITIES,
+        "",
+        "// shared/drive/identity.py",
+        "static const uint16_t IDENTITY_ADDRESS = 0x%04X;" % identity.IDENTITY_ADDRESS,
+        "static const uint8_t IDENTITY_BYTES = %d;  // robot_id u32, boot_count u16, CRC-16"
+        % identity.IDENTITY_BYTES,
+        "static const uint32_t NO_ROBOT_ID = %d;" % identity.NO_ROBOT_ID,
         "static const uint8_t TELEMETRY_FRAME_BYTES = %d;" % robot.TELEMETRY_FRAME_BYTES,
         "",
         "}  // namespace alex_uno",

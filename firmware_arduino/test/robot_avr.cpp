@@ -22,6 +22,9 @@ void storage_read(uint16_t address, uint8_t *data, uint8_t n) {
 void storage_write(uint16_t address, const uint8_t *data, uint8_t n) {
     eeprom_update_block(data, (void *)address, n);
 }
+// identity_store.h's seed: 0, as shared/drive/robot.py's default (an id from the
+// first HELLO's ms alone), so both robots draw the same id.
+uint32_t identity_seed() { return 0; }
 
 static Robot robot(0);
 static PortSink sink;

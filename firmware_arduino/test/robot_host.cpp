@@ -32,6 +32,9 @@ void storage_write(uint16_t address, const uint8_t *data, uint8_t n) {
     if (address + n > EEPROM_BYTES) { printf("EEPROM WRITE OUT OF RANGE\n"); exit(2); }
     memcpy(eeprom + address, data, n);
 }
+// identity_store.h's seed: 0, as shared/drive/robot.py's default (an id from the
+// first HELLO's ms alone), so both robots draw the same id.
+uint32_t identity_seed() { return 0; }
 
 // -- the fuzz run ------------------------------------------------------------------
 // Decodes everything the robot sends: it must be valid replies and telemetry only.

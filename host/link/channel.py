@@ -71,15 +71,17 @@ class CommandChannel:
 
     def request(self, spec, values, retries, timeout_s, recover=None):
         """Sends the command and returns its Reply; raises NackError,
-        LinkTimeout, LinkLost. On a NACK "no session", recover(name) is the
-        explicit recovery step (it raises if the robot cannot be had back);
-        the command then goes once more, and a second such NACK is raised."""
+        LinkTimeout, LinkLost. On a NACK "no session" or "session taken",
+        recover(name, error) is the explicit recovery step (it raises if the
+        robot cannot be had back); the command then goes once more, and a
+        second such NACK is raised."""
         try:
             return self.exchange(spec, values, retries, timeout_s)
         except NackError as nack:
-            if nack.error != m.ERR_NO_SESSION or recover is None:
+            if nack.error not in (m.ERR_NO_SESSION, m.ERR_SESSION_TAKEN) or recover is None:
                 raise
-        recover(spec.name)
+            error = nack.error
+        recover(spec.name, error)
         return self.exchange(spec, values, retries, timeout_s)
 
     def exchange(self, spec, values, retries, timeout_s):

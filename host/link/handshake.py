@@ -10,6 +10,13 @@ from host.link.errors import LinkError, LinkLost, LinkTimeout, ProtocolVersionEr
 
 RESTORED_BY_NAME = (("SET_PARAMS", "the parameters"), ("SET_GAINS", "the gains"))
 
+# Who answered a handshake (Handshake._identify; docs/protocol.md §6.8).
+MET_FIRST = "first"          # this session's first robot
+MET_SAME_BOOT = "same boot"  # the same robot, not rebooted
+MET_REBOOTED = "rebooted"    # the same robot, rebooted
+MET_ANOTHER = "another"      # another robot
+MET_UNKNOWN = "unknown"      # a robot without GET_IDENTITY
+
 # What resets an Uno that nobody reset, most likely first (docs/firmware.md,
 # "Safety"): for the operator who sees the reset in the console.
 UNEXPECTED_RESET_CAUSES = ("the supply dipped (the motors starting on a battery the Uno shares: "
@@ -57,7 +64,9 @@ class Handshake:
 
     def _handshake(self, timeout_s):
         """HELLO until VERSION arrives, then arm the watchdog, restore what
-        this session had set (parameters, gains, telemetry rate)."""
+        this session had set (parameters, gains, telemetry rate) unless the
+        robot is another one or has lost nothing. Returns who answered
+        (MET_*: _identify)."""
         version, hello_sent = self._hello(timeout_s)
         robot_version = version["protocol_version"]
         if robot_version != m.PROTOCOL_VERSION:
@@ -71,25 +80,79 @@ class Handshake:
         if self.heartbeat_s:
             self._send("HEARTBEAT", (self.session_id, self.watchdog_ms))
             self._heartbeat.last_time = time.monotonic()
-        for name, _ in RESTORED_BY_NAME:  # what we had set before a reset
-            if name in self._restore:
-                self._send(name, self._restore[name])
+        met = self._identify()
+        if met in (MET_FIRST, MET_REBOOTED, MET_UNKNOWN):   # what we had set before a reset
+            self.push_settings()
         if self.telemetry_rate_hz:
             self._send("SET_TELEMETRY", (self.telemetry_rate_hz,))
+        return met
 
-    def _recover_from_reset(self, name):
-        """The robot NACKed `name` "no session". Either it has reset since our
-        HELLO (say HELLO again and restore), or another host's HELLO replaced
-        ours (give way: SessionTaken)."""
-        if not self._robot_rebooted():
+    def _identify(self):
+        """GET_IDENTITY (a robot with CAP_IDENTITY) against the identity this
+        session met before: MET_FIRST (none before), MET_SAME_BOOT,
+        MET_REBOOTED, MET_ANOTHER, or MET_UNKNOWN (a robot that cannot say).
+        Another robot becomes the one this session knows; self.other_robot
+        says what it met until push_settings()."""
+        if not self.version["capabilities"] & m.CAP_IDENTITY:
+            self.identity = None
+            return MET_UNKNOWN
+        reply = self._send("GET_IDENTITY")
+        now = dict(reply.fields)
+        before, self.identity = self.identity, now
+        if before is None:
+            return MET_FIRST
+        if now["robot_id"] != before["robot_id"]:
+            self.other_robot = (
+                "another robot answered on %s: id %08X (build 0x%08X, up %.1f s), not id %08X, "
+                "the robot this console had; none of this console's gains or parameters were "
+                "pushed onto it: check it is the robot you mean, then `push` sends them" % (
+                    self.url or "the port", now["robot_id"], now["build_id"],
+                    now["uptime_ms"] / 1000.0, before["robot_id"]))
+            return MET_ANOTHER
+        if now["boot_count"] != before["boot_count"]:
+            return MET_REBOOTED
+        return MET_SAME_BOOT
+
+    def push_settings(self):
+        """Sends the parameters and gains this session has set (what a reset
+        loses); another robot met at a reconnect is then this session's."""
+        for name, _ in RESTORED_BY_NAME:
+            if name in self._restore:
+                self._send(name, self._restore[name])
+        self.other_robot = None
+        return [what for name, what in RESTORED_BY_NAME if name in self._restore]
+
+    def met_words(self, met):
+        """The operator's words on who answered a reconnect."""
+        if met == MET_SAME_BOOT:
+            return ("the same robot (id %08X), not rebooted: its settings and odometry are as "
+                    "they were" % self.identity["robot_id"])
+        if met == MET_REBOOTED:
+            return ("the same robot (id %08X), rebooted (boot %d): odometry restarted at 0, "
+                    "this console's settings restored" % (self.identity["robot_id"],
+                                                           self.identity["boot_count"]))
+        if met == MET_ANOTHER:
+            return self.other_robot
+        return "a robot that cannot say whether it is the same one (no GET_IDENTITY)"
+
+    def _recover_from_reset(self, name, error=m.ERR_NO_SESSION):
+        """The robot NACKed `name` "no session" or "session taken". "Session
+        taken" (a robot with CAP_IDENTITY, to a HEARTBEAT) says another
+        host's HELLO replaced ours: give way (SessionTaken). "No session":
+        either it has reset since our HELLO (say HELLO again and restore), or,
+        from a robot without that NACK, another host's HELLO replaced ours."""
+        if error == m.ERR_SESSION_TAKEN or not self._robot_rebooted():
             self._taken(name)       # raises SessionTaken
         self.stats.resets_detected += 1
         try:
-            self._handshake(self.connect_timeout_s)
+            met = self._handshake(self.connect_timeout_s)
         except LinkError as error:
             self._lost("no answer to HELLO after a reset")
             raise LinkLost("the robot reset (it NACKed %s: no session) and the new HELLO "
                            "failed: %s" % (name, error)) from None
+        if met == MET_ANOTHER:
+            self._event("the robot NACKed %s: no session, and %s" % (name, self.other_robot))
+            return
         restored = ["the heartbeat watchdog (%d ms)" % self.watchdog_ms] if self.heartbeat_s \
             else []
         restored += [what for n, what in RESTORED_BY_NAME if n in self._restore]

@@ -4,6 +4,7 @@ the port is reopened and HELLOed until it comes back."""
 import time
 
 from host.link.errors import LinkError, LinkLost
+from host.link.handshake import MET_REBOOTED
 
 
 class Reconnect:
@@ -65,11 +66,13 @@ class Reconnect:
     def _reopen(self, deadline):
         self._connected = False
         self.transport.reopen()
-        self._handshake(min(self.connect_timeout_s, max(0.5, deadline - time.monotonic())))
+        met = self._handshake(min(self.connect_timeout_s, max(0.5, deadline - time.monotonic())))
         self.stats.reconnects += 1
+        if met == MET_REBOOTED:
+            self.stats.resets_detected += 1
         if self._lost_at is not None:
-            self._event("link back: reconnected to %s after %.1f s" % (
-                self.url, time.monotonic() - self._lost_at))
+            self._event("link back: reconnected to %s after %.1f s: %s" % (
+                self.url, time.monotonic() - self._lost_at, self.met_words(met)))
         self._lost_at = None
 
     def _lost(self, why):

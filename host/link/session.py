@@ -98,6 +98,8 @@ class Session(Handshake, Reconnect, RobotApi):
         self.loss_reason = None
         self.taken_by_another = None   # why, once another host's HELLO replaced ours
         self._restore = {}        # what this session has set on the robot (restored after a reset)
+        self.identity = None      # the robot's IDENTITY at the last handshake (CAP_IDENTITY)
+        self.other_robot = None   # what a reconnect met, while it is another robot than before
         self._lock = threading.RLock()
         self._connected = False
         self._closing = False

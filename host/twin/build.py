@@ -1,7 +1,9 @@
 """A twin from command-line choices: course, seed, parameter file, loop
 structure, a held wheel. One place, so `alex twin`, `alex peer` and the
 alextwin:// URL build the same robot."""
-from shared.drive import config
+import os
+
+from shared.drive import config, identity
 from shared.drive.brain import DriveBrain
 from shared.drive.robot import Robot
 from shared.errors import ConfigError
@@ -48,9 +50,14 @@ def _python_brain(structure, build_id, baud, eeprom):
         except ValueError as error:
             raise ConfigError(str(error)) from None
     storage = None if eeprom is None else load_eeprom(eeprom)
-    robot = Robot(DriveBrain(settings), build_id=build_id, storage=storage)
+    # Each twin's robot its own id (drawn at its first HELLO), as two boards are
+    # two robots to a host that reconnects (shared/drive/identity.py).
+    robot = Robot(DriveBrain(settings), build_id=build_id, storage=storage,
+                  identity_seed=int.from_bytes(os.urandom(4), "little"))
     if eeprom is not None:
         robot.on_storage_write = file_writer(eeprom, robot.storage)
+        if robot.robot_id != identity.NO_ROBOT_ID:   # this boot's count, kept
+            robot.on_storage_write(identity.IDENTITY_ADDRESS, b"")
     return PythonBrain(robot, baud=baud)
 
 

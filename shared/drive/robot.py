@@ -22,7 +22,11 @@ Rules (docs/protocol.md, "Semantics"):
     ours, but does not take the session;
   * SAVE writes the gains and parameters in use to the storage (the EEPROM,
     a bytearray here) and is refused while a motion runs; power_on() loads a
-    valid stored image instead of the boot defaults (settings_image.py).
+    valid stored image instead of the boot defaults (settings_image.py);
+  * the identity (identity.py): power_on() counts the boot, the first HELLO
+    a blank EEPROM sees draws the robot id, GET_IDENTITY reports both; a
+    HEARTBEAT of a session another host's HELLO replaced gets
+    ERR_SESSION_TAKEN (ERR_NO_SESSION before any HELLO since boot).
 
 tick(now_ms, left_ticks, right_ticks) is called as often as the caller likes
 (the twin: every millisecond); the brain runs once per CONTROL_PERIOD_MS. After
@@ -31,6 +35,7 @@ warm-up it allocates nothing, telemetry included.
 import struct
 
 from shared.drive import config
+from shared.drive import identity
 from shared.drive import settings_image
 from shared.drive.brain import DriveBrain
 from shared.errors import ConfigError
@@ -39,7 +44,7 @@ from shared.protocol import messages as m
 from shared.protocol.endpoint import Endpoint
 
 DEFAULT_CAPABILITIES = (m.CAP_FUZZY_PID | m.CAP_TELEMETRY | m.CAP_OPEN_LOOP | m.CAP_WATCHDOG
-                        | m.CAP_SETPOINTS)
+                        | m.CAP_SETPOINTS | m.CAP_IDENTITY)
 TELEMETRY_FRAME_BYTES = framing.frame_length(m.BY_NAME["TELEMETRY"].size)
 # Refused with ERR_NO_SESSION while no HELLO has been seen since boot.
 SESSION_COMMANDS = m.MOTION_COMMANDS + ("SET_GAINS", "SET_PARAMS", "SET_TELEMETRY", "SAVE")
@@ -49,12 +54,15 @@ _ID = dict((spec.name, spec.msg_id) for spec in m.SPECS)
 
 class Robot:
     def __init__(self, brain=None, build_id=0, capabilities=DEFAULT_CAPABILITIES, boot_ms=0,
-                 storage=None):
+                 storage=None, identity_seed=0):
         self.brain = brain or DriveBrain()
         # The EEPROM: survives power_on(), which is its point. An erased one
         # unless the caller brings its own (the twin's --eeprom file).
         self.storage = settings_image.blank_eeprom() if storage is None else storage
         self.on_storage_write = None  # optional hook: on_storage_write(address, data)
+        # Mixed into a new robot id's seed (with the first HELLO's ms, as the
+        # Uno mixes its timers): the twin gives each robot its own.
+        self.identity_seed = identity_seed
         # What a reset comes back to: the gains and parameters the brain was
         # built with (the firmware's compiled-in defaults).
         self.boot_params = self.brain.params
@@ -76,6 +84,9 @@ class Robot:
         brain = self.brain
         brain.power_on()
         self.settings_status = self._load_settings()
+        self.robot_id, self.boot_count = identity.power_on(self.storage)
+        if self.robot_id != identity.NO_ROBOT_ID:
+            self._stored(identity.IDENTITY_ADDRESS, identity.IDENTITY_BYTES)
         self.session_id = 0
         self.watchdog_ms = 0          # HEARTBEAT's timeout; 0: WATCHDOG_DEFAULT_MS
         self.watchdog_armed = False
@@ -90,6 +101,10 @@ class Robot:
         self.left_offset = 0
         self.right_offset = 0
         self.executed = {}  # command name -> times executed (for tests and logs)
+
+    def _stored(self, address, count):
+        if self.on_storage_write is not None:
+            self.on_storage_write(address, bytes(self.storage[address:address + count]))
 
     def _load_settings(self):
         """Configures the brain from the stored image, or from the boot
@@ -211,9 +226,9 @@ class Robot:
         elif name in ("SET_PARAMS", "CLEAR", "SAVE") and state in m.MOTION_STATES:
             return m.ERR_NOT_ALLOWED
         elif name == "HEARTBEAT" and values[0] != self.session_id:
-            # No HELLO since this board booted (or another host's since): the
-            # host must say HELLO again.
-            return m.ERR_NO_SESSION
+            # No HELLO since this board booted: the host must say HELLO again;
+            # or another host's HELLO since: this host has lost the robot.
+            return m.ERR_NO_SESSION if self.session_id == 0 else m.ERR_SESSION_TAKEN
         return m.ERR_NONE
 
     def watchdog_timeout_ms(self):
@@ -269,6 +284,11 @@ def _hello(robot, seq, values, now_ms):
     if robot.endpoint.decoder.version == m.PROTOCOL_VERSION:
         robot.session_id = values[0]
         robot.endpoint.forget_history()
+        if robot.robot_id == identity.NO_ROBOT_ID:
+            # A blank EEPROM's first HELLO: the robot's id for good.
+            robot.robot_id = identity.new_robot_id(now_ms ^ robot.identity_seed)
+            identity.write(robot.storage, robot.robot_id, robot.boot_count)
+            robot._stored(identity.IDENTITY_ADDRESS, identity.IDENTITY_BYTES)
     return robot.endpoint.reply(seq, "VERSION", (
         m.PROTOCOL_VERSION, robot.build_id, robot.capabilities, m.MAX_FRAME_BYTES,
         robot.session_id))
@@ -371,6 +391,11 @@ def _heartbeat(robot, seq, values, now_ms):
     return robot.endpoint.ack(seq, _ID["HEARTBEAT"])
 
 
+def _get_identity(robot, seq, values, now_ms):
+    return robot.endpoint.reply(seq, "IDENTITY", (
+        robot.robot_id, robot.boot_count, (now_ms - robot.boot_ms) & 0xFFFFFFFF, robot.build_id))
+
+
 def _set_telemetry(robot, seq, values, now_ms):
     robot.telemetry_rate_hz = values[0]
     robot._telemetry_base_ms = now_ms
@@ -395,6 +420,7 @@ COMMANDS = {
     _ID["HEARTBEAT"]: _heartbeat,
     _ID["SET_TELEMETRY"]: _set_telemetry,
     _ID["SAVE"]: _save,
+    _ID["GET_IDENTITY"]: _get_identity,
 }
 
 

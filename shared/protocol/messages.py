@@ -36,6 +36,7 @@ ERR_NOT_ALLOWED = 6
 ERR_DISCONNECTED = 7
 ERR_NO_SESSION = 8  # no HELLO since boot (the board reset), or another host's HELLO since
 ERR_VERSION = 9     # the command's frame is of another protocol version (detail: the robot's)
+ERR_SESSION_TAKEN = 10  # a HEARTBEAT of a session that another host's HELLO replaced
 ERROR_NAMES = {
     ERR_NONE: "none",
     ERR_BAD_CRC: "bad CRC",
@@ -47,6 +48,7 @@ ERROR_NAMES = {
     ERR_DISCONNECTED: "disconnected",
     ERR_NO_SESSION: "no session",
     ERR_VERSION: "protocol version",
+    ERR_SESSION_TAKEN: "session taken by another host",
 }
 NO_DETAIL = 0xFF  # NACK.detail when no field is at fault
 
@@ -98,9 +100,10 @@ CAP_TELEMETRY = 0x0002
 CAP_OPEN_LOOP = 0x0004
 CAP_WATCHDOG = 0x0008
 CAP_SETPOINTS = 0x0010
+CAP_IDENTITY = 0x0020   # GET_IDENTITY and ERR_SESSION_TAKEN
 CAPABILITY_NAMES = {
     CAP_FUZZY_PID: "fuzzy-pid", CAP_TELEMETRY: "telemetry", CAP_OPEN_LOOP: "open-loop",
-    CAP_WATCHDOG: "watchdog", CAP_SETPOINTS: "setpoints",
+    CAP_WATCHDOG: "watchdog", CAP_SETPOINTS: "setpoints", CAP_IDENTITY: "identity",
 }
 
 # SET_GAINS ranges: what the Uno's integer PID holds (shared/pid_uno.py puts
@@ -184,6 +187,7 @@ MESSAGES = (
     ), "ACK"),
     ("SET_TELEMETRY", 0x0F, COMMAND, (("rate_hz", "H", 0, 500),), "ACK"),
     ("SAVE", 0x10, COMMAND, (), "ACK"),  # the gains and parameters in use, to EEPROM
+    ("GET_IDENTITY", 0x11, COMMAND, (), "IDENTITY"),  # who answers (shared/drive/identity.py)
 
     ("VERSION", 0x41, REPLY, (
         ("protocol_version", "B") + U8,
@@ -220,6 +224,12 @@ MESSAGES = (
         ("settings", "B") + U8,  # SETTINGS_*
     ), None),
 
+    ("IDENTITY", 0x47, REPLY, (
+        ("robot_id", "I") + U32,       # 0: none drawn yet (no HELLO since the EEPROM was blank)
+        ("boot_count", "H") + U16,     # one more at every power-on
+        ("uptime_ms", "I") + U32,
+        ("build_id", "I") + U32,
+    ), None),
     ("TELEMETRY", 0x61, TELEMETRY, (
         ("time_ms", "I") + U32,
         ("state", "B") + U8,

@@ -148,7 +148,12 @@ enum { A_MOVE, A_TURN, N_ACCELS };
 static const uint32_t MOTION_COMMAND_MASK = 0x000000F0u;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT
 static const uint32_t SESSION_COMMAND_MASK = 0x000185F0u;  // DRIVE_OPEN_LOOP, MOVE, TURN, GOTO_SETPOINT, SET_GAINS, SET_PARAMS, SET_TELEMETRY, SAVE
 static const uint8_t MOTION_STATE_MASK = 0x26;  // TURNING, MOVING, DRIVING
-static const uint16_t DEFAULT_CAPABILITIES = 0x001F;
+static const uint16_t DEFAULT_CAPABILITIES = 0x003F;
+
+// shared/drive/identity.py
+static const uint16_t IDENTITY_ADDRESS = 0x0010;
+static const uint8_t IDENTITY_BYTES = 8;  // robot_id u32, boot_count u16, CRC-16
+static const uint32_t NO_ROBOT_ID = 0;
 static const uint8_t TELEMETRY_FRAME_BYTES = 42;
 
 }  // namespace alex_uno

@@ -32,12 +32,14 @@ static const uint8_t ID_CLEAR = 0x0D;
 static const uint8_t ID_HEARTBEAT = 0x0E;
 static const uint8_t ID_SET_TELEMETRY = 0x0F;
 static const uint8_t ID_SAVE = 0x10;
+static const uint8_t ID_GET_IDENTITY = 0x11;
 static const uint8_t ID_VERSION = 0x41;
 static const uint8_t ID_ACK = 0x42;
 static const uint8_t ID_NACK = 0x43;
 static const uint8_t ID_GAINS = 0x44;
 static const uint8_t ID_PARAMS = 0x45;
 static const uint8_t ID_STATUS = 0x46;
+static const uint8_t ID_IDENTITY = 0x47;
 static const uint8_t ID_TELEMETRY = 0x61;
 static const uint8_t SIZE_HELLO = 2;
 static const uint8_t SIZE_PING = 0;
@@ -55,12 +57,14 @@ static const uint8_t SIZE_CLEAR = 0;
 static const uint8_t SIZE_HEARTBEAT = 4;
 static const uint8_t SIZE_SET_TELEMETRY = 2;
 static const uint8_t SIZE_SAVE = 0;
+static const uint8_t SIZE_GET_IDENTITY = 0;
 static const uint8_t SIZE_VERSION = 10;
 static const uint8_t SIZE_ACK = 1;
 static const uint8_t SIZE_NACK = 4;
 static const uint8_t SIZE_GAINS = 45;
 static const uint8_t SIZE_PARAMS = 13;
 static const uint8_t SIZE_STATUS = 41;
+static const uint8_t SIZE_IDENTITY = 14;
 static const uint8_t SIZE_TELEMETRY = 33;
 static const uint8_t MAX_REPLY_PAYLOAD = 45;  // the largest REPLY payload
 
@@ -75,6 +79,7 @@ static const uint8_t ERR_NOT_ALLOWED = 6;
 static const uint8_t ERR_DISCONNECTED = 7;
 static const uint8_t ERR_NO_SESSION = 8;
 static const uint8_t ERR_VERSION = 9;
+static const uint8_t ERR_SESSION_TAKEN = 10;
 static const uint8_t NO_DETAIL = 0xFF;  // NACK.detail when no field is at fault
 
 // autopilot states (STATUS.state, TELEMETRY.state, NACK.state)
@@ -101,6 +106,7 @@ static const uint16_t CAP_TELEMETRY = 0x0002;
 static const uint16_t CAP_OPEN_LOOP = 0x0004;
 static const uint16_t CAP_WATCHDOG = 0x0008;
 static const uint16_t CAP_SETPOINTS = 0x0010;
+static const uint16_t CAP_IDENTITY = 0x0020;
 
 // The decoder's message table: each run is (first id, count, kind) for
 // consecutive ids of one kind, in id order; MESSAGE_SIZES has the payload
@@ -108,12 +114,12 @@ static const uint16_t CAP_SETPOINTS = 0x0010;
 // KIND_OF_ID give the same answers: 0xff and 0 for an id in no run).
 static const uint8_t N_MESSAGE_RUNS = 3;
 static const uint8_t MESSAGE_RUNS[3][3] ALEX_PROGMEM = {
-    {0x01, 16, 1},  // COMMAND
-    {0x41, 6, 2},  // REPLY
+    {0x01, 17, 1},  // COMMAND
+    {0x41, 7, 2},  // REPLY
     {0x61, 1, 3},  // TELEMETRY
 };
-static const uint8_t MESSAGE_SIZES[23] ALEX_PROGMEM = {
-    2, 0, 0, 6, 4, 4, 3, 45, 0, 13, 0, 0, 0, 4, 2, 0, 10, 1, 4, 45, 13, 41, 33,
+static const uint8_t MESSAGE_SIZES[25] ALEX_PROGMEM = {
+    2, 0, 0, 6, 4, 4, 3, 45, 0, 13, 0, 0, 0, 4, 2, 0, 0, 10, 1, 4, 45, 13, 41, 14, 33,
 };
 
 // A command field is one byte: its size in bytes less one (bits 0..1),
@@ -145,7 +151,7 @@ static const int32_t FIELD_RANGES[18][2] ALEX_PROGMEM = {
     {0, 1000},
     {0, 500},
 };
-static const uint8_t MAX_COMMAND_ID = 0x10;
+static const uint8_t MAX_COMMAND_ID = 0x11;
 static const uint8_t N_COMMAND_FIELDS = 30;
 static const uint8_t COMMAND_FIELDS[30] ALEX_PROGMEM = {
     0x01,  // HELLO.session_id 1..65535
@@ -180,8 +186,8 @@ static const uint8_t COMMAND_FIELDS[30] ALEX_PROGMEM = {
     0x45,  // SET_TELEMETRY.rate_hz 0..500
 };
 // FIRST_FIELD[id]..FIRST_FIELD[id + 1]: command id's fields in COMMAND_FIELDS
-static const uint8_t FIRST_FIELD[18] ALEX_PROGMEM = {
-    0, 0, 1, 1, 1, 4, 6, 8, 10, 22, 22, 27, 27, 27, 27, 29, 30, 30,
+static const uint8_t FIRST_FIELD[19] ALEX_PROGMEM = {
+    0, 0, 1, 1, 1, 4, 6, 8, 10, 22, 22, 27, 27, 27, 27, 29, 30, 30, 30,
 };
 
 }  // namespace alex_uno

@@ -18,7 +18,10 @@
 // no session;
 // SAVE writes the gains and parameters as set to the EEPROM (settings_store.h
 // over storage.h, which the hardware layer implements), refused while a
-// motion runs, and power_on loads a valid stored image instead of the defaults.
+// motion runs, and power_on loads a valid stored image instead of the defaults;
+// power_on counts the boot, the first HELLO a blank EEPROM sees draws the
+// robot id, GET_IDENTITY reports both (identity_store.h); a HEARTBEAT of a
+// session another host's HELLO replaced gets *session taken*.
 //
 // The sketch calls receive() with the UART's bytes and tick() every loop pass;
 // the brain runs when its 10 ms period is due. No heap; times are uint32 ms
@@ -30,6 +33,7 @@
 #include "drive_config.h"
 #include "endpoint.h"
 #include "frame.h"
+#include "identity_store.h"
 #include "protocol_table.h"
 #include "settings_store.h"
 
@@ -159,6 +163,7 @@ public:
     uint16_t telemetry_rate_hz;
     uint32_t telemetry_skipped;
     uint8_t settings;  // STATUS.settings: SETTINGS_* of this boot
+    uint8_t identity[IDENTITY_BYTES];  // identity_store.h's record: read (the boot counted) at power-on
 
 private:
     // power_on() but the brain's (robot.py's power_on, whose brain.power_on()
@@ -170,6 +175,7 @@ private:
         for (uint8_t *b = (uint8_t *)&session_id; b != (uint8_t *)(this + 1); ++b) *b = 0;
         endpoint.power_on(now_ms);
         settings = load_settings();
+        identity_power_on(identity);
         // The three times are now_ms; zeroed above, so only a later time
         // stores them (the sketch's robot boots at 0: its constructor has no
         // stores left here, where it had 12 four-byte ones of 0).
@@ -209,8 +215,8 @@ private:
         } else if (c.msg_id == ID_SET_PARAMS || c.msg_id == ID_CLEAR || c.msg_id == ID_SAVE) {
             if (is_motion_state(s)) return ERR_NOT_ALLOWED;
         } else if (c.msg_id == ID_HEARTBEAT && get_le16(c.payload) != session_id) {
-            // No HELLO since this board booted (or another host's since).
-            return ERR_NO_SESSION;
+            // No HELLO since this board booted, or another host's since.
+            return session_id == 0 ? ERR_NO_SESSION : ERR_SESSION_TAKEN;
         }
         return ERR_NONE;
     }
@@ -227,6 +233,7 @@ private:
             if (ep.decoder.version == PROTOCOL_VERSION) {
                 session_id = get_le16(v);
                 ep.forget_history();
+                identity_draw(identity, now_ms);  // a blank EEPROM's first HELLO: the id for good
             }
             uint8_t p[SIZE_VERSION];
             p[0] = PROTOCOL_VERSION;
@@ -286,6 +293,14 @@ private:
         case ID_GET_STATUS:
             status(ep, c.seq, now_ms);
             return;
+        case ID_GET_IDENTITY: {
+            uint8_t p[SIZE_IDENTITY];
+            for (uint8_t i = 0; i < 6; ++i) p[i] = identity[i];  // robot_id, boot_count
+            put_le32(p + 6, now_ms - boot_ms);
+            put_le32(p + 10, build_id);
+            ep.reply(c.seq, ID_IDENTITY, p, SIZE_IDENTITY);
+            return;
+        }
         case ID_CLEAR:
             // The counts restart at 0 here: the encoders' zero moves to where
             // the wheels are now, and the brain counts from 0 with the odometry.

@@ -38,3 +38,10 @@ ISR(TIMER2_COMPA_vect) {
     // A volatile read-modify-write of 4 bytes; the ISR is never interrupted.
     alex_hal::elapsed_ms = alex_hal::elapsed_ms + 1;
 }
+
+// identity_store.h's seed of a new robot id: the three timers' counts now.
+// Called at the first HELLO a blank EEPROM sees, whose moment (to 4 us)
+// the host's timing sets; the robot mixes in the ms as well.
+uint32_t identity_seed() {
+    return (uint32_t)TCNT2 << 16 ^ (uint32_t)TCNT1 << 8 ^ TCNT0;
+}
