@@ -378,7 +378,7 @@ TYPE_LIMITS = {"B": (0, 0xFF), "b": (-0x80, 0x7F), "H": (0, 0xFFFF), "h": (-0x80
 WEIGHTED_COMMANDS = (["MOVE"] * 6 + ["TURN"] * 4 + ["GOTO_SETPOINT"] * 4 + ["DRIVE_OPEN_LOOP"] * 3
                      + ["STOP"] * 2 + ["CLEAR"] * 3 + ["GET_STATUS"] * 3 + ["SET_TELEMETRY"] * 2
                      + ["SET_GAINS"] * 2 + ["SET_PARAMS", "GET_GAINS", "GET_PARAMS", "PING",
-                                            "HELLO", "HEARTBEAT", "SAVE"])
+                                            "HELLO", "HEARTBEAT", "SAVE", "GET_IDENTITY"])
 
 
 def random_command(rng, session):
@@ -491,7 +491,9 @@ def test_robot_matches_robot_py_on_random_sessions(robot_host):
     assert ids == {s.msg_id for s in m.SPECS if s.kind != m.COMMAND}
     errors = {f.payload[1] for f in frames if f.msg_id == m.BY_NAME["NACK"].msg_id}
     assert errors >= {m.ERR_BAD_CRC, m.ERR_OUT_OF_RANGE, m.ERR_BUSY, m.ERR_NOT_ALLOWED,
-                      m.ERR_DISCONNECTED, m.ERR_NO_SESSION}, errors
+                      m.ERR_DISCONNECTED, m.ERR_SESSION_TAKEN}, errors
+    # (every reset here is followed by a HELLO: no session is the semantics
+    # vectors' case, test_protocol_semantics_vectors_replay_byte_for_byte)
     skipped = [int(e.split()[5]) for e in expected if e.startswith("Q ")]
     watchdog_stops = [int(e.split()[4]) for e in expected if e.startswith("Q ")]
     assert max(skipped) > 0 and max(watchdog_stops) > 0
