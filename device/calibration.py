@@ -237,7 +237,7 @@ def load_calibration(path=None):
 
 
 from device.files import (EFBIG, EINVAL, EISDIR, S_IFDIR, S_IFMT, S_IFREG, file_mode as _mode,
-                          read_small_file)
+                          read_small_file, real_target, write_replacing)
 
 EEXIST = 17
 MAX_FILE_BYTES = 1 << 20    # a calibration is a few kB: anything bigger is the wrong file
@@ -246,24 +246,6 @@ MAX_FILE_BYTES = 1 << 20    # a calibration is a few kB: anything bigger is the 
 def _is_directory(path):
     mode = _mode(path)
     return mode is not None and (mode & S_IFMT) == S_IFDIR
-
-
-def _remove_quietly(path):
-    import os
-    try:
-        os.remove(path)
-    except OSError:
-        pass
-
-
-def real_target(path):
-    """Where writing `path` should go: a symlink is followed on purpose (to its
-    final target), so the link stays a link and its target is the file updated."""
-    try:
-        from os import path as os_path     # CPython; MicroPython has no symlinks to follow
-    except ImportError:
-        return path
-    return os_path.realpath(path) if os_path.islink(path) else path
 
 
 def check_target(path, option_hint="--output FILE"):
@@ -295,53 +277,6 @@ def _check_ancestors(path, option_hint):
                                   % (path, parent, option_hint))
             return
         cut = parent.rfind("/")
-
-
-def _new_file_mode(path):
-    import os
-    mode = _mode(path)
-    if mode is not None:
-        return mode & 0o7777
-    try:
-        umask = os.umask(0o022)
-        os.umask(umask)
-    except (AttributeError, OSError):
-        umask = 0o022
-    return 0o666 & ~umask
-
-
-def write_replacing(path, data):
-    """Writes bytes to path through a fresh temporary file in the same folder,
-    renamed over it: a failed write leaves the old file (and no temporary), and
-    nothing planted at a guessable name is followed. Raises OSError."""
-    import os
-    try:
-        import tempfile
-    except ImportError:
-        tempfile = None
-    if tempfile is None:        # MicroPython: no mkstemp; a fixed name beside the file
-        temporary = path + ".tmp"
-        try:
-            with open(temporary, "wb") as handle:
-                handle.write(data)
-            os.rename(temporary, path)
-        except OSError:
-            _remove_quietly(temporary)
-            raise
-        return
-    folder, name = os.path.split(path)
-    mode = _new_file_mode(path)
-    fd, temporary = tempfile.mkstemp(prefix="." + name + ".", suffix=".tmp", dir=folder or ".")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(temporary, mode)
-        os.replace(temporary, path)
-    except BaseException:
-        _remove_quietly(temporary)
-        raise
 
 
 def save_calibration(calibration, path=None, option_hint="--output FILE"):
