@@ -38,7 +38,10 @@ def register(subparsers):
                       help="run console commands from FILE (- for stdin) on simulated time")
     add_twin_options(twin)
     twin.add_argument("--trace", metavar="FILE.csv",
-                      help="with --script: one CSV row per control tick (docs/twin.md)")
+                      help="with --script: one CSV row per control tick (docs/twin.md); an "
+                           "existing file is refused unless --force")
+    twin.add_argument("--force", action="store_true",
+                      help="with --trace: replace an existing trace file")
     # A console's heartbeat runs on the wall clock (every 80 ms): at speed X the
     # robot sees 80 X ms between beats, and its link watchdog stops a motion
     # after 250 ms of robot time. Up to 2x leaves 90 ms of robot time spare.

@@ -10,7 +10,7 @@ from host.twin.brain_slot import DEFAULT_BAUD, PythonBrain
 from host.twin.courses import course_from_arg
 from host.twin.eeprom_file import file_writer, load_eeprom
 from host.twin.params import load_params
-from host.twin.twin import Twin
+from host.twin.twin import Twin, check_step
 
 TWIN_BUILD_ID = 0xA1E00002
 WHEELS = ("left", "right")
@@ -25,6 +25,7 @@ def make_twin(course="flat", seed=0, params_path=None, structure=None, hold=None
     (host/twin/firmware_brain.py) instead of the Python one; late: what a
     late control tick of it is, "raise" (LateTickError) or "count"."""
     params = load_params(params_path)
+    check_step(params, params_path or "the twin's defaults")
     if firmware is not None:
         if eeprom is not None:
             raise ConfigError("--eeprom is the Python brain's EEPROM file; the firmware's "

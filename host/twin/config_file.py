@@ -8,16 +8,30 @@ try:
 except ImportError:          # Python 3.10: the tomli backport (a project dependency)
     import tomli as tomllib
 
+from device.files import read_small_file
 from shared.errors import ConfigError
 
 
+MAX_FILE_BYTES = 1 << 20     # a parameter or course file is a few kB: more is the wrong file
+
+
 def read_toml(path, what):
-    """The parsed file; what names the kind of file for the error message."""
+    """The parsed file; what names the kind of file for the error message.
+    The read is bounded (device.files.read_small_file: /dev/zero, a fifo or a
+    huge file is refused), and a file that is not UTF-8 is named, not a
+    traceback."""
     try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
+        data = read_small_file(str(path), what, MAX_FILE_BYTES)
     except OSError as e:
-        raise ConfigError(f"cannot read the {what} {path}: {e.strerror}") from None
+        raise ConfigError(f"cannot read the {what} {path}: {e.strerror or e}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        raise ConfigError(f"the {what} {path} is not UTF-8 text (byte 0x{data[e.start]:02x} "
+                          f"on line {line}): is it the right file?") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path} is not valid TOML: {e}") from None
 

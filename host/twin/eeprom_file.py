@@ -7,15 +7,20 @@ another size, a directory, or one that cannot be read or written is refused
 before the twin starts, and left as it was. A file of the right size whose
 image fails a check (a flipped byte) is not an error here: the robot boots on
 its defaults and STATUS says so, which is what such a file is for.
-Each SAVE rewrites the file through a temporary file and a rename, so a run
+Each SAVE rewrites the file with device.files.write_replacing, the safe write
+the calibration uses: a fresh temporary file (mkstemp, so nothing planted at a
+guessable name such as FILE.tmp<pid> is followed) renamed over it, so a run
 killed mid-write leaves the old file or the new one, never half of each; a
 write that fails mid-run is reported on stderr and the file keeps its old bytes.
+A FILE that is a symlink stays one: its target is the file updated.
 """
 import os
 import sys
 
 from shared.drive import settings_image
 from shared.errors import AlexError
+
+from device.files import real_target, write_replacing
 
 
 class EepromFileError(AlexError):
@@ -60,16 +65,9 @@ def file_writer(path, storage, log=None):
     one line on log (stderr) and leaves the file as it was; the twin goes on,
     as a board whose EEPROM write failed would."""
     def write(address, data):
-        temporary = "%s.tmp%d" % (path, os.getpid())
         try:
-            with open(temporary, "wb") as stream:
-                stream.write(bytes(storage))
-            os.replace(temporary, path)
+            write_replacing(real_target(path), bytes(storage))
         except OSError as error:
-            try:
-                os.unlink(temporary)
-            except OSError:
-                pass
             print("twin: SAVE could not write the EEPROM file %s (%s): it keeps what it held"
                   % (path, error.strerror or error), file=log or sys.stderr, flush=True)
     return write

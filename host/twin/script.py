@@ -18,12 +18,17 @@ import sys
 from shared.drive.config import CONTROL_PERIOD_MS
 from shared.errors import AlexError
 
+from device.files import read_small_file, read_small_stream
+
 from host.console import Console
 from host.link.session import Session
+from host.output_path import OutputPathError, check_output_path, open_output
 from host.twin.brain_slot import late_summary
 from host.twin.build import make_twin
+from host.twin.courses import COURSE_NAMES
 from host.twin.sim_port import SimClock, SimTimePort
 
+MAX_SCRIPT_BYTES = 1 << 20  # a script of console commands: more is the wrong file
 SCRIPT_SESSION_ID = 1  # fixed, so the run does not depend on a random draw
 # A command's slot on the host's timeline: it goes out 1 ms after a control
 # tick and the next one no earlier than this after it (and once its reply is
@@ -38,7 +43,7 @@ class BadScriptLine(AlexError):
 
 
 class ScriptConsole(Console):
-    def __init__(self, session, lines, clock, stdout, brain=None, port=None):
+    def __init__(self, session, lines, clock, stdout, brain=None, port=None, trace=None):
         super().__init__(session, echo=True, stdin=io.StringIO("".join(lines)),
                          stdout=stdout, clock=clock)
         self.prompt = ""
@@ -46,14 +51,20 @@ class ScriptConsole(Console):
         self.bad_line = None
         self.brain = brain
         self.port = port
+        self.trace = trace
 
     def _brain_failure(self):
         return getattr(self.brain, "failure", None)
 
+    def run_failure(self):
+        """What ends the run by name: the co-simulation broke, or the trace
+        cannot be written."""
+        return self._brain_failure() or getattr(self.trace, "failure", None)
+
     def onecmd(self, line):
         stop = super().onecmd(line)
-        failure = self._brain_failure()
-        if failure is not None:     # the co-simulation broke: the run is over, by name
+        failure = self.run_failure()
+        if failure is not None:     # the run is over, by name
             raise failure
         return stop
 
@@ -74,51 +85,110 @@ class ScriptConsole(Console):
         return True  # ends the run
 
 
+class TraceFile:
+    """The --trace file as the twin writes it: a write that fails (a full
+    disk, /dev/full) stops the trace and is kept as .failure, a named error
+    that ends the run after that script line (exit 2), never a traceback."""
+
+    def __init__(self, stream, path):
+        self.stream = stream
+        self.path = path
+        self.failure = None
+
+    def _failed(self, error):
+        if self.failure is None:
+            self.failure = OutputPathError("cannot write the trace %s: %s" % (
+                self.path, error.strerror or error))
+        try:
+            self.stream.close()
+        except OSError:
+            pass
+
+    def write(self, text):
+        if self.failure is not None:
+            return
+        try:
+            self.stream.write(text)
+        except OSError as error:
+            self._failed(error)
+
+    def close(self):
+        if self.failure is None and not self.stream.closed:
+            try:
+                self.stream.close()
+            except OSError as error:
+                self._failed(error)
+
+
 def _read_script(path):
+    """The script's lines, read whole and bounded (device.files, as every
+    small input): /dev/zero or a huge file is refused, not read until memory
+    runs out. A byte that is not UTF-8 becomes U+FFFD: that line is then a
+    bad command with its number."""
     try:
         if path == "-":
-            stream = sys.stdin
-            stream.reconfigure(errors="replace")
-            return stream.readlines()
-        with open(path, encoding="utf-8", errors="replace") as stream:
-            return stream.readlines()
+            stream = getattr(sys.stdin, "buffer", sys.stdin)
+            data = read_small_stream(stream, "script", MAX_SCRIPT_BYTES)
+        else:
+            data = read_small_file(path, "script", MAX_SCRIPT_BYTES)
     except OSError as error:
-        raise AlexError("cannot read the script %s: %s" % (path, error.strerror or error)) \
-            from None
+        raise AlexError("cannot read the script %s: %s" % (
+            "from stdin" if path == "-" else path, error.strerror or error)) from None
+    text = data.decode("utf-8", errors="replace") if isinstance(data, bytes) else data
+    return io.StringIO(text, newline=None).readlines()
+
+
+def twin_inputs(args):
+    """(option, path) of every file `alex twin` reads: no output may be one."""
+    course = getattr(args, "course", None)
+    return [("--script", getattr(args, "script", None)),
+            ("--params", getattr(args, "params", None)),
+            ("--course", course if course not in COURSE_NAMES else None),
+            ("--eeprom", getattr(args, "eeprom", None)),
+            ("--firmware", getattr(args, "firmware", None))]
 
 
 def run_script(args, stdout=None):
+    """Checks the trace's path first, reads and checks every input (the
+    script, the parameters, the course, the EEPROM file, the ELF), and only
+    then opens the trace: a bad input leaves an existing file as it was."""
     stdout = stdout or sys.stdout
+    if args.trace:
+        check_output_path(args.trace, "--trace", inputs=twin_inputs(args),
+                          force=bool(getattr(args, "force", False)), label="the trace",
+                          example="trace.csv")
     lines = _read_script(args.script)
     lines = [line if line.endswith("\n") else line + "\n" for line in lines]
+    firmware = getattr(args, "firmware", None)
+    twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
+                     baud=args.baud, eeprom=getattr(args, "eeprom", None),
+                     firmware=firmware, late=late_mode(args))
     trace = None
     if args.trace:
-        try:
-            trace = open(args.trace, "w", newline="")
-        except OSError as error:
-            raise AlexError("cannot write the trace %s: %s" % (
-                args.trace, error.strerror or error)) from None
+        trace = TraceFile(open_output(args.trace, "--trace", "w", label="the trace",
+                                      newline=""), args.trace)
+        twin.attach_trace(trace)
     try:
-        firmware = getattr(args, "firmware", None)
-        twin = make_twin(args.course, args.seed, args.params, args.structure, args.hold,
-                         baud=args.baud, trace=trace, eeprom=getattr(args, "eeprom", None),
-                         firmware=firmware, late=late_mode(args))
         port = SimTimePort(twin, grid_ms=CONTROL_PERIOD_MS, slot_ms=COMMAND_SLOT_MS)
         session = Session(port=port, heartbeat_s=0, boot_wait_s=0, timeout_s=1.0,
                           retries=1, auto_reconnect=False, session_id=SCRIPT_SESSION_ID)
         session.open()
         console = ScriptConsole(session, lines, SimClock(port, session), stdout,
-                                brain=twin.brain, port=port)
+                                brain=twin.brain, port=port, trace=trace)
         try:
             console.cmdloop(intro="")
         finally:
             try:
                 session.close()
             except AlexError:
-                if console._brain_failure() is None:
+                if console.run_failure() is None:
                     raise
-        if console._brain_failure() is not None:    # in closing the session
-            raise console._brain_failure()
+        if console.run_failure() is not None:    # in closing the session
+            raise console.run_failure()
+        if trace is not None:
+            trace.close()
+            if trace.failure is not None:
+                raise trace.failure
         print("twin: %.2f s simulated on %s (seed %d)%s%s" % (
             twin.now_ms / 1000.0, twin.course.name, twin.seed,
             ", %d trace rows in %s" % (twin.trace_rows, args.trace) if trace else "",

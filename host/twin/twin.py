@@ -14,6 +14,8 @@ writes the same, so the two traces compare row for row.
 """
 import math
 
+from shared.errors import ConfigError
+
 from host.twin.brain_slot import PythonBrain
 from host.twin.courses import make_course
 from host.twin.params import load_params
@@ -23,6 +25,18 @@ TRACE_COLUMNS = ("time_ms", "state", "left_ticks", "right_ticks", "left_pwm", "r
                  "x_mm", "y_mm", "heading_mdeg", "plant_x_mm", "plant_y_mm",
                  "plant_heading_mdeg")
 MDEG_PER_RAD = 180000.0 / math.pi
+STEP_S = 0.001
+
+
+def check_step(params, source="the twin's parameters"):
+    """The twin runs the brain and the plant in lockstep, 1 ms a step: a
+    [sim] dt_s other than 0.001 (which host.twin.plant.Plant alone takes, down
+    to 1e-5) is a ConfigError naming source."""
+    dt_s = params.sim.dt_s
+    if abs(dt_s * 1000.0 - 1.0) > 1e-9:
+        raise ConfigError("%s: [sim] dt_s = %g: the twin steps the plant in lockstep with the "
+                          "brain, 1 ms a step, so it needs dt_s = 0.001 (smaller steps are for "
+                          "host.twin.plant.Plant on its own)" % (source, dt_s))
 
 
 class Twin:
@@ -32,16 +46,21 @@ class Twin:
         self.course = make_course("flat", seed) if course is None else course
         self.seed = seed
         self.plant = Plant(self.params, self.course, seed)
-        step_ms = self.plant.dt_s * 1000.0
-        if abs(step_ms - 1.0) > 1e-9:
-            raise ValueError("the twin steps the plant in 1 ms steps; sim.dt_s must be 0.001")
+        check_step(self.params)
         self.brain = brain or PythonBrain()
         self.now_ms = 0
-        self.trace = trace
+        self.trace = None
         self.trace_rows = 0
         self.on_tick = on_tick  # on_tick(twin) after every control tick (progress, metrics)
         if trace is not None:
-            trace.write(",".join(TRACE_COLUMNS) + "\n")
+            self.attach_trace(trace)
+
+    def attach_trace(self, trace):
+        """Traces from now on into trace (a text file), its header first: a
+        caller opens the file only once the twin is built, so a bad input
+        never costs an existing trace."""
+        self.trace = trace
+        trace.write(",".join(TRACE_COLUMNS) + "\n")
 
     def write(self, data):
         self.brain.write(data)
