@@ -26,6 +26,7 @@ from shared.protocol import messages as m
 from host import wheel_check
 from host.link.gains import GAIN_NAMES, parse_switch
 from host.link.session import LinkError, LinkTimeout, NackError, OutOfRange, Session
+from host.output_path import check_output_path, make_parents
 
 HISTORY_FILE = os.path.expanduser("~/.alex_console_history")
 MAX_SLEEP_S = 3600.0
@@ -75,9 +76,11 @@ class Recorder:
 
     Made before the link is up, so a bad path is refused before anything
     happens, but the file is opened only by open(), once the link is up: a
-    console that cannot connect leaves an existing file as it was. An
-    existing file is never cut down silently: it is refused unless mode is
-    "a" (append rows; a header only if the file is empty) or "w" (--force).
+    console that cannot connect leaves an existing file as it was. The path
+    is checked by the CLI's one rule (host/output_path.py: not the --script
+    file, not a directory, a writable place; missing folders are made at
+    open). An existing file is never cut down silently: it is refused unless
+    mode is "a" (append rows; a header only if the file is empty) or "w" (--force).
     A write error (a full disk) stops the recording, is reported once, and
     makes the console's exit code non-zero."""
 
@@ -96,23 +99,15 @@ class Recorder:
         raise AlexError("cannot write the record file %s: %s" % (self.path, why))
 
     def _check(self, script_path):
-        path = self.path
-        if script_path and script_path != "-" and _same_file(path, script_path):
-            self._fail("it is the --script file; recording would destroy the script: "
-                       "choose another name")
-        if os.path.isdir(path):
-            self._fail("it is a directory; give a file name such as %s" % os.path.join(
-                path, "run.csv"))
-        folder = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(folder):
-            self._fail("No such file or directory: %s (check the directory exists and is "
-                       "writable)" % folder)
-        if self.mode is None and os.path.isfile(path) and os.path.getsize(path) > 0:
-            self._fail("it exists and would be overwritten: pass --append to add rows to it, "
-                       "--force to replace it, or choose another name")
+        check_output_path(self.path, "--record", inputs=[("--script", script_path)],
+                          force=self.mode is not None, label="the record file",
+                          example="run.csv", force_hint=(
+                              "it exists and would be overwritten: pass --append to add rows "
+                              "to it, --force to replace it, or choose another name"))
 
     def open(self):
         mode = self.mode or "w"
+        make_parents(self.path, "--record", label="the record file")
         try:
             self.file = open(self.path, mode, newline="")
         except OSError as error:
@@ -164,13 +159,6 @@ class Recorder:
                     self.file.close()
                 except OSError as error:
                     self._write_failed(error)
-
-
-def _same_file(a, b):
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return os.path.realpath(a) == os.path.realpath(b)
 
 
 class Console(cmd.Cmd):

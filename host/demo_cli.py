@@ -7,16 +7,17 @@ It prints a line per leg as the robot goes, then a summary: the path, the
 simulated time, disconnects, and the victims found (colour and position)
 against the scene's truth. --json writes the summary; --plot (needs the
 `plot` extra, matplotlib) draws the x-y path over the terrain and the speed
-and PWM curves.
+and PWM curves, in the format its extension names (none: PNG), to exactly
+that file. Both paths are checked before the mission runs
+(host/output_path.py).
 """
 import json
 import math
-import os
 import time
 
-from shared.errors import AlexError
-
 from host.link_cli import _whole
+from host.output_path import check_output_path, plot_format, save_figure, write_output
+from host.twin.courses import COURSE_NAMES
 
 
 def register(subparsers):
@@ -55,10 +56,16 @@ class Recorder:
 def _demo(args):
     from host.twin.mission import run_mission
     recorder = Recorder() if args.plot else None
+    # Every output is checked before the mission runs (host/output_path.py).
+    inputs = [("--course", args.course if args.course not in COURSE_NAMES else None),
+              ("--firmware", args.firmware)]
+    if args.json:
+        check_output_path(args.json, "--json", inputs=inputs, outputs=[("--plot", args.plot)],
+                          example="summary.json")
+    image_format = None
     if args.plot:
-        _require_matplotlib()
-    for path in (args.json, args.plot):
-        _check_writable(path)
+        image_format = plot_format(args.plot, "--plot")
+        check_output_path(args.plot, "--plot", inputs=inputs, example="mission.png")
     started = time.perf_counter()
     print("ALEX rescue mission on the twin: course %s, seed %d, %s" % (
         args.course, args.seed, "the firmware %s in simavr" % args.firmware if args.firmware
@@ -69,11 +76,9 @@ def _demo(args):
     print()
     _print_summary(summary, wall_s)
     if args.json:
-        _write(args.json, json.dumps(summary, indent=1) + "\n")
-        print("wrote %s" % args.json)
+        print("wrote %s" % write_output(args.json, "--json", json.dumps(summary, indent=1) + "\n"))
     if args.plot:
-        _plot(recorder.rows, summary, args.plot)
-        print("wrote %s" % args.plot)
+        print("wrote %s" % _plot(recorder.rows, summary, args.plot, image_format))
     return 0
 
 
@@ -95,39 +100,7 @@ def _print_summary(s, wall_s):
             "(%d, %d)" % tuple(v["odometry_mm"])))
 
 
-def _check_writable(path):
-    """Makes the file's folder if need be; refuses a directory or a folder it
-    cannot write to, before the run, so a typo costs no mission."""
-    if not path:
-        return
-    if os.path.isdir(path):
-        raise AlexError("cannot write %s: it is a directory" % path)
-    folder = os.path.dirname(os.path.abspath(path))
-    try:
-        os.makedirs(folder, exist_ok=True)
-    except OSError as error:
-        raise AlexError("cannot write %s: cannot make its folder %s: %s" % (
-            path, folder, error.strerror or error)) from None
-    if not os.access(folder, os.W_OK):
-        raise AlexError("cannot write %s: its folder %s is not writable" % (path, folder))
-
-
-def _write(path, text):
-    try:
-        with open(path, "w") as out:
-            out.write(text)
-    except OSError as error:
-        raise AlexError("cannot write %s: %s" % (path, error.strerror or error)) from None
-
-
-def _require_matplotlib():
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise AlexError("--plot needs matplotlib: pip install 'alex-robot[plot]'") from None
-
-
-def _plot(rows, summary, path):
+def _plot(rows, summary, path, image_format):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -151,8 +124,6 @@ def _plot(rows, summary, path):
     ax_speed.set_title("speed and PWM")
     figure.tight_layout()
     try:
-        figure.savefig(path, dpi=110)
-    except OSError as error:
-        raise AlexError("cannot write %s: %s" % (path, error.strerror or error)) from None
+        return save_figure(figure, path, "--plot", image_format, dpi=110)
     finally:
         plt.close(figure)

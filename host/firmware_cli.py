@@ -20,6 +20,7 @@ from shared.errors import AlexError
 
 from host.firmware import build, stack_depth
 from host.link_cli import _whole
+from host.output_path import check_output_path, make_parents
 
 
 def register(subparsers):
@@ -128,6 +129,10 @@ def _flash(args):
 
 
 def _cycles(args):
+    if args.json:       # before the build and the run (host/output_path.py)
+        check_output_path(args.json, "--json", inputs=[("--elf", args.elf)],
+                          example="cycles.json")
+        make_parents(args.json, "--json")
     # The simavr harness is tools/uno_sim's; imported only when asked for, so
     # the rest of `alex firmware` works without it.
     try:

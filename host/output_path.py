@@ -46,7 +46,7 @@ def same_file(a, b):
 
 
 def _label(option, label):
-    return label or "%s file" % option
+    return label or "the %s file" % option
 
 
 def check_output_path(path, option, inputs=(), outputs=(), force=None, label=None,

@@ -15,11 +15,11 @@ import json
 import math
 import sys
 import time
-from pathlib import Path
 
 from shared.drive import config
 from shared.errors import AlexError
 
+from host.output_path import check_output_path, plot_format, save_figure, write_output
 from host.twin import tune
 from host.twin.courses import COURSE_NAMES
 
@@ -87,11 +87,24 @@ def _structure(args):
     return config.structure_by_name(args.structure)
 
 
+def _check_outputs(args):
+    """Every output path, checked before the run (host/output_path.py); the
+    --plot's image format, or None."""
+    firmware = getattr(args, "firmware", None)
+    plot = getattr(args, "plot", None)
+    inputs = [("--firmware", firmware)]
+    if args.json:
+        check_output_path(args.json, "--json", inputs=inputs, outputs=[("--plot", plot)],
+                          example="result.json")
+    if plot:
+        image_format = plot_format(plot, "--plot")
+        check_output_path(plot, "--plot", inputs=inputs, example="step.png")
+        return image_format
+    return None
+
+
 def _write_json(path, data):
-    try:
-        Path(path).write_text(json.dumps(data, indent=2) + "\n")
-    except OSError as error:
-        raise AlexError(f"cannot write {path}: {error.strerror or error}")
+    write_output(path, "--json", json.dumps(data, indent=2) + "\n")
 
 
 def parse_gains(text):
@@ -111,6 +124,7 @@ def parse_gains(text):
 
 
 def cmd_relay(args):
+    _check_outputs(args)
     if args.amplitude == "auto":
         amplitude = None
     else:
@@ -146,6 +160,7 @@ def cmd_relay(args):
 
 
 def cmd_steps(args):
+    _check_outputs(args)
     records = tune.four_step(args.axis, _structure(args), args.course, args.seed)
     print(f"the seed's 4-step method, {args.axis} controller, {args.structure} loops, "
           f"course {args.course} (seed {args.seed}); step: "
@@ -177,6 +192,7 @@ def cmd_metrics(args):
         raise AlexError(f"--angle must be 1..3600 deg, got {args.angle:g}")
     if not args.band > 0:
         raise AlexError(f"--band must be > 0 ticks, got {args.band:g}")
+    image_format = _check_outputs(args)
     trace = tune.run_step(axis, pid, _structure(args), args.course, args.seed,
                           None if args.distance is None else int(round(args.distance)),
                           None if args.angle is None else int(round(args.angle)))
@@ -194,7 +210,7 @@ def cmd_metrics(args):
         print("  the autopilot DISCONNECTED during the step")
     if args.plot:
         path = plot_errors(trace, errors, args.plot, f"{args.axis} kp {pid[0]:g} ki {pid[1]:g} "
-                           f"kd {pid[2]:g}")
+                           f"kd {pid[2]:g}", image_format)
         print(f"wrote {path}")
     if args.json:
         _write_json(args.json, dict(m, axis=args.axis, kp=pid[0], ki=pid[1], kd=pid[2]))
@@ -211,6 +227,7 @@ def cmd_compare(args):
         raise AlexError(f"--seed must be 0..2**31-1, got {args.seed}")
     if not 20 <= args.speed <= 600:
         raise AlexError(f"--speed must be 20..600 mm/s, got {args.speed}")
+    _check_outputs(args)
     t0 = time.time()
     if args.firmware:
         from host.firmware.uno_sim import check_avr_elf
@@ -243,14 +260,14 @@ def _gains_text(g):
     return "(" + ", ".join(f"{x:g}" for x in g) + ")"
 
 
-def plot_errors(trace, errors, out, title):
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise AlexError("the PNG needs matplotlib: pip install -e '.[plot]' "
-                        "(the figures above need nothing)")
+def plot_errors(trace, errors, out, title, image_format=None):
+    """The error curve into out, in image_format (plot_format's: by default,
+    what out's extension names), exactly that file; returns out."""
+    if image_format is None:
+        image_format = plot_format(out, "--plot")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
     t = [x / 1000.0 for x in trace.time_ms]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     ax1.plot(t, errors, label="target - progress (ticks)")
@@ -267,12 +284,9 @@ def plot_errors(trace, errors, out, title):
     ax2.set_xlabel("time (s)")
     ax2.legend()
     try:
-        fig.savefig(out, dpi=100)
-    except OSError as error:
-        raise AlexError(f"cannot write {out}: {error.strerror or error}")
+        return save_figure(fig, out, "--plot", image_format, dpi=100)
     finally:
         plt.close(fig)
-    return out
 
 
 def _f(x, digits=1):

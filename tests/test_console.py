@@ -302,11 +302,19 @@ def test_non_finite_and_unbounded_numbers_are_one_line_each(tmp_path):
 
 
 def test_a_bad_record_path_is_one_clear_error(tmp_path):
-    result = run_alex(["console", "alexpeer://", "--record", str(tmp_path / "no" / "x.csv")],
+    """host/output_path.py's rule: a folder that cannot be made is an error
+    before the link is up; a missing one is made when the recording starts."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    result = run_alex(["console", "alexpeer://", "--record", str(blocker / "x.csv")],
                       stdin="ping\n")
     assert result.returncode == 2
     assert result.stderr.startswith("alex: error: cannot write the record file ")
-    assert "No such file or directory" in result.stderr and "Traceback" not in result.stderr
+    assert "is a file, not a folder" in result.stderr and "Traceback" not in result.stderr
+    made = tmp_path / "no" / "x.csv"
+    result = run_alex(["console", "alexpeer://", "--record", str(made)], stdin="ping\n")
+    assert result.returncode == 0, result.stderr
+    assert made.read_text().startswith("host_time_s,seq,")
 
 
 def test_a_script_that_is_not_utf8_gets_one_line_for_the_bad_line(tmp_path):
