@@ -10,14 +10,24 @@ function, so the groups grow independently:
     host/tune_cli.py   alex tune ..., alex compare
     host/firmware_cli.py  alex firmware build|size|flash|cycles
 A user mistake raises shared.errors.AlexError: one line on stderr, exit 2.
+Ctrl-C (SIGINT) is "alex: interrupted" and exit 130 wherever it lands: while
+these imports run, while the parser is built, or in a command.
 """
-import argparse
-import os
 import sys
 
-from shared.errors import AlexError, OutputError
+INTERRUPTED = "alex: interrupted"
+INTERRUPTED_EXIT = 130
 
-from host import color_cli, demo_cli, firmware_cli, fuzzy_cli, link_cli, tune_cli, twin_cli
+try:
+    import argparse
+    import os
+
+    from shared.errors import AlexError, OutputError
+
+    from host import color_cli, demo_cli, firmware_cli, fuzzy_cli, link_cli, tune_cli, twin_cli
+except KeyboardInterrupt:       # Ctrl-C at start-up: quietly, as in a command
+    print(INTERRUPTED, file=sys.stderr)
+    raise SystemExit(INTERRUPTED_EXIT) from None
 
 COMMAND_GROUPS = (fuzzy_cli, link_cli, color_cli, twin_cli, tune_cli, demo_cli, firmware_cli)
 
@@ -79,6 +89,9 @@ def main(argv=None):
             code = stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 2)
         sys.stdout.flush()
         return code
+    except KeyboardInterrupt:           # before, around or in a command
+        print(INTERRUPTED, file=sys.stderr)
+        return INTERRUPTED_EXIT
     except OutputError as error:
         print(f"alex: error: {error}", file=sys.stderr)
         sys.stdout = real_stdout
@@ -105,9 +118,6 @@ def _main(argv):
     except AlexError as error:
         print(f"alex: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("alex: interrupted", file=sys.stderr)
-        return 130
 
 
 if __name__ == "__main__":

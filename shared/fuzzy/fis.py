@@ -65,6 +65,10 @@ def read_fis(text, source="<fis>"):
         where = f"{source}:{line_no}"
         if line.startswith("[") and line.endswith("]"):
             current = (line[1:-1].strip(), line_no, {})
+            for earlier in sections:
+                if earlier[0] == current[0]:
+                    raise FisError(f"{where}: a second [{current[0]}] section (the first is at "
+                                   f"line {earlier[1]}): merge them into one")
             sections.append(current)
             continue
         if current is None:
@@ -75,7 +79,11 @@ def read_fis(text, source="<fis>"):
         if "=" not in line:
             raise FisError(f"{where}: expected 'Key=value', got '{line}'")
         key, value = line.split("=", 1)
-        current[2][key.strip()] = (value.strip(), line_no)
+        key = key.strip()
+        if key in current[2]:
+            raise FisError(f"{where}: [{current[0]}] has {key} twice (lines "
+                           f"{current[2][key][1]} and {line_no}): keep one")
+        current[2][key] = (value.strip(), line_no)
 
     def get(section, key, name_for_error):
         entries = section[2]
