@@ -1,6 +1,7 @@
 """tools/deploy_pi.sh with fake ssh and rsync on PATH (and its remote half with
 fake sudo/systemctl), shellcheck, and the unit and udev files."""
 import os
+import shlex
 import shutil
 import subprocess
 from pathlib import Path
@@ -112,13 +113,95 @@ def test_an_option_value_that_is_an_option_runs_nothing(tmp_path, args, clue):
 
 
 def test_a_directory_starting_with_a_dash_can_be_given_as_dot_slash(tmp_path):
+    """Issue 18, item 14: the ./ was normalised away, and the Pi's `cd -odd`
+    then failed (cd: -o: invalid option). It stays on for rsync and the Pi."""
     path = fake_bin(tmp_path, ["ssh", "rsync"])
-    result = run([str(DEPLOY), "--dry-run", "--dir", "./-odd", "pi@alex.local"], path, tmp_path)
-    assert result.returncode == 0, result.stderr
-    assert "pi@alex.local:-odd/" in result.stdout and log(tmp_path) == []
+    for given in ("./-odd", "./-x", ".//-odd/", "././-odd"):
+        result = run([str(DEPLOY), "--dry-run", "--dir", given, "pi@alex.local"], path, tmp_path)
+        assert result.returncode == 0, result.stderr
+        name = given.strip("./")
+        assert " pi@alex.local:./%s/\n" % name in result.stdout, result.stdout
+        assert "+ ssh pi@alex.local bash\\ -s\\ --\\ ./%s\n" % name in result.stdout
+    assert log(tmp_path) == []
+    remote, project = run_remote(tmp_path / "remote", directory="-odd", argument="./-odd")
+    assert remote.returncode == 0, remote.stderr
+    assert "ExecStart=\"%s/.venv/bin/python\" -m device.run" % project in (
+        tmp_path / "remote" / "installed_unit").read_text()
 
 
-def run_remote(tmp_path, directory="alex", groups=("gpio", "dialout"), old_venv=None):
+@pytest.mark.parametrize("host, clue", [
+    ("pi@alex.local:/etc", "must not contain ':'"),        # rsync: pi@alex.local, path /etc:alex/
+    ("alex.local:", "must not contain ':'"),
+    ("fe80::1", "must not contain ':'"),
+    ("pi@alex local", "has a character"),
+    ("pi@alex.local;reboot", "has a character"),
+    ("pi@alex.local\n", "has a character"),
+    ("pi@pi@alex.local", "more than one '@'"),
+])
+def test_a_host_rsync_or_ssh_would_misread_is_refused_in_one_line(tmp_path, host, clue):
+    """Issue 18, item 14: a HOST with ':' sent rsync outside the home directory."""
+    path = fake_bin(tmp_path, ["ssh", "rsync"])
+    for mode in (["--dry-run"], []):
+        result = run([str(DEPLOY), *mode, host], path, tmp_path)
+        assert result.returncode == 2 and clue in result.stderr, result.stderr
+        assert len(result.stderr.splitlines()) == 1 and "Deploying" not in result.stdout
+    assert log(tmp_path) == []
+
+
+@pytest.mark.parametrize("directory", ['alex"1', "alex'1", "alex\\1", "alex$HOME", "alex`id`",
+                                       "alex\t1", "alex\n1"])
+def test_a_directory_the_unit_cannot_hold_is_refused_in_one_line(tmp_path, directory):
+    path = fake_bin(tmp_path, ["ssh", "rsync"])
+    for mode in (["--dry-run"], []):
+        result = run([str(DEPLOY), *mode, "--dir", directory, "pi@alex.local"], path, tmp_path)
+        assert result.returncode == 2 and "systemd unit cannot hold" in result.stderr
+        assert len(result.stderr.splitlines()) == 1 and "Deploying" not in result.stdout
+    assert log(tmp_path) == []
+
+
+def unit_value(unit, key):
+    return next(line for line in unit.splitlines() if line.startswith(key + "="))[len(key) + 1:]
+
+
+@pytest.mark.parametrize("directory", ["robots/alex one", "alex 100%", "a  b/c%%d e"])
+def test_a_directory_with_a_space_or_percent_makes_a_unit_systemd_reads_back(tmp_path, directory):
+    """Issue 18, item 14: ExecStart=/home/pi/alex one/.venv/bin/python ran
+    /home/pi/alex. The dry run passes DIR on; the Pi's half quotes ExecStart's
+    path and writes % as %%, as systemd.service(5) reads them."""
+    path = fake_bin(tmp_path, ["ssh", "rsync"])
+    dry = run([str(DEPLOY), "--dry-run", "--dir", directory, "pi@alex.local"], path, tmp_path)
+    assert dry.returncode == 0, dry.stderr
+    assert "Deploying %s to pi@alex.local:~/%s\n" % (REPO_ROOT, directory) in dry.stdout
+    assert "+ ssh pi@alex.local bash\\ -s\\ --\\ " in dry.stdout and log(tmp_path) == []
+    remote, project = run_remote(tmp_path / "remote", directory=directory)
+    assert remote.returncode == 0, remote.stderr
+    unit = (tmp_path / "remote" / "installed_unit").read_text()
+    systemd = str(project).replace("%", "%%")
+    assert unit_value(unit, "WorkingDirectory") == systemd
+    words = shlex.split(unit_value(unit, "ExecStart"))
+    assert words == [systemd + "/.venv/bin/python", "-m", "device.run", "--period-ms", "200"]
+    analyze = shutil.which("systemd-analyze")
+    if analyze:     # systemd's own reading of the unit, where it is installed
+        python = project / ".venv" / "bin" / "python"
+        python.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(shutil.which("true"), python)
+        checked = tmp_path / "alex-check.service"
+        checked.write_text("\n".join(line for line in unit.splitlines()
+                                     if not line.startswith(("User=", "SupplementaryGroups="))))
+        verify = subprocess.run([analyze, "verify", str(checked)], capture_output=True,
+                                text=True, timeout=60)
+        assert "alex-check.service" not in verify.stderr.replace(str(checked), ""), verify.stderr
+
+
+def test_the_remote_half_refuses_a_path_the_unit_cannot_hold(tmp_path):
+    """The Pi's own home could hold such a character: its half checks too."""
+    remote, _ = run_remote(tmp_path, directory="alex$1")
+    assert remote.returncode == 2 and "cannot hold" in remote.stderr
+    assert not (tmp_path / "installed_unit").exists()
+
+
+def run_remote(tmp_path, directory="alex", groups=("gpio", "dialout"), old_venv=None,
+               argument=None):
     """The Pi side, run here against a copy of the project with fake sudo,
     systemctl, udevadm, getent and python3 (no real system is touched)."""
     home = tmp_path / "home"
@@ -138,7 +221,8 @@ def run_remote(tmp_path, directory="alex", groups=("gpio", "dialout"), old_venv=
                     {"python3": fake_python, "sudo": fake_sudo, "getent": fake_getent})
     for tool in ("id", "sed", "grep", "mkdir", "cp", "cat"):
         os.symlink(shutil.which(tool), path / tool)
-    result = run(["-s", "--", directory], path, tmp_path, stdin=REMOTE.read_text(), cwd=str(home))
+    result = run(["-s", "--", argument or directory], path, tmp_path, stdin=REMOTE.read_text(),
+                 cwd=str(home))
     return result, project
 
 
@@ -153,13 +237,13 @@ def test_remote_half_makes_a_system_site_venv_and_installs_the_unit(tmp_path):
     assert "sudo [install] [-m] [0644] [%s/tools/99-alex-uno.rules] [/etc/udev/rules.d/99-alex-uno.rules]" % project in calls
     unit = (tmp_path / "installed_unit").read_text()
     assert "@" not in unit.replace("multi-user", "")
-    assert "ExecStart=%s/.venv/bin/python -m device.run" % project in unit
+    assert "ExecStart=\"%s/.venv/bin/python\" -m device.run" % project in unit
 
 
 def test_unit_file():
     unit = (REPO_ROOT / "tools" / "alex.service").read_text()
     assert "Restart=on-failure" in unit and "WantedBy=multi-user.target" in unit
-    assert "ExecStart=@PROJECT@/.venv/bin/python -m device.run" in unit
+    assert "ExecStart=\"@PROJECT@/.venv/bin/python\" -m device.run" in unit
     assert set(part.split("@")[1] for part in unit.split("\n") if "@" in part and "=" in part) <= {
         "USER", "PROJECT"}
 
@@ -204,7 +288,7 @@ def test_remote_half_quotes_paths_with_sed_metacharacters(tmp_path):
     assert result.returncode == 0, result.stderr
     unit = (tmp_path / "installed_unit").read_text()
     assert "WorkingDirectory=%s\n" % project in unit
-    assert "ExecStart=%s/.venv/bin/python -m device.run" % project in unit
+    assert "ExecStart=\"%s/.venv/bin/python\" -m device.run" % project in unit
 
 
 def test_remote_half_keeps_only_groups_that_exist(tmp_path):

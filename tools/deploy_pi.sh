@@ -5,8 +5,13 @@
 #   tools/deploy_pi.sh [--dry-run] [--dir DIR] HOST
 #   (an option value may not start with "-": give such a DIR as ./-DIR)
 #
-#   HOST       what ssh takes: pi@alex.local, or a Host from ~/.ssh/config
-#   --dir DIR  where on the Pi, relative to the user's home (default: alex)
+#   HOST       what ssh takes: pi@alex.local, or a Host from ~/.ssh/config;
+#              letters, digits and . _ - @ only (a ':' would make rsync copy to
+#              the path after it, outside ~/DIR; name an IPv6 address in
+#              ~/.ssh/config)
+#   --dir DIR  where on the Pi, relative to the user's home (default: alex);
+#              spaces are fine, but not " ' \ $ ` or control characters
+#              (the systemd unit cannot hold them)
 #   --dry-run  print every command and the remote script; touch nothing
 #
 # On the Pi, once: sudo apt install python3-venv python3-lgpio rsync
@@ -49,9 +54,14 @@ done
 [ -n "$host" ] || { usage; die "which Pi? give HOST, e.g. pi@alex.local"; }
 case "$host" in
     -*) die "HOST must not start with '-' (ssh would take '$host' as an option)" ;;
+    *:*) die "HOST $(printf '%q' "$host") must not contain ':' (rsync would copy to the path after it, outside the Pi user's home): give user@host, or name an IPv6 address as a Host in ~/.ssh/config" ;;
+    *[!A-Za-z0-9._@-]*) die "HOST $(printf '%q' "$host") has a character ssh does not take in a host name: use letters, digits and . _ - @ (or a Host from ~/.ssh/config)" ;;
+    *@*@*) die "HOST '$host' has more than one '@': give user@host" ;;
 esac
 case "$remote_dir" in
-    /*|*..*|"~"*|"") die "--dir must be a path inside the Pi user's home, not '$remote_dir'" ;;
+    /*|*..*|"~"*|"") die "--dir must be a path inside the Pi user's home, not $(printf '%q' "$remote_dir")" ;;
+    *[\"\'\\\$\`]*|*[[:cntrl:]]*)
+        die "--dir $(printf '%q' "$remote_dir") has a character the Pi's systemd unit cannot hold (\" ' \\ \$ \` or a control character): choose a plain name" ;;
 esac
 
 # DIR without its ./ segments, doubled or trailing slashes: "./", "./." and
@@ -67,6 +77,11 @@ normalise_dir() {
 remote_dir="$(normalise_dir "$remote_dir")"
 [ -n "$remote_dir" ] ||
     die "--dir must name a directory for ALEX inside the Pi user's home, not the home itself (rsync --delete would empty it); e.g. --dir alex"
+# normalise_dir took ./ off ./-DIR: put it back, so that neither rsync nor the
+# Pi's cd takes the directory for an option
+case "$remote_dir" in
+    -*) remote_dir="./$remote_dir" ;;
+esac
 
 for tool in ssh rsync; do
     if ! command -v "$tool" >/dev/null 2>&1; then

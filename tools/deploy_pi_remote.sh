@@ -3,8 +3,17 @@
 # with DIR the project's directory relative to the user's home.
 set -euo pipefail
 cd "$HOME"
-project="$(cd "$1" && pwd)"
+project="$(cd -- "$1" && pwd)"
 user_name="$(id -un)"
+# The unit holds the path as systemd reads it: ExecStart's is quoted (spaces
+# are fine) and % is written %%; a quote, backslash, $, backquote or control
+# character cannot be held at all (deploy_pi.sh refuses such a DIR; this also
+# covers the home directory's own path).
+case "$project" in
+    *[\"\'\\\$\`]*|*[[:cntrl:]]*)
+        echo "deploy_pi (on the Pi): the path $project has a character a systemd unit cannot hold (\" ' \\ \$ \` or a control character): choose another --dir" >&2
+        exit 2 ;;
+esac
 if ! python3 -c 'import venv, ensurepip' >/dev/null 2>&1; then
     echo "deploy_pi (on the Pi): python3-venv is missing: sudo apt install python3-venv python3-lgpio" >&2
     exit 2
@@ -37,7 +46,7 @@ if [ -n "$groups" ]; then
 else
     groups_edit="/^SupplementaryGroups=/d"
 fi
-sed -e "s|@USER@|$(sed_escape "$user_name")|g" -e "s|@PROJECT@|$(sed_escape "$project")|g" \
+sed -e "s|@USER@|$(sed_escape "$user_name")|g" -e "s|@PROJECT@|$(sed_escape "${project//%/%%}")|g" \
     -e "$groups_edit" "$project/tools/alex.service" |
     sudo tee /etc/systemd/system/alex.service >/dev/null
 sudo install -m 0644 "$project/tools/99-alex-uno.rules" /etc/udev/rules.d/99-alex-uno.rules
