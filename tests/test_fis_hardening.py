@@ -91,3 +91,52 @@ def test_a_non_finite_result_is_an_error_not_invalid_json(monkeypatch, capsys):
     assert cli.main(["fuzzy", "eval"]) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and "not a finite number" in captured.err
+
+
+def insert_after(text, needle, line):
+    """(text with line added right after the first line holding needle, the
+    added line's number)."""
+    lines = text.splitlines()
+    at = lines.index(next(l for l in lines if needle in l)) + 1
+    return "\n".join(lines[:at] + [line] + lines[at:]) + "\n", at + 1
+
+
+@pytest.mark.parametrize("needle, extra, section, key", [
+    ("Type='mamdani'", "Type='sugeno'", "System", "Type"),
+    ("DefuzzMethod=", "DefuzzMethod='centroid'", "System", "DefuzzMethod"),
+    ("Name='seed-fuzzy-pid'", "Name = 'other'", "System", "Name"),      # spaces are no way out
+    ("Name='E'", "Range=[-5 5]", "Input1", "Range"),
+    ("MF4='ZO':'trimf',[-1 0 1]", "MF4='ZO':'trimf',[-1 0.5 1]", "Input1", "MF4"),
+    ("Name='dKd'", "NumMFs=7", "Output3", "NumMFs"),
+])
+def test_a_key_given_twice_in_a_section_names_both_lines(needle, extra, section, key):
+    """Issue 18, item 8: the last one silently won (exit 0)."""
+    text, _ = insert_after(SEED, needle, extra)
+    lines = text.splitlines()
+    start = lines.index("[%s]" % section) + 1
+    end = next((n for n, l in enumerate(lines, 1) if n > start and l.startswith("[")), 10 ** 6)
+    first_line, second = [n for n, l in enumerate(lines, 1)
+                          if start < n < end and l.split("=")[0].strip() == key]
+    with pytest.raises(FisError) as info:
+        read_fis(text, "x.fis")
+    assert str(info.value) == "x.fis:%d: [%s] has %s twice (lines %d and %d): keep one" % (
+        second, section, key, first_line, second)
+
+
+def test_a_section_given_twice_names_both_lines():
+    text = SEED + "\n[System]\nType='sugeno'\n"
+    second = len(text.splitlines()) - 1
+    with pytest.raises(FisError) as info:
+        read_fis(text, "x.fis")
+    assert str(info.value) == ("x.fis:%d: a second [System] section (the first is at line 1): "
+                               "merge them into one" % second)
+
+
+def test_the_cli_refuses_a_duplicate_key_in_one_line(tmp_path, capsys):
+    from host.cli import main
+    path = tmp_path / "x.fis"
+    path.write_text(insert_after(SEED, "Name='E'", "Range=[-5 5]")[0])
+    assert main(["fuzzy", "eval", "--fis", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("alex: error: %s:" % path) and "has Range twice" in err
+    assert len(err.splitlines()) == 1
