@@ -78,15 +78,16 @@ def test_the_trace_is_never_an_input_even_with_force(tmp_path, capsys, option, h
     files = make_inputs(tmp_path)
     before = contents(files)
     trace = alias(files[option], how)
-    args = ["twin", "--script", str(files["--script"]), "--trace", str(trace), "--force"]
+    args = ["twin", "--script", str(files["--script"]), "--trace", str(trace)]
     if option != "--script":
         args += [option, str(files[option])]
-    code, out, err = alex(capsys, *args)
-    assert code == 2 and out == ""
-    assert one_error_line(err) == (
-        "cannot write the trace %s: it is the %s file, which this command reads: writing it "
-        "would destroy it; choose another name" % (trace, option))
-    assert contents(files) == before
+    for force in ([], ["--force"]):
+        code, out, err = alex(capsys, *args, *force)
+        assert contents(files) == before
+        assert code == 2 and out == ""
+        assert one_error_line(err) == (
+            "cannot write the trace %s: it is the %s file, which this command reads: writing "
+            "it would destroy it; choose another name" % (trace, option))
 
 
 @pytest.mark.parametrize("option, make, clue", [
@@ -101,10 +102,11 @@ def test_a_bad_input_leaves_an_existing_trace_as_it_was(tmp_path, capsys, option
     trace = tmp_path / "run.csv"
     trace.write_text("the last run\n")
     script = write(tmp_path / "s.txt", SCRIPT)
-    code, out, err = alex(capsys, "twin", "--script", script, "--trace", str(trace), "--force",
-                          option, make(tmp_path))
-    assert code == 2 and clue in one_error_line(err)
-    assert trace.read_text() == "the last run\n"
+    for force in ([], ["--force"]):     # without --force the trace is refused first
+        code, out, err = alex(capsys, "twin", "--script", script, "--trace", str(trace),
+                              option, make(tmp_path), *force)
+        assert trace.read_text() == "the last run\n"
+        assert code == 2 and out == "" and (clue if force else "--force") in one_error_line(err)
 
 
 def write(path, data):
