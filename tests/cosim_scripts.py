@@ -285,7 +285,7 @@ class Case:
         quoted = self.text.replace("'", "'\\''")
         base = "printf '%s' | alex twin --script - --course %s --seed %d" % (
             quoted.replace("\n", "\\n"), self.course, self.seed)
-        return "%s --trace python.csv\n%s --trace firmware.csv --firmware %s" % (
+        return "%s --trace python.csv --force\n%s --trace firmware.csv --force --firmware %s" % (
             base, base, firmware)
 
     def __repr__(self):
