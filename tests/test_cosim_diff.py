@@ -69,9 +69,10 @@ def run(tmp_path, name, course, text, firmware, seed=3):
     script = tmp_path / ("%s.txt" % name)
     script.write_text(text)
     trace = tmp_path / ("%s-%s.csv" % (name, "firmware" if firmware else "python"))
+    # force: the generated test reuses one name for each of its cases
     args = argparse.Namespace(script=str(script), trace=str(trace), course=course, seed=seed,
                               params=None, structure=None, hold=None, baud=115200,
-                              firmware=firmware)
+                              firmware=firmware, force=True)
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         try:
