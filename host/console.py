@@ -24,6 +24,7 @@ from shared.errors import AlexError, OutputError
 from shared.protocol import messages as m
 
 from host import wheel_check
+from host.link.errors import MotionStalled
 from host.link.gains import GAIN_NAMES, parse_switch
 from host.link.session import LinkError, LinkTimeout, NackError, OutOfRange, Session
 from host.output_path import check_output_path, make_parents
@@ -358,6 +359,8 @@ class Console(cmd.Cmd):
             state = status["state_name"]
             if status["state"] not in m.MOTION_STATES:
                 self.say(state)
+                if status["state"] == m.STATE_STOPPED and status["last_error"] == m.ERR_STALLED:
+                    raise MotionStalled(status)
                 return
             if self.clock.monotonic() >= deadline:
                 raise LinkTimeout("still %s after %.1f s" % (state, timeout_s))

@@ -89,6 +89,8 @@ def render():
         "// shared/drive/config.py",
         "static const uint8_t CONTROL_PERIOD_MS = %d;" % config.CONTROL_PERIOD_MS,
         "static const uint8_t COMMAND_GUARD_MS = %d;  // robot.py commands_open" % config.COMMAND_GUARD_MS,
+        "static const uint16_t STALL_MS = %d;  // brain.py _track: a motion that cannot move"
+        % config.STALL_MS,
         "static const int32_t TICKS_PER_S_PER_DELTA = %d;  // brain.py" % TICKS_PER_S_PER_DELTA,
         "static const uint8_t STRUCTURE_SINGLE = %d;" % config.STRUCTURE_SINGLE,
         "static const uint8_t STRUCTURE_PER_WHEEL = %d;" % config.STRUCTURE_PER_WHEEL,

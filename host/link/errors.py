@@ -1,5 +1,6 @@
 """What can go wrong on the link, each as its own exception; the message
 says what to do."""
+from shared.drive.config import STALL_MS
 from shared.errors import AlexError
 from shared.protocol import messages as m
 
@@ -26,6 +27,19 @@ class SessionTaken(LinkError):
 
 class OutOfRange(LinkError):
     """A command value outside the table's range; nothing was sent."""
+
+
+class MotionStalled(AlexError):
+    """The motion stopped because no wheel moved while driven (STATUS
+    last_error *stalled*): the robot did not get where it was sent."""
+
+    def __init__(self, status):
+        super().__init__(
+            "the motion stalled: no wheel moved for %.1f s while driven, so the robot "
+            "stopped at x %d mm y %d mm (a flat battery, the motors' supply off or "
+            "unplugged, the wheels blocked?); send the motion again once it can move"
+            % (STALL_MS / 1000.0, status["x_mm"], status["y_mm"]))
+
 
 
 NACK_HINTS = {

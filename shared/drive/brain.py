@@ -123,6 +123,8 @@ class DriveBrain:
         self.open_loop_end_ms = 0
         self.open_loop_timed = False
         self.disconnects = 0
+        self.still_ms = 0       # how long a driven motion's wheels have not moved
+        self.stalled = False    # the last motion stopped as stalled (STATUS.last_error)
         self.leg_pending = False
         self.reference_ticks = 0
         self.odometry.reset(0, 0)
@@ -134,6 +136,7 @@ class DriveBrain:
         """Leaves DISCONNECTED/STOPPED for IDLE and restarts the odometry here."""
         self._halt(STATE_IDLE)
         self.next_leg_mm = NO_LEG
+        self.stalled = False
         self.odometry.reset(self.last_left, self.last_right)
 
     def zero_counts(self):
@@ -197,6 +200,7 @@ class DriveBrain:
         self.open_loop_right = right_pwm
         self.open_loop_timed = duration_ms > 0
         self.open_loop_end_ms = now_ms + duration_ms
+        self.stalled = False
         self.state = STATE_DRIVING
 
     def _start(self, axis, left_sign, right_sign, ticks, cruise_q10, accel_q10, state):
@@ -214,6 +218,8 @@ class DriveBrain:
         self.reference_ticks = 0
         self.settled_ms = 0
         self.waited_ms = 0
+        self.still_ms = 0
+        self.stalled = False
         self.profile.start(ticks, cruise_q10, accel_q10)
         self.state = state
 
@@ -271,6 +277,7 @@ class DriveBrain:
         if self.target_ticks == 0:  # MOVE 0 or TURN 0: done at the first tick
             self._finish()
             return
+        moved = left_moved or right_moved
         left_progress = self.left_sign * (self.last_left - self.start_left)
         right_progress = self.right_sign * (self.last_right - self.start_right)
         discrepancy = left_progress - right_progress
@@ -312,6 +319,19 @@ class DriveBrain:
             left_moved = right_moved = True
         self.left_pwm = self.left_sign * self.left_output.shape(left_command, left_moved)
         self.right_pwm = self.right_sign * self.right_output.shape(right_command, right_moved)
+        # A stall: no wheel has moved for STALL_MS while one is driven (no
+        # power, both wheels blocked); a motion that cannot move stops, and
+        # says so, instead of timing out as done. Once the reference has
+        # arrived only a motion that has not moved at all counts: a wheel
+        # parked by stiction a few ticks off its target (a hill) is settling.
+        if moved or (self.left_pwm == 0 and self.right_pwm == 0) or (
+                arrived and (left_progress != 0 or right_progress != 0)):
+            self.still_ms = 0
+        else:
+            self.still_ms += config.CONTROL_PERIOD_MS
+            if self.still_ms >= config.STALL_MS:
+                self._stall()
+                return
         if not arrived:
             return
         period = config.CONTROL_PERIOD_MS
@@ -323,6 +343,11 @@ class DriveBrain:
         if self.settled_ms >= self.settings.settle_ms or \
                 self.waited_ms >= self.settings.settle_timeout_ms:
             self._finish()
+
+    def _stall(self):
+        self.next_leg_mm = NO_LEG
+        self.stalled = True
+        self._halt(STATE_STOPPED)
 
     def _finish(self):
         """The motion ends; a GOTO_SETPOINT's straight leg starts in finish_tick()."""

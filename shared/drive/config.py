@@ -21,6 +21,11 @@ CONTROL_PERIOD_MS = 10  # 100 Hz, the seed's Arduino loop; gains are per control
 # keep the same rule (robot.py commands_open), so a command takes effect at
 # the same millisecond on each.
 COMMAND_GUARD_MS = 3
+# A closed-loop motion none of whose wheels moves for this long while one is
+# driven stops as stalled (brain.py _track): the battery flat, the motors
+# unplugged, both wheels blocked. The start boost breaks a TT motor away in
+# well under 200 ms (host/twin/figures.py); a second leaves room for stiction.
+STALL_MS = 1000
 
 # Loop structures (docs/twin.md): the seed's single loop on one encoder with
 # both wheels driven alike, or one loop per wheel against a shared reference.

@@ -240,7 +240,10 @@ class Robot:
         counts = self.endpoint.decoder.counts
         crc_errors = counts[framing.REJECT_CRC]
         other_errors = self.endpoint.decoder.rejects - crc_errors
-        return (brain.state, self.endpoint.last_error, brain.last_left, brain.last_right,
+        # last_error: while the last motion's stall stopped the robot, that
+        # (until the next motion, CLEAR or a reset); else the last NACK's.
+        last_error = m.ERR_STALLED if brain.stalled else self.endpoint.last_error
+        return (brain.state, last_error, brain.last_left, brain.last_right,
                 brain.x_mm(), brain.y_mm(), brain.heading_mdeg(),
                 (now_ms - self.boot_ms) & 0xFFFFFFFF,
                 _u16(counts[framing.FRAME]), _u16(crc_errors), _u16(other_errors),

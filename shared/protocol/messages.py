@@ -37,6 +37,7 @@ ERR_DISCONNECTED = 7
 ERR_NO_SESSION = 8  # no HELLO since boot (the board reset), or another host's HELLO since
 ERR_VERSION = 9     # the command's frame is of another protocol version (detail: the robot's)
 ERR_SESSION_TAKEN = 10  # a HEARTBEAT of a session that another host's HELLO replaced
+ERR_STALLED = 11    # STATUS.last_error only: the last motion stopped, its wheels not moving
 ERROR_NAMES = {
     ERR_NONE: "none",
     ERR_BAD_CRC: "bad CRC",
@@ -49,6 +50,7 @@ ERROR_NAMES = {
     ERR_NO_SESSION: "no session",
     ERR_VERSION: "protocol version",
     ERR_SESSION_TAKEN: "session taken by another host",
+    ERR_STALLED: "stalled",
 }
 NO_DETAIL = 0xFF  # NACK.detail when no field is at fault
 

@@ -69,6 +69,8 @@ public:
     uint32_t open_loop_end_ms;
     bool open_loop_timed;
     uint16_t disconnects;  // saturating
+    uint16_t still_ms;     // how long a driven motion's wheels have not moved
+    bool stalled;          // the last motion stopped as stalled (STATUS.last_error)
     bool leg_pending;      // finish_tick() has a GOTO_SETPOINT's straight leg to start
     int32_t reference_ticks;  // the last of what power_on() zeroes (from state on)
 
@@ -172,6 +174,7 @@ public:
     void clear() {
         halt(STATE_IDLE);
         next_leg_mm = NO_LEG;
+        stalled = false;
         odometry.reset(last_left, last_right);
     }
 
@@ -230,6 +233,7 @@ public:
         open_loop_right = right;
         open_loop_timed = duration_ms > 0;
         open_loop_end_ms = now_ms + duration_ms;
+        stalled = false;
         state = STATE_DRIVING;
     }
 
@@ -348,6 +352,8 @@ private:
         target_ticks = ticks;
         reference_ticks = 0;
         settled_ms = waited_ms = 0;
+        still_ms = 0;
+        stalled = false;
         profile.start(ticks, cruise_q10, accel_q10);
         state = new_state;
     }
@@ -357,6 +363,7 @@ private:
             finish();
             return;
         }
+        const bool moved = left_moved || right_moved;
         const int32_t left_progress = signed_by(left_sign, wrap_diff(last_left, start_left));
         const int32_t right_progress = signed_by(right_sign, wrap_diff(last_right, start_right));
         const int32_t discrepancy = wrap_diff(left_progress, right_progress);
@@ -394,6 +401,17 @@ private:
         }
         left_pwm = (int16_t)(left_sign * left_output.shape(left_command, left_moved));
         right_pwm = (int16_t)(right_sign * right_output.shape(right_command, right_moved));
+        // brain.py: a stall, no wheel moved for STALL_MS while one is driven
+        // (after the reference arrived, only a motion that never moved).
+        if (moved || (left_pwm == 0 && right_pwm == 0)
+                || (arrived && (left_progress != 0 || right_progress != 0))) {
+            still_ms = 0;
+        } else if ((still_ms += CONTROL_PERIOD_MS) >= STALL_MS) {
+            next_leg_mm = NO_LEG;
+            stalled = true;
+            halt(STATE_STOPPED);
+            return;
+        }
         if (!arrived) return;
         if (left_in && right_in)
             settled_ms += CONTROL_PERIOD_MS;

@@ -11,6 +11,7 @@ namespace alex_uno {
 // shared/drive/config.py
 static const uint8_t CONTROL_PERIOD_MS = 10;
 static const uint8_t COMMAND_GUARD_MS = 3;  // robot.py commands_open
+static const uint16_t STALL_MS = 1000;  // brain.py _track: a motion that cannot move
 static const int32_t TICKS_PER_S_PER_DELTA = 100;  // brain.py
 static const uint8_t STRUCTURE_SINGLE = 0;
 static const uint8_t STRUCTURE_PER_WHEEL = 1;

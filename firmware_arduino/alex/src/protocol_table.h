@@ -80,6 +80,7 @@ static const uint8_t ERR_DISCONNECTED = 7;
 static const uint8_t ERR_NO_SESSION = 8;
 static const uint8_t ERR_VERSION = 9;
 static const uint8_t ERR_SESSION_TAKEN = 10;
+static const uint8_t ERR_STALLED = 11;
 static const uint8_t NO_DETAIL = 0xFF;  // NACK.detail when no field is at fault
 
 // autopilot states (STATUS.state, TELEMETRY.state, NACK.state)

@@ -344,7 +344,7 @@ private:
         const uint32_t crc_errors = d.counts[REJECT_CRC];
         uint8_t p[SIZE_STATUS];
         p[0] = brain.state;
-        p[1] = ep.last_error;
+        p[1] = brain.stalled ? ERR_STALLED : ep.last_error;  // robot.py status_values
         put_le32(p + 2, (uint32_t)brain.last_left);
         put_le32(p + 6, (uint32_t)brain.last_right);
         put_le32(p + 10, (uint32_t)brain.x_mm());
