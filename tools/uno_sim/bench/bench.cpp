@@ -187,6 +187,9 @@ void storage_read(uint16_t address, uint8_t *data, uint8_t n) {
 void storage_write(uint16_t address, const uint8_t *data, uint8_t n) {
     eeprom_update_block(data, (void *)address, n);
 }
+// identity_store.h's seed: 0, as shared/drive/robot.py's default, so both
+// robots draw the same id (the bench compares their replies byte for byte).
+uint32_t identity_seed() { return 0; }
 
 static Robot robot(0);
 static CopySink sink;
