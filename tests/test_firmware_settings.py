@@ -9,6 +9,9 @@ settings_host.cpp, over an array standing for the EEPROM):
   * the C++ decoder, in RAM and through storage_read, accepts and rejects
     exactly as Python's, naming the same check, on valid and corrupted images;
   * settings_status maps checks to STATUS.settings as robot.py does;
+  * the two slots: settings_find picks the slot settings_image.find does and
+    settings_save leaves Python's bytes in both slots, write for write, over
+    random slot states (valid, torn, blank, any generations, wrap-around);
   * the header builds for the ATmega328P with avr-g++, warning-free."""
 import json
 import random
@@ -82,7 +85,9 @@ def test_the_encoder_gives_pythons_bytes_and_refuses_the_same_values(host):
     for line, (gains, params) in zip(out, cases):
         check, image = python_encode(gains, params)
         if check == si.IMAGE_OK:
-            assert line == "E 0 %s 0 %s 1 1" % (image.hex(), image.hex()), (gains, params)
+            # into an erased EEPROM: slot 0 (the old single image's place),
+            # generation 0 (its byte stays erased), in four storage_writes
+            assert line == "E 0 %s 0 %s 4 1" % (image.hex(), image.hex()), (gains, params)
         else:
             refused += 1
             assert check == si.IMAGE_OUT_OF_RANGE
@@ -168,6 +173,62 @@ def test_settings_status_is_robot_pys_rule(host):
         else:
             expected = m.SETTINGS_REJECTED
         assert line == "S %d" % expected, (check, applied)
+
+
+def slot_state(rng, images):
+    """Two slots in a random state: each blank, valid, torn by a cut SAVE,
+    unsealed, or damaged, with any generation byte."""
+    storage = si.blank_eeprom()
+    for slot in (0, 1):
+        what = rng.randrange(6)
+        image = bytearray(rng.choice(images))
+        if what == 0:
+            continue
+        if what == 2:      # a SAVE cut short: a prefix of another image over this one
+            cut = rng.randrange(1, si.IMAGE_BYTES)
+            image[1:cut] = rng.choice(images)[1:cut]
+        elif what == 3:    # unsealed
+            image[0] = si.UNSEALED
+        elif what == 4:
+            image[rng.randrange(si.IMAGE_BYTES)] ^= 1 << rng.randrange(8)
+        number = rng.choice((0, 1, 2, 127, 128, 129, 254, 255, rng.randrange(256)))
+        si.write_slot(storage, slot, bytes(image), number if rng.random() < 0.9 else None)
+    if rng.random() < 0.3:  # generations one apart, as SAVEs leave them
+        base = rng.randrange(256)
+        storage[si.SLOT_ADDRESSES[0] + si.GENERATION_OFFSET] = base ^ si.GENERATION_XOR
+        storage[si.SLOT_ADDRESSES[1] + si.GENERATION_OFFSET] = ((base + rng.choice((1, -1)))
+                                                                 & 0xFF) ^ si.GENERATION_XOR
+    return storage
+
+
+def test_the_two_slots_rule_and_save_give_pythons_bytes(host):
+    rng = random.Random(18)
+    images = [python_encode(random_values(rng, GAINS, 1.0), random_values(rng, PARAMS, 1.0))[1]
+              for _ in range(40)]
+    start, end = si.SLOT_ADDRESSES[0], si.SLOT_ADDRESSES[1] + si.SLOT_BYTES
+    cases = []
+    for _ in range(3000):
+        storage = slot_state(rng, images)
+        if rng.random() < 0.15:    # the image a slot holds already: SAVE writes nothing
+            found = si.find(storage)[0]
+            new = si.read_slot(storage, found) if found != si.NO_SLOT else rng.choice(images)
+        else:
+            new = rng.choice(images)
+        cases.append((storage, new))
+    out = host(["W %s %s %s" % (storage[start:end].hex(), new[si.GAINS_OFFSET:si.PARAMS_OFFSET].hex(),
+                                new[si.PARAMS_OFFSET:si.CRC_OFFSET].hex()) for storage, new in cases])
+    seen = {}
+    for line, (storage, new) in zip(out, cases):
+        slot, check = si.find(storage)
+        number = si.generation(storage, slot) if slot != si.NO_SLOT else 0
+        writes = si.save_writes(storage, new)
+        si.save(storage, new)
+        assert line == "W %d %d %d 0 %d %s" % (check, slot & 0xFF, number, len(writes),
+                                               storage[start:end].hex()), line
+        assert si.find(storage)[0] != si.NO_SLOT and si.read_image(storage) == new
+        seen[(slot, len(writes))] = seen.get((slot, len(writes)), 0) + 1
+    assert set(seen) == {(s, n) for s in (0, 1, si.NO_SLOT) for n in (0, 4)} - {(si.NO_SLOT, 0)}
+    assert min(seen.values()) > 50, seen
 
 
 AVR_PROBE = r"""

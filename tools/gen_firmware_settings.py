@@ -2,7 +2,8 @@
 """Generates firmware_arduino/alex/src/settings_layout.h from
 shared/drive/settings_image.py (the settings image SAVE writes to EEPROM):
 the EEPROM size, the image's address, magic, layout version, offsets and
-size, and the numbers of the checks in the order decode() makes them. The
+size, the numbers of the checks in the order decode() makes them, and the
+two slots' constants (their addresses, the generation byte, the seal). The
 payload sizes are asserted against protocol_table.h's, so the two generated
 headers cannot drift apart. Never edit the header by hand.
 
@@ -27,6 +28,7 @@ def checks():
     found = sorted((value, name) for name, value in vars(si).items()
                    if name.startswith("IMAGE_") and isinstance(value, int)
                    and name not in ("IMAGE_ADDRESS", "IMAGE_BYTES"))
+    assert len(found) == len(set(value for value, _ in found))
     lines = []
     for value, name in found:
         if name == "IMAGE_BAD_SIZE":
@@ -66,8 +68,28 @@ def render():
         "              \"the image holds the SET_PARAMS payload of protocol_table.h\");",
         "static_assert(IMAGE_ADDRESS + IMAGE_BYTES <= EEPROM_BYTES, \"the image fits the EEPROM\");",
         "",
+        "// The two slots (settings_image.py, \"Two slots\"): each an image and its",
+        "// generation byte (the complement of the generation); slot 0 at IMAGE_ADDRESS.",
+        "static const uint8_t SLOT_COUNT = %d;" % si.SLOT_COUNT,
+        "static const uint8_t SLOT_BYTES = %d;" % si.SLOT_BYTES,
+        "static const uint16_t SLOT_0_ADDRESS = 0x%04X;" % si.SLOT_ADDRESSES[0],
+        "static const uint16_t SLOT_1_ADDRESS = 0x%04X;" % si.SLOT_ADDRESSES[1],
+        "static const uint8_t SLOT_GENERATION_OFFSET = %d;  // after the image" % si.GENERATION_OFFSET,
+        "static const uint8_t GENERATION_XOR = 0x%02X;  // stored generation ^ this" % si.GENERATION_XOR,
+        "static const uint8_t GENERATION_NEWER_SPAN = 0x%02X;  // newer: ahead by 1..this - 1"
+        % si.NEWER_SPAN,
+        "static const uint8_t SLOT_SEAL_OFFSET = %d;  // the byte SAVE writes first and last"
+        % si.SEAL_OFFSET,
+        "static const uint8_t SLOT_UNSEALED = 0x%02X;  // the seal while the slot is written"
+        % si.UNSEALED,
+        "static_assert(SLOT_0_ADDRESS == IMAGE_ADDRESS, \"slot 0 is the single image of earlier builds\");",
+        "static_assert(SLOT_1_ADDRESS + SLOT_BYTES <= EEPROM_BYTES, \"the slots fit the EEPROM\");",
+        "",
         "// settings_decode()'s result: the first check that failed, in this order",
     ]
+    assert si.SLOT_COUNT == 2 and si.SLOT_ADDRESSES[0] == si.IMAGE_ADDRESS
+    assert si.SLOT_BYTES == si.IMAGE_BYTES + 1 and si.GENERATION_OFFSET == si.IMAGE_BYTES
+    assert si.UNSEALED != si.MAGIC[si.SEAL_OFFSET] and si.SEAL_OFFSET == 0
     assert m.BY_NAME["SET_GAINS"].size == si.PARAMS_OFFSET - si.GAINS_OFFSET
     lines += checks()
     lines += [

@@ -12,6 +12,11 @@
 //        placed in the EEPROM; the payload buffers start as 0xA5 bytes, so an
 //        untouched buffer shows as a5a5...
 //   S check applied         -> "S status"   settings_status
+//   W slots_hex gains_hex params_hex
+//                           -> "W check slot generation save_check writes slots_hex"
+//        the two slots (2 * SLOT_BYTES from SLOT_0_ADDRESS, the rest erased):
+//        settings_find's result (slot 255: none), then settings_save of the
+//        payloads: its result, its storage_write calls, and the slots after it
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -74,7 +79,7 @@ static void erase() {
 
 static bool outside_erased() {
     for (unsigned i = 0; i < EEPROM_BYTES; ++i) {
-        if ((i < IMAGE_ADDRESS || i >= (unsigned)IMAGE_ADDRESS + IMAGE_BYTES)
+        if ((i < IMAGE_ADDRESS || i >= (unsigned)IMAGE_ADDRESS + SLOT_BYTES)
             && eeprom[i] != EEPROM_ERASED) {
             return false;
         }
@@ -122,6 +127,20 @@ int main() {
             print_hex(gains, SIZE_SET_GAINS);
             printf(" ");
             print_hex(params, SIZE_SET_PARAMS);
+            printf("\n");
+        } else if (line[0] == 'W') {
+            uint8_t gains[SIZE_SET_GAINS], params[SIZE_SET_PARAMS], image[IMAGE_BYTES];
+            erase();
+            if (unhex(word(line, 1), eeprom + SLOT_0_ADDRESS, 2 * SLOT_BYTES) != 2 * SLOT_BYTES
+                || unhex(word(line, 2), gains, SIZE_SET_GAINS) != SIZE_SET_GAINS
+                || unhex(word(line, 3), params, SIZE_SET_PARAMS) != SIZE_SET_PARAMS) {
+                bad_request(line);
+            }
+            const SettingsFound found = settings_find(image);
+            printf("W %u %u %u ", found.check, found.slot, found.generation);
+            const uint8_t saved = settings_save(gains, params);
+            printf("%u %u ", saved, writes);
+            print_hex(eeprom + SLOT_0_ADDRESS, 2 * SLOT_BYTES);
             printf("\n");
         } else if (line[0] == 'S') {
             unsigned check, applied;

@@ -22,7 +22,8 @@ Rules (docs/protocol.md, "Semantics"):
     ours, but does not take the session;
   * SAVE writes the gains and parameters in use to the storage (the EEPROM,
     a bytearray here) and is refused while a motion runs; power_on() loads a
-    valid stored image instead of the boot defaults (settings_image.py).
+    valid stored image instead of the boot defaults (settings_image.py: two
+    slots, so a SAVE cut short leaves the settings of before it).
 
 tick(now_ms, left_ticks, right_ticks) is called as often as the caller likes
 (the twin: every millisecond); the brain runs once per CONTROL_PERIOD_MS. After
@@ -95,12 +96,10 @@ class Robot:
         """Configures the brain from the stored image, or from the boot
         defaults; returns the STATUS.settings value that says which."""
         brain = self.brain
-        try:
-            gains, params = settings_image.decode(settings_image.read_image(self.storage))
-        except settings_image.SettingsImageError as error:
-            gains = params = None
-            status = (m.SETTINGS_DEFAULTS if error.check == settings_image.IMAGE_BLANK
-                      else m.SETTINGS_REJECTED)
+        # The two slots' rule (settings_image.find): the valid slot of the
+        # newer generation, so a SAVE cut short boots on the settings of before.
+        gains, params, _, check = settings_image.load(self.storage)
+        status = m.SETTINGS_DEFAULTS if check == settings_image.IMAGE_BLANK else m.SETTINGS_REJECTED
         if gains is not None:
             try:
                 brain.configure(params)
@@ -337,9 +336,13 @@ def _save(robot, seq, values, now_ms):
         # Only boot values given in code can be outside the wire's ranges;
         # storing them would make an image no boot accepts.
         return robot.endpoint.nack(seq, _ID["SAVE"], m.ERR_OUT_OF_RANGE)
-    settings_image.write_image(robot.storage, image)
-    if robot.on_storage_write is not None:
-        robot.on_storage_write(settings_image.IMAGE_ADDRESS, image)
+    # Into the slot power-on did not choose, sealed by its last write
+    # (settings_image.save_writes); nothing when the chosen one holds image.
+    storage = robot.storage
+    for address, data in settings_image.save_writes(storage, image):
+        storage[address:address + len(data)] = data
+        if robot.on_storage_write is not None:
+            robot.on_storage_write(address, data)
     return robot.endpoint.ack(seq, _ID["SAVE"])
 
 

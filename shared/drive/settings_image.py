@@ -20,6 +20,10 @@ another layout as if it were this one. A change of a field's range alone keeps
 the layout; an image whose values the new ranges refuse is rejected by the
 range check instead.
 
+Two slots hold an image each, so that a SAVE cut short by a reset or a power
+loss leaves the settings of before it or the new ones, never neither (the
+rule, the write order and why it holds: "Two slots" below, and the docs).
+
 decode() checks in this order and names the first check that fails:
 blank (every byte 0xFF, an erased EEPROM: nothing was ever saved), magic,
 version, CRC, then each field's wire range. The firmware's port
@@ -158,9 +162,144 @@ def blank_eeprom():
     return bytearray(bytes([ERASED_BYTE]) * EEPROM_BYTES)
 
 
+# -- Two slots ---------------------------------------------------------------
+# Each slot is an image (IMAGE_BYTES, as above) and one generation byte after
+# it, SLOT_BYTES in all. Slot 0 is at IMAGE_ADDRESS, where builds before the
+# two slots kept their single image; slot 1 follows it. The generation byte
+# holds the generation's complement (GENERATION_XOR), so an erased cell reads
+# as generation 0: a board's old single image loads as slot 0, generation 0.
+#
+# Load (find()): the slot whose generation is the newer (newer(), modulo 256)
+# is checked first, the other one only if the first fails decode()'s checks;
+# the first that passes is loaded. Equal generations: slot 0 first. When both
+# fail, the check reported is the first slot's, or the second's if the first
+# is blank (so IMAGE_BLANK means both are). This is the rule "the valid slot
+# with the newer generation": a slot that fails is never chosen, whatever its
+# generation byte says.
+#
+# SAVE (save_writes()): the new image goes to the slot find() does not choose
+# (slot 0 if it chose none), with the chosen one's generation + 1 (0 if none),
+# in this order: (1) the target's first magic byte (SEAL_OFFSET) set to
+# UNSEALED, so the slot fails its magic check from here on, whatever the rest
+# holds; (2) every other byte of the image, then the generation byte;
+# (3) the first magic byte itself, the seal, last. A reset anywhere before (3) ends
+# leaves the target unsealed, or sealed over its own old bytes if (1) was the
+# byte in flight; either way the chosen slot is untouched and still wins, so
+# the board boots on the settings of before. After (3) the target holds the
+# whole new image and the newer generation: it boots on the new ones. A SAVE
+# whose image equals the chosen slot's writes nothing at all.
+# The generation byte is not under the CRC: it is only ever written while its
+# slot is unsealed, so a torn SAVE cannot leave a sealed slot with a partial
+# one (a cell that decays later makes the board load the older image).
+SLOT_COUNT = 2
+GENERATION_OFFSET = IMAGE_BYTES
+SLOT_BYTES = IMAGE_BYTES + 1
+SLOT_ADDRESSES = (IMAGE_ADDRESS, IMAGE_ADDRESS + SLOT_BYTES)
+GENERATION_XOR = 0xFF
+SEAL_OFFSET = 0          # the first magic byte
+UNSEALED = ERASED_BYTE   # never MAGIC[0]; erased cells need no write
+NO_SLOT = -1
+NEWER_SPAN = 0x80        # a generation newer by 1..NEWER_SPAN - 1 (modulo 256)
+
+
+def slot_address(slot):
+    return SLOT_ADDRESSES[slot]
+
+
+def read_slot(storage, slot):
+    """The image in a slot (IMAGE_BYTES, without the generation byte)."""
+    start = SLOT_ADDRESSES[slot]
+    return bytes(storage[start:start + IMAGE_BYTES])
+
+
+def generation(storage, slot):
+    """A slot's generation, 0..255 (whatever the slot holds)."""
+    return storage[SLOT_ADDRESSES[slot] + GENERATION_OFFSET] ^ GENERATION_XOR
+
+
+def newer(a, b):
+    """Whether generation a is newer than b, modulo 256: a follows b by 1..127."""
+    return 0 < ((a - b) & 0xFF) < NEWER_SPAN
+
+
+def find(storage):
+    """(slot, check): the slot that power-on loads and IMAGE_OK, or (NO_SLOT,
+    the check that failed) when neither slot passes (the rule above)."""
+    first = 1 if newer(generation(storage, 1), generation(storage, 0)) else 0
+    first_check = check_of(read_slot(storage, first))
+    if first_check == IMAGE_OK:
+        return first, IMAGE_OK
+    second_check = check_of(read_slot(storage, 1 - first))
+    if second_check == IMAGE_OK:
+        return 1 - first, IMAGE_OK
+    return NO_SLOT, (second_check if first_check == IMAGE_BLANK else first_check)
+
+
+def load(storage):
+    """(gains, params, slot, check) of what power-on loads: the payloads of
+    find()'s slot, or (None, None, NO_SLOT, check)."""
+    slot, check = find(storage)
+    if slot == NO_SLOT:
+        return None, None, NO_SLOT, check
+    gains, params = decode(read_slot(storage, slot))
+    return gains, params, slot, check
+
+
 def read_image(storage):
-    return storage[IMAGE_ADDRESS:IMAGE_ADDRESS + IMAGE_BYTES]
+    """The image power-on loads, or slot 0's when neither slot passes."""
+    slot = find(storage)[0]
+    return read_slot(storage, 0 if slot == NO_SLOT else slot)
+
+
+def save_writes(storage, image):
+    """The writes a SAVE of image makes, in order: a list of (address,
+    bytes), empty when the slot power-on would load already holds image."""
+    slot = find(storage)[0]
+    if slot != NO_SLOT and read_slot(storage, slot) == bytes(image):
+        return []
+    if slot == NO_SLOT:
+        target, number = 0, 0
+    else:
+        target, number = 1 - slot, (generation(storage, slot) + 1) & 0xFF
+    start = SLOT_ADDRESSES[target]
+    return [(start + SEAL_OFFSET, bytes([UNSEALED])),
+            (start + SEAL_OFFSET + 1, bytes(image[SEAL_OFFSET + 1:])),
+            (start + GENERATION_OFFSET, bytes([number ^ GENERATION_XOR])),
+            (start + SEAL_OFFSET, bytes(image[SEAL_OFFSET:SEAL_OFFSET + 1]))]
+
+
+def byte_writes(storage, writes):
+    """The writes as the EEPROM makes them, one changed byte at a time: a list
+    of (address, value) that skips a byte already holding its value, as
+    eeprom_update_byte does (the firmware's storage_write)."""
+    shadow = bytearray(storage)
+    out = []
+    for address, data in writes:
+        for i in range(len(data)):
+            if shadow[address + i] != data[i]:
+                shadow[address + i] = data[i]
+                out.append((address + i, data[i]))
+    return out
+
+
+def save(storage, image):
+    """SAVE's writes of image into storage; returns them (save_writes())."""
+    writes = save_writes(storage, image)
+    for address, data in writes:
+        storage[address:address + len(data)] = data
+    return writes
+
+
+def write_slot(storage, slot, image, number=None):
+    """Puts image into a slot as it is, and the generation number if given
+    (tests, and boards of earlier builds: write_image)."""
+    start = SLOT_ADDRESSES[slot]
+    storage[start:start + IMAGE_BYTES] = image
+    if number is not None:
+        storage[start + GENERATION_OFFSET] = (number & 0xFF) ^ GENERATION_XOR
 
 
 def write_image(storage, image):
-    storage[IMAGE_ADDRESS:IMAGE_ADDRESS + IMAGE_BYTES] = image
+    """The single image of builds before the two slots: at IMAGE_ADDRESS
+    (slot 0), the generation byte left as it is (erased: generation 0)."""
+    write_slot(storage, 0, image)

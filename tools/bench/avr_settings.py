@@ -11,10 +11,11 @@ empty measurement:
            check that can fail: blank, magic, version, CRC, range);
   load     settings_load: the same, reading the image from the EEPROM first;
   encode   settings_encode of a payload pair (valid, or a field out of range);
-  save     settings_save: CPU cycles only, since simavr completes an EEPROM
-           write at once; on the part each byte that changes takes ~3.3 ms.
+  save     settings_save (the two slots' rule, then the writes into the other
+           slot): CPU cycles only, since simavr completes an EEPROM write at
+           once; on the part each byte that changes takes ~3.3 ms.
 It checks every outcome and hashes of the decoded payloads, the encoded images
-and the EEPROM after each save against settings_image.py, so the figures are
+and the EEPROM's two slots after each save against settings_image.py, so the figures are
 of a path that gives the same bytes.
 
     python tools/bench/avr_settings.py [--opt='-Os'] [--json FILE] [--keep DIR]
@@ -99,7 +100,9 @@ def expected(images, pairs):
             for b in GAINS.pack(gains.to_wire()) + PARAMS.pack(params.to_wire()):
                 decoded = mix(decoded, b)
     encoded = stored = 0
-    eeprom = images[-1]   # the last image the replay placed in the EEPROM
+    eeprom = si.blank_eeprom()
+    si.write_image(eeprom, images[-1])   # the last image the replay placed in the EEPROM
+    slots = slice(si.SLOT_ADDRESSES[0], si.SLOT_ADDRESSES[1] + si.SLOT_BYTES)
     encode_checks = []
     for gains_bytes, params_bytes in pairs:
         try:
@@ -108,10 +111,10 @@ def expected(images, pairs):
             encode_checks.append(si.IMAGE_OK)
             for b in image:
                 encoded = mix(encoded, b)
-            eeprom = image
+            si.save(eeprom, image)
         except si.SettingsImageError as error:
             encode_checks.append(error.check)
-        for b in eeprom:
+        for b in eeprom[slots]:
             stored = mix(stored, b)
     return {"C": checks, "E": encode_checks, "H": decoded, "W": encoded, "V": stored}
 

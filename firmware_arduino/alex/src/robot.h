@@ -308,10 +308,12 @@ private:
         case ID_SAVE: {
             // The values as set (what SET_GAINS carried), not as applied:
             // loading them at power-on rebuilds exactly these controllers.
+            // Into the slot power-on would not load, sealed last (settings_store.h).
             uint8_t image[IMAGE_BYTES];  // the payloads written in place
+            const SettingsFound newest = settings_find(image);
             gains_to_wire(brain.gains, image + IMAGE_GAINS_OFFSET);
             params_to_wire(brain.params, image + IMAGE_PARAMS_OFFSET);
-            if (settings_save_image(image) != IMAGE_OK) {  // only compiled-in values can be out of range
+            if (settings_save_image(image, newest) != IMAGE_OK) {  // only compiled-in values can be out of range
                 ep.nack(c.seq, c.msg_id, ERR_OUT_OF_RANGE);
                 return;
             }

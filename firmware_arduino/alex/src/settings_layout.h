@@ -26,6 +26,20 @@ static_assert(IMAGE_CRC_OFFSET - IMAGE_PARAMS_OFFSET == SIZE_SET_PARAMS,
               "the image holds the SET_PARAMS payload of protocol_table.h");
 static_assert(IMAGE_ADDRESS + IMAGE_BYTES <= EEPROM_BYTES, "the image fits the EEPROM");
 
+// The two slots (settings_image.py, "Two slots"): each an image and its
+// generation byte (the complement of the generation); slot 0 at IMAGE_ADDRESS.
+static const uint8_t SLOT_COUNT = 2;
+static const uint8_t SLOT_BYTES = 65;
+static const uint16_t SLOT_0_ADDRESS = 0x0040;
+static const uint16_t SLOT_1_ADDRESS = 0x0081;
+static const uint8_t SLOT_GENERATION_OFFSET = 64;  // after the image
+static const uint8_t GENERATION_XOR = 0xFF;  // stored generation ^ this
+static const uint8_t GENERATION_NEWER_SPAN = 0x80;  // newer: ahead by 1..this - 1
+static const uint8_t SLOT_SEAL_OFFSET = 0;  // the byte SAVE writes first and last
+static const uint8_t SLOT_UNSEALED = 0xFF;  // the seal while the slot is written
+static_assert(SLOT_0_ADDRESS == IMAGE_ADDRESS, "slot 0 is the single image of earlier builds");
+static_assert(SLOT_1_ADDRESS + SLOT_BYTES <= EEPROM_BYTES, "the slots fit the EEPROM");
+
 // settings_decode()'s result: the first check that failed, in this order
 static const uint8_t IMAGE_OK = 0;  // every check passed
 static const uint8_t IMAGE_BLANK = 1;  // blank (erased: nothing saved)

@@ -11,7 +11,7 @@
 //   "S check cycles"  settings_save of it (simavr completes EEPROM writes at
 //                     once: these are CPU cycles, not the 3.3 ms a byte of the part)
 // and hashes: "H" of the decoded payloads, "W" of the encoded images, "V" of
-// the EEPROM's image bytes after each save. simavr quits at the final sleep.
+// the EEPROM's two slots after each save. simavr quits at the final sleep.
 #include <avr/io.h>
 #include <avr/interrupt.h>
 #include <avr/eeprom.h>
@@ -87,8 +87,9 @@ int main() {
         check = save(gains, params);
         t1 = TCNT1;
         line2('S', check, (uint16_t)(t1 - t0 - empty));
-        eeprom_read_block(image, (const void *)IMAGE_ADDRESS, IMAGE_BYTES);
-        for (uint8_t i = 0; i < IMAGE_BYTES; ++i) stored = mix(stored, image[i]);
+        for (uint8_t i = 0; i < 2 * SLOT_BYTES; ++i) {
+            stored = mix(stored, eeprom_read_byte((const uint8_t *)(SLOT_0_ADDRESS + i)));
+        }
     }
     put('W'); put(' '); put_u32(encoded); put('\n');
     put('V'); put(' '); put_u32(stored); put('\n');
