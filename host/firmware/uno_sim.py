@@ -8,8 +8,10 @@ caller reads pins and timer registers, queues input pin changes at given
 cycles of the next run (encoder edges spread over a step), moves UART0 bytes
 through the instance's own queues, and reads the edges of marker pins (cycles
 per marked interval) and the stack's high-water mark (the RAM above static data
-is painted at load and at every reset). Any number of instances can exist at
-once in one process.
+is painted at load and at every reset). Its EEPROM can be read and set from
+outside, the firmware's byte writes are logged with their cycles, and a write
+can be made to last as on the part (set_eeprom_write_cycles). Any number of
+instances can exist at once in one process.
 
     with UnoSim("firmware_arduino/build/alex.elf") as sim:
         sim.add_marker("PC0")
@@ -50,6 +52,8 @@ TIMER_REGISTERS = {
 }
 EM_AVR = 83
 _CHUNK = 4096                   # bytes or edges taken from the harness per call
+EEPROM_BYTES = 1024
+EEPROM_WRITE_CYCLES = 3400 * FREQUENCY_HZ // 1_000_000   # a byte write on the part: ~3.4 ms
 
 
 class UnoSimError(AlexError):
@@ -181,6 +185,12 @@ def _load():
         "uno_sim_stack_low": (u16, [p]),
         "uno_sim_log": (ctypes.c_char_p, [p]),
         "uno_sim_symbol": (ctypes.c_int64, [p, ctypes.c_char_p]),
+        "uno_sim_eeprom_read": (ctypes.c_int, [p, u16, ctypes.c_void_p, u16]),
+        "uno_sim_eeprom_write": (ctypes.c_int, [p, u16, ctypes.c_void_p, u16]),
+        "uno_sim_eeprom_write_cycles": (None, [p, u32]),
+        "uno_sim_eeprom_writes": (u32, [p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                                        ctypes.c_void_p, u32]),
+        "uno_sim_eeprom_writes_dropped": (u32, [p]),
     }
     for name, (restype, argtypes) in signatures.items():
         function = getattr(lib, name)
@@ -316,6 +326,46 @@ class UnoSim:
         if value < 0:
             raise UnoSimError("%s has no symbol %r" % (self.elf, name))
         return value - DATA_OFFSET if value >= DATA_OFFSET else value
+
+    # -- EEPROM ---------------------------------------------------------------------
+    def eeprom_read(self, address=0, count=EEPROM_BYTES):
+        """The EEPROM's cells, read from outside (no cycle passes)."""
+        out = ctypes.create_string_buffer(count)
+        if self._lib.uno_sim_eeprom_read(self._handle(), address, out, count) != 0:
+            raise UnoSimError("EEPROM read of %d B at 0x%04x is past its %d B"
+                              % (count, address, EEPROM_BYTES))
+        return out.raw
+
+    def eeprom_write(self, address, data):
+        """Sets EEPROM cells from outside (what a programmer or a torn write leaves)."""
+        data = bytes(data)
+        if self._lib.uno_sim_eeprom_write(self._handle(), address, data, len(data)) != 0:
+            raise UnoSimError("EEPROM write of %d B at 0x%04x is past its %d B"
+                              % (len(data), address, EEPROM_BYTES))
+
+    def set_eeprom_write_cycles(self, cycles=EEPROM_WRITE_CYCLES):
+        """Makes each EEPROM byte write keep EEPE set for this many cycles, as the
+        part's ~3.4 ms do (simavr 1.6 completes a write at once: 0, the default)."""
+        self._lib.uno_sim_eeprom_write_cycles(self._handle(), int(cycles))
+
+    def eeprom_writes(self):
+        """The byte writes the firmware started since the last call:
+        (cycle, address, old value, new value), the value stored at that cycle."""
+        out = []
+        cycles = (ctypes.c_uint64 * _CHUNK)()
+        addresses = (ctypes.c_uint16 * _CHUNK)()
+        olds = (ctypes.c_uint8 * _CHUNK)()
+        news = (ctypes.c_uint8 * _CHUNK)()
+        while True:
+            n = self._lib.uno_sim_eeprom_writes(self._handle(), cycles, addresses, olds, news,
+                                                _CHUNK)
+            out.extend(zip(cycles[:n], addresses[:n], olds[:n], news[:n]))
+            if n < _CHUNK:
+                break
+        if self._lib.uno_sim_eeprom_writes_dropped(self._handle()):
+            raise UnoSimError("EEPROM writes were lost from the log: read eeprom_writes() "
+                              "at least every 4,096 writes")
+        return out
 
     # -- pins and timers --------------------------------------------------------
     def port(self, letter):

@@ -10,7 +10,11 @@
 //   - marker pins log the cycle of each edge, so the caller gets cycles per
 //     marked interval;
 //   - the RAM between the end of .bss/.noinit and RAMEND is painted at load and
-//     at every reset, so the deepest stack use can be read back.
+//     at every reset, so the deepest stack use can be read back;
+//   - the EEPROM can be read and written from outside, every byte write the
+//     firmware makes is logged (cycle, address, old and new value), and a
+//     write can be made to last as on the part (EEPE set for that many cycles;
+//     simavr 1.6 completes it at once), so a reset can land inside one.
 // No instance shares state with another; the simavr logger is process-wide,
 // so it routes each message to the instance it names.
 #include <stdarg.h>
@@ -21,6 +25,7 @@
 
 #include "sim_avr.h"
 #include "sim_elf.h"
+#include "avr_eeprom.h"
 #include "avr_ioport.h"
 #include "avr_uart.h"
 
@@ -34,6 +39,7 @@
 #define MARKERS 8
 #define MARKER_EDGES (1u << 16)         // a power of two
 #define LOG_BYTES 4096
+#define EEPROM_WRITES 4096              // the write log; a power of two
 
 enum { STOP_DONE = 0, STOP_CRASHED = 1, STOP_SLEEPING = 2 };
 
@@ -57,6 +63,13 @@ typedef struct {
     uint8_t index;
     uint8_t level;
 } marker_t;
+
+typedef struct {
+    uint64_t cycle;     // when the firmware set EEPE
+    uint16_t address;
+    uint8_t old_value;
+    uint8_t new_value;
+} eeprom_write_t;
 
 typedef struct {
     uint8_t data[UART_QUEUE_BYTES];
@@ -103,6 +116,16 @@ struct uno_sim {
         avr_io_write_t c;
         void *param;
     } uart_writers[5];          // simavr's own writers of the registers that set the frame
+
+    struct {
+        avr_io_write_t c;
+        void *param;
+    } eecr_writer;              // simavr's EEPROM control register writer
+    uint32_t eeprom_write_cycles;   // 0: simavr's instant writes
+    int eeprom_busy;            // a timed write is in progress (EEPE held set)
+    eeprom_write_t eeprom_writes[EEPROM_WRITES];
+    uint32_t eeprom_head, eeprom_tail;
+    uint32_t eeprom_writes_dropped;
 
     char log[LOG_BYTES];
     uint32_t log_len;
@@ -168,6 +191,77 @@ static void hook_uart_frame(uno_sim_t *sim) {
         avr->io[a].w.c = uart_frame_write;
         avr->io[a].w.param = sim;
     }
+}
+
+// ATmega328P EEPROM registers (data space) and EECR bits.
+#define R_EECR 0x3Fu
+#define R_EEDR 0x40u
+#define R_EEARL 0x41u
+#define R_EEARH 0x42u
+#define EECR_EEPE 0x02u
+#define EECR_EEMPE 0x04u
+
+static uint8_t *eeprom_cells(uno_sim_t *sim, uint16_t *size) {
+    avr_eeprom_desc_t desc;
+    memset(&desc, 0, sizeof desc);
+    // simavr 1.6's GET returns -1 even when it succeeds: desc.ee says.
+    avr_ioctl(sim->avr, AVR_IOCTL_EEPROM_GET, &desc);
+    if (!desc.ee) return NULL;
+    *size = (uint16_t)(sim->avr->e2end + 1u);
+    return desc.ee;
+}
+
+static avr_cycle_count_t on_eeprom_done(avr_t *avr, avr_cycle_count_t when, void *param) {
+    (void)when;
+    uno_sim_t *sim = (uno_sim_t *)param;
+    sim->eeprom_busy = 0;
+    avr->data[R_EECR] &= (uint8_t)~EECR_EEPE;
+    return 0;
+}
+
+// Every write of EECR: a byte write starts when EEPE is written with EEMPE
+// set (simavr stores the byte at once). It is logged, and with
+// eeprom_write_cycles EEPE stays set that long, as on the part, so the
+// firmware's busy-wait lasts a real write's time.
+static void eecr_write(avr_t *avr, avr_io_addr_t addr, uint8_t v, void *param) {
+    uno_sim_t *sim = (uno_sim_t *)param;
+    const uint8_t *d = avr->data;
+    int starts = !sim->eeprom_busy && (d[R_EECR] & EECR_EEMPE) && (v & EECR_EEPE);
+    uint16_t size = 0;
+    uint8_t *cells = eeprom_cells(sim, &size);
+    uint16_t address = (uint16_t)((d[R_EEARL] | (d[R_EEARH] << 8)) & (size ? size - 1u : 0u));
+    uint8_t old_value = cells ? cells[address] : 0xFF;
+    if (sim->eeprom_busy) v &= (uint8_t)~(EECR_EEPE | EECR_EEMPE);   // ignored while programming
+    if (sim->eecr_writer.c) sim->eecr_writer.c(avr, addr, v, sim->eecr_writer.param);
+    else avr_core_watch_write(avr, addr, v);
+    if (sim->eeprom_busy) {
+        avr->data[R_EECR] |= EECR_EEPE;
+        return;
+    }
+    if (!starts || !cells) return;
+    if (sim->eeprom_head - sim->eeprom_tail >= EEPROM_WRITES) {
+        sim->eeprom_writes_dropped++;
+    } else {
+        eeprom_write_t *w = &sim->eeprom_writes[sim->eeprom_head++ & (EEPROM_WRITES - 1)];
+        w->cycle = avr->cycle;
+        w->address = address;
+        w->old_value = old_value;
+        w->new_value = cells[address];
+    }
+    if (sim->eeprom_write_cycles) {
+        sim->eeprom_busy = 1;
+        avr->data[R_EECR] |= EECR_EEPE;
+        avr_cycle_timer_register(avr, sim->eeprom_write_cycles, on_eeprom_done, sim);
+    }
+}
+
+static void hook_eeprom(uno_sim_t *sim) {
+    avr_t *avr = sim->avr;
+    avr_io_addr_t a = AVR_DATA_TO_IO(R_EECR);
+    sim->eecr_writer.c = avr->io[a].w.c;
+    sim->eecr_writer.param = avr->io[a].w.param;
+    avr->io[a].w.c = eecr_write;
+    avr->io[a].w.param = sim;
 }
 
 // The default sleep callback waits in wall-clock time; time here is the caller's.
@@ -307,6 +401,7 @@ static void on_core_reset(avr_t *avr) {
     if (low < sim->stack_low_before) sim->stack_low_before = low;
     paint(sim);
     sim->resets++;
+    sim->eeprom_busy = 0;        // EECR is cleared; a write in flight ends here
     sim->rx_blocked = 1;         // until the firmware enables its receiver
     for (uint8_t p = 0; p < PORTS; ++p) {
         // The PIN registers were cleared; the host still drives its pins.
@@ -399,6 +494,7 @@ uno_sim_t *uno_sim_new(const char *elf_path, uint16_t paint_from, uint8_t paint_
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
     sim->uart_input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
     hook_uart_frame(sim);
+    hook_eeprom(sim);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                             on_uart_output, sim);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON),
@@ -580,3 +676,40 @@ int64_t uno_sim_symbol(const uno_sim_t *sim, const char *name) {
         if (!strcmp(sim->firmware.symbol[i]->symbol, name)) return sim->firmware.symbol[i]->addr;
     return -1;
 }
+
+// The EEPROM from outside (no cycles pass): n bytes at address. -1 if out of range.
+int uno_sim_eeprom_read(uno_sim_t *sim, uint16_t address, uint8_t *out, uint16_t n) {
+    uint16_t size = 0;
+    uint8_t *cells = eeprom_cells(sim, &size);
+    if (!cells || (uint32_t)address + n > size) return -1;
+    memcpy(out, cells + address, n);
+    return 0;
+}
+
+int uno_sim_eeprom_write(uno_sim_t *sim, uint16_t address, const uint8_t *data, uint16_t n) {
+    uint16_t size = 0;
+    uint8_t *cells = eeprom_cells(sim, &size);
+    if (!cells || (uint32_t)address + n > size) return -1;
+    memcpy(cells + address, data, n);
+    return 0;
+}
+
+// How many cycles a byte write keeps EEPE set (0: simavr's instant writes).
+void uno_sim_eeprom_write_cycles(uno_sim_t *sim, uint32_t cycles) { sim->eeprom_write_cycles = cycles; }
+
+// Takes up to max logged byte writes; returns how many.
+uint32_t uno_sim_eeprom_writes(uno_sim_t *sim, uint64_t *cycles, uint16_t *addresses,
+                               uint8_t *olds, uint8_t *news, uint32_t max) {
+    uint32_t i = 0;
+    while (i < max && sim->eeprom_head != sim->eeprom_tail) {
+        const eeprom_write_t *w = &sim->eeprom_writes[sim->eeprom_tail++ & (EEPROM_WRITES - 1)];
+        cycles[i] = w->cycle;
+        addresses[i] = w->address;
+        olds[i] = w->old_value;
+        news[i] = w->new_value;
+        i++;
+    }
+    return i;
+}
+
+uint32_t uno_sim_eeprom_writes_dropped(const uno_sim_t *sim) { return sim->eeprom_writes_dropped; }
