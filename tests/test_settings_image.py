@@ -145,6 +145,108 @@ def test_the_image_fits_the_eeprom_away_from_address_0():
     assert set(outside) == {0xFF}
 
 
+# -- two slots: a SAVE cut anywhere leaves the old settings or the new -------------
+def images():
+    return st.builds(image_of, in_range(GAINS), in_range(PARAMS))
+
+
+@st.composite
+def stored(draw):
+    """An EEPROM holding a valid image the board boots on (the old settings),
+    and what else: an earlier build's single image, or two slots with any
+    neighbouring generations (wrap-around included), or a valid slot beside a
+    damaged, torn or unsealed one with any generation byte."""
+    storage = si.blank_eeprom()
+    old = draw(images())
+    kind = draw(st.sampled_from(("single", "two", "damaged")))
+    if kind == "single":
+        si.write_image(storage, old)
+        return storage, old
+    slot = draw(st.integers(0, 1))
+    number = draw(st.integers(0, 255))
+    si.write_slot(storage, slot, old, number)
+    other = bytearray(draw(images()))
+    if kind == "two":
+        si.write_slot(storage, 1 - slot, bytes(other), number - 1)
+    else:
+        how = draw(st.sampled_from(("unsealed", "flip", "torn")))
+        if how == "unsealed":
+            other[0] = si.UNSEALED
+        elif how == "flip":
+            other[draw(st.integers(0, si.IMAGE_BYTES - 1))] ^= 1 << draw(st.integers(0, 7))
+        else:
+            cut = draw(st.integers(1, si.IMAGE_BYTES - 1))
+            other[1:cut] = old[1:cut]
+            other[0] = si.UNSEALED
+        si.write_slot(storage, 1 - slot, bytes(other), draw(st.integers(0, 255)))
+    assert si.find(storage)[0] == slot
+    return storage, old
+
+
+def loads(storage):
+    gains, params, _, check = si.load(storage)
+    return si.encode(gains, params) if check == si.IMAGE_OK else None
+
+
+@given(stored(), images(), st.data())
+@settings(max_examples=400, deadline=None)
+def test_a_save_cut_after_any_byte_write_loads_the_old_or_the_new_image(state, new, data):
+    """Any prefix of SAVE's byte writes (eeprom_update's: unchanged bytes
+    skipped), the byte in flight left as any value, then power-on: the old
+    image or the new, and the new once the seal is written."""
+    storage, old = state
+    writes = si.byte_writes(storage, si.save_writes(storage, new))
+    if new == old:
+        assert writes == []
+    cut = data.draw(st.integers(0, len(writes)), label="byte writes done")
+    torn = bytearray(storage)
+    for address, value in writes[:cut]:
+        torn[address] = value
+    if cut < len(writes) and data.draw(st.booleans(), label="a byte in flight"):
+        torn[writes[cut][0]] = data.draw(st.integers(0, 255), label="its value")
+    assert loads(torn) in (old, new)
+    if cut == len(writes):
+        assert loads(torn) == new
+        whole = bytearray(storage)
+        si.save(whole, new)
+        assert whole == torn and si.save_writes(whole, new) == []   # again: nothing written
+    elif cut < len(writes) - 1 or torn[writes[-1][0]] != si.MAGIC[0]:
+        assert loads(torn) == old    # unsealed until the seal's write
+
+
+def test_the_single_image_written_in_place_would_lose_both():
+    """The control: the scheme before the two slots (one image rewritten in
+    place) has prefixes that load neither image."""
+    storage = si.blank_eeprom()
+    si.write_image(storage, DEFAULT_IMAGE)
+    new = image_of(tuple(v + 1 for v in config.DEFAULT_GAINS.to_wire()),
+                   config.DEFAULT_PARAMS.to_wire())
+    in_place = si.byte_writes(storage, [(si.IMAGE_ADDRESS, new)])
+    neither = 0
+    for cut in range(len(in_place)):
+        torn = bytearray(storage)
+        for address, value in in_place[:cut]:
+            torn[address] = value
+        neither += loads(torn) not in (DEFAULT_IMAGE, new)
+    assert neither >= len(in_place) - 2
+
+
+def test_the_slots_generation_rule_wraps_around():
+    assert si.newer(1, 0) and si.newer(0, 255) and si.newer(127, 0)
+    assert not si.newer(0, 0) and not si.newer(0, 1) and not si.newer(128, 0)
+    storage = si.blank_eeprom()
+    si.write_slot(storage, 0, DEFAULT_IMAGE, 255)
+    other = image_of(tuple(v + 1 for v in config.DEFAULT_GAINS.to_wire()),
+                     config.DEFAULT_PARAMS.to_wire())
+    si.write_slot(storage, 1, other, 0)
+    assert si.find(storage) == (1, si.IMAGE_OK)
+    writes = si.save_writes(storage, DEFAULT_IMAGE[:-1] + b"\x00")  # any new image
+    assert writes[0][0] == si.SLOT_ADDRESSES[0] and writes[2] == (
+        si.SLOT_ADDRESSES[0] + si.GENERATION_OFFSET, bytes([1 ^ si.GENERATION_XOR]))
+    assert si.SLOT_ADDRESSES == (si.IMAGE_ADDRESS, si.IMAGE_ADDRESS + si.SLOT_BYTES)
+    assert si.SLOT_ADDRESSES[1] + si.SLOT_BYTES <= si.EEPROM_BYTES
+
+
 # -- docs/protocol.md states this layout --------------------------------------------
 def test_the_doc_states_the_layout_the_address_and_the_version():
     section = DOC.split("### SAVE and the settings image", 1)[1].split("\n## ", 1)[0]
@@ -154,8 +256,14 @@ def test_the_doc_states_the_layout_the_address_and_the_version():
         (si.CRC_OFFSET, si.CRC_BYTES)]
     assert "`%s`" % si.MAGIC.hex(" ") in rows[0][2]
     assert "bytes 0..%d" % (si.CRC_OFFSET - 1) in rows[4][2]
-    assert "one image of %d bytes at EEPROM address 0x%04X" % (si.IMAGE_BYTES, si.IMAGE_ADDRESS) \
-        in " ".join(section.split())
+    flat = " ".join(section.split())
+    assert "an image of %d bytes in one of two slots" % si.IMAGE_BYTES in flat
+    assert "slot 0 at EEPROM address 0x%04X" % si.IMAGE_ADDRESS in flat
+    assert "Each slot is %d bytes" % si.SLOT_BYTES in flat
+    assert "Slot 0 is at 0x%04X, slot 1 at 0x%04X" % si.SLOT_ADDRESSES in flat
+    assert "(2) bytes 1..%d of the image" % (si.IMAGE_BYTES - 1) in flat
+    assert si.GENERATION_XOR == 0xFF and si.UNSEALED == 0xFF and si.NEWER_SPAN == 0x80
+    assert "set to 0xFF" in flat and "is 1..127" in flat
     assert "it is\n0x%04X." % si.LAYOUT_VERSION in section
     text = si.layout_text()
     shown = re.search(r"^`(SET_GAINS:.*)`$", section, re.M).group(1)
