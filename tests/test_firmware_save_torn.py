@@ -203,6 +203,7 @@ def test_a_save_cut_at_any_point_boots_on_the_old_or_the_new_settings(elf, UnoSi
     rng = random.Random(index)
     outcomes = {"old": 0, "new": 0}
     torn_kinds = set()
+    torn_states = 0      # resets that left the EEPROM neither as before nor as after
     for k, offset in enumerate(points):
         board = Board(UnoSim, elf, eeprom)
         try:
@@ -224,6 +225,7 @@ def test_a_save_cut_at_any_point_boots_on_the_old_or_the_new_settings(elf, UnoSi
                 board.sim.eeprom_write(address, [value])
                 torn_kinds.add(kind)
             storage = bytearray(board.sim.eeprom_read())
+            torn_states += storage not in (eeprom, saved)
             gains, params, slot, check = si.load(storage)
             board.boot()
             got = board.settings()
@@ -235,11 +237,12 @@ def test_a_save_cut_at_any_point_boots_on_the_old_or_the_new_settings(elf, UnoSi
         assert got[:2] in (wire(*old), wire(*new)), where          # never defaults, never a mix
         assert check == si.IMAGE_OK and got[:2] == wire(gains, params), where  # Python's choice
         outcomes["old" if got[:2] == wire(*old) else "new"] += 1
-    print("\n%s: %d reset points over %d byte writes (%d cycles): %d booted on the old "
-          "settings, %d on the new" % (name, len(points), len(writes),
-                                      writes[-1][0] + EEPROM_WRITE_CYCLES,
-                                      outcomes["old"], outcomes["new"]))
+    print("\n%s: %d reset points over %d byte writes (%d cycles), %d of them leaving a "
+          "half-written slot: %d booted on the old settings, %d on the new"
+          % (name, len(points), len(writes), writes[-1][0] + EEPROM_WRITE_CYCLES, torn_states,
+             outcomes["old"], outcomes["new"]))
     assert outcomes["old"] > 100 and outcomes["new"] > 20, outcomes
+    assert torn_states > len(points) // 2, torn_states   # the resets did tear the write
     assert torn_kinds == set(TORN_VALUES)
 
 
