@@ -109,13 +109,24 @@ struct SettingsFound {
 };
 
 static inline uint16_t settings_slot_address(uint8_t slot) {
-    return slot ? SLOT_1_ADDRESS : SLOT_0_ADDRESS;
+    static_assert(SLOT_1_ADDRESS == SLOT_0_ADDRESS + SLOT_BYTES, "slot 1 follows slot 0");
+    return SLOT_0_ADDRESS + (slot ? SLOT_BYTES : 0);
+}
+
+// One EEPROM byte in or out: out of line, every single-byte access is a call
+// with no byte of stack to address (smaller on the AVR than storage_* inline).
+__attribute__((noinline)) static uint8_t settings_get_byte(uint16_t address) {
+    uint8_t byte;
+    storage_read(address, &byte, 1);
+    return byte;
+}
+
+__attribute__((noinline)) static void settings_put_byte(uint16_t address, uint8_t byte) {
+    storage_write(address, &byte, 1);
 }
 
 static inline uint8_t settings_generation(uint8_t slot) {
-    uint8_t stored;
-    storage_read(settings_slot_address(slot) + SLOT_GENERATION_OFFSET, &stored, 1);
-    return stored ^ GENERATION_XOR;
+    return settings_get_byte(settings_slot_address(slot) + SLOT_GENERATION_OFFSET) ^ GENERATION_XOR;
 }
 
 // settings_image.newer(): a ahead of b by 1..GENERATION_NEWER_SPAN - 1, modulo 256.
@@ -151,9 +162,7 @@ static inline SettingsFound settings_find(uint8_t *image) {
 static inline bool settings_slot_holds(uint8_t slot, const uint8_t *image) {
     const uint16_t address = settings_slot_address(slot);
     for (uint8_t i = 0; i < IMAGE_BYTES; ++i) {
-        uint8_t byte;
-        storage_read(address + i, &byte, 1);
-        if (byte != image[i]) return false;
+        if (settings_get_byte(address + i) != image[i]) return false;
     }
     return true;
 }
@@ -184,12 +193,10 @@ static inline uint8_t settings_save_image(uint8_t *image, const SettingsFound &n
     }
     static_assert(SLOT_SEAL_OFFSET == 0, "the seal is the image's first byte");
     const uint16_t address = settings_slot_address(target);
-    uint8_t byte = SLOT_UNSEALED;
-    storage_write(address, &byte, 1);
+    settings_put_byte(address, SLOT_UNSEALED);
     storage_write(address + 1, image + 1, IMAGE_BYTES - 1);
-    byte = number ^ GENERATION_XOR;
-    storage_write(address + SLOT_GENERATION_OFFSET, &byte, 1);
-    storage_write(address, image, 1);
+    settings_put_byte(address + SLOT_GENERATION_OFFSET, number ^ GENERATION_XOR);
+    settings_put_byte(address, IMAGE_MAGIC_0);
     return IMAGE_OK;
 }
 
