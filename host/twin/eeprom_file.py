@@ -7,9 +7,11 @@ another size, a directory, or one that cannot be read or written is refused
 before the twin starts, and left as it was. A file of the right size whose
 image fails a check (a flipped byte) is not an error here: the robot boots on
 its defaults and STATUS says so, which is what such a file is for.
-Each SAVE rewrites the file through a temporary file and a rename, so a run
-killed mid-write leaves the old file or the new one, never half of each; a
-write that fails mid-run is reported on stderr and the file keeps its old bytes.
+Each EEPROM write of a SAVE (up to four: settings_image.save_writes) rewrites
+the file through a temporary file and a rename, so a run killed mid-SAVE
+leaves the file as the EEPROM was between two of them, a state the two slots'
+boot rule reads as the old settings or the new; a write that fails mid-run is
+reported on stderr and the file keeps its old bytes.
 """
 import os
 import sys
