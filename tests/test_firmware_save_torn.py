@@ -10,9 +10,11 @@
     STATUS.settings LOADED), never the defaults, never a mix, and on the slot
     that shared/drive/settings_image.load() picks from the same EEPROM bytes;
   * the scenarios: a board of an earlier build (its single image at
-    IMAGE_ADDRESS, read as slot 0, generation 0), and two slots in use whose
+    IMAGE_ADDRESS, read as slot 0, generation 0); two slots in use whose
     generations wrap around (255 newest, 254 the older image, which SAVE
-    overwrites and which must never come back);
+    overwrites and which must never come back); and a slot that an earlier
+    cut SAVE left whole but with its seal as garbage, newer than the other
+    (SAVE must not touch that byte before its last write);
   * the firmware's SAVEs leave the EEPROM byte for byte as the Python robot's
     (shared/drive/robot.py) for the same SAVE sequence, and a SAVE of
     unchanged settings writes no byte.
@@ -139,8 +141,14 @@ def scenarios():
     wrapped = si.blank_eeprom()
     si.write_slot(wrapped, 0, si.encode(*older), 254)
     si.write_slot(wrapped, 1, si.encode(*old), 255)  # newest; SAVE writes slot 0, generation 0
+    garbage = si.blank_eeprom()
+    si.write_slot(garbage, 0, si.encode(*old), 7)
+    cut = bytearray(si.encode(*older))
+    cut[0] = 0x13                                     # a cut SAVE's seal, left as garbage
+    si.write_slot(garbage, 1, bytes(cut), 8)          # over a whole, newer image
     return [("single image of an earlier build", legacy, old, new, 420),
-            ("two slots, generations 254/255", wrapped, old, new, 300)]
+            ("two slots, generations 254/255", wrapped, old, new, 300),
+            ("a whole newer image unsealed by garbage", garbage, old, new, 150)]
 
 
 def reference(harness, elf, eeprom, new):
@@ -182,7 +190,7 @@ def reset_points(writes, write_cycles, count):
     return sorted(points)
 
 
-@pytest.mark.parametrize("index", [0, 1])
+@pytest.mark.parametrize("index", [0, 1, 2])
 def test_a_save_cut_at_any_point_boots_on_the_old_or_the_new_settings(elf, UnoSim, index):
     from host.firmware.uno_sim import EEPROM_WRITE_CYCLES
     name, eeprom, old, new, count = scenarios()[index]
@@ -195,9 +203,12 @@ def test_a_save_cut_at_any_point_boots_on_the_old_or_the_new_settings(elf, UnoSi
     assert [(a, v) for _, a, _, v in writes] == expected, name
     si.save(python, si.encode(*new))
     assert saved == bytes(python)
-    # the seal last (and first, unless the slot's was erased already)
-    assert writes[-1][1] in si.SLOT_ADDRESSES and writes[-1][3] == si.MAGIC[0]
-    assert writes[0][1] == writes[-1][1] + (1 if eeprom[writes[-1][1]] == si.UNSEALED else 0)
+    # the seal last, and first only if it held the magic (else it is not touched before)
+    seal = writes[-1][1]
+    assert seal in si.SLOT_ADDRESSES and writes[-1][3] == si.MAGIC[0]
+    sealed = eeprom[seal] == si.MAGIC[0]
+    assert [a for _, a, _, _ in writes].count(seal) == (2 if sealed else 1), name
+    assert (writes[0][1] == seal) == sealed
     points = reset_points(writes, EEPROM_WRITE_CYCLES, count)
     assert len(points) >= count
     rng = random.Random(index)
@@ -241,7 +252,7 @@ def test_a_save_cut_at_any_point_boots_on_the_old_or_the_new_settings(elf, UnoSi
           "half-written slot: %d booted on the old settings, %d on the new"
           % (name, len(points), len(writes), writes[-1][0] + EEPROM_WRITE_CYCLES, torn_states,
              outcomes["old"], outcomes["new"]))
-    assert outcomes["old"] > 100 and outcomes["new"] > 20, outcomes
+    assert outcomes["old"] > count // 4 and outcomes["new"] > 20, outcomes
     assert torn_states > len(points) // 2, torn_states   # the resets did tear the write
     assert torn_kinds == set(TORN_VALUES)
 

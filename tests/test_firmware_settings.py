@@ -86,8 +86,9 @@ def test_the_encoder_gives_pythons_bytes_and_refuses_the_same_values(host):
         check, image = python_encode(gains, params)
         if check == si.IMAGE_OK:
             # into an erased EEPROM: slot 0 (the old single image's place),
-            # generation 0 (its byte stays erased), in four storage_writes
-            assert line == "E 0 %s 0 %s 4 1" % (image.hex(), image.hex()), (gains, params)
+            # generation 0 (its byte stays erased), in three storage_writes
+            # (the seal is erased: no unsealing write)
+            assert line == "E 0 %s 0 %s 3 1" % (image.hex(), image.hex()), (gains, params)
         else:
             refused += 1
             assert check == si.IMAGE_OUT_OF_RANGE
@@ -227,8 +228,10 @@ def test_the_two_slots_rule_and_save_give_pythons_bytes(host):
                                                storage[start:end].hex()), line
         assert si.find(storage)[0] != si.NO_SLOT and si.read_image(storage) == new
         seen[(slot, len(writes))] = seen.get((slot, len(writes)), 0) + 1
-    assert set(seen) == {(s, n) for s in (0, 1, si.NO_SLOT) for n in (0, 4)} - {(si.NO_SLOT, 0)}
-    assert min(seen.values()) > 50, seen
+    # chosen slot 0, 1 or none; nothing written, or with or without unsealing
+    assert set(seen) == {(s, n) for s in (0, 1, si.NO_SLOT) for n in (0, 3, 4)} \
+        - {(si.NO_SLOT, 0)}, seen
+    assert min(seen.values()) > 30, seen
 
 
 AVR_PROBE = r"""

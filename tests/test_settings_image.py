@@ -169,16 +169,20 @@ def stored(draw):
     if kind == "two":
         si.write_slot(storage, 1 - slot, bytes(other), number - 1)
     else:
-        how = draw(st.sampled_from(("unsealed", "flip", "torn")))
+        how = draw(st.sampled_from(("unsealed", "flip", "torn", "garbage seal")))
         if how == "unsealed":
             other[0] = si.UNSEALED
+        elif how == "garbage seal":
+            # a whole image whose seal a cut SAVE left as garbage (newer, too)
+            other[0] = draw(st.integers(0, 255).filter(lambda v: v != si.MAGIC[0]))
         elif how == "flip":
             other[draw(st.integers(0, si.IMAGE_BYTES - 1))] ^= 1 << draw(st.integers(0, 7))
         else:
             cut = draw(st.integers(1, si.IMAGE_BYTES - 1))
             other[1:cut] = old[1:cut]
             other[0] = si.UNSEALED
-        si.write_slot(storage, 1 - slot, bytes(other), draw(st.integers(0, 255)))
+        newer = (number + 1) if how == "garbage seal" else draw(st.integers(0, 255))
+        si.write_slot(storage, 1 - slot, bytes(other), newer)
     assert si.find(storage)[0] == slot
     return storage, old
 
@@ -189,7 +193,7 @@ def loads(storage):
 
 
 @given(stored(), images(), st.data())
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=600, deadline=None)
 def test_a_save_cut_after_any_byte_write_loads_the_old_or_the_new_image(state, new, data):
     """Any prefix of SAVE's byte writes (eeprom_update's: unchanged bytes
     skipped), the byte in flight left as any value, then power-on: the old
@@ -203,7 +207,9 @@ def test_a_save_cut_after_any_byte_write_loads_the_old_or_the_new_image(state, n
     for address, value in writes[:cut]:
         torn[address] = value
     if cut < len(writes) and data.draw(st.booleans(), label="a byte in flight"):
-        torn[writes[cut][0]] = data.draw(st.integers(0, 255), label="its value")
+        torn[writes[cut][0]] = data.draw(st.one_of(
+            st.sampled_from((si.MAGIC[0], si.UNSEALED, 0, writes[cut][1])), st.integers(0, 255)),
+            label="its value")
     assert loads(torn) in (old, new)
     if cut == len(writes):
         assert loads(torn) == new
@@ -231,6 +237,40 @@ def test_the_single_image_written_in_place_would_lose_both():
     assert neither >= len(in_place) - 2
 
 
+def test_a_seal_left_as_garbage_is_never_rewritten_before_the_last_write():
+    """Two cut SAVEs: the first left a whole newer image in slot 1 with its
+    seal as garbage (0x13), so the board boots on slot 0. The next SAVE goes
+    to slot 1 again; were its first write the unsealing one, a power loss in
+    it could leave 0x41 there and seal the older cut SAVE's image (neither
+    the old settings nor the new). The rule leaves that byte to the last write."""
+    storage = si.blank_eeprom()
+    si.write_slot(storage, 0, DEFAULT_IMAGE, 7)
+    gains = list(config.DEFAULT_GAINS.to_wire())
+    gains[0] += 2 << 16
+    cut_save = bytearray(image_of(tuple(gains), config.DEFAULT_PARAMS.to_wire()))
+    cut_save[0] = 0x13
+    si.write_slot(storage, 1, bytes(cut_save), 8)
+    assert si.find(storage) == (0, si.IMAGE_OK)
+    new = image_of(tuple(v + 1 for v in config.DEFAULT_GAINS.to_wire()),
+                   config.DEFAULT_PARAMS.to_wire())
+    writes = si.save_writes(storage, new)
+    seal = si.SLOT_ADDRESSES[1]
+    assert [address for address, _ in writes].count(seal) == 1 and writes[-1][0] == seal
+    for address, value in si.byte_writes(storage, writes)[:-1]:
+        for in_flight in (value, si.MAGIC[0]):      # each write cut, its byte any value
+            torn = bytearray(storage)
+            for a, v in si.byte_writes(storage, writes):
+                if a == address:
+                    torn[a] = in_flight
+                    break
+                torn[a] = v
+            assert loads(torn) == DEFAULT_IMAGE
+    # the control: unsealing it first, cut with 0x41 in flight, loads the cut SAVE's
+    torn = bytearray(storage)
+    torn[seal] = si.MAGIC[0]
+    assert loads(torn) == bytes([si.MAGIC[0]]) + bytes(cut_save[1:])
+
+
 def test_the_slots_generation_rule_wraps_around():
     assert si.newer(1, 0) and si.newer(0, 255) and si.newer(127, 0)
     assert not si.newer(0, 0) and not si.newer(0, 1) and not si.newer(128, 0)
@@ -241,7 +281,7 @@ def test_the_slots_generation_rule_wraps_around():
     si.write_slot(storage, 1, other, 0)
     assert si.find(storage) == (1, si.IMAGE_OK)
     writes = si.save_writes(storage, DEFAULT_IMAGE[:-1] + b"\x00")  # any new image
-    assert writes[0][0] == si.SLOT_ADDRESSES[0] and writes[2] == (
+    assert writes[0] == (si.SLOT_ADDRESSES[0], bytes([si.UNSEALED])) and writes[2] == (
         si.SLOT_ADDRESSES[0] + si.GENERATION_OFFSET, bytes([1 ^ si.GENERATION_XOR]))
     assert si.SLOT_ADDRESSES == (si.IMAGE_ADDRESS, si.IMAGE_ADDRESS + si.SLOT_BYTES)
     assert si.SLOT_ADDRESSES[1] + si.SLOT_BYTES <= si.EEPROM_BYTES

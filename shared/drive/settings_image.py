@@ -179,15 +179,19 @@ def blank_eeprom():
 #
 # SAVE (save_writes()): the new image goes to the slot find() does not choose
 # (slot 0 if it chose none), with the chosen one's generation + 1 (0 if none),
-# in this order: (1) the target's first magic byte (SEAL_OFFSET) set to
-# UNSEALED, so the slot fails its magic check from here on, whatever the rest
-# holds; (2) every other byte of the image, then the generation byte;
-# (3) the first magic byte itself, the seal, last. A reset anywhere before (3) ends
-# leaves the target unsealed, or sealed over its own old bytes if (1) was the
-# byte in flight; either way the chosen slot is untouched and still wins, so
+# in this order: (1) if the target's first magic byte (SEAL_OFFSET) holds
+# MAGIC[0], it is set to UNSEALED, so the slot fails its magic check from here
+# on, whatever the rest holds (any other value fails it already, and is left
+# alone); (2) every other byte of the image, then the generation byte; (3) the
+# first magic byte itself, the seal, last. A reset anywhere before (3) ends
+# leaves the target unsealed, or, if (1) was the byte in flight, sealed over
+# its own earlier bytes: a slot that was sealed before and lost to the chosen
+# one, so it loses again. Either way the chosen slot is untouched and wins:
 # the board boots on the settings of before. After (3) the target holds the
-# whole new image and the newer generation: it boots on the new ones. A SAVE
-# whose image equals the chosen slot's writes nothing at all.
+# whole new image and the newer generation: it boots on the new ones. (Why (1)
+# leaves a byte that is not MAGIC[0]: a slot can hold a whole newer image
+# whose seal a cut SAVE left as garbage; rewriting that byte could seal it.)
+# A SAVE whose image equals the chosen slot's writes nothing at all.
 # The generation byte is not under the CRC: it is only ever written while its
 # slot is unsealed, so a torn SAVE cannot leave a sealed slot with a partial
 # one (a cell that decays later makes the board load the older image).
@@ -262,10 +266,12 @@ def save_writes(storage, image):
     else:
         target, number = 1 - slot, (generation(storage, slot) + 1) & 0xFF
     start = SLOT_ADDRESSES[target]
-    return [(start + SEAL_OFFSET, bytes([UNSEALED])),
-            (start + SEAL_OFFSET + 1, bytes(image[SEAL_OFFSET + 1:])),
-            (start + GENERATION_OFFSET, bytes([number ^ GENERATION_XOR])),
-            (start + SEAL_OFFSET, bytes(image[SEAL_OFFSET:SEAL_OFFSET + 1]))]
+    writes = []
+    if storage[start + SEAL_OFFSET] == MAGIC[SEAL_OFFSET]:   # else unsealed already
+        writes.append((start + SEAL_OFFSET, bytes([UNSEALED])))
+    return writes + [(start + SEAL_OFFSET + 1, bytes(image[SEAL_OFFSET + 1:])),
+                     (start + GENERATION_OFFSET, bytes([number ^ GENERATION_XOR])),
+                     (start + SEAL_OFFSET, bytes(image[SEAL_OFFSET:SEAL_OFFSET + 1]))]
 
 
 def byte_writes(storage, writes):

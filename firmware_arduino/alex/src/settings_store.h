@@ -10,8 +10,8 @@
 //
 //   uint8_t settings_save(const uint8_t *gains, const uint8_t *params)
 //       SAVE: writes the image into the slot power-on did not choose, sealed
-//       by its last write (settings_save_image below: four storage_writes,
-//       none if the chosen slot already holds the image). Returns IMAGE_OK,
+//       by its last write (settings_save_image below: three or four
+//       storage_writes, none if the chosen slot already holds the image). Returns IMAGE_OK,
 //       or IMAGE_OUT_OF_RANGE and writes nothing if a field is outside its
 //       wire range (NACK it ERR_OUT_OF_RANGE, detail NO_DETAIL, as robot.py
 //       does). The robot refuses SAVE while a motion runs (ERR_NOT_ALLOWED)
@@ -176,9 +176,9 @@ static inline bool settings_slot_holds(uint8_t slot, const uint8_t *image) {
 //
 // settings_image.save_writes(), write for write: nothing if newest's slot
 // already holds the image; else into the other slot (slot 0 if none), with
-// newest's generation + 1 (0 if none): the seal byte unsealed, the rest of the
-// image, the generation byte, and the seal last, so the slot validates only
-// once it is whole.
+// newest's generation + 1 (0 if none): the seal byte unsealed (if it holds
+// the magic), the rest of the image, the generation byte, and the seal last,
+// so the slot validates only once it is whole.
 static inline uint8_t settings_save_image(uint8_t *image, const SettingsFound &newest) {
     if (!settings_in_range(image + IMAGE_GAINS_OFFSET, image + IMAGE_PARAMS_OFFSET)) {
         return IMAGE_OUT_OF_RANGE;
@@ -193,7 +193,9 @@ static inline uint8_t settings_save_image(uint8_t *image, const SettingsFound &n
     }
     static_assert(SLOT_SEAL_OFFSET == 0, "the seal is the image's first byte");
     const uint16_t address = settings_slot_address(target);
-    settings_put_byte(address, SLOT_UNSEALED);
+    // Unsealed first, unless its seal is anything but the magic already: a
+    // write there could then seal a whole image a cut SAVE left unsealed.
+    if (settings_get_byte(address) == IMAGE_MAGIC_0) settings_put_byte(address, SLOT_UNSEALED);
     storage_write(address + 1, image + 1, IMAGE_BYTES - 1);
     settings_put_byte(address + SLOT_GENERATION_OFFSET, number ^ GENERATION_XOR);
     settings_put_byte(address, IMAGE_MAGIC_0);
