@@ -21,9 +21,7 @@ from shared.errors import AlexError
 
 from host.link_cli import BAUD, _number, _whole
 from host.twin.courses import COURSE_NAMES
-
-
-MAX_PTY_SPEED = 2.0
+from host.twin.realtime import MAX_SPEED as MAX_PTY_SPEED
 
 def register(subparsers):
     twin = subparsers.add_parser(

@@ -181,9 +181,11 @@ def test_pwm_registers_carry_the_robots_pwm(elf, UnoSim):
             link.pump(400)                # past the brain's slew limit
             last = link.telemetry()[-1][1]
             state = motor_state(sim)
+            # open loop passes the commanded PWM through once slewed: the
+            # registers carry exactly what was sent, sign for direction
+            assert (last["left_pwm"], last["right_pwm"]) == (left, right), last
             assert (wheel_pwm(sim, state, "D5", "D6"), wheel_pwm(sim, state, "D9", "D10")) == \
-                (last["left_pwm"], last["right_pwm"]), (state, last)
-            assert last["left_pwm"] != 0 or left == 0
+                (left, right), (state, last)
         link.send("STOP")
         link.pump(50)
         assert link.telemetry()[-1][1]["left_pwm"] == link.telemetry()[-1][1]["right_pwm"] == 0

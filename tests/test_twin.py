@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -95,10 +96,27 @@ def test_a_bad_script_line_is_an_error_with_its_line_number(tmp_path):
 
 
 def test_the_alextwin_url_serves_a_session_on_the_wall_clock():
-    with Session("alextwin://?course=flat&speed=4", heartbeat_s=0) as robot:
+    url = "alextwin://?course=hills&seed=5&speed=2&hold=left&build=0x1234"
+    with Session(url, heartbeat_s=0) as robot:
         assert robot.version["capabilities"] & m.CAP_FUZZY_PID
+        assert robot.version["build_id"] == 0x1234          # the URL's options reach the twin
+        peer = robot._port.alex_peer
+        assert peer.realtime.speed == 2.0 and peer.twin.plant.course.name == "hills"
         robot.move(100, 200)
         assert robot.status()["state_name"] == "MOVING"
+        # the left wheel held: the autopilot disconnects, as it must
+        deadline = time.monotonic() + 10
+        while robot.status()["state_name"] == "MOVING" and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert robot.status()["state_name"] == "DISCONNECTED"
+        assert robot.status()["left_ticks"] == 0
+
+
+def test_the_alextwin_url_refuses_a_speed_past_the_watchdog_s_bound():
+    from host.link import LinkLost
+    for speed in ("3", "0", "-1"):
+        with pytest.raises(LinkLost, match="speed must be > 0 and at most 2"):
+            Session("alextwin://?speed=" + speed, heartbeat_s=0).open()
 
 
 def test_alex_console_drives_the_twin_over_a_real_pty(tmp_path):
@@ -131,7 +149,20 @@ def test_the_rescue_mission_finds_the_victims_and_writes_its_summary(tmp_path):
     for key in ("victims_expected", "victims_found_correct", "disconnects", "sim_seconds"):
         assert key in summary
     assert summary["victims_expected"] >= 2  # every scene places both victim colours
-    assert summary["victims_found_correct"] <= summary["victims_expected"]
+    # ALEX's fuzzy colour rules on the seed-0 maze find every victim, name its
+    # colour, mistake no distractor for one and read every card (the seed's
+    # plain thresholds would not: docs/color.md)
+    assert summary["victims_found_correct"] == summary["victims_expected"] == 4
+    assert summary["false_victims"] == 0
+    assert summary["cards_read_correct"] == summary["cards"] > 0
+    assert all(v["read"] == v["color"] for v in summary["victims"])
+    assert {v["color"] for v in summary["victims"]} == {"red", "green"}
+    # the odometry agrees with the plant's truth where each victim was found,
+    # and the robot ends near where it was sent
+    for victim in summary["victims"]:
+        dx, dy = (a - b for a, b in zip(victim["odometry_mm"], victim["position_mm"]))
+        assert (dx * dx + dy * dy) ** 0.5 < 25, victim
+    assert summary["final_position_error_mm"] < 25
     assert summary["disconnects"] == 0       # ALEX's default on the seed-0 maze
     assert "victims found" in result.stdout and "path" in result.stdout
     assert len(summary["legs"]) == len(summary["path"])

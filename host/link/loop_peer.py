@@ -19,7 +19,7 @@ from serial.urlhandler import protocol_loop
 from shared.errors import AlexError
 
 from host.twin.build import make_twin
-from host.twin.realtime import RealTimeTwin
+from host.twin.realtime import MAX_SPEED, RealTimeTwin
 
 if "host.link" not in serial.protocol_handler_packages:
     serial.protocol_handler_packages.append("host.link")
@@ -120,8 +120,10 @@ class LoopPeerSerial(protocol_loop.Serial):
                     options["course"] = value
                 elif key == "speed":
                     options["speed"] = float(value)
-                    if not options["speed"] > 0:
-                        raise ValueError("speed must be > 0")
+                    if not 0 < options["speed"] <= MAX_SPEED:
+                        raise ValueError("speed must be > 0 and at most %g (a console's "
+                                         "heartbeat must reach the robot's watchdog)"
+                                         % MAX_SPEED)
                 elif key == "hold":
                     if value not in ("left", "right"):
                         raise ValueError("hold must be left or right")

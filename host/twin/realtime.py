@@ -13,6 +13,11 @@ import threading
 import time
 
 MAX_CATCH_UP_MS = 200
+# The fastest a wall-clock twin may run: a console's heartbeat (every 80 ms of
+# the wall) must reach the robot's 250 ms watchdog, which counts robot time;
+# at 2x a beat arrives every 160 ms of it. `alex twin --pty --speed` and the
+# alextwin:// URL's speed both stop here (docs/twin.md).
+MAX_SPEED = 2.0
 
 
 def say_stall(stalled_ms):
