@@ -49,6 +49,16 @@ def missing(reason):
     pytest.skip(reason)
 
 
+def require_module(name, why=""):
+    """A Python package a test needs (dev.py installs it): importorskip on a
+    laptop, a failure under CI=true."""
+    import importlib
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        missing(f"the Python package {name} is not installed{': ' + why if why else ''}")
+
+
 def require_tool(name, why=""):
     path = find_tool(name)
     if path:

@@ -5,7 +5,7 @@ small seeded samples; the headline figures are tools/bench/bench_color.py's
 (docs/results.md)."""
 import pytest
 
-from conftest import run_micropython
+from conftest import run_micropython, require_module
 from shared.color import COLORS, UNKNOWN, VICTIMS, make_classifier
 from shared.color.color_table import ColorTable, builtin_table
 from shared.color.default_classifier import FeatureClassifier
@@ -308,7 +308,7 @@ def test_the_bayes_oracle_is_the_limit_of_the_default_classifier():
     """The benchmark's oracle knows the model exactly and never answers
     "unknown": on a small sample of two laws it is at least as accurate as
     the default classifier."""
-    pytest.importorskip("numpy")
+    require_module("numpy")
     bench_color = bench()
     classifier = make_classifier("default")
     for index, law in enumerate(("offset-square", "square-stray")):
@@ -329,7 +329,7 @@ def small_oracle(law="offset-square", seed=610, per_color=30, readings=1):
 
 
 def test_the_constrained_optimum_without_costs_is_the_plain_bayes_limit():
-    pytest.importorskip("numpy")
+    require_module("numpy")
     bench_color, samples, posteriors, risks, n_victims, n_distractors = small_oracle()
     answers = bench_color.constrained_answers(risks, 0.0, 0.0)
     assert list(answers) == list(posteriors.argmax(1))
@@ -345,7 +345,7 @@ def test_the_constrained_optimum_without_costs_is_the_plain_bayes_limit():
 def test_the_constrained_optimum_falls_as_victims_cost_more():
     """Expected accuracy and expected victims lost never rise with lambda_v
     (lambda_f fixed), and the rule at a high enough cost gives none away."""
-    pytest.importorskip("numpy")
+    require_module("numpy")
     bench_color, samples, posteriors, risks, n_victims, n_distractors = small_oracle(readings=1)
     for lambda_f in (0.0, 2.0):
         previous = None
@@ -366,7 +366,7 @@ def test_no_rule_beats_the_constrained_optimum_at_its_own_risk():
     a victim veto on the same posteriors, answers at random) score more under
     any lambda; and a rule's expected accuracy is within the limit's bound at
     its own victim risk."""
-    np = pytest.importorskip("numpy")
+    np = require_module("numpy")
     bench_color, samples, posteriors, risks, n_victims, n_distractors = small_oracle(
         law="exponential", seed=620)
     classifier = make_classifier("default")

@@ -80,9 +80,6 @@ def test_pid_step_budget(report):
 # docs/benchmarks.md: 596 / 3,516 / 7,941 cycles at the sketch's
 # flags (the max: both wheels' fuzzy-PID over hills, odometry in the tick).
 def test_control_tick_budget(report):
-    if "control_tick" not in report["names"]:
-        pytest.skip("control_tick is not in the benchmark yet: "
-                    + cycles.NOT_BUILT["control_tick"])
     assert report["names"]["control_tick"]["max"] <= 160_000 * 5 // 100
 
 
@@ -208,9 +205,6 @@ def test_the_sketch_control_tick_budget(sketch_elf):
 
 
 def test_control_tick_outputs_match_shared_robot(report):
-    if "control_tick" not in report["names"]:
-        pytest.skip("control_tick is not in the benchmark yet: "
-                    + cycles.NOT_BUILT["control_tick"])
     tick_mismatches = [m for m in report["mismatches"] if m["value"] == "bench_tick_hash"]
     assert not tick_mismatches, tick_mismatches
     # every tick() call was timed, and every one that ran the brain (one in 10,
@@ -222,9 +216,6 @@ def test_control_tick_outputs_match_shared_robot(report):
 
 
 def test_the_trace_build_names_the_first_differing_step(elves, monkeypatch):
-    if "tick" not in elves:
-        pytest.skip("control_tick is not in the benchmark yet: "
-                    + cycles.NOT_BUILT["control_tick"])
     bench_data = cycles._bench_data()
     real = bench_data.tick_trace
 

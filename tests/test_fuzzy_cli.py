@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from conftest import run_alex
+from conftest import run_alex, require_module
 from shared.fuzzy_pid_rules import build_seed_system
 
 SEED = build_seed_system()
@@ -73,7 +73,7 @@ def test_a_broken_fis_file_is_one_clear_line(tmp_path):
 
 
 def test_surface_prints_three_tables_and_writes_pngs(tmp_path):
-    pytest.importorskip("matplotlib")
+    require_module("matplotlib")
     result = run_alex(["fuzzy", "surface", "--out", str(tmp_path), "--steps", "7"])
     assert result.returncode == 0, result.stderr
     for name in ("dKp", "dKi", "dKd"):

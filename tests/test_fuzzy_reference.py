@@ -7,10 +7,12 @@ discrete mode vs a 101-point weighted average of the aggregate that
 """
 import random
 
-import numpy as np
 import pytest
 
-skfuzzy = pytest.importorskip("skfuzzy")
+from conftest import require_module
+
+np = require_module("numpy", "dev.py installs it")
+skfuzzy = require_module("skfuzzy", "the reference (dev.py installs scikit-fuzzy)")
 from skfuzzy import control as ctrl  # noqa: E402
 
 from shared.fuzzy_pid_rules import OUTPUT_NAMES, SET_NAMES, TABLES, build_seed_system  # noqa: E402

@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from conftest import REPO_ROOT, run_alex
+from conftest import REPO_ROOT, run_alex, require_module
 
 
 def run_to_dev_full(args, stdin=""):
@@ -44,7 +44,7 @@ def test_surface_out_on_a_file_is_refused_before_the_tables(tmp_path):
 
 
 def test_a_png_path_that_is_a_directory_is_one_line(tmp_path):
-    pytest.importorskip("matplotlib")
+    require_module("matplotlib")
     (tmp_path / "seed-fuzzy-pid-dKp.png").mkdir()
     result = run_alex(["fuzzy", "surface", "--out", str(tmp_path)], timeout=120)
     assert result.returncode == 2 and "Traceback" not in result.stderr

@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from conftest import run_alex
+from conftest import run_alex, require_module
 from host.twin import tune
 from shared.drive import config
 
@@ -111,7 +111,7 @@ def test_metrics_of_a_real_step_are_consistent():
 
 
 def test_metrics_cli_and_plot(tmp_path, capsys):
-    pytest.importorskip("matplotlib")
+    require_module("matplotlib")
     from host.cli import main
     png = tmp_path / "err.png"
     out = tmp_path / "m.json"

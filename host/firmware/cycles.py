@@ -57,12 +57,6 @@ EMPTY_MARKER = "PB4"
 BENCH_CONTROL_MARKER = "PB5"
 BENCH_GROUPS = {"fuzzy": ("fuzzy_pid_update", "pid_step"), "frame": ("frame_decode",),
                 "tick": ("control_tick",)}
-# The tick group needs the brain's C++ port; the Makefile builds it when it is there.
-ROBOT_H = HARNESS_DIR.parent.parent / "firmware_arduino" / "alex" / "src" / "robot.h"
-# Why a name has no figure yet (filled while the firmware is being written).
-NOT_BUILT = {
-    "control_tick": "needs the brain's C++ port (firmware_arduino/alex/src/robot.h)",
-}
 # The sketch's markers (firmware_arduino/alex/src/hal/pins.h, markers.h).
 SKETCH_TICK_MARKER = "PC0"
 SKETCH_CONTROL_MARKER = "PC1"
@@ -108,8 +102,7 @@ def build_bench(opt=None):
     if done.returncode != 0:
         tail = " | ".join((done.stderr or done.stdout).strip().splitlines()[-4:])
         raise BenchError("`make -C tools/uno_sim bench` failed: %s" % tail)
-    return {group: BENCH_BUILD / (group + ".elf") for group in BENCH_GROUPS
-            if group != "tick" or ROBOT_H.exists()}
+    return {group: BENCH_BUILD / (group + ".elf") for group in BENCH_GROUPS}
 
 
 def run_to_end(sim, limit_cycles=BENCH_LIMIT_CYCLES):
@@ -417,7 +410,7 @@ def _why_missing(name, report):
     if report["source"] != "benchmark":
         return "not marked in a sketch (only its control ticks are, on %s and %s)" % (
             SKETCH_TICK_MARKER, SKETCH_CONTROL_MARKER)
-    return NOT_BUILT.get(name, "no marked interval came back")
+    return "no marked interval came back"
 
 
 def print_table(report, out=None):

@@ -67,8 +67,7 @@ $(BUILD)/test/sleep_race_%.elf: $(SLEEP_RACE_DEPS) | $(BUILD)/test
 	$(AVR_CXX) $(SLEEP_RACE_CXXFLAGS) -DSLEEP_RACE_$(shell echo $* | tr a-z A-Z) -o $@ \
 		$(SLEEP_RACE_SRC)
 
-# control_tick needs the brain's port, robot.h: built once it is in the tree.
-BENCH_GROUPS := fuzzy frame $(if $(wildcard $(FIRMWARE_SRC)/robot.h),tick)
+BENCH_GROUPS := fuzzy frame tick
 bench: $(patsubst %,$(BUILD)/bench/%.elf,$(BENCH_GROUPS))
 
 # The tick group's diagnostic build: it also traces each step over UART0.
