@@ -94,7 +94,9 @@ def robot_layout():
     probe, obj, raw = work / "probe.cpp", work / "probe.o", work / "probe.bin"
     probe.write_text(_PROBE % "\n".join(
         "    (uint16_t)offsetof(alex_uno::Robot, %s)," % expr for _, expr, _, _ in FIELDS))
-    for command in ([gxx, "-mmcu=atmega328p", "-std=gnu++11", "-Os", "-Wno-invalid-offsetof",
+    # -Werror=invalid-offsetof: Robot must stay standard-layout (robot.h), so
+    # that these offsets are the language's, not a compiler's habit
+    for command in ([gxx, "-mmcu=atmega328p", "-std=gnu++11", "-Os", "-Werror=invalid-offsetof",
                      "-I", str(SOURCE_DIR), "-c", str(probe), "-o", str(obj)],
                     [objcopy, "-O", "binary", "-j", ".alex_layout", str(obj), str(raw)]):
         try:

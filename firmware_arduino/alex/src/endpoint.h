@@ -65,12 +65,12 @@ public:
     bool lead_zero;
 
     explicit Endpoint(Handler &handler, uint32_t now_ms = 0)
-        : handler_(handler), head_(0), pending_(0) {
+        : handler_(&handler), head_(0), pending_(0) {
         power_on(now_ms);  // the entries are read only once written
     }
 
     // Robot's: its power_on() calls power_on() (once, not twice).
-    Endpoint(Handler &handler, Blank) : handler_(handler), head_(0), pending_(0) {}
+    Endpoint(Handler &handler, Blank) : handler_(&handler), head_(0), pending_(0) {}
 
     // Everything a reset forgets. One copy (the constructor's and the
     // handler's reset call it): configuration time, flash before speed.
@@ -199,7 +199,7 @@ private:
         payload[0] = command_id;
         payload[1] = error;
         payload[2] = detail;
-        payload[3] = handler_.state();
+        payload[3] = handler_->state();
     }
 
     // A REPLY frame to sink, after a 0x00 if one is due.
@@ -238,7 +238,7 @@ private:
         cmd.msg_id = msg_id;
         cmd.length = decoder.payload_length;
         cmd.payload = decoder.payload();
-        handler_.handle_command(*this, cmd, now_ms);
+        handler_->handle_command(*this, cmd, now_ms);
         if (history_count_ == HISTORY) {
             head_ = next(head_);
             --history_count_;
@@ -251,7 +251,12 @@ private:
         return added;
     }
 
-    Handler &handler_;
+public:
+    // The data, all public (the methods above keep to their own): one access
+    // control for every data member, and a pointer rather than a reference,
+    // make Endpoint standard-layout, so the co-simulation's offsetof into the
+    // Robot that holds it is defined (host/twin/firmware_layout.py).
+    Handler *handler_;
     Entry history_[HISTORY];  // a ring: history_count_ entries from head_, oldest first
     uint8_t head_;
     uint8_t history_count_;

@@ -420,8 +420,12 @@ public:
         endpoint.telemetry(p, SIZE_TELEMETRY, sink);
     }
 
-private:
-
+public:
+    // The rest of what power_on() zeroes: public as the fields above are, so
+    // that every data member has one access control. Robot is then
+    // standard-layout: its members lie in declaration order (the byte loop of
+    // start() relies on it) and the co-simulation's offsetof is defined.
+    // Only this class's methods write them.
     uint32_t telemetry_base_ms;
     uint32_t telemetry_count;
     uint32_t telemetry_next_ms;  // elapsed since base at which the next frame is due
@@ -430,6 +434,10 @@ private:
     bool encoders_zeroed;
     int32_t left_offset, right_offset;
 };
+
+// start()'s byte loop and the co-simulation's offsetof need declaration order
+// and a defined layout (GCC's builtin: the AVR has no <type_traits>).
+static_assert(__is_standard_layout(Robot), "Robot must stay standard-layout");
 
 }  // namespace alex_uno
 #endif
