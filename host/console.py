@@ -171,7 +171,7 @@ class Console(cmd.Cmd):
         super().__init__(stdin=stdin, stdout=stdout)
         self.session = session
         # monotonic() and sleep() for `wait` and `sleep`: the time module, or
-        # the twin's simulated time (host/twin/sim_port.py SimClock).
+        # the twin's simulated time (host/sim/sim_port.py SimClock).
         self.clock = clock
         # The colour sensor is on the Pi, not behind the serial link: its
         # service is opened on the first `color` command, so a console without

@@ -68,7 +68,7 @@ def require_tool(name, why=""):
 
 def require_simavr():
     """Debian's libsimavr-dev, which the tools/uno_sim harness builds on."""
-    from host.firmware import uno_sim
+    from host.sim.avr import uno_sim
     if not uno_sim.SIMAVR_HEADER.exists():
         missing("libsimavr-dev not installed (%s)" % uno_sim.INSTALL_HINT)
 

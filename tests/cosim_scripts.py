@@ -24,7 +24,7 @@ host/link/gains.py (the gains' operator names), never copied.
 from hypothesis import strategies as st
 
 from host.link.gains import GAIN_NAMES
-from host.twin.courses import COURSE_NAMES
+from host.sim.courses import COURSE_NAMES
 from shared.fixed import ONE_Q16
 from shared.protocol import messages as m
 

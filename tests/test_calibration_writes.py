@@ -56,7 +56,7 @@ def test_a_held_lock_times_out_with_a_named_error_and_writes_nothing(tmp_path, m
     holder = open(str(path) + ".lock", "w")
     fcntl.flock(holder, fcntl.LOCK_EX)
     try:
-        monkeypatch.setattr("host.color_cli._ask", lambda prompt, step: None)
+        monkeypatch.setattr("host.cli.color._ask", lambda prompt, step: None)
         code = cli.main(["color", "learn", "red", "--hal", "sim", "--calibration", str(path),
                          "--distances", "2", "--samples", "1"])
     finally:
@@ -69,7 +69,8 @@ def test_learn_after_a_recalibration_meanwhile_reexpresses_its_reading(tmp_path,
     """The reading was taken under the references loaded first; the file was
     recalibrated before the merge: the sample is carried over, not mixed in raw."""
     import shutil
-    from host import cli, color_cli
+    from host import cli
+    from host.cli import color as color_cli
     plain, racing = tmp_path / "plain.toml", tmp_path / "racing.toml"
     calibrate(plain)
     shutil.copy(str(plain), str(racing))
@@ -208,7 +209,8 @@ def test_a_planted_bak_symlink_is_replaced_not_followed(tmp_path):
 
 
 def test_learns_disk_error_names_an_option_learn_has(tmp_path, monkeypatch):
-    from host import cli, color_cli
+    from host import cli
+    from host.cli import color as color_cli
     path = tmp_path / "c.toml"
     calibrate(path)
     monkeypatch.setattr(color_cli, "_ask", lambda prompt, step: None)

@@ -1,11 +1,11 @@
-"""`alex compare`: the matrix over seeded courses (host/twin/compare.py)."""
+"""`alex compare`: the matrix over seeded courses (host/apps/compare.py)."""
 import json
 
 import pytest
 
 from shared.pid_uno import GAIN_FRACTION_BITS
 
-from host.twin import compare
+from host.apps import compare
 from shared.drive import config
 
 TUNED = ((20.0, 0.05, 2.0), (20.0, 0.05, 2.0))   # any base gains: the shape is under test
@@ -73,8 +73,8 @@ def test_compare_cli_writes_json(tmp_path, capsys):
 
 
 def test_lockstep_runner_matches_the_twin():
-    from host.twin import tune
-    from host.twin.courses import make_course
+    from host.apps import tune
+    from host.sim.courses import make_course
     runs = []
     for fast in (False, True):
         course = make_course("bumps", 4)

@@ -10,8 +10,8 @@ from shared.drive import settings_image as si
 from shared.protocol import messages as m
 
 from host.link.session import Session
-from host.twin.build import make_twin
-from host.twin.sim_port import SimTimePort
+from host.sim.build import make_twin
+from host.sim.sim_port import SimTimePort
 
 SAVED = "saved: the robot boots on these gains and parameters"
 
@@ -48,7 +48,7 @@ def test_the_twins_eeprom_survives_a_reset_of_the_virtual_board():
         saved_gains, saved_params = robot.gains_raw(), robot.params()
         robot.save()
         robot.set_gains(kp_f=3.0)                 # not saved: lost at the reset
-        twin.brain.power_on(twin.now_ms)          # the board resets (host/twin/realtime.py)
+        twin.brain.power_on(twin.now_ms)          # the board resets (host/sim/realtime.py)
         status = robot.status()                   # GET_STATUS works in session 0
         assert status["uptime_ms"] < 50
         assert status["settings"] == m.SETTINGS_LOADED

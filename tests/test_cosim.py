@@ -1,6 +1,6 @@
 """The co-simulation: the firmware ELF (firmware_arduino/build/alex.elf, built
 here with make when missing or stale) in simavr as the twin's brain, in
-lockstep with the plant (host/twin/firmware_brain.py). Commands, motions,
+lockstep with the plant (host/sim/avr/firmware_brain.py). Commands, motions,
 faults, bad input and a reset against the real binary; where the Python brain
 is the reference, both run the same bytes at the same simulated times and
 must answer alike. The differential test of the traces is
@@ -18,8 +18,8 @@ import pytest
 from conftest import REPO_ROOT, missing, require_simavr, require_tool, run_alex
 from host.link import Session
 from host.link.errors import NackError
-from host.twin.build import make_twin
-from host.twin.sim_port import SimClock, SimTimePort
+from host.sim.build import make_twin
+from host.sim.sim_port import SimClock, SimTimePort
 from shared.drive.config import CONTROL_PERIOD_MS
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
@@ -408,7 +408,7 @@ def test_compare_runs_on_the_firmware_measure_what_the_python_brain_does(elf):
     """`alex compare --firmware`: one run per configuration kind through the
     protocol on the ELF gives compare.py's metrics of the Python brain, all
     but the simulated time (the boot and the UART start the MOVE later)."""
-    from host.twin import compare, compare_firmware
+    from host.apps import compare, compare_firmware
     fuzzy = compare.Configuration("per_wheel", "fuzzy_pid", "seed",
                                   compare.build_gains(compare.seed_base(), "fuzzy_pid"))
     for configuration, kind, cseed in ((compare.default_configuration(), "bumps", 3),
@@ -428,7 +428,7 @@ def test_the_lockstep_counts_every_edge_before_the_firmware_reads_its_encoders(e
     hold the plant's counts exactly, in both directions, the PWMs decoded
     from the timers and pins are the brain's, and every control tick's pass
     wrote the motors before the step's PWM was read."""
-    from host.twin.firmware_layout import elf_symbol
+    from host.sim.avr.firmware_layout import elf_symbol
     rig = Rig(elf, course="bumps", seed=5)
     try:
         brain = rig.twin.brain
@@ -513,7 +513,7 @@ def test_alex_console_drives_the_firmware_over_a_real_pty(elf, tmp_path):
 def test_the_rescue_mission_on_the_firmware_is_the_python_brains(elf):
     """`alex demo --firmware`: the whole mission (ten legs over the maze, the
     cards read at the stops) gives the Python brain's summary, to the mm."""
-    from host.twin.mission import run_mission
+    from host.apps.mission import run_mission
     python = run_mission(0, "maze")
     firmware = run_mission(0, "maze", firmware=str(elf))
     assert (python.pop("brain"), firmware.pop("brain")) == ("python", "firmware")

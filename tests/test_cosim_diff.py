@@ -25,7 +25,7 @@ import io
 import pytest
 
 from test_cosim import build_sketch
-from host.twin.script import BadScriptLine, run_script
+from host.apps.script import BadScriptLine, run_script
 from shared.protocol import messages as m
 
 NINE = 9

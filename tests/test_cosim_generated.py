@@ -3,7 +3,7 @@ draws console scripts from the whole command language, with a course and a
 seed (tests/cosim_scripts.py), and each runs with `alex twin --script` on the
 Python brain and on the firmware ELF in simavr. The nine brain columns of the
 traces must agree row for row at tolerance 0, and the console must print the
-same; a late control tick of the firmware (host/twin/firmware_brain.py
+same; a late control tick of the firmware (host/sim/avr/firmware_brain.py
 LateTickError) fails the case too.
 
 200 cases in CI (derandomized: no random seed, a rerun draws the same), 2,000 with --slow;
@@ -17,8 +17,8 @@ import re
 from hypothesis import HealthCheck, given, note, seed as hypothesis_seed, settings
 
 from cosim_scripts import BAD_LINES, SCENARIOS, cases
-from host.twin.firmware_brain import LateTickError
-from host.twin.twin import TRACE_COLUMNS
+from host.sim.avr.firmware_brain import LateTickError
+from host.sim.twin import TRACE_COLUMNS
 from shared.protocol import messages as m
 from test_cosim import build_sketch
 from test_cosim_diff import NINE, run
@@ -122,7 +122,7 @@ def draw_all(strategy, count):
 def test_the_generator_covers_the_command_language():
     """Over 150 derandomized cases: every command word, every course, long
     sleeps, a bad last line (the scenarios' shapes: the test below)."""
-    from host.twin.courses import COURSE_NAMES
+    from host.sim.courses import COURSE_NAMES
     drawn = draw_all(cases(), 150)
     lines = [line for case in drawn for line in case.lines]
     words = {line.split()[0] for line in lines}

@@ -1,5 +1,5 @@
 """A late control tick of the firmware in the co-simulation is an error, not a
-counter (issue 17): host/twin/firmware_brain.py raises LateTickError, naming
+counter (issue 17): host/sim/avr/firmware_brain.py raises LateTickError, naming
 the twin time and the cause, unless the caller asks to count
 (FirmwareBrain(elf, late="count"), `alex twin --late-ticks count`); `alex
 twin --firmware` prints the count in its summary.
@@ -14,10 +14,10 @@ import io
 import pytest
 
 from conftest import run_alex
-from host.twin import firmware_brain
-from host.twin.firmware_brain import FirmwareBrain, LateTickError
-from host.twin.firmware_pins import FirmwareBrainError
-from host.twin.script import run_script
+from host.sim.avr import firmware_brain
+from host.sim.avr.firmware_brain import FirmwareBrain, LateTickError
+from host.sim.avr.firmware_pins import FirmwareBrainError
+from host.apps.script import run_script
 from shared.errors import AlexError
 from test_cosim import build_sketch
 

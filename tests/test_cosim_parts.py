@@ -5,10 +5,10 @@ anything is simulated."""
 import pytest
 
 from conftest import run_alex
-from host.twin.build import make_twin
-from host.twin.firmware_motors import MotorBridges
-from host.twin.firmware_pins import FirmwareBrainError, PinMapError, read_pin_map
-from host.twin.sim_port import GRID_PHASE_MS, SimTimePort
+from host.sim.build import make_twin
+from host.sim.avr.firmware_motors import MotorBridges
+from host.sim.avr.firmware_pins import FirmwareBrainError, PinMapError, read_pin_map
+from host.sim.sim_port import GRID_PHASE_MS, SimTimePort
 from shared.drive.config import CONTROL_PERIOD_MS
 from shared.protocol import frame as framing
 from shared.protocol import messages as m

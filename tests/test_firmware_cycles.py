@@ -11,7 +11,7 @@ import pytest
 from conftest import REPO_ROOT, require_simavr, require_tool
 from test_cosim import build_sketch
 from host.firmware import cycles
-from host.firmware.uno_sim import ElfError
+from host.sim.avr.uno_sim import ElfError
 from shared.errors import AlexError
 
 FUZZY_VECTORS = REPO_ROOT / "tests" / "vectors" / "fuzzy_pid_uno.json"
@@ -270,9 +270,9 @@ def test_the_worst_control_tick_within_5_percent_of_the_period(sweep):
 # 4-5 ms before control ticks, while telemetry at 500 Hz keeps the ring full,
 # so their ~100 bytes of replies wait past the tick's millisecond.
 def test_a_reply_waiting_behind_telemetry_does_not_delay_the_control_tick(sketch_elf):
-    from host.firmware.uno_sim import CYCLES_PER_MS
+    from host.sim.avr.uno_sim import CYCLES_PER_MS
     from host.firmware.tick_scripts import _analyse, _frame
-    from host.twin.firmware_brain import FirmwareBrain
+    from host.sim.avr.firmware_brain import FirmwareBrain
     from shared.protocol import frame as fr
     from shared.protocol import messages as m
 

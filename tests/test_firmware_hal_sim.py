@@ -1,9 +1,9 @@
-"""(Needs host/firmware/uno_sim.py, the unosim branch, and the real robot.h,
+"""(Needs host/sim/avr/uno_sim.py, the unosim branch, and the real robot.h,
 the fwbrain branch: until both are merged this module cannot import or its
 sketch cannot answer HELLO.)
 
 The sketch's hardware layer (firmware_arduino/alex/src/hal/, alex.ino) on
-the real ELF in simavr (host/firmware/uno_sim.py), seen from the pins and
+the real ELF in simavr (host/sim/avr/uno_sim.py), seen from the pins and
 registers as a board would be:
   * from reset the motor inputs D5, D6, D9, D10 are low outputs with the
     timers' compare outputs off, and the drivers' nSLEEP (D8) is low until
@@ -45,11 +45,11 @@ def UnoSim():
     # Imported here so that, before the harness is merged, each test fails
     # with this line instead of the whole run stopping at collection.
     try:
-        from host.firmware.uno_sim import UnoSim as harness
+        from host.sim.avr.uno_sim import UnoSim as harness
     except ModuleNotFoundError as error:
-        if error.name != "host.firmware.uno_sim":
+        if error.name != "host.sim.avr.uno_sim":
             raise
-        pytest.fail("host/firmware/uno_sim.py (the simavr harness) is not in this tree yet")
+        pytest.fail("host/sim/avr/uno_sim.py (the simavr harness) is not in this tree yet")
     return harness
 
 

@@ -1,5 +1,5 @@
 """Power lost during SAVE (issue 18 §6), on the real sketch ELF in simavr
-(host/firmware/uno_sim.py) with EEPROM writes that last as on the part
+(host/sim/avr/uno_sim.py) with EEPROM writes that last as on the part
 (3.4 ms a byte: EEPE held set, so the firmware's busy-wait is real):
   * over an existing valid image, a SAVE is cut by a reset at hundreds of
     distinct cycles spread over its whole write (evenly, and around every
@@ -52,7 +52,7 @@ def elf(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def UnoSim():
-    from host.firmware.uno_sim import UnoSim as harness
+    from host.sim.avr.uno_sim import UnoSim as harness
     return harness
 
 
@@ -206,7 +206,7 @@ def reset_points(writes, write_cycles, count):
 
 @pytest.mark.parametrize("index", [0, 1, 2])
 def test_a_save_cut_at_any_point_boots_on_the_old_or_the_new_settings(elf, UnoSim, index):
-    from host.firmware.uno_sim import EEPROM_WRITE_CYCLES
+    from host.sim.avr.uno_sim import EEPROM_WRITE_CYCLES
     name, eeprom, old, new, count = scenarios()[index]
     writes, before, after, saved = reference(UnoSim, elf, eeprom, new)
     assert before == wire(*old) + (m.SETTINGS_LOADED,), name

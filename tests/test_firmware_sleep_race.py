@@ -27,8 +27,8 @@ import subprocess
 import pytest
 
 from conftest import REPO_ROOT, require_simavr, require_tool
-from host.firmware import uno_sim
-from host.firmware.uno_sim import CYCLES_PER_MS, UnoSim
+from host.sim.avr import uno_sim
+from host.sim.avr.uno_sim import CYCLES_PER_MS, UnoSim
 
 HARNESS = REPO_ROOT / "tools" / "uno_sim"
 PROGRAMS = HARNESS / "build" / "test"

@@ -43,7 +43,7 @@ def test_static_depth_equals_the_painted_stack_of_a_known_program(capsys):
     make = require_tool("make", "apt-get install make")
     require_tool("avr-gcc", "apt-get install gcc-avr avr-libc")
     require_tool("avr-objdump", "apt-get install binutils-avr")
-    from host.firmware import uno_sim
+    from host.sim.avr import uno_sim
     uno_sim.build_library()
     built = subprocess.run([make, "-C", str(HARNESS), "test-programs"], capture_output=True,
                            text=True, timeout=120)
@@ -71,7 +71,7 @@ def test_static_worst_case_covers_the_measured_stack_of_the_sketch(capsys):
     high-water mark over the whole session is at most the static figure."""
     elf = build_sketch()
     require_tool("avr-objdump", "apt-get install binutils-avr")
-    from host.firmware.uno_sim import UnoSim
+    from host.sim.avr.uno_sim import UnoSim
     sizes = build.elf_sizes(elf)
     report = stack_depth.stack_report(elf, sizes["ram"])
     with UnoSim(elf) as sim:

@@ -76,7 +76,8 @@ def test_a_huge_range_no_longer_prints_infinity_as_json(tmp_path):
 
 
 def test_a_non_finite_result_is_an_error_not_invalid_json(monkeypatch, capsys):
-    from host import cli, fuzzy_cli
+    from host import cli
+    from host.cli import fuzzy as fuzzy_cli
 
     class Infinite:
         inputs = build_seed_system().inputs

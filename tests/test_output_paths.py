@@ -11,10 +11,10 @@ import os
 
 import pytest
 
-from host import firmware_cli
+from host.cli import firmware as firmware_cli
 from host.cli import main
 from host.output_path import OutputPathError, check_output_path, write_output
-from host.twin import compare, mission, tune
+from host.apps import compare, mission, tune
 
 
 def alex(capsys, *args):
@@ -119,7 +119,7 @@ def no_runs(monkeypatch):
     for module, name in ((compare, "run_matrix"), (tune, "relay_test"), (tune, "four_step"),
                          (tune, "run_step"), (mission, "run_mission")):
         monkeypatch.setattr(module, name, never)
-    from host.twin import compare_firmware
+    from host.apps import compare_firmware
     monkeypatch.setattr(compare_firmware, "run_matrix", never)
 
 

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import REPO_ROOT
 from host.link import Session
-from host.link.loop_peer import PeerLink, open_loop_peer
+from host.sim.loop_peer import PeerLink, open_loop_peer
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
 
@@ -110,8 +110,8 @@ def test_back_to_back_pings_with_telemetry_at_500_hz_over_the_pty_peer_at_115200
 def test_the_pty_peers_backlog_trim_keeps_whole_frames():
     """Nobody reads the pty: the backlog is trimmed, by whole frames only, so
     what is sent later never starts with the tail of a frame (a CRC reject)."""
-    from host.peer import MAX_BACKLOG_BYTES, PtyPeer
-    from host.twin.build import make_twin
+    from host.sim.peer import MAX_BACKLOG_BYTES, PtyPeer
+    from host.sim.build import make_twin
     peer = PtyPeer(make_twin())
     try:
         seq = 0

@@ -5,7 +5,7 @@ commit). Together with test_protocol_docs.py, which checks that the page is
 tools/doc_protocol_examples.py's output, every reply on the page is what
 both robots send."""
 from test_cosim import build_sketch
-from host.twin.build import make_twin
+from host.sim.build import make_twin
 from shared.protocol import frame as fr
 from shared.protocol import messages as m
 from tools.doc_protocol_examples import EXCHANGE, exchange, raw_frames

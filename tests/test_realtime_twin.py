@@ -1,10 +1,10 @@
-"""host/twin/realtime.py on a fake clock: after a stall the twin catches up
+"""host/sim/realtime.py on a fake clock: after a stall the twin catches up
 at most MAX_CATCH_UP_MS, says how long it stalled, and then runs at real time
 (it once slipped the schedule the wrong way and ran flat out for good)."""
 import random
 
-from host.twin.build import make_twin
-from host.twin.realtime import MAX_CATCH_UP_MS, RealTimeTwin
+from host.sim.build import make_twin
+from host.sim.realtime import MAX_CATCH_UP_MS, RealTimeTwin
 
 
 class FakeClock:

@@ -7,7 +7,7 @@ import serial
 
 from host.link import (LinkLost, LinkTimeout, NackError, OutOfRange, ProtocolVersionError,
                        Session)
-from host.link.loop_peer import attach_loop_peer, open_loop_peer
+from host.sim.loop_peer import attach_loop_peer, open_loop_peer
 from shared.drive.config import DEFAULT_FORWARD_GAINS, DEFAULT_STEERING_GAINS
 from shared.protocol import messages as m
 
@@ -390,7 +390,7 @@ def test_closed_session_refuses_commands(port):
 def test_socket_urls_work_too():
     """pyserial's socket:// (a robot behind a TCP serial bridge), on loopback."""
     import socket
-    from host.link.loop_peer import PeerLink
+    from host.sim.loop_peer import PeerLink
     server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     server.bind(("127.0.0.1", 0))
     server.listen(1)

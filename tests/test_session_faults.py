@@ -10,7 +10,7 @@ import pytest
 from conftest import REPO_ROOT
 from host.link import LinkTimeout, NackError, Session
 from host.link.faults import FaultInjector
-from host.link.loop_peer import open_loop_peer
+from host.sim.loop_peer import open_loop_peer
 
 
 def faulty_session(seed, rate, **options):

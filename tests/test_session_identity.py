@@ -155,7 +155,7 @@ def test_the_host_that_lost_the_robot_is_told_by_name(tmp_path):
     """On the wire: our console, then another host's HELLO; our next
     heartbeat is NACKed *session taken* and the session gives way at once,
     without asking the robot's uptime (no GET_STATUS)."""
-    from host.link.loop_peer import open_loop_peer
+    from host.sim.loop_peer import open_loop_peer
     from test_session_takeover import other_host_says_hello
     port = open_loop_peer()
     events = []

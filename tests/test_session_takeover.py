@@ -7,7 +7,7 @@ import time
 import pytest
 
 from host.link import Session, SessionTaken
-from host.link.loop_peer import open_loop_peer
+from host.sim.loop_peer import open_loop_peer
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
 

@@ -53,7 +53,7 @@ def test_classify_refuses_what_once_was_a_traceback(line, clue):
 
 
 def test_parse_line_names_deep_nesting_whatever_its_length():
-    from host.color_cli import parse_line
+    from host.cli.color import parse_line
     from shared.errors import AlexError
     with pytest.raises(AlexError, match="line 7: nested too deeply"):
         parse_line("[" * 100000, 7, "us")

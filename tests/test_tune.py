@@ -1,10 +1,10 @@
-"""`alex tune`: relay autotune, the seed's 4-step method, step metrics (host/twin/tune.py)."""
+"""`alex tune`: relay autotune, the seed's 4-step method, step metrics (host/apps/tune.py)."""
 import json
 
 import pytest
 
 from conftest import run_alex, require_module
-from host.twin import tune
+from host.apps import tune
 from shared.drive import config
 
 

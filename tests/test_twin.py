@@ -12,8 +12,8 @@ import pytest
 
 from conftest import REPO_ROOT, run_alex, transcript
 from host.link import Session
-from host.twin.build import make_twin
-from host.twin.twin import TRACE_COLUMNS
+from host.sim.build import make_twin
+from host.sim.twin import TRACE_COLUMNS
 from shared.drive.config import SETPOINT_PLANS
 from shared.protocol import messages as m
 

@@ -1,13 +1,13 @@
 """docs/twin.md says what the plant does: its parameter table matches the
-defaults file key for key, and its table of speeds matches host/twin/figures.py."""
+defaults file key for key, and its table of speeds matches host/sim/figures.py."""
 import math
 import re
 
 import pytest
 
-from host.twin import figures
-from host.twin.courses import COURSE_NAMES
-from host.twin.params import load_params, params_to_dict
+from host.sim import figures
+from host.sim.courses import COURSE_NAMES
+from host.sim.params import load_params, params_to_dict
 from tests.conftest import REPO_ROOT
 
 DOC = (REPO_ROOT / "docs" / "twin.md").read_text()

@@ -18,7 +18,7 @@ import pytest
 
 from conftest import REPO_ROOT
 from host.cli import main
-from host.twin.eeprom_file import file_writer
+from host.sim.eeprom_file import file_writer
 from shared.drive import settings_image
 
 SCRIPT = "ping\nstatus\n"

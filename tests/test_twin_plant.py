@@ -7,13 +7,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from host.twin import figures
-from host.twin.courses import (COURSE_NAMES, Course, Segment, course_from_arg, course_from_dict,
+from host.sim import figures
+from host.sim.courses import (COURSE_NAMES, Course, Segment, course_from_arg, course_from_dict,
                                load_course, make_course)
-from host.twin.params import (DEFAULT_PARAMS_PATH, load_params, params_to_dict,
+from host.sim.params import (DEFAULT_PARAMS_PATH, load_params, params_to_dict,
                               with_overrides)
-from host.twin import plant as plant_module
-from host.twin.plant import Plant
+from host.sim import plant as plant_module
+from host.sim.plant import Plant
 from shared.errors import ConfigError
 
 PARAMS = load_params()

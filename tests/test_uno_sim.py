@@ -1,4 +1,4 @@
-"""The uno_sim harness (tools/uno_sim/uno_sim.c, host/firmware/uno_sim.py) on
+"""The uno_sim harness (tools/uno_sim/uno_sim.c, host/sim/avr/uno_sim.py) on
 small AVR programs of its own (tools/uno_sim/test/*.c): exact cycle counts, pin
 levels and timer registers, timed input edges counted by an ISR, UART0 both
 ways at the baud rate, several instances at once, the stack paint, how a run
@@ -10,8 +10,8 @@ import time
 import pytest
 
 from conftest import REPO_ROOT, require_simavr, require_tool
-from host.firmware import uno_sim
-from host.firmware.uno_sim import (CYCLES_PER_MS, ElfError, SimavrUnavailable, UnoSim,
+from host.sim.avr import uno_sim
+from host.sim.avr.uno_sim import (CYCLES_PER_MS, ElfError, SimavrUnavailable, UnoSim,
                                    UnoSimError, marker_intervals, marker_rises, parse_pin)
 from shared.errors import AlexError
 

@@ -18,10 +18,10 @@ import pytest
 from conftest import REPO_ROOT
 from test_cosim import build_sketch
 from host import wheel_check
-from host.twin.firmware_pins import read_pin_map
-from host.twin.params import load_params, with_overrides
-from host.twin.plant import Plant
-from host.twin.script import BadScriptLine, run_script
+from host.sim.avr.firmware_pins import read_pin_map
+from host.sim.params import load_params, with_overrides
+from host.sim.plant import Plant
+from host.apps.script import BadScriptLine, run_script
 from host.wheel_check import WheelCount, verdict
 
 
@@ -188,7 +188,7 @@ def test_on_the_firmware_the_flag_the_check_names_undoes_the_mistake(tmp_path, f
     assert "flip RIGHT_MOTOR_REVERSED in" in wheel_lines(out, "right")
     # The co-simulation takes only the pins' names from pins.h: its flags are
     # in the ELF. A pins.h flipped after the build changes nothing.
-    import host.twin.firmware_brain as firmware_brain
+    import host.sim.avr.firmware_brain as firmware_brain
     monkeypatch.setattr(firmware_brain, "read_pin_map", lambda: read_pin_map(flipped_pins))
     code, out, err = run_check(tmp_path, firmware=shipped)
     for wheel in ("left", "right"):

@@ -1,6 +1,6 @@
 """A trivial plant for command-semantics tests: each wheel turns at a speed
 proportional to its PWM beyond a deadband, with no inertia. It is not the
-twin (host/twin/plant.py) and holds no robot logic: tests of what commands
+twin (host/sim/plant.py) and holds no robot logic: tests of what commands
 mean need wheels that count, not physics."""
 
 TICKS_PER_S_PER_PWM = 4

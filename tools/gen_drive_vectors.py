@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes tests/vectors/drive_ticks.json: golden tick traces of shared.drive.DriveBrain.
 
-Each scenario runs the brain on the twin's plant (host/twin/) and records,
+Each scenario runs the brain on the twin's plant (host/sim/) and records,
 per control tick, the inputs (now_ms and the two encoder counts) and the
 outputs (state, the two PWMs, the odometry). Replaying the inputs needs no
 plant: CPython, MicroPython and the C++ firmware must give the same outputs
@@ -20,10 +20,10 @@ for path in (REPO_ROOT, REPO_ROOT / "tests"):
         sys.path.insert(0, str(path))
 
 from drive_vector_replay import apply, make_brain, outputs  # noqa: E402
-from host.twin.brain_slot import PythonBrain  # noqa: E402
-from host.twin.courses import make_course  # noqa: E402
-from host.twin.params import load_params  # noqa: E402
-from host.twin.twin import Twin  # noqa: E402
+from host.sim.brain_slot import PythonBrain  # noqa: E402
+from host.sim.courses import make_course  # noqa: E402
+from host.sim.params import load_params  # noqa: E402
+from host.sim.twin import Twin  # noqa: E402
 from shared.drive import config  # noqa: E402
 from shared.drive.robot import Robot  # noqa: E402
 

@@ -1,6 +1,6 @@
 """`alex firmware cycles [--elf PATH] [--json FILE]`: cycles of the firmware's
 core on an ATmega328P at 16 MHz, from marker pins stamped by the uno_sim
-harness (host/firmware/uno_sim.py).
+harness (host/sim/avr/uno_sim.py).
 
 Without --elf it builds the benchmark (tools/uno_sim/bench/: make -C
 tools/uno_sim bench) and runs each of its ELFs to the end. Each call is timed
@@ -42,7 +42,7 @@ import sys
 from pathlib import Path
 
 from shared.errors import AlexError
-from host.firmware.uno_sim import (CYCLES_PER_MS, HARNESS_DIR, UnoSim, marker_intervals,
+from host.sim.avr.uno_sim import (CYCLES_PER_MS, HARNESS_DIR, UnoSim, marker_intervals,
                                    marker_pulses, marker_rises)
 
 BENCH_DIR = HARNESS_DIR / "bench"
@@ -487,7 +487,7 @@ def _is_sketch(elf):
             return True
         except Exception:
             pass
-    from host.twin.firmware_layout import robot_fields
+    from host.sim.avr.firmware_layout import robot_fields
     try:
         robot_fields(elf)
         return True

@@ -10,7 +10,7 @@ host's HEARTBEAT every HEARTBEAT_PERIOD_MS at a random phase. Each script
 is drawn from its seed alone (random.Random(seed)), so the worst one is
 replayed by its seed: `alex firmware cycles --seed N`.
 
-The sketch runs in the co-simulation's lockstep (host/twin/firmware_brain.py)
+The sketch runs in the co-simulation's lockstep (host/sim/avr/firmware_brain.py)
 against a small plant: each wheel's count moves by its PWM (beyond a
 deadband) times a per-script gain that differs per side, so motions track,
 settle, time out, hand over from a GOTO's turn to its straight leg, and
@@ -30,7 +30,7 @@ import random
 import struct
 from collections import Counter
 
-from host.firmware.uno_sim import CYCLES_PER_MS
+from host.sim.avr.uno_sim import CYCLES_PER_MS
 
 SCRIPT_MS = 4000
 TELEMETRY_RATES_HZ = (1, 2, 5, 10, 20, 25, 30, 33, 50, 60, 77, 100, 125, 150, 200, 250, 333,
@@ -128,7 +128,7 @@ def run_script(elf, seed, script_ms=SCRIPT_MS):
     """Runs one seeded script on the ELF; its control ticks' cycles (from the
     on-time start of their pass to motors_write's end), the passes' periods,
     the late ticks, and what came back."""
-    from host.twin.firmware_brain import FirmwareBrain
+    from host.sim.avr.firmware_brain import FirmwareBrain
     plan, plant = random_script(seed, script_ms)
     brain = FirmwareBrain(elf, late="count")   # a late tick is what this measures
     edges = []

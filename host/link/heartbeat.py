@@ -62,7 +62,7 @@ class Heartbeat:
 
     def beat_now(self):
         """One HEARTBEAT, now (the thread's, or a simulated clock's: the twin's
-        scripts beat on simulated time, host/twin/sim_port.py)."""
+        scripts beat on simulated time, host/sim/sim_port.py)."""
         session = self.session
         try:
             session.request("HEARTBEAT", (session.session_id, session.watchdog_ms))

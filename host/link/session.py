@@ -153,7 +153,7 @@ class Session(Handshake, Reconnect, RobotApi):
 
     def beat(self):
         """One HEARTBEAT now, as the heartbeat thread sends them: for a host
-        on simulated time, which has no thread (host/twin/sim_port.py)."""
+        on simulated time, which has no thread (host/sim/sim_port.py)."""
         if self._connected and not self._closing and self.taken_by_another is None:
             self._heartbeat.beat_now()
 

@@ -31,9 +31,16 @@ def default_boot_wait_s(url):
     return 2.0
 
 
+# The alexpeer:// and alextwin:// URL handlers (the in-process twin) are a
+# plugin pyserial imports by name when such a URL is opened: the link
+# registers where they are, and imports nothing of the simulation itself.
+URL_HANDLER_PACKAGE = "host.sim"
+
+
 def open_url(url, baudrate):
     import serial
-    import host.link.loop_peer  # noqa: F401  registers alexpeer://
+    if URL_HANDLER_PACKAGE not in serial.protocol_handler_packages:
+        serial.protocol_handler_packages.append(URL_HANDLER_PACKAGE)
     try:
         return serial.serial_for_url(url, baudrate=baudrate, timeout=0.02, write_timeout=2)
     except (serial.SerialException, OSError, ValueError) as error:

@@ -24,7 +24,7 @@ COMMAND_GUARD_MS = 3
 # A closed-loop motion none of whose wheels moves for this long while one is
 # driven stops as stalled (brain.py _track): the battery flat, the motors
 # unplugged, both wheels blocked. The start boost breaks a TT motor away in
-# well under 200 ms (host/twin/figures.py); a second leaves room for stiction.
+# well under 200 ms (host/sim/figures.py); a second leaves room for stiction.
 STALL_MS = 1000
 
 # Loop structures (docs/twin.md): the seed's single loop on one encoder with
@@ -151,7 +151,7 @@ class DriveSettings:
         self.setpoint_turn_speed_deg_s = setpoint_turn_speed_deg_s
         # PWM per (tick per control tick) of reference speed, above the deadband:
         # the motor's slope. 38 for the twin's TT motor on 65 mm wheels at 192
-        # ticks/rev (0.355 PWM per mm/s, host/twin/figures.py); 0 turns it off.
+        # ticks/rev (0.355 PWM per mm/s, host/sim/figures.py); 0 turns it off.
         self.speed_feedforward_pwm = speed_feedforward_pwm
         self.fuzzy_system = fuzzy_system        # None: the seed's Tab 3.1-3.3 (fuzzy_pid_rules.py)
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The co-simulation's speed and timing: the firmware ELF in simavr as the
-twin's brain (host/twin/firmware_brain.py).
+twin's brain (host/sim/avr/firmware_brain.py).
 
     python tools/bench/bench_cosim.py [--elf firmware_arduino/build/alex.elf]
                                       [--rounds 3] [--pings 50] [--json FILE]
@@ -36,9 +36,9 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from host.link import Session  # noqa: E402
-from host.twin.build import make_twin  # noqa: E402
-from host.twin.script import run_script  # noqa: E402
-from host.twin.sim_port import SimTimePort  # noqa: E402
+from host.sim.build import make_twin  # noqa: E402
+from host.apps.script import run_script  # noqa: E402
+from host.sim.sim_port import SimTimePort  # noqa: E402
 from shared.drive.config import CONTROL_PERIOD_MS  # noqa: E402
 from shared.protocol import frame as framing  # noqa: E402
 from shared.protocol import messages as m  # noqa: E402

@@ -10,7 +10,7 @@ with ALEX's default settings, timed
   * fuzzy_pid    the same gains with the fuzzy flag on: the brain's fuzzy-PID
                  (the Uno's closed-form path) at every control tick;
   * the same two through run_lockstep, as `alex compare` runs them
-                 (host/twin/compare.py: no idle UART work).
+                 (host/apps/compare.py: no idle UART work).
 The real-time factor is simulated seconds per CPU second of this process
 (one core; the wall-clock figure is printed too, and suffers when other work
 shares the cores), best of --rounds. With --matrix N it also times `alex compare --courses N --jobs J`
@@ -26,8 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from host.twin import compare, tune  # noqa: E402
-from host.twin.courses import make_course  # noqa: E402
+from host.apps import compare, tune  # noqa: E402
+from host.sim.courses import make_course  # noqa: E402
 from shared.drive import config  # noqa: E402
 from shared.protocol.messages import STATE_MOVING  # noqa: E402
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Plant.step cost (host/twin/plant.py) in a few driving situations, timed in
+"""Plant.step cost (host/sim/plant.py) in a few driving situations, timed in
 interleaved rounds beside an anchor, a float PID update (shared/pid.py), so
 the ratio stays readable on a shared, noisy machine.
 
@@ -13,9 +13,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from host.twin.courses import make_course  # noqa: E402
-from host.twin.params import load_params, with_overrides  # noqa: E402
-from host.twin.plant import Plant  # noqa: E402
+from host.sim.courses import make_course  # noqa: E402
+from host.sim.params import load_params, with_overrides  # noqa: E402
+from host.sim.plant import Plant  # noqa: E402
 from shared.pid import PID  # noqa: E402
 
 STEPS = 20000

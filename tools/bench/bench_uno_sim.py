@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Speed of the uno_sim harness (tools/uno_sim, host/firmware/uno_sim.py):
+"""Speed of the uno_sim harness (tools/uno_sim, host/sim/avr/uno_sim.py):
 simulated seconds per wall second of an ATmega328P at 16 MHz, stepped as the
 co-simulation steps it (1 ms runs, the marker edges read after each), for
   - ticker.elf: a sleeping firmware woken by a 1 kHz timer (the sketch's shape),
@@ -22,7 +22,7 @@ REPO_ROOT = Path(__file__).resolve().parent.parent.parent
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
-from host.firmware.uno_sim import CYCLES_PER_MS, HARNESS_DIR, UnoSim  # noqa: E402
+from host.sim.avr.uno_sim import CYCLES_PER_MS, HARNESS_DIR, UnoSim  # noqa: E402
 
 SKETCH = REPO_ROOT / "firmware_arduino" / "build" / "alex.elf"
 

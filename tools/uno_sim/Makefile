@@ -1,5 +1,5 @@
 # The uno_sim harness: build/libuno_sim.so over Debian's libsimavr
-# (apt-get install simavr libsimavr-dev), loaded by host/firmware/uno_sim.py.
+# (apt-get install simavr libsimavr-dev), loaded by host/sim/avr/uno_sim.py.
 #   make -C tools/uno_sim                 the library
 #   make -C tools/uno_sim test-programs   the AVR programs of tests/test_uno_sim.py
 #                                         and tests/test_firmware_sleep_race.py

@@ -1,5 +1,5 @@
 // uno_sim: an ATmega328P at 16 MHz in libsimavr, as a shared library that the
-// host drives step by step (host/firmware/uno_sim.py, by ctypes). Built for a
+// host drives step by step (host/sim/avr/uno_sim.py, by ctypes). Built for a
 // lockstep co-simulation where the caller owns time:
 //   - uno_sim_run() runs until an absolute cycle target and returns; simavr's
 //     sleep callback, which waits in wall-clock time, is replaced by one that
@@ -413,7 +413,7 @@ static void on_core_reset(avr_t *avr) {
     arm_timers(sim);
 }
 
-// --- the API (host/firmware/uno_sim.py) ---------------------------------------
+// --- the API (host/sim/avr/uno_sim.py) ---------------------------------------
 
 const char *uno_sim_loader_log(void) { return loader_log; }
 

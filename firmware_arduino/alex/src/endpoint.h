@@ -255,7 +255,7 @@ public:
     // The data, all public (the methods above keep to their own): one access
     // control for every data member, and a pointer rather than a reference,
     // make Endpoint standard-layout, so the co-simulation's offsetof into the
-    // Robot that holds it is defined (host/twin/firmware_layout.py).
+    // Robot that holds it is defined (host/sim/avr/firmware_layout.py).
     Handler *handler_;
     Entry history_[HISTORY];  // a ring: history_count_ entries from head_, oldest first
     uint8_t head_;

@@ -1,2 +1,0 @@
-"""pyserial URL handler for alexpeer:// (pyserial imports it by this name)."""
-from host.link.loop_peer import LoopPeerSerial as Serial  # noqa: F401

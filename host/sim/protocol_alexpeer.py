@@ -1,0 +1,2 @@
+"""pyserial URL handler for alexpeer:// (pyserial imports it by this name)."""
+from host.sim.loop_peer import LoopPeerSerial as Serial  # noqa: F401
