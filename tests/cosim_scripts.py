@@ -1,4 +1,4 @@
-"""Hypothesis strategies over the console language (host/console.py), for the
+"""Hypothesis strategies over the console language (host/console/), for the
 generated differential test of the co-simulation (tests/test_cosim_generated.py).
 
 cases() draws a Case: a console script, a course and a seed. A script is a

@@ -28,7 +28,6 @@ LAYERS = {
 # host/'s top-level modules, by the layer they belong to.
 TOP_LEVEL = {
     "host": "host.main", "host.__main__": "host.main",
-    "host.console": "host.console", "host.wheel_check": "host.console",
     "host.output_path": "host.util", "host.file_lock": "host.util", "host.stdin_text": "host.util",
 }
 

@@ -1,4 +1,4 @@
-"""The console's bring-up check (host/wheel_check.py): each wheel driven alone,
+"""The console's bring-up check (host/console/wheel_check.py): each wheel driven alone,
 and what the encoders counted read against the wiring table.
 
 On the twin (in process, on simulated time) with the robot wired as
@@ -17,12 +17,12 @@ import pytest
 
 from conftest import REPO_ROOT
 from test_cosim import build_sketch
-from host import wheel_check
+from host.console import wheel_check
 from host.sim.avr.firmware_pins import read_pin_map
 from host.sim.params import load_params, with_overrides
 from host.sim.plant import Plant
 from host.apps.script import BadScriptLine, run_script
-from host.wheel_check import WheelCount, verdict
+from host.console.wheel_check import WheelCount, verdict
 
 
 def arduino_pin(avr_pin):
