@@ -356,16 +356,12 @@ def test_a_reset_mid_session_is_noticed_and_the_session_comes_back(rigs, elf, mo
     """The harness resets the AVR while the robot moves: the motors are 0
     from the reset on, the next motion command is NACKed no-session, the
     Session says HELLO again and the command then runs."""
-    import types
-    import host.link.handshake as handshake
-
     def on_twin_time(rig):
         # The Session tells a reboot from another host's HELLO by the robot's
         # uptime: against one it saw since its HELLO (none here before the
-        # reset), else against the time since that HELLO on time.monotonic;
-        # here time is the twin's (the co-simulation runs ~15x faster than the wall).
-        monkeypatch.setattr(handshake, "time", types.SimpleNamespace(
-            monotonic=rig.clock.monotonic, sleep=rig.clock.sleep))
+        # reset), else against the time since that HELLO on the session's
+        # clock: here the twin's (the co-simulation runs ~15x faster than the wall).
+        rig.session.clock = rig.clock
     rig = rigs(elf, auto_reconnect=True, before_open=on_twin_time)
     rig.session.move(1000, 200)
     twin = rig.twin

@@ -2,8 +2,6 @@
 check, the watchdog armed, what the session had set restored), and again
 after a NACK "no session", when the robot has reset since our HELLO; or,
 when another host's HELLO replaced ours, giving way to it."""
-import time
-
 from shared.protocol import messages as m
 
 from host.link.errors import LinkError, LinkLost, LinkTimeout, ProtocolVersionError, SessionTaken
@@ -44,7 +42,7 @@ class Handshake:
 
     def _hello(self, timeout_s):
         """HELLO (retried) until VERSION arrives; returns it and when it was sent."""
-        deadline = time.monotonic() + timeout_s
+        deadline = self.clock.monotonic() + timeout_s
         attempts = max(1, int(timeout_s / self.timeout_s))
         try:
             self.transport.write(b"\x00")  # ends any partial frame the robot holds
@@ -53,10 +51,10 @@ class Handshake:
         while True:
             try:
                 # When it was sent, not answered: the robot took it no earlier.
-                hello_sent = time.monotonic()
+                hello_sent = self.clock.monotonic()
                 return self._send("HELLO", (self.session_id,), retries=attempts), hello_sent
             except LinkTimeout:
-                if time.monotonic() >= deadline:
+                if self.clock.monotonic() >= deadline:
                     raise LinkTimeout(
                         "no answer to HELLO from %s within %.1f s: is it an ALEX robot "
                         "running the firmware, at %d baud?" % (
@@ -79,7 +77,7 @@ class Handshake:
         self._connected = True
         if self.heartbeat_s:
             self._send("HEARTBEAT", (self.session_id, self.watchdog_ms))
-            self._heartbeat.last_time = time.monotonic()
+            self._heartbeat.last_time = self.clock.monotonic()
         met = self._identify()
         if met in (MET_FIRST, MET_REBOOTED, MET_UNKNOWN):   # what we had set before a reset
             self.push_settings()
@@ -186,7 +184,7 @@ class Handshake:
         for seen_ms in (self._robot_uptime_seen_ms, self.telemetry_stream.robot_time_ms):
             if seen_ms is not None and uptime_ms < seen_ms:
                 return True
-        since_hello_ms = (time.monotonic() - self._hello_time) * 1000.0
+        since_hello_ms = (self.clock.monotonic() - self._hello_time) * 1000.0
         return uptime_ms <= since_hello_ms + 1
 
     def _taken(self, name):

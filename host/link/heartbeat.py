@@ -3,7 +3,6 @@ watchdog stays armed and a board reset is noticed within one period even
 while commands flow (commands feed the watchdog too, but only HEARTBEAT and
 motion/SET_* tell of a reset). While the link is down it reconnects."""
 import threading
-import time
 
 from host.link.errors import LinkError, LinkTimeout, NackError
 
@@ -31,11 +30,11 @@ class Heartbeat:
         while not session._closing:
             # Until the next beat is due, and no longer: a fixed poll would
             # add up to its own period to every gap the robot sees.
-            due_s = self.last_time + session.heartbeat_s - time.monotonic()
-            time.sleep(min(max(due_s, 0.001), 0.05))
+            due_s = self.last_time + session.heartbeat_s - session.clock.monotonic()
+            session.clock.sleep(min(max(due_s, 0.001), 0.05))
             if session._closing:
                 return
-            if time.monotonic() - self.last_time < session.heartbeat_s:
+            if session.clock.monotonic() - self.last_time < session.heartbeat_s:
                 continue
             if not session.connected:
                 self._reconnect()
@@ -57,7 +56,7 @@ class Heartbeat:
         session = self.session
         if session._closing or not session.connected or session.taken_by_another is not None:
             return
-        self.last_time = time.monotonic()
+        self.last_time = session.clock.monotonic()
         self.beat_now()
 
     def beat_now(self):

@@ -1,8 +1,6 @@
 """A link that went down: how it is noticed (_lost), how a command fails
 fast once the link has been down longer than one reconnect window, and how
 the port is reopened and HELLOed until it comes back."""
-import time
-
 from host.link.errors import LinkError, LinkLost
 from host.link.handshake import MET_REBOOTED
 
@@ -18,10 +16,10 @@ class Reconnect:
         if self._connected or self._closing or not self.auto_reconnect:
             return
         lost_at = self._lost_at
-        if lost_at is not None and time.monotonic() - lost_at > self.reconnect_timeout_s:
+        if lost_at is not None and self.clock.monotonic() - lost_at > self.reconnect_timeout_s:
             raise LinkLost("lost the robot on %s %.0f s ago (%s) and could not reconnect; "
                            "still trying in the background: check the cable and the power" % (
-                               self.url, time.monotonic() - lost_at, self.loss_reason))
+                               self.url, self.clock.monotonic() - lost_at, self.loss_reason))
 
     def _ensure_connected(self):
         if self._connected:
@@ -33,7 +31,7 @@ class Reconnect:
         self._fail_fast()
         if self._lost_at is None:
             self._lost("not connected")
-        remaining = self.reconnect_timeout_s - (time.monotonic() - self._lost_at)
+        remaining = self.reconnect_timeout_s - (self.clock.monotonic() - self._lost_at)
         self._reconnect(max(0.5, remaining))
 
     def _reconnect_in_background(self):
@@ -46,7 +44,7 @@ class Reconnect:
         """Reopens the port and HELLOs until it works or timeout_s is over.
         The lock is held per attempt only, so a command waiting for it fails
         fast (see _fail_fast) instead of queueing behind the whole window."""
-        deadline = time.monotonic() + timeout_s
+        deadline = self.clock.monotonic() + timeout_s
         last_error = None
         while not self._closing:
             with self._lock:
@@ -57,29 +55,29 @@ class Reconnect:
                     return
                 except LinkError as error:
                     last_error = error
-            if time.monotonic() >= deadline:
+            if self.clock.monotonic() >= deadline:
                 break
-            time.sleep(0.2)
+            self.clock.sleep(0.2)
         raise LinkLost("lost the robot on %s and could not reconnect within %.0f s (%s)" % (
             self.url, timeout_s, last_error))
 
     def _reopen(self, deadline):
         self._connected = False
         self.transport.reopen()
-        met = self._handshake(min(self.connect_timeout_s, max(0.5, deadline - time.monotonic())))
+        met = self._handshake(min(self.connect_timeout_s, max(0.5, deadline - self.clock.monotonic())))
         self.stats.reconnects += 1
         if met == MET_REBOOTED:
             self.stats.resets_detected += 1
         if self._lost_at is not None:
             self._event("link back: reconnected to %s after %.1f s: %s" % (
-                self.url, time.monotonic() - self._lost_at, self.met_words(met)))
+                self.url, self.clock.monotonic() - self._lost_at, self.met_words(met)))
         self._lost_at = None
 
     def _lost(self, why):
         self._connected = False
         if self._lost_at is None and not self._closing:
             self.loss_reason = why
-            self._lost_at = time.monotonic()
+            self._lost_at = self.clock.monotonic()
             if self.auto_reconnect:
                 self._event("link lost (%s), reconnecting for up to %.0f s..." % (
                     why, self.reconnect_timeout_s))

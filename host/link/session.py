@@ -43,6 +43,7 @@ from shared.protocol import messages as m
 
 from host.link.channel import Reply, command_spec  # noqa: F401  Reply: re-exported
 from host.link.channel import CommandChannel
+from host.link.clock import WALL_CLOCK
 from host.link.errors import (  # noqa: F401  re-exported: the link's errors
     LinkError, LinkLost, LinkTimeout, NackError, OutOfRange, ProtocolVersionError, SessionTaken)
 from host.link.gains import GAIN_NAMES, gains_from_wire, gains_to_wire  # noqa: F401
@@ -71,11 +72,12 @@ class Session(Handshake, Reconnect, RobotApi):
                  connect_timeout_s=5.0, boot_wait_s=None,
                  heartbeat_s=HEARTBEAT_PERIOD_S, watchdog_ms=WATCHDOG_MS, on_telemetry=None, auto_reconnect=True,
                  reconnect_timeout_s=10.0, telemetry_queue=2000, session_id=None,
-                 on_event=None):
+                 on_event=None, clock=WALL_CLOCK):
         if url is None and port is None:
             raise LinkError("Session needs a port: a device (/dev/ttyACM0, COM3), "
                             "a pty path, or a pyserial URL")
         self.url = url
+        self.clock = clock        # every part's monotonic() and sleep() (host/link/clock.py)
         self.timeout_s = timeout_s
         self.retries = retries
         self.connect_timeout_s = connect_timeout_s
@@ -89,7 +91,8 @@ class Session(Handshake, Reconnect, RobotApi):
         self.reconnect_timeout_s = reconnect_timeout_s
         self.session_id = session_id or random.randrange(1, 0x10000)
         self.stats = LinkStats()
-        self.transport = Transport(url, port, baudrate, boot_wait_s, self._on_frame, self._lost)
+        self.transport = Transport(url, port, baudrate, boot_wait_s, self._on_frame, self._lost,
+                                   clock)
         self.channel = CommandChannel(self.transport, self.stats, self._lost)
         self.telemetry_stream = TelemetryStream(self.stats, telemetry_queue, on_telemetry)
         self._heartbeat = Heartbeat(self)
@@ -101,8 +104,7 @@ class Session(Handshake, Reconnect, RobotApi):
         self.identity = None      # the robot's IDENTITY at the last handshake (CAP_IDENTITY)
         self.other_robot = None   # what a reconnect met, while it is another robot than before
         self._lock = threading.RLock()
-        self._connected = False
-        self._closing = False
+        self._connected = self._closing = False
         self._lost_at = None      # when the link went down (None while up)
         self._hello_time = None   # when our last accepted HELLO was sent (monotonic)
         self._robot_uptime_seen_ms = None  # the latest STATUS uptime since that HELLO

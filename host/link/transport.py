@@ -3,11 +3,11 @@ handed in), framing on the way out, and a reader thread that decodes frames
 on the way in and hands each to on_frame."""
 import os
 import threading
-import time
 
 from shared.protocol import frame as framing
 from shared.protocol import messages as m
 
+from host.link.clock import WALL_CLOCK
 from host.link.errors import LinkLost
 
 
@@ -49,10 +49,12 @@ def open_url(url, baudrate):
 
 
 class Transport:
-    def __init__(self, url, port, baudrate, boot_wait_s, on_frame, on_read_failed):
+    def __init__(self, url, port, baudrate, boot_wait_s, on_frame, on_read_failed,
+                 clock=WALL_CLOCK):
         self.url = url
         self.port = port
         self.owns_port = port is None
+        self.clock = clock
         self.baudrate = baudrate
         self.boot_wait_s = default_boot_wait_s(url) if boot_wait_s is None else boot_wait_s
         self.decoder = framing.FrameDecoder()
@@ -66,7 +68,7 @@ class Transport:
         if self.owns_port:
             self.port = open_url(self.url, self.baudrate)
             if self.boot_wait_s:
-                time.sleep(self.boot_wait_s)
+                self.clock.sleep(self.boot_wait_s)
         try:
             self.port.reset_input_buffer()
         except Exception:
@@ -125,7 +127,7 @@ class Transport:
                 # reproduce.)
                 failures += 1
                 if failures < READ_FAILURES_TO_LOSE and generation == self._generation:
-                    time.sleep(READ_RETRY_PAUSE_S)
+                    self.clock.sleep(READ_RETRY_PAUSE_S)
                     continue
                 if generation == self._generation:
                     self._on_read_failed(_read_failure(error))
