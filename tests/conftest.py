@@ -142,3 +142,27 @@ def micropython():
 @pytest.fixture(scope="session")
 def mpy_cross():
     return require_tool("mpy-cross", "pip install mpy-cross")
+
+
+def alex_main(capsys, *args):
+    """`alex ARGS` in this process: (exit code, stdout, stderr)."""
+    from host.cli import main
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_error_line(err):
+    """The text of stderr's one `alex: error:` line (and that it is the only one)."""
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("alex: error: ") and "Traceback" not in err, err
+    return lines[0][len("alex: error: "):]
+
+
+def send_command(robot, name, values, seq, now_ms):
+    """One COMMAND frame into a shared.drive.robot.Robot, as the UART hands it."""
+    from shared.protocol import frame as fr
+    from shared.protocol import messages as m
+    spec = m.BY_NAME[name]
+    robot.receive(b"\x00" + fr.encode_frame(m.COMMAND, seq, spec.msg_id, spec.pack(values)),
+                  now_ms)

@@ -7,11 +7,10 @@ import random
 
 import pytest
 
-from conftest import run_alex
+from conftest import run_alex, send_command
 from shared.drive import config
 from shared.drive.brain import DriveBrain
 from shared.drive.robot import Robot
-from shared.protocol import frame as fr
 from shared.protocol import messages as m
 from test_cosim import build_sketch
 
@@ -59,24 +58,18 @@ def test_progress_on_either_wheel_restarts_the_count():
         assert now - last_move_ms == config.STALL_MS, (every, moves_for, now, last_move_ms)
 
 
-def send(robot, name, values, seq, now_ms):
-    spec = m.BY_NAME[name]
-    robot.receive(b"\x00" + fr.encode_frame(m.COMMAND, seq, spec.msg_id, spec.pack(values)),
-                  now_ms)
-
-
 def test_status_says_stalled_until_the_next_motion():
     robot = Robot()
-    send(robot, "HELLO", (3,), 1, 0)
-    send(robot, "HEARTBEAT", (3, 1000), 2, 0)
-    send(robot, "MOVE", (200, 200), 3, 1)
+    send_command(robot, "HELLO", (3,), 1, 0)
+    send_command(robot, "HEARTBEAT", (3, 1000), 2, 0)
+    send_command(robot, "MOVE", (200, 200), 3, 1)
     now = 1
     for now in range(2, 1200):
         if now % 80 == 0:
-            send(robot, "HEARTBEAT", (3, 1000), 4, now)
+            send_command(robot, "HEARTBEAT", (3, 1000), 4, now)
         robot.tick(now, 0, 0)
     assert robot.status_values(now)[:2] == (m.STATE_STOPPED, m.ERR_STALLED)
-    send(robot, "MOVE", (200, 200), 5, now)        # the next motion, which can move
+    send_command(robot, "MOVE", (200, 200), 5, now)        # the next motion, which can move
     assert robot.status_values(now)[1] == m.ERR_NONE
     for tick in range(1, 300):
         robot.tick(now + tick, tick, tick)

@@ -12,21 +12,9 @@ import os
 import pytest
 
 from host.cli import firmware as firmware_cli
-from host.cli import main
+from conftest import alex_main, one_error_line
 from host.output_path import OutputPathError, check_output_path, write_output
 from host.apps import compare, mission, tune
-
-
-def alex(capsys, *args):
-    code = main(list(args))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_error_line(err):
-    lines = err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("alex: error: ") and "Traceback" not in err, err
-    return lines[0][len("alex: error: "):]
 
 
 def never(*args, **kwargs):
@@ -131,7 +119,7 @@ def test_a_bad_json_path_is_refused_before_the_run(capsys, places, no_runs, comm
     path, clue = places[place]
     elf = places["the ELF"][0]
     args = [elf if word == "ELF" else word for word in COMMANDS[command]]
-    code, out, err = alex(capsys, *args, "--json", path)
+    code, out, err = alex_main(capsys, *args, "--json", path)
     assert code == 2 and out == ""
     assert clue in one_error_line(err)
 
@@ -144,14 +132,14 @@ def test_compare_json_into_a_missing_folder_is_written_after_the_run(tmp_path, c
     monkeypatch.setattr(compare, "format_table", lambda result: "TABLE")
     monkeypatch.setattr(compare, "format_per_course", lambda result: "PER COURSE")
     path = tmp_path / "results" / "2024" / "matrix.json"
-    code, out, err = alex(capsys, "compare", "--courses", "1", "--quiet", "--json", str(path))
+    code, out, err = alex_main(capsys, "compare", "--courses", "1", "--quiet", "--json", str(path))
     assert code == 0, err
     assert json.loads(path.read_text()) == result and "TABLE" in out
 
 
 def test_tune_json_into_a_missing_folder_is_written(tmp_path, capsys):
     path = tmp_path / "new" / "steps.json"
-    code, _out, err = alex(capsys, "tune", "steps", "--axis", "forward", "--json", str(path))
+    code, _out, err = alex_main(capsys, "tune", "steps", "--axis", "forward", "--json", str(path))
     assert code == 0, err
     assert json.loads(path.read_text())["axis"] == "forward"
 
@@ -168,7 +156,7 @@ def test_cycles_checks_its_json_before_the_build_and_makes_its_folder(tmp_path, 
             return 0
     monkeypatch.setattr(firmware_cli.importlib, "import_module", lambda name: Cycles)
     path, clue = places[place]
-    code, out, err = alex(capsys, "firmware", "cycles", "--elf", places["the ELF"][0],
+    code, out, err = alex_main(capsys, "firmware", "cycles", "--elf", places["the ELF"][0],
                           "--json", path)
     assert code == 2 and clue.replace("--firmware", "--elf") in one_error_line(err)
     assert ran == []
@@ -188,7 +176,7 @@ def test_a_plot_format_matplotlib_cannot_write_is_refused_before_the_run(
         tmp_path, capsys, no_runs, command, name, clue):
     path = tmp_path / name
     args = [word for word in COMMANDS[command] if word not in ("--firmware", "ELF")]
-    code, out, err = alex(capsys, *args, "--plot", str(path))
+    code, out, err = alex_main(capsys, *args, "--plot", str(path))
     assert code == 2 and out == ""
     assert clue in one_error_line(err) and ".png" in err
     assert not list(tmp_path.iterdir())
@@ -196,7 +184,7 @@ def test_a_plot_format_matplotlib_cannot_write_is_refused_before_the_run(
 
 def test_a_plot_and_a_json_on_one_file_are_refused(tmp_path, capsys, no_runs):
     path = str(tmp_path / "out.png")
-    code, _out, err = alex(capsys, "demo", "--plot", path, "--json", path)
+    code, _out, err = alex_main(capsys, "demo", "--plot", path, "--json", path)
     assert code == 2 and "--plot writes that file too" in one_error_line(err)
 
 
@@ -206,20 +194,20 @@ METRICS = ["tune", "metrics", "--axis", "forward", "--gains", "12,0.25,4", "--di
 def test_a_plot_without_an_extension_is_a_png_of_exactly_that_name(tmp_path, capsys):
     """matplotlib wrote X.png and the command said `wrote X`."""
     path = tmp_path / "curve"
-    code, out, err = alex(capsys, *METRICS, "--plot", str(path))
+    code, out, err = alex_main(capsys, *METRICS, "--plot", str(path))
     assert code == 0, err
     assert path.read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["curve"]
     assert out.splitlines()[-1] == "wrote %s" % path
     svg = tmp_path / "curve.SVG"            # the extension names the format, in any case
-    assert alex(capsys, *METRICS, "--plot", str(svg))[0] == 0
+    assert alex_main(capsys, *METRICS, "--plot", str(svg))[0] == 0
     assert b"<svg" in svg.read_bytes()[:500]
 
 
 def test_a_plot_to_dev_full_is_one_line_and_makes_no_other_file(capsys):
     existed = os.path.lexists("/dev/full.png")
     try:
-        code, _out, err = alex(capsys, *METRICS, "--plot", "/dev/full")
+        code, _out, err = alex_main(capsys, *METRICS, "--plot", "/dev/full")
         assert code == 2
         assert one_error_line(err) == "cannot write the --plot file /dev/full: No space left on device"
         assert os.path.lexists("/dev/full.png") == existed

@@ -13,11 +13,10 @@ import time
 
 import pytest
 
-from conftest import REPO_ROOT
+from conftest import REPO_ROOT, send_command
 from host.link import Session, SessionTaken
 from shared.drive import identity
 from shared.drive.robot import Robot
-from shared.protocol import frame as fr
 from shared.protocol import messages as m
 from test_peer import readline_within, stop_peer
 
@@ -119,22 +118,16 @@ def test_the_same_robot_rebooted(tmp_path):
         stop_peer(proc)
 
 
-def send(robot, name, values, seq, now_ms):
-    spec = m.BY_NAME[name]
-    robot.receive(b"\x00" + fr.encode_frame(m.COMMAND, seq, spec.msg_id, spec.pack(values)),
-                  now_ms)
-
-
 def test_identity_is_kept_and_the_boot_counted_across_power_ons():
     robot = Robot()
     assert (robot.robot_id, robot.boot_count) == (identity.NO_ROBOT_ID, 0)
-    send(robot, "HELLO", (7,), 1, 1234)
+    send_command(robot, "HELLO", (7,), 1, 1234)
     drawn = robot.robot_id
     assert drawn != identity.NO_ROBOT_ID and identity.read(robot.storage) == (drawn, 0)
     for boot in range(1, 4):
         robot.power_on(10 * boot)
         assert (robot.robot_id, robot.boot_count) == (drawn, boot)
-        send(robot, "HELLO", (7,), 2, 99)            # a later HELLO draws nothing
+        send_command(robot, "HELLO", (7,), 2, 99)            # a later HELLO draws nothing
         assert robot.robot_id == drawn
     torn = bytearray(robot.storage)
     torn[identity.IDENTITY_ADDRESS + 4] ^= 0xFF        # a torn record fails its CRC
@@ -143,11 +136,11 @@ def test_identity_is_kept_and_the_boot_counted_across_power_ons():
 
 def test_a_heartbeat_of_a_replaced_session_is_named_and_the_host_gives_way():
     robot = Robot()
-    send(robot, "HEARTBEAT", (5, 0), 1, 0)
+    send_command(robot, "HEARTBEAT", (5, 0), 1, 0)
     assert robot.endpoint.last_error == m.ERR_NO_SESSION         # no HELLO since boot
-    send(robot, "HELLO", (5,), 2, 10)
-    send(robot, "HELLO", (6,), 3, 20)                            # another host's
-    send(robot, "HEARTBEAT", (5, 0), 4, 30)
+    send_command(robot, "HELLO", (5,), 2, 10)
+    send_command(robot, "HELLO", (6,), 3, 20)                            # another host's
+    send_command(robot, "HEARTBEAT", (5, 0), 4, 30)
     assert robot.endpoint.last_error == m.ERR_SESSION_TAKEN
 
 

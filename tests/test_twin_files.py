@@ -16,8 +16,7 @@ import sys
 
 import pytest
 
-from conftest import REPO_ROOT
-from host.cli import main
+from conftest import REPO_ROOT, alex_main, one_error_line
 from host.sim.eeprom_file import file_writer
 from shared.drive import settings_image
 
@@ -25,18 +24,6 @@ SCRIPT = "ping\nstatus\n"
 COURSE = "[[segment]]\nstart_mm = 100\nlength_mm = 300\nslope_deg = 3\n"
 PARAMS = "[motor]\nresistance_ohm = 5.5\n"
 INPUTS = ("--script", "--params", "--course", "--eeprom", "--firmware")
-
-
-def alex(capsys, *args):
-    code = main(list(args))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_error_line(err):
-    lines = err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("alex: error: ") and "Traceback" not in err, err
-    return lines[0][len("alex: error: "):]
 
 
 def make_inputs(tmp_path):
@@ -82,7 +69,7 @@ def test_the_trace_is_never_an_input_even_with_force(tmp_path, capsys, option, h
     if option != "--script":
         args += [option, str(files[option])]
     for force in ([], ["--force"]):
-        code, out, err = alex(capsys, *args, *force)
+        code, out, err = alex_main(capsys, *args, *force)
         assert contents(files) == before
         assert code == 2 and out == ""
         assert one_error_line(err) == (
@@ -103,7 +90,7 @@ def test_a_bad_input_leaves_an_existing_trace_as_it_was(tmp_path, capsys, option
     trace.write_text("the last run\n")
     script = write(tmp_path / "s.txt", SCRIPT)
     for force in ([], ["--force"]):     # without --force the trace is refused first
-        code, out, err = alex(capsys, "twin", "--script", script, "--trace", str(trace),
+        code, out, err = alex_main(capsys, "twin", "--script", script, "--trace", str(trace),
                               option, make(tmp_path), *force)
         assert trace.read_text() == "the last run\n"
         assert code == 2 and out == "" and (clue if force else "--force") in one_error_line(err)
@@ -121,19 +108,19 @@ def test_an_existing_trace_needs_force(tmp_path, capsys):
     script = write(tmp_path / "s.txt", SCRIPT)
     trace = tmp_path / "run.csv"
     trace.write_text("the last run\n")
-    code, out, err = alex(capsys, "twin", "--script", script, "--trace", str(trace))
+    code, out, err = alex_main(capsys, "twin", "--script", script, "--trace", str(trace))
     assert code == 2 and out == ""
     assert one_error_line(err) == (
         "cannot write the trace %s: it exists and would be overwritten: pass --force to "
         "replace it, or choose another name" % trace)
     assert trace.read_text() == "the last run\n"
-    assert alex(capsys, "twin", "--script", script, "--trace", str(trace), "--force")[0] == 0
+    assert alex_main(capsys, "twin", "--script", script, "--trace", str(trace), "--force")[0] == 0
     assert trace.read_text().startswith("time_ms,state,")
     empty = tmp_path / "empty.csv"
     empty.write_text("")                            # nothing to lose: no --force needed
-    assert alex(capsys, "twin", "--script", script, "--trace", str(empty))[0] == 0
+    assert alex_main(capsys, "twin", "--script", script, "--trace", str(empty))[0] == 0
     made = tmp_path / "new" / "folder" / "run.csv"  # missing folders are made
-    assert alex(capsys, "twin", "--script", script, "--trace", str(made))[0] == 0
+    assert alex_main(capsys, "twin", "--script", script, "--trace", str(made))[0] == 0
     assert made.read_text().startswith("time_ms,state,")
 
 
@@ -173,7 +160,7 @@ def test_a_huge_input_file_is_refused_by_size(tmp_path, capsys, option):
     script = write(tmp_path / "s.txt", SCRIPT)
     args = ["twin", "--script", str(big)] if option == "--script" else \
         ["twin", "--script", script, option, str(big)]
-    code, _out, err = alex(capsys, *args)
+    code, _out, err = alex_main(capsys, *args)
     assert code == 2 and "larger than 1048576 bytes" in one_error_line(err)
 
 
@@ -184,7 +171,7 @@ def test_a_huge_input_file_is_refused_by_size(tmp_path, capsys, option):
 def test_a_file_that_is_not_utf8_is_one_line(tmp_path, capsys, option, what):
     path = write(tmp_path / "x.toml", b"# ok\nname = 'caf\xe9'\n")
     script = write(tmp_path / "s.txt", SCRIPT)
-    code, _out, err = alex(capsys, "twin", "--script", script, option, path)
+    code, _out, err = alex_main(capsys, "twin", "--script", script, option, path)
     assert code == 2
     assert one_error_line(err) == ("the %s %s is not UTF-8 text (byte 0xe9 on line 2): is it "
                                    "the right file?" % (what, path))
@@ -195,7 +182,7 @@ def test_a_dt_s_inside_its_documented_range_but_not_the_twins_is_one_line(tmp_pa
                                                                           dt_s):
     params = write(tmp_path / "p.toml", "[sim]\ndt_s = %r\n" % dt_s)
     script = write(tmp_path / "s.txt", SCRIPT)
-    code, _out, err = alex(capsys, "twin", "--script", script, "--params", params)
+    code, _out, err = alex_main(capsys, "twin", "--script", script, "--params", params)
     assert code == 2
     assert one_error_line(err).startswith("%s: [sim] dt_s = %g: the twin steps the plant in "
                                           "lockstep with the brain, 1 ms a step, so it needs "
@@ -208,7 +195,7 @@ def test_a_dt_s_inside_its_documented_range_but_not_the_twins_is_one_line(tmp_pa
 def test_a_trace_that_cannot_be_written_is_one_line_and_ends_the_run(tmp_path, capsys, text,
                                                                      ran):
     script = write(tmp_path / "s.txt", text)
-    code, out, err = alex(capsys, "twin", "--script", script, "--trace", "/dev/full")
+    code, out, err = alex_main(capsys, "twin", "--script", script, "--trace", "/dev/full")
     assert code == 2
     assert one_error_line(err) == "cannot write the trace /dev/full: No space left on device"
     assert [line[2:] for line in out.splitlines() if line.startswith("> ")] == ran
@@ -233,7 +220,7 @@ def test_save_follows_no_symlink_planted_at_the_old_temporary_name(tmp_path, cap
     # through the CLI (in this process, so the pid is the planted one's)
     eeprom.unlink()
     script = write(tmp_path / "s.txt", "gains set kp_f=9\nsave\n")
-    code, _out, err = alex(capsys, "twin", "--script", script, "--eeprom", str(eeprom))
+    code, _out, err = alex_main(capsys, "twin", "--script", script, "--eeprom", str(eeprom))
     assert code == 0, err
     assert victim.read_bytes() == b"precious"
     assert len(eeprom.read_bytes()) == settings_image.EEPROM_BYTES

@@ -48,9 +48,8 @@ void setup() {
 
 // The received bytes to the robot. A full ring is at most two runs of bytes
 // (before and after its wrap); what arrives meanwhile waits for the next pass.
-// A command's PWMs (STOP's 0, an open loop's) go on the motors at once, as
-// the Python brain's plant sees them at the end of its millisecond, not at
-// the next pass.
+// A command's PWMs (STOP's 0) go on the motors at once, as the Python
+// brain's plant sees them at the end of its millisecond, not at the next pass.
 static void receive(uint32_t now_ms) {
     bool received_any = false;
     for (uint8_t run = 0; run < 2; ++run) {

@@ -58,7 +58,8 @@ def _python_brain(structure, build_id, baud, eeprom):
     if eeprom is not None:
         robot.on_storage_write = file_writer(eeprom, robot.storage)
         if robot.robot_id != identity.NO_ROBOT_ID:   # this boot's count, kept
-            robot.on_storage_write(identity.IDENTITY_ADDRESS, b"")
+            robot.on_storage_write(identity.IDENTITY_ADDRESS,
+                                   identity.encode(robot.robot_id, robot.boot_count))
     return PythonBrain(robot, baud=baud)
 
 

@@ -364,8 +364,7 @@ def _save(robot, seq, values, now_ms):
     storage = robot.storage
     for address, data in settings_image.save_writes(storage, image):
         storage[address:address + len(data)] = data
-        if robot.on_storage_write is not None:
-            robot.on_storage_write(address, data)
+        robot._stored(address, len(data))
     return robot.endpoint.ack(seq, _ID["SAVE"])
 
 
