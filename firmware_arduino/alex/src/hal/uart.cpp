@@ -45,8 +45,8 @@ uint8_t uart_tx_room() {
 
 // One byte from the TX ring into the data register (the UDRE ISR's work).
 // Inlined into the ISR: called, it made the ISR save every call-clobbered
-// register, ~110 cycles a byte sent where ~50 do (by instruction count), and the ISR runs every
-// 87 us while telemetry streams, inside control ticks too.
+// register, ~110 cycles a byte sent where ~50 do (by instruction count), and
+// the ISR runs every 87 us while telemetry streams, inside control ticks too.
 static inline __attribute__((always_inline)) void send_next() {
     const uint8_t tail = tx_tail;
     if (tail == tx_head) {
